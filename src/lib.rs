@@ -1,0 +1,16 @@
+//! probepack: convert light-probe encodings by exact least-squares cross-projection,
+//! pack them into GPU textures, and measure the error every step introduces.
+//!
+//! Module map (one module per basis family and per codec, as in image-rs):
+//! - [`sh`], [`ico`]: spherical harmonics and icosahedron geometry;
+//! - [`basis`]: every scalar basis (SH, Ambient Cube, SG, Ambient Dice);
+//! - [`quadrature`], [`linalg`], [`projection`]: exact integration and solves;
+//! - [`encoding`]: RGB and YCoCg encodings built on the bases;
+//! - [`table`]: the SH-reproduction metric;
+//! - [`bc6h`], [`bc1`], [`container`]: GPU texture codecs and files;
+//! - [`envmap`], [`probe`], [`io`]: data in and out.
+
+pub mod error;
+pub mod fsio;
+
+pub use error::{Error, Result};
