@@ -51,7 +51,9 @@ pub enum Error {
     },
     /// A value that is not finite where finite values are required, with the policy
     /// that would accept it.
-    #[error("{at}: found {found}; pass --sanitize to replace non-finite values with 0 and count them")]
+    #[error(
+        "{at}: found {found}; pass --sanitize to replace non-finite values with 0 and count them"
+    )]
     NonFinite {
         /// Where.
         at: Location,

@@ -74,8 +74,15 @@ mod tests {
         assert_eq!(std::fs::read(&p).unwrap(), b"two");
         let failed = write_atomic_with(&p, |_| Err(std::io::Error::other("boom")));
         assert!(failed.is_err());
-        assert_eq!(std::fs::read(&p).unwrap(), b"two", "failed write kept the old file");
-        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(
+            std::fs::read(&p).unwrap(),
+            b"two",
+            "failed write kept the old file"
+        );
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names.len(), 1, "no temporary file left: {names:?}");
         std::fs::remove_dir_all(&dir).unwrap();
     }

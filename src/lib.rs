@@ -12,5 +12,7 @@
 
 pub mod error;
 pub mod fsio;
+pub mod quadrature;
+pub mod sh;
 
 pub use error::{Error, Result};
