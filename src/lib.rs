@@ -10,9 +10,14 @@
 //! - [`bc6h`], [`bc1`], [`container`]: GPU texture codecs and files;
 //! - [`envmap`], [`probe`], [`io`]: data in and out.
 
+pub mod basis;
 pub mod error;
 pub mod fsio;
+pub mod ico;
+pub mod linalg;
+pub mod projection;
 pub mod quadrature;
 pub mod sh;
+pub mod table;
 
 pub use error::{Error, Result};

@@ -1,0 +1,100 @@
+//! The SH-reproduction metric of `spec/ambient-dice.md`.
+//!
+//! For a basis B and SH order n, `M_n = P(SH←B)·P(B←SH)` on SH order n and the plain
+//! metric is `e_n = ‖M_n − I‖_F` (radiance SH, no cosine convolution). The published
+//! icosahedral rows are the cumulative form `c_n = √(Σ_{k=1..n} e_k²)`; the Ambient Cube
+//! row is plain. Published values are not in the code: they are read from
+//! `fixtures/spec/published-table.json` (the paper's table as printed), embedded at
+//! build time.
+
+use crate::basis::Basis;
+use crate::error::{Error, Result};
+use crate::linalg::Mat;
+use crate::projection::cross_projection;
+use serde::Serialize;
+
+/// One row of `probepack table`.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct MetricRow {
+    /// Basis name.
+    pub basis: String,
+    /// SH order n.
+    pub order: usize,
+    /// `e_n`.
+    pub plain: f64,
+    /// `c_n`.
+    pub cumulative: f64,
+    /// The published value (in the form the paper used for this basis), if any.
+    pub published: Option<f64>,
+}
+
+/// `M_n − I` for basis `b` and SH order `order`.
+pub fn reproduction_residual(b: &Basis, order: usize) -> Mat {
+    let sh = Basis::sh(order);
+    let to_b = cross_projection(b, &sh);
+    let to_sh = cross_projection(&sh, b);
+    to_sh.matrix.mul(&to_b.matrix).sub(&Mat::identity(sh.len()))
+}
+
+/// The plain metric `e_n`.
+pub fn plain(b: &Basis, order: usize) -> f64 {
+    reproduction_residual(b, order).frobenius()
+}
+
+/// The cumulative metric `c_n = √(Σ_{k=1..n} e_k²)`.
+pub fn cumulative(b: &Basis, order: usize) -> f64 {
+    (1..=order).map(|k| plain(b, k).powi(2)).sum::<f64>().sqrt()
+}
+
+/// A published entry: value, its printed text, and whether it is the cumulative form.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Published {
+    /// Value.
+    pub value: f64,
+    /// As printed.
+    pub printed: String,
+    /// Cumulative (icosahedral rows) or plain (Ambient Cube).
+    pub cumulative: bool,
+}
+
+const PUBLISHED_JSON: &str = include_str!("../fixtures/spec/published-table.json");
+
+/// The published value for `basis` at `order`, if the paper printed one.
+pub fn published(basis: &str, order: usize) -> Option<Published> {
+    let v: serde_json::Value = serde_json::from_str(PUBLISHED_JSON).ok()?;
+    let row = v["rows"].as_array()?.iter().find(|r| r["basis"] == basis)?;
+    let printed = row["values"][order.to_string()].as_str()?.to_string();
+    Some(Published {
+        value: printed.parse().ok()?,
+        printed,
+        cumulative: row["form"] == "cumulative",
+    })
+}
+
+/// Rows for every basis × order.
+pub fn table(bases: &[Basis], orders: &[usize]) -> Result<Vec<MetricRow>> {
+    if let Some(&o) = orders.iter().find(|&&o| !(1..=9).contains(&o)) {
+        return Err(Error::input(
+            "<argument --orders>",
+            "",
+            "SH orders between 1 and 9",
+            o.to_string(),
+        ));
+    }
+    let mut rows = Vec::new();
+    for b in bases {
+        let max = orders.iter().copied().max().unwrap_or(0);
+        let plains: Vec<f64> = (1..=max).map(|k| plain(b, k)).collect();
+        for &o in orders {
+            let cum = plains[..o].iter().map(|e| e * e).sum::<f64>().sqrt();
+            rows.push(MetricRow {
+                basis: b.name().to_string(),
+                order: o,
+                plain: plains[o - 1],
+                cumulative: cum,
+                published: published(b.name(), o).map(|p| p.value),
+            });
+        }
+    }
+    Ok(rows)
+}
