@@ -30,10 +30,21 @@ pub enum Resolution {
 /// The sphere rule for integrands built from `a` and `b`.
 pub fn rule_for(a: &Basis, b: &Basis, res: Resolution) -> Arc<SphereRule> {
     let kinks = a.kinks().union(b.kinks());
-    let (order, mut subdiv) = match res {
+    let (mut order, mut subdiv) = match res {
         Resolution::Standard => (12, 1),
         Resolution::Fine => (16, 2),
     };
+    // High SH orders are polynomials of degree up to 2(o − 1) in the products: more
+    // Gauss points per cell beyond degree 8.
+    let sh_order = [a, b]
+        .iter()
+        .filter_map(|x| match x.kind() {
+            Kind::Sh(o) => Some(*o),
+            _ => None,
+        })
+        .max()
+        .unwrap_or(0);
+    order += (2 * sh_order.saturating_sub(1)).saturating_sub(8);
     // Sharp spherical Gaussians (lobe width ~ 1/√λ rad) need cells smaller than the
     // lobe: add levels until a cell edge (~1.1 rad / 2^s) is below ~2/√λ.
     let lambda = [a, b]
