@@ -11,6 +11,7 @@
 //! - [`envmap`], [`probe`], [`io`]: data in and out.
 
 pub mod basis;
+pub mod encoding;
 pub mod error;
 pub mod fsio;
 pub mod ico;

@@ -98,3 +98,39 @@ pub fn table(bases: &[Basis], orders: &[usize]) -> Result<Vec<MetricRow>> {
     }
     Ok(rows)
 }
+
+/// Renders rows as an aligned text table: plain and cumulative metrics, the published
+/// value (in the paper's form for that basis) and ours minus it.
+pub fn render_text(rows: &[MetricRow], show_cumulative: bool) -> String {
+    let mut s = String::new();
+    let head = if show_cumulative {
+        format!("{:<14} {:>5} {:>14} {:>14} {:>12} {:>12}\n", "basis", "order", "plain", "cumulative", "published", "ours-pub")
+    } else {
+        format!("{:<14} {:>5} {:>14} {:>12} {:>12}\n", "basis", "order", "plain", "published", "ours-pub")
+    };
+    s.push_str(&head);
+    for r in rows {
+        let p = published(&r.basis, r.order);
+        let (pubs, diff) = match &p {
+            Some(p) => {
+                let ours = if p.cumulative { r.cumulative } else { r.plain };
+                let tag = if p.cumulative { "c" } else { "" };
+                (format!("{}{tag}", p.printed), format!("{:+.2e}", ours - p.value))
+            }
+            None => ("-".into(), "-".into()),
+        };
+        if show_cumulative {
+            s.push_str(&format!(
+                "{:<14} {:>5} {:>14.7e} {:>14.7e} {:>12} {:>12}\n",
+                r.basis, format!("SH{}", r.order), r.plain, r.cumulative, pubs, diff
+            ));
+        } else {
+            s.push_str(&format!(
+                "{:<14} {:>5} {:>14.7e} {:>12} {:>12}\n",
+                r.basis, format!("SH{}", r.order), r.plain, pubs, diff
+            ));
+        }
+    }
+    s.push_str("published: the paper's table; 'c' marks its cumulative form sqrt(sum_k e_k^2) (icosahedral rows).\n");
+    s
+}

@@ -1,0 +1,310 @@
+//! Colour encodings: how a probe's RGB signal is stored on the scalar bases.
+//!
+//! - An RGB encoding uses one scalar basis for R, G and B; its coefficients are stored
+//!   coefficient-major with RGB interleaved: `c0.r c0.g c0.b c1.r …` (`3n` values). Its
+//!   name is the basis name (`sh3`, `ad-rbf`, …).
+//! - `ad-ycocg` (Iwanicki & Sloan 2017) stores Y = R/4 + G/2 + B/4 on the Bézier basis
+//!   (`ad-rgb`, 36 coefficients) and Co = R/2 − B/2, Cg = −R/4 + G/2 − B/4 on the linear
+//!   basis (`ad-linear`, 12 each); stored channel-planar: `Y[0..36] Co[0..12]
+//!   Cg[0..12]` (60 values). 15 values are fetched per lookup (9 for Y, 3 + 3).
+//!
+//! Conversion between any two encodings is linear: [`Converter`] holds the exact
+//! least-squares map (per target channel, the cross-projection of the colour-mixed
+//! source channels), built from cached [`cross_projection`] matrices.
+
+use crate::basis::Basis;
+use crate::error::Result;
+use crate::linalg::Mat;
+use crate::projection::cross_projection;
+
+/// The colour space of the stored channels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ColorSpace {
+    /// R, G, B.
+    Rgb,
+    /// Y, Co, Cg (`spec/ambient-dice.md` item 6).
+    YCoCg,
+}
+
+impl ColorSpace {
+    /// 3×3 matrix from this space to RGB (rows R, G, B).
+    pub fn to_rgb(self) -> [[f64; 3]; 3] {
+        match self {
+            ColorSpace::Rgb => IDENTITY,
+            // R = Y + Co − Cg, G = Y + Cg, B = Y − Co − Cg
+            ColorSpace::YCoCg => [[1.0, 1.0, -1.0], [1.0, 0.0, 1.0], [1.0, -1.0, -1.0]],
+        }
+    }
+
+    /// 3×3 matrix from RGB to this space.
+    pub fn from_rgb(self) -> [[f64; 3]; 3] {
+        match self {
+            ColorSpace::Rgb => IDENTITY,
+            // Y = R/4 + G/2 + B/4, Co = R/2 − B/2, Cg = −R/4 + G/2 − B/4
+            ColorSpace::YCoCg => [[0.25, 0.5, 0.25], [0.5, 0.0, -0.5], [-0.25, 0.5, -0.25]],
+        }
+    }
+}
+
+const IDENTITY: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+/// How the three channels' coefficients are laid out in a probe.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// `c0.ch0 c0.ch1 c0.ch2 c1.ch0 …` (all channels share one basis).
+    Interleaved,
+    /// All of channel 0, then channel 1, then channel 2.
+    Planar,
+}
+
+/// A colour encoding: a colour space, a scalar basis per channel and a layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Encoding {
+    name: String,
+    space: ColorSpace,
+    channels: [Basis; 3],
+    layout: Layout,
+}
+
+/// Encoding names: every basis name, plus `ad-ycocg`.
+pub const NAMES: &str = "ad-ycocg, or any basis name (sh1..sh30, ambient-cube, sgN[:LAMBDA], ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb)";
+
+/// The encodings a report compares by default, cheapest lookups first.
+pub const DEFAULT_CANDIDATES: [&str; 8] =
+    ["ambient-cube", "sh2", "ad-rbf", "sh3", "ad-ycocg", "sg12", "ad-rgb", "ad-linear"];
+
+impl Encoding {
+    /// Looks an encoding up by name.
+    pub fn from_name(name: &str) -> Result<Encoding> {
+        if name == "ad-ycocg" {
+            let bez = Basis::from_name("ad-rgb")?;
+            let lin = Basis::from_name("ad-linear")?;
+            return Ok(Encoding {
+                name: name.into(),
+                space: ColorSpace::YCoCg,
+                channels: [bez, lin.clone(), lin],
+                layout: Layout::Planar,
+            });
+        }
+        let b = Basis::from_name(name)?;
+        Ok(Encoding::rgb(b))
+    }
+
+    /// The RGB encoding on basis `b`.
+    pub fn rgb(b: Basis) -> Encoding {
+        Encoding {
+            name: b.name().to_string(),
+            space: ColorSpace::Rgb,
+            channels: [b.clone(), b.clone(), b],
+            layout: Layout::Interleaved,
+        }
+    }
+
+    /// Stable name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Colour space.
+    pub fn space(&self) -> ColorSpace {
+        self.space
+    }
+
+    /// Basis of channel `c`.
+    pub fn channel(&self, c: usize) -> &Basis {
+        &self.channels[c]
+    }
+
+    /// Layout.
+    pub fn layout(&self) -> Layout {
+        self.layout
+    }
+
+    /// Values per probe.
+    pub fn coeffs_per_probe(&self) -> usize {
+        self.channels.iter().map(|b| b.len()).sum()
+    }
+
+    /// Values fetched from memory per RGB lookup (the non-zero weights of each channel).
+    pub fn fetches_per_lookup(&self) -> usize {
+        self.channels.iter().map(|b| b.max_nonzero()).sum()
+    }
+
+    /// Position of channel `c`, coefficient `i` in a probe.
+    #[inline]
+    pub fn offset(&self, c: usize, i: usize) -> usize {
+        match self.layout {
+            Layout::Interleaved => 3 * i + c,
+            Layout::Planar => self.channels[..c].iter().map(|b| b.len()).sum::<usize>() + i,
+        }
+    }
+
+    /// Channel `c`'s coefficients of `probe` as f64.
+    pub fn channel_coeffs<T: Copy + Into<f64>>(&self, probe: &[T], c: usize) -> Vec<f64> {
+        (0..self.channels[c].len())
+            .map(|i| probe[self.offset(c, i)].into())
+            .collect()
+    }
+
+    /// The RGB signal of `probe` (f64 path; the reference for fast lookups).
+    pub fn eval_rgb<T: Copy + Into<f64>>(&self, probe: &[T], d: [f64; 3]) -> [f64; 3] {
+        let mut ch = [0.0; 3];
+        for (c, v) in ch.iter_mut().enumerate() {
+            *v = self.channels[c].eval(&self.channel_coeffs(probe, c), d);
+        }
+        mix(self.space.to_rgb(), ch)
+    }
+}
+
+fn mix(m: [[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
+}
+
+fn mat3_mul(a: [[f64; 3]; 3], b: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let mut r = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            r[i][j] = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    r
+}
+
+/// The exact linear map from one encoding's probes to another's.
+///
+/// Target channel t's signal is `Σ_s K[t][s] f_s` with `K = from_rgb(to) · to_rgb(from)`;
+/// its coefficients are the least-squares projection `Σ_s K[t][s] · P(Q_t ← P_s) · a_s`.
+/// Stored as sparse rows (most entries of an RGB → RGB map are zero), in f64 and f32.
+#[derive(Debug, Clone)]
+pub struct Converter {
+    from: Encoding,
+    to: Encoding,
+    /// Per target value: (source index, weight) pairs.
+    rows: Vec<Vec<(u32, f64)>>,
+    rows32: Vec<Vec<(u32, f32)>>,
+    /// Largest condition number among the target channels' Gram solves.
+    pub condition: f64,
+    /// Smallest numerical rank deficit flag: true when any target Gram was rank deficient.
+    pub rank_deficient: bool,
+}
+
+impl Converter {
+    /// Builds the map from `from` to `to`.
+    pub fn new(from: &Encoding, to: &Encoding) -> Converter {
+        let k = mat3_mul(to.space.from_rgb(), from.space.to_rgb());
+        let mut dense = Mat::zeros(to.coeffs_per_probe(), from.coeffs_per_probe());
+        let mut condition: f64 = 1.0;
+        let mut rank_deficient = false;
+        for t in 0..3 {
+            for s in 0..3 {
+                let w = k[t][s];
+                if w == 0.0 {
+                    continue;
+                }
+                let p = cross_projection(&to.channels[t], &from.channels[s]);
+                condition = condition.max(p.info.condition);
+                rank_deficient |= p.info.rank < to.channels[t].len();
+                for i in 0..p.matrix.rows {
+                    for j in 0..p.matrix.cols {
+                        *dense.at(to.offset(t, i), from.offset(s, j)) += w * p.matrix.get(i, j);
+                    }
+                }
+            }
+        }
+        let rows: Vec<Vec<(u32, f64)>> = (0..dense.rows)
+            .map(|i| {
+                dense
+                    .row(i)
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &v)| v != 0.0)
+                    .map(|(j, &v)| (j as u32, v))
+                    .collect()
+            })
+            .collect();
+        let rows32 = rows
+            .iter()
+            .map(|r| r.iter().map(|&(j, v)| (j, v as f32)).collect())
+            .collect();
+        Converter {
+            from: from.clone(),
+            to: to.clone(),
+            rows,
+            rows32,
+            condition,
+            rank_deficient,
+        }
+    }
+
+    /// Source encoding.
+    pub fn from(&self) -> &Encoding {
+        &self.from
+    }
+
+    /// Target encoding.
+    pub fn to(&self) -> &Encoding {
+        &self.to
+    }
+
+    /// The dense matrix (target values × source values).
+    pub fn matrix(&self) -> Mat {
+        let mut m = Mat::zeros(self.to.coeffs_per_probe(), self.from.coeffs_per_probe());
+        for (i, r) in self.rows.iter().enumerate() {
+            for &(j, v) in r {
+                *m.at(i, j as usize) = v;
+            }
+        }
+        m
+    }
+
+    /// Converts one probe in f64. `src.len()` = source values, `dst.len()` = target.
+    pub fn apply(&self, src: &[f64], dst: &mut [f64]) {
+        for (o, r) in dst.iter_mut().zip(&self.rows) {
+            *o = r.iter().map(|&(j, v)| v * src[j as usize]).sum();
+        }
+    }
+
+    /// Converts many probes in f32 (f32 storage, f32 arithmetic: the bulk path).
+    /// `src` holds whole source probes back to back; `dst` receives whole target probes.
+    pub fn apply_many_f32(&self, src: &[f32], dst: &mut [f32]) {
+        let (ns, nt) = (self.from.coeffs_per_probe(), self.to.coeffs_per_probe());
+        for (s, d) in src.chunks_exact(ns).zip(dst.chunks_exact_mut(nt)) {
+            for (o, r) in d.iter_mut().zip(&self.rows32) {
+                let mut acc = 0.0f32;
+                for &(j, v) in r {
+                    acc += v * s[j as usize];
+                }
+                *o = acc;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colour_matrices_are_inverse() {
+        let a = ColorSpace::YCoCg.to_rgb();
+        let b = ColorSpace::YCoCg.from_rgb();
+        let p = mat3_mul(a, b);
+        for i in 0..3 {
+            for j in 0..3 {
+                assert_eq!(p[i][j], if i == j { 1.0 } else { 0.0 });
+            }
+        }
+    }
+
+    #[test]
+    fn ycocg_layout_and_counts() {
+        let e = Encoding::from_name("ad-ycocg").unwrap();
+        assert_eq!(e.coeffs_per_probe(), 60);
+        assert_eq!(e.fetches_per_lookup(), 15);
+        assert_eq!(e.offset(1, 0), 36);
+        assert_eq!(e.offset(2, 11), 59);
+        let s = Encoding::from_name("sh3").unwrap();
+        assert_eq!(s.coeffs_per_probe(), 27);
+        assert_eq!(s.offset(2, 1), 5);
+    }
+}
