@@ -70,8 +70,16 @@ pub struct Encoding {
 pub const NAMES: &str = "ad-ycocg, or any basis name (sh1..sh30, ambient-cube, sgN[:LAMBDA], ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb)";
 
 /// The encodings a report compares by default, cheapest lookups first.
-pub const DEFAULT_CANDIDATES: [&str; 8] =
-    ["ambient-cube", "sh2", "ad-rbf", "sh3", "ad-ycocg", "sg12", "ad-rgb", "ad-linear"];
+pub const DEFAULT_CANDIDATES: [&str; 8] = [
+    "ambient-cube",
+    "sh2",
+    "ad-rbf",
+    "sh3",
+    "ad-ycocg",
+    "sg12",
+    "ad-rgb",
+    "ad-linear",
+];
 
 impl Encoding {
     /// Looks an encoding up by name.

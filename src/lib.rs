@@ -16,6 +16,7 @@ pub mod error;
 pub mod fsio;
 pub mod ico;
 pub mod linalg;
+pub mod lookup;
 pub mod projection;
 pub mod quadrature;
 pub mod sh;

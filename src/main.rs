@@ -6,7 +6,11 @@ use clap::{Parser, Subcommand};
 use probepack::basis::Basis;
 
 #[derive(Parser)]
-#[command(name = "probepack", version, about = "Convert, pack and measure light-probe encodings")]
+#[command(
+    name = "probepack",
+    version,
+    about = "Convert, pack and measure light-probe encodings"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -35,11 +39,21 @@ fn parse_orders(s: &str) -> Result<Vec<usize>> {
     let mut v = Vec::new();
     for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
         if let Some((a, b)) = part.split_once("..") {
-            let a: usize = a.trim().parse().with_context(|| format!("--orders: '{part}' is not a range like 2..5"))?;
-            let b: usize = b.trim().trim_start_matches('=').parse().with_context(|| format!("--orders: '{part}' is not a range like 2..5"))?;
+            let a: usize = a
+                .trim()
+                .parse()
+                .with_context(|| format!("--orders: '{part}' is not a range like 2..5"))?;
+            let b: usize = b
+                .trim()
+                .trim_start_matches('=')
+                .parse()
+                .with_context(|| format!("--orders: '{part}' is not a range like 2..5"))?;
             v.extend(a..=b);
         } else {
-            v.push(part.parse().with_context(|| format!("--orders: '{part}' is not an SH order"))?);
+            v.push(
+                part.parse()
+                    .with_context(|| format!("--orders: '{part}' is not an SH order"))?,
+            );
         }
     }
     anyhow::ensure!(!v.is_empty(), "--orders: no orders given");
@@ -56,14 +70,25 @@ fn main() {
 fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Table { orders, bases, cumulative, json } => {
+        Cmd::Table {
+            orders,
+            bases,
+            cumulative,
+            json,
+        } => {
             let orders = parse_orders(&orders)?;
             let names: Vec<String> = if bases.is_empty() {
-                probepack::basis::TABLE_BASES.iter().map(|s| s.to_string()).collect()
+                probepack::basis::TABLE_BASES
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect()
             } else {
                 bases
             };
-            let bases = names.iter().map(|n| Basis::from_name(n)).collect::<Result<Vec<_>, _>>()?;
+            let bases = names
+                .iter()
+                .map(|n| Basis::from_name(n))
+                .collect::<Result<Vec<_>, _>>()?;
             let rows = probepack::table::table(&bases, &orders)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&rows)?);

@@ -104,9 +104,15 @@ pub fn table(bases: &[Basis], orders: &[usize]) -> Result<Vec<MetricRow>> {
 pub fn render_text(rows: &[MetricRow], show_cumulative: bool) -> String {
     let mut s = String::new();
     let head = if show_cumulative {
-        format!("{:<14} {:>5} {:>14} {:>14} {:>12} {:>12}\n", "basis", "order", "plain", "cumulative", "published", "ours-pub")
+        format!(
+            "{:<14} {:>5} {:>14} {:>14} {:>12} {:>12}\n",
+            "basis", "order", "plain", "cumulative", "published", "ours-pub"
+        )
     } else {
-        format!("{:<14} {:>5} {:>14} {:>12} {:>12}\n", "basis", "order", "plain", "published", "ours-pub")
+        format!(
+            "{:<14} {:>5} {:>14} {:>12} {:>12}\n",
+            "basis", "order", "plain", "published", "ours-pub"
+        )
     };
     s.push_str(&head);
     for r in rows {
@@ -115,19 +121,31 @@ pub fn render_text(rows: &[MetricRow], show_cumulative: bool) -> String {
             Some(p) => {
                 let ours = if p.cumulative { r.cumulative } else { r.plain };
                 let tag = if p.cumulative { "c" } else { "" };
-                (format!("{}{tag}", p.printed), format!("{:+.2e}", ours - p.value))
+                (
+                    format!("{}{tag}", p.printed),
+                    format!("{:+.2e}", ours - p.value),
+                )
             }
             None => ("-".into(), "-".into()),
         };
         if show_cumulative {
             s.push_str(&format!(
                 "{:<14} {:>5} {:>14.7e} {:>14.7e} {:>12} {:>12}\n",
-                r.basis, format!("SH{}", r.order), r.plain, r.cumulative, pubs, diff
+                r.basis,
+                format!("SH{}", r.order),
+                r.plain,
+                r.cumulative,
+                pubs,
+                diff
             ));
         } else {
             s.push_str(&format!(
                 "{:<14} {:>5} {:>14.7e} {:>12} {:>12}\n",
-                r.basis, format!("SH{}", r.order), r.plain, pubs, diff
+                r.basis,
+                format!("SH{}", r.order),
+                r.plain,
+                pubs,
+                diff
             ));
         }
     }

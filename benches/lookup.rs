@@ -1,0 +1,82 @@
+//! Lookup cost per direction for every encoding, one direction at a time and batched
+//! over 10⁶ directions, in one run so the ratios to `sh3` are comparable.
+//!
+//! `cargo bench --bench lookup -- --warm-up-time 1 --measurement-time 3`
+//! then `python3 benches/ratios.py lookup` prints the table quoted in README.
+
+use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use probepack::encoding::Encoding;
+use probepack::lookup::Lookup;
+
+const ENCODINGS: [&str; 9] = [
+    "ambient-cube",
+    "sh2",
+    "ad-rbf",
+    "sh3",
+    "ad-linear",
+    "ad-ycocg",
+    "sg12",
+    "ad-rgb",
+    "ad-cos2",
+];
+
+fn dirs(n: usize) -> Vec<[f32; 3]> {
+    let mut s = 42u64;
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let mut u = [0.0f32; 3];
+        for x in u.iter_mut() {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            *x = ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0;
+        }
+        let l = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+        if l > 0.1 && l <= 1.0 {
+            out.push(u.map(|v| v / l));
+        }
+    }
+    out
+}
+
+fn bench(c: &mut Criterion) {
+    let batch = dirs(1_000_000);
+    let single = dirs(1024);
+    let mut g1 = c.benchmark_group("lookup-single");
+    for name in ENCODINGS {
+        let enc = Encoding::from_name(name).unwrap();
+        let lk = Lookup::new(&enc);
+        let probe: Vec<f32> = (0..enc.coeffs_per_probe())
+            .map(|i| (i as f32 * 0.37).sin())
+            .collect();
+        let mut i = 0usize;
+        g1.bench_function(BenchmarkId::from_parameter(name), |b| {
+            b.iter(|| {
+                i = (i + 1) & 1023;
+                black_box(lk.eval(black_box(&probe), black_box(single[i])))
+            })
+        });
+    }
+    g1.finish();
+    let mut g2 = c.benchmark_group("lookup-batch-1e6");
+    g2.throughput(Throughput::Elements(batch.len() as u64));
+    g2.sample_size(10);
+    for name in ENCODINGS {
+        let enc = Encoding::from_name(name).unwrap();
+        let lk = Lookup::new(&enc);
+        let probe: Vec<f32> = (0..enc.coeffs_per_probe())
+            .map(|i| (i as f32 * 0.37).sin())
+            .collect();
+        let mut out = vec![[0.0f32; 3]; batch.len()];
+        g2.bench_function(BenchmarkId::from_parameter(name), |b| {
+            b.iter(|| {
+                lk.eval_batch(black_box(&probe), &batch, &mut out);
+                black_box(out[0])
+            })
+        });
+    }
+    g2.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,135 @@
+//! Encoding conversion: SH2/SH3 → every Ambient Dice variant and back, any → any,
+//! against independent computations.
+
+use probepack::basis::Basis;
+use probepack::encoding::{ColorSpace, Converter, Encoding};
+use probepack::projection::project_fn;
+use probepack::table;
+
+/// Projection solves amplify the ~1e-15 integration error by the condition number
+/// (≤ 204 here): 1e-11 leaves two orders of margin.
+const PROJ_TOL: f64 = 1e-11;
+
+fn rng(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+const AD: [&str; 6] = [
+    "ad-linear",
+    "ad-cos2",
+    "ad-rbf",
+    "ad-rbf-talk",
+    "ad-rgb",
+    "ad-ycocg",
+];
+
+#[test]
+fn sh_to_every_ambient_dice_equals_direct_projection_of_the_signal() {
+    let mut r = rng(1);
+    for sh in ["sh2", "sh3"] {
+        let from = Encoding::from_name(sh).unwrap();
+        let probe: Vec<f64> = (0..from.coeffs_per_probe()).map(|_| r()).collect();
+        for to_name in AD {
+            let to = Encoding::from_name(to_name).unwrap();
+            let conv = Converter::new(&from, &to);
+            let mut out = vec![0.0; to.coeffs_per_probe()];
+            conv.apply(&probe, &mut out);
+            // Independent path: integrate each target channel's signal (the SH RGB
+            // signal mixed into the target colour space) against the target basis.
+            let m = to.space().from_rgb();
+            for c in 0..3 {
+                let basis = to.channel(c);
+                let (direct, _) = project_fn(basis, |d| {
+                    let rgb = from.eval_rgb(&probe, d);
+                    m[c][0] * rgb[0] + m[c][1] * rgb[1] + m[c][2] * rgb[2]
+                });
+                for (i, e) in direct.iter().enumerate() {
+                    let o = out[to.offset(c, i)];
+                    assert!(
+                        (o - e).abs() < PROJ_TOL,
+                        "{sh}->{to_name} ch{c} coef{i}: {o} vs {e}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn round_trip_error_is_bounded_by_the_reproduction_metric() {
+    let mut r = rng(2);
+    for sh in [2usize, 3] {
+        let from = Encoding::from_name(&format!("sh{sh}")).unwrap();
+        for to_name in ["ad-linear", "ad-cos2", "ad-rbf", "ad-rgb"] {
+            let to = Encoding::from_name(to_name).unwrap();
+            let there = Converter::new(&from, &to);
+            let back = Converter::new(&to, &from);
+            let e = table::plain(&Basis::from_name(to_name).unwrap(), sh);
+            for _ in 0..10 {
+                let p: Vec<f64> = (0..from.coeffs_per_probe()).map(|_| r()).collect();
+                let mut mid = vec![0.0; to.coeffs_per_probe()];
+                let mut q = vec![0.0; p.len()];
+                there.apply(&p, &mut mid);
+                back.apply(&mid, &mut q);
+                // per channel: |(M − I)c| ≤ |M − I|_2 |c| ≤ e_n |c|
+                for c in 0..3 {
+                    let (mut dn, mut pn) = (0.0, 0.0);
+                    for k in 0..sh * sh {
+                        dn += (q[3 * k + c] - p[3 * k + c]).powi(2);
+                        pn += p[3 * k + c].powi(2);
+                    }
+                    assert!(
+                        dn.sqrt() <= e * pn.sqrt() * (1.0 + 1e-9) + 1e-13,
+                        "sh{sh}<->{to_name}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn ycocg_round_trip_of_its_own_signal_is_exact() {
+    // A YCoCg probe converted to RGB Bézier + linear... the signal is exactly
+    // representable in ad-ycocg, so ad-ycocg -> ad-ycocg through a rich basis returns it.
+    let mut r = rng(3);
+    let y = Encoding::from_name("ad-ycocg").unwrap();
+    let p: Vec<f64> = (0..60).map(|_| r()).collect();
+    let same = Converter::new(&y, &y);
+    let mut q = vec![0.0; 60];
+    same.apply(&p, &mut q);
+    for (a, b) in p.iter().zip(&q) {
+        assert!((a - b).abs() < PROJ_TOL);
+    }
+    assert_eq!(y.space(), ColorSpace::YCoCg);
+}
+
+#[test]
+fn f32_bulk_path_matches_f64() {
+    let mut r = rng(4);
+    let from = Encoding::from_name("sh3").unwrap();
+    let to = Encoding::from_name("ad-rbf").unwrap();
+    let conv = Converter::new(&from, &to);
+    let n = 100;
+    let src: Vec<f32> = (0..27 * n).map(|_| r() as f32).collect();
+    let mut dst = vec![0.0f32; 36 * n];
+    conv.apply_many_f32(&src, &mut dst);
+    for p in 0..n {
+        let s64: Vec<f64> = src[27 * p..27 * (p + 1)]
+            .iter()
+            .map(|&v| v as f64)
+            .collect();
+        let mut d64 = vec![0.0; 36];
+        conv.apply(&s64, &mut d64);
+        for k in 0..36 {
+            // f32 accumulation of 9 terms of O(1): a few ulps
+            assert!((dst[36 * p + k] as f64 - d64[k]).abs() < 1e-5);
+        }
+    }
+}
