@@ -190,6 +190,9 @@ pub struct Converter {
     /// Per target value: (source index, weight) pairs.
     rows: Vec<Vec<(u32, f64)>>,
     rows32: Vec<Vec<(u32, f32)>>,
+    /// RGB → RGB maps are one `n_to × n_from` matrix applied to every channel: kept dense
+    /// in f32 for the bulk kernel.
+    rgb_block: Option<Vec<f32>>,
     /// Largest condition number among the target channels' Gram solves.
     pub condition: f64,
     /// Smallest numerical rank deficit flag: true when any target Gram was rank deficient.
@@ -234,11 +237,30 @@ impl Converter {
             .iter()
             .map(|r| r.iter().map(|&(j, v)| (j, v as f32)).collect())
             .collect();
+        let same_basis =
+            |e: &Encoding| e.channels[1] == e.channels[0] && e.channels[2] == e.channels[0];
+        let rgb_block = (from.space == ColorSpace::Rgb
+            && to.space == ColorSpace::Rgb
+            && from.layout == Layout::Interleaved
+            && to.layout == Layout::Interleaved
+            && same_basis(from)
+            && same_basis(to))
+        .then(|| {
+            let (nt, nf) = (to.channels[0].len(), from.channels[0].len());
+            let mut m = vec![0.0f32; nt * nf];
+            for i in 0..nt {
+                for j in 0..nf {
+                    m[i * nf + j] = dense.get(3 * i, 3 * j) as f32;
+                }
+            }
+            m
+        });
         Converter {
             from: from.clone(),
             to: to.clone(),
             rows,
             rows32,
+            rgb_block,
             condition,
             rank_deficient,
         }
@@ -276,6 +298,24 @@ impl Converter {
     /// `src` holds whole source probes back to back; `dst` receives whole target probes.
     pub fn apply_many_f32(&self, src: &[f32], dst: &mut [f32]) {
         let (ns, nt) = (self.from.coeffs_per_probe(), self.to.coeffs_per_probe());
+        if let Some(m) = &self.rgb_block {
+            let (bt, bf) = (nt / 3, ns / 3);
+            for (s, d) in src.chunks_exact(ns).zip(dst.chunks_exact_mut(nt)) {
+                for i in 0..bt {
+                    let row = &m[i * bf..(i + 1) * bf];
+                    let (mut r, mut g, mut b) = (0.0f32, 0.0f32, 0.0f32);
+                    for (k, &w) in row.iter().enumerate() {
+                        r += w * s[3 * k];
+                        g += w * s[3 * k + 1];
+                        b += w * s[3 * k + 2];
+                    }
+                    d[3 * i] = r;
+                    d[3 * i + 1] = g;
+                    d[3 * i + 2] = b;
+                }
+            }
+            return;
+        }
         for (s, d) in src.chunks_exact(ns).zip(dst.chunks_exact_mut(nt)) {
             for (o, r) in d.iter_mut().zip(&self.rows32) {
                 let mut acc = 0.0f32;
@@ -285,6 +325,26 @@ impl Converter {
                 *o = acc;
             }
         }
+    }
+}
+
+/// Probes per parallel work item of [`Converter::apply_par`].
+pub const PAR_CHUNK_PROBES: usize = 4096;
+
+impl Converter {
+    /// [`Converter::apply_many_f32`] over all cores (rayon), in chunks of
+    /// [`PAR_CHUNK_PROBES`]; each probe is converted independently, so the output is the
+    /// same bytes for any thread count. `progress` is called with the number of probes
+    /// finished in each chunk (from worker threads).
+    pub fn apply_par(&self, src: &[f32], dst: &mut [f32], progress: &(dyn Fn(usize) + Sync)) {
+        use rayon::prelude::*;
+        let (ns, nt) = (self.from.coeffs_per_probe(), self.to.coeffs_per_probe());
+        src.par_chunks(ns * PAR_CHUNK_PROBES)
+            .zip(dst.par_chunks_mut(nt * PAR_CHUNK_PROBES))
+            .for_each(|(s, d)| {
+                self.apply_many_f32(s, d);
+                progress(s.len() / ns);
+            });
     }
 }
 

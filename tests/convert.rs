@@ -133,3 +133,34 @@ fn f32_bulk_path_matches_f64() {
         }
     }
 }
+
+#[test]
+fn parallel_conversion_is_bit_identical_for_any_thread_count() {
+    let mut r = rng(5);
+    for (a, b) in [("sh3", "ad-rbf"), ("sh3", "ad-ycocg"), ("ad-ycocg", "sh2")] {
+        let from = Encoding::from_name(a).unwrap();
+        let to = Encoding::from_name(b).unwrap();
+        let conv = Converter::new(&from, &to);
+        let n = 10_000;
+        let src: Vec<f32> = (0..from.coeffs_per_probe() * n)
+            .map(|_| r() as f32)
+            .collect();
+        let mut serial = vec![0.0f32; to.coeffs_per_probe() * n];
+        conv.apply_many_f32(&src, &mut serial);
+        let mut one = vec![0.0f32; serial.len()];
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        pool.install(|| conv.apply_par(&src, &mut one, &|_| {}));
+        let mut many = vec![0.0f32; serial.len()];
+        let count = std::sync::atomic::AtomicUsize::new(0);
+        conv.apply_par(&src, &mut many, &|k| {
+            count.fetch_add(k, std::sync::atomic::Ordering::Relaxed);
+        });
+        assert_eq!(count.into_inner(), n, "progress counts every probe once");
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&serial), bits(&one), "{a}->{b}");
+        assert_eq!(bits(&one), bits(&many), "{a}->{b}");
+    }
+}
