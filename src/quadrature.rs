@@ -249,7 +249,9 @@ impl SphereRule {
 /// Splits a convex polygon by the plane `n·p = 0` into the parts on either side.
 /// Points within a relative 1e-13 of the plane count as on it (so a polygon that only
 /// touches the plane is not split).
-fn split_polygon(p: &[[f64; 3]], n: [f64; 3]) -> (Option<Vec<[f64; 3]>>, Option<Vec<[f64; 3]>>) {
+type Polygon = Vec<[f64; 3]>;
+
+fn split_polygon(p: &[[f64; 3]], n: [f64; 3]) -> (Option<Polygon>, Option<Polygon>) {
     const ON_PLANE: f64 = 1e-13;
     let s: Vec<f64> = p
         .iter()

@@ -642,7 +642,7 @@ fn plain_metric_matches_spec_table() {
             let ours = table::plain(&b, o);
             // 1e-6 relative, or half a unit of the table's 6 printed significant digits
             // where that is coarser.
-            let printed = 0.5e-5 * 10f64.powi((*e as f64).log10().floor() as i32);
+            let printed = 0.5e-5 * 10f64.powi(e.log10().floor() as i32);
             assert!(
                 (ours - e).abs() <= (1e-6 * e).max(printed),
                 "{name} SH{o}: {ours} vs {e}"
