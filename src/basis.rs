@@ -401,6 +401,12 @@ pub fn sg_axes(n: usize) -> Vec<[f64; 3]> {
     if n == 12 {
         return ico::geometry().vertices.to_vec();
     }
+    sg_axes_fibonacci(n)
+}
+
+/// A Fibonacci sphere of `n` unit directions: `zᵢ = 1 − (2i + 1)/n`,
+/// `φᵢ = i·π(3 − √5)`.
+pub fn sg_axes_fibonacci(n: usize) -> Vec<[f64; 3]> {
     let ga = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     (0..n)
         .map(|i| {

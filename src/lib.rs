@@ -17,6 +17,7 @@ pub mod fsio;
 pub mod ico;
 pub mod linalg;
 pub mod lookup;
+pub mod metrics;
 pub mod projection;
 pub mod quadrature;
 pub mod sh;

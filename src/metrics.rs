@@ -1,0 +1,229 @@
+//! Error metrics between a reference signal and a reconstruction, per probe over a
+//! dense direction set, and their aggregation over probes.
+//!
+//! All per-probe metrics are solid-angle weighted over [`DirectionSet`] and averaged
+//! over the R, G, B channels:
+//! - `rmse` = √(Σ w |t − r|² / Σ w);
+//! - `rel_rmse` = rmse / (Σ w r / Σ w) (Probulator's "relative RMS": RMS over the mean
+//!   reference), 0 when both are 0 and ∞ when only the reference mean is 0;
+//! - `max_abs` = max |t − r|;
+//! - `smape` = Σ w·2|t − r|/(|t| + |r|) / Σ w over samples where |t| + |r| > 0;
+//! - `rmsle` = √(Σ w (ln(1 + max(t, 0)) − ln(1 + max(r, 0)))² / Σ w);
+//! - `negative_fraction` = the weighted fraction of directions where any reconstructed
+//!   channel is negative.
+
+use serde::Serialize;
+
+/// A set of unit directions with solid-angle weights summing to 4π.
+#[derive(Debug, Clone)]
+pub struct DirectionSet {
+    /// Unit directions.
+    pub dirs: Vec<[f64; 3]>,
+    /// Solid angles.
+    pub weights: Vec<f64>,
+}
+
+/// Default number of directions per probe for error reports.
+pub const DEFAULT_DIRECTIONS: usize = 2048;
+
+impl DirectionSet {
+    /// A Fibonacci sphere of `n` points, `zᵢ = 1 − (2i + 1)/n`, `φᵢ = i·π(3 − √5)`, each
+    /// weighted 4π/n (the points are equal-area to within O(1/n)).
+    pub fn fibonacci(n: usize) -> DirectionSet {
+        let dirs = crate::basis::sg_axes_fibonacci(n);
+        DirectionSet {
+            weights: vec![4.0 * std::f64::consts::PI / n as f64; n],
+            dirs,
+        }
+    }
+
+    /// Directions as f32.
+    pub fn dirs_f32(&self) -> Vec<[f32; 3]> {
+        self.dirs.iter().map(|d| d.map(|x| x as f32)).collect()
+    }
+}
+
+/// Per-probe error.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct ProbeError {
+    /// Solid-angle weighted RMSE.
+    pub rmse: f64,
+    /// RMSE over the mean reference.
+    pub rel_rmse: f64,
+    /// Largest absolute error.
+    pub max_abs: f64,
+    /// Symmetric mean absolute percentage error (fraction, not %).
+    pub smape: f64,
+    /// RMS of the log(1 + x) difference.
+    pub rmsle: f64,
+    /// Weighted fraction of directions with a negative reconstructed channel.
+    pub negative_fraction: f64,
+}
+
+/// Error of `test` against `reference`, both sampled at the directions of `set`.
+pub fn probe_error(set: &DirectionSet, reference: &[[f64; 3]], test: &[[f64; 3]]) -> ProbeError {
+    let (mut sw, mut se2, mut sref, mut smape_w, mut smape, mut sl2, mut neg) =
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut max_abs = 0.0f64;
+    for ((&w, r), t) in set.weights.iter().zip(reference).zip(test) {
+        sw += w;
+        let mut any_neg = false;
+        for c in 0..3 {
+            let e = t[c] - r[c];
+            se2 += w * e * e / 3.0;
+            sref += w * r[c] / 3.0;
+            max_abs = max_abs.max(e.abs());
+            let den = t[c].abs() + r[c].abs();
+            if den > 0.0 {
+                smape += w * 2.0 * e.abs() / den;
+                smape_w += w;
+            }
+            let l = (1.0 + t[c].max(0.0)).ln() - (1.0 + r[c].max(0.0)).ln();
+            sl2 += w * l * l / 3.0;
+            any_neg |= t[c] < 0.0;
+        }
+        if any_neg {
+            neg += w;
+        }
+    }
+    if sw == 0.0 {
+        return ProbeError::default();
+    }
+    let rmse = (se2 / sw).sqrt();
+    let mean = sref / sw;
+    let rel_rmse = if rmse == 0.0 {
+        0.0
+    } else if mean.abs() > 0.0 {
+        rmse / mean.abs()
+    } else {
+        f64::INFINITY
+    };
+    ProbeError {
+        rmse,
+        rel_rmse,
+        max_abs,
+        smape: if smape_w > 0.0 { smape / smape_w } else { 0.0 },
+        rmsle: (sl2 / sw).sqrt(),
+        negative_fraction: neg / sw,
+    }
+}
+
+/// Mean, 95th percentile and maximum of one metric over probes, and the worst probe.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Stat {
+    /// Mean over probes (Neumaier-compensated).
+    pub mean: f64,
+    /// 95th percentile (nearest rank).
+    pub p95: f64,
+    /// Maximum.
+    pub max: f64,
+    /// Index of the probe with the maximum (first one on ties).
+    pub worst: usize,
+}
+
+impl Stat {
+    /// Aggregates `values` (one per probe). Empty → all zero.
+    pub fn of(values: &[f64]) -> Stat {
+        if values.is_empty() {
+            return Stat::default();
+        }
+        let mut acc = crate::quadrature::Neumaier::default();
+        let mut worst = 0;
+        for (i, &v) in values.iter().enumerate() {
+            acc.add(v);
+            if v > values[worst] || (values[worst].is_nan() && !v.is_nan()) {
+                worst = i;
+            }
+        }
+        let mut sorted = values.to_vec();
+        sorted.sort_by(|a, b| a.total_cmp(b));
+        let rank = ((0.95 * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+        Stat {
+            mean: acc.sum() / values.len() as f64,
+            p95: sorted[rank - 1],
+            max: values[worst],
+            worst,
+        }
+    }
+}
+
+/// Every metric aggregated over probes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Summary {
+    /// Probes aggregated.
+    pub probes: usize,
+    /// RMSE.
+    pub rmse: Stat,
+    /// Relative RMSE.
+    pub rel_rmse: Stat,
+    /// Max abs.
+    pub max_abs: Stat,
+    /// sMAPE.
+    pub smape: Stat,
+    /// RMSLE.
+    pub rmsle: Stat,
+    /// Negative fraction.
+    pub negative_fraction: Stat,
+}
+
+impl Summary {
+    /// Aggregates per-probe errors.
+    pub fn of(errors: &[ProbeError]) -> Summary {
+        let col = |f: fn(&ProbeError) -> f64| Stat::of(&errors.iter().map(f).collect::<Vec<_>>());
+        Summary {
+            probes: errors.len(),
+            rmse: col(|e| e.rmse),
+            rel_rmse: col(|e| e.rel_rmse),
+            max_abs: col(|e| e.max_abs),
+            smape: col(|e| e.smape),
+            rmsle: col(|e| e.rmsle),
+            negative_fraction: col(|e| e.negative_fraction),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fibonacci_weights_integrate_low_order_polynomials() {
+        let s = DirectionSet::fibonacci(4096);
+        let total: f64 = s.weights.iter().sum();
+        assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-12);
+        // ∫ z² dω = 4π/3; equal-area points integrate it to O(1/n).
+        let z2: f64 = s.dirs.iter().zip(&s.weights).map(|(d, w)| w * d[2] * d[2]).sum();
+        assert!((z2 - 4.0 * std::f64::consts::PI / 3.0).abs() < 1e-3);
+    }
+
+    /// Sums of 100 equal weights: rounding of a few ulps.
+    const SUM_TOL: f64 = 1e-13;
+
+    #[test]
+    fn metrics_of_known_differences() {
+        let s = DirectionSet::fibonacci(100);
+        let r = vec![[2.0, 2.0, 2.0]; 100];
+        let t = vec![[2.5, 1.5, 2.5]; 100];
+        let e = probe_error(&s, &r, &t);
+        assert!((e.rmse - 0.5).abs() < SUM_TOL);
+        assert!((e.rel_rmse - 0.25).abs() < SUM_TOL);
+        assert_eq!(e.max_abs, 0.5);
+        // smape: (2·0.5/4.5 + 2·0.5/3.5 + 2·0.5/4.5)/3
+        let sm = (1.0 / 4.5 + 1.0 / 3.5 + 1.0 / 4.5) / 3.0;
+        assert!((e.smape - sm).abs() < SUM_TOL);
+        assert_eq!(e.negative_fraction, 0.0);
+        let mut t2 = t.clone();
+        for v in t2.iter_mut().take(25) {
+            v[1] = -1.0;
+        }
+        assert!((probe_error(&s, &r, &t2).negative_fraction - 0.25).abs() < SUM_TOL);
+        assert_eq!(probe_error(&s, &r, &r), ProbeError { smape: 0.0, ..Default::default() });
+    }
+
+    #[test]
+    fn stats_mean_p95_max_worst() {
+        let v: Vec<f64> = (1..=100).map(|i| i as f64).collect();
+        let s = Stat::of(&v);
+        assert_eq!((s.mean, s.p95, s.max, s.worst), (50.5, 95.0, 100.0, 99));
+    }
+}
