@@ -482,14 +482,9 @@ fn bezier_face_matrices() -> &'static [FaceMatrix; 20] {
     })
 }
 
-/// The 12 × 9 control-term matrix of face `f` (see [`bezier_local_weights`]).
-pub(crate) fn bezier_face_matrix(f: usize) -> &'static [[f64; 9]; 12] {
-    &bezier_face_matrices()[f]
-}
-
 /// The 12 control-term functions of the hybrid cubic at barycentrics `b`.
 #[inline]
-pub(crate) fn bezier_terms(b: [f64; 3]) -> [f64; 12] {
+fn bezier_terms(b: [f64; 3]) -> [f64; 12] {
     let [b0, b1, b2] = b;
     let den = b1 * b2 + b0 * b2 + b0 * b1;
     let t = 6.0 * b0 * b1 * b2;

@@ -119,6 +119,29 @@ pub fn face_of(d: [f64; 3]) -> usize {
     }
 }
 
+/// [`face_of`] in f32 for lookups, branch-free (selects instead of jumps, since the
+/// outcome is unpredictable for scattered directions). Same tests, same boundary rule.
+#[inline]
+pub fn face_of_f32(d: [f32; 3]) -> usize {
+    const P: f32 = PHI as f32;
+    const P2: f32 = (PHI * PHI) as f32;
+    let bx = (d[0] < 0.0) as usize;
+    let by = (d[1] < 0.0) as usize;
+    let bz = (d[2] < 0.0) as usize;
+    let (ax, ay, az) = (d[0].abs(), d[1].abs(), d[2].abs());
+    let ta = ax + P2 * ay - P * az;
+    let tb = -P * ax + ay + P2 * az;
+    let tc = P2 * ax - P * ay + az;
+    let base = bx + 2 * by + 4 * bz;
+    let fc = if tc < 0.0 { 16 + bx + 2 * by } else { base };
+    let fb = if tb < 0.0 { 12 + bx + 2 * bz } else { fc };
+    if ta < 0.0 {
+        8 + by + 2 * bz
+    } else {
+        fb
+    }
+}
+
 /// Face by brute force: the face whose three spherical barycentrics have the largest
 /// minimum (the face that contains `d`, or the nearest one on a boundary). Slow; the
 /// oracle for [`face_of`].
@@ -226,6 +249,28 @@ mod tests {
                 s4 += c * c * c * c;
             }
             assert!((s2 - 2.0).abs() < 1e-14 && (s4 - 1.2).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn f32_lookup_returns_a_containing_face() {
+        let mut s = 77u64;
+        for _ in 0..200_000 {
+            let mut u = [0.0f64; 3];
+            for x in u.iter_mut() {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                *x = ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
+            }
+            let d = normalize(u);
+            let f = face_of_f32(d.map(|x| x as f32));
+            // f32 rounding of the edge tests: a point within ~1e-7 of an edge may go
+            // to the neighbour face.
+            assert!(barycentrics(f, d).iter().all(|&b| b > -1e-6), "{d:?}");
+            if barycentrics(face_of(d), d).iter().all(|&b| b > 1e-6) {
+                assert_eq!(f, face_of(d));
+            }
         }
     }
 

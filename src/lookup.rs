@@ -6,18 +6,24 @@
 //! Precondition for every lookup: `d` is a unit vector and `probe` holds
 //! `encoding.coeffs_per_probe()` values in the encoding's layout.
 
-use crate::basis::{self, Kind};
+use crate::basis::Kind;
 use crate::encoding::{ColorSpace, Encoding};
 use crate::ico;
 
-/// Per-face Bézier weights in sparse form: for each of the 9 local weights, the
-/// (term index, factor) pairs of the 12 × 9 control-term matrix that are non-zero
-/// (39 of 108 per face).
+/// Per-face constants of the face-based lookups.
+///
+/// The Bézier weights are computed through effective control-point weights: folding
+/// the interior terms `h_k = 6 b0 b1 b2 ω_k` into the points they are made of gives, for
+/// corner a and edge point a→b (third vertex c),
+/// `W_a = b_a³ + a0 (h_b + h_c)` and `W_ab = 3 b_a² b_b + a1 h_c + a2 h_b`; then
+/// `value_a = W_a + (W_ab + W_ac)/√5` and `grad_a = (2/(3√5)) Σ_{e=ab,ac} W_e (u_e·t̂_a, u_e·ŝ_a)`.
+/// The last factors (`tdot`) are per-face constants. Tested against the f64 reference.
 #[derive(Debug, Clone)]
-struct BezierFace {
+struct FaceConst {
     verts: [u32; 3],
-    /// entries: (term, local weight index, factor)
-    entries: Vec<(u8, u8, f32)>,
+    /// For local vertex a and its edges to a+1 and a+2 (mod 3):
+    /// `(2/(3√5))·(u·t̂_a, u·ŝ_a)`.
+    tdot: [[[f32; 2]; 2]; 3],
 }
 
 #[derive(Debug, Clone)]
@@ -43,7 +49,7 @@ enum Fast {
 #[derive(Debug, Clone)]
 pub struct Lookup {
     fast: Fast,
-    faces: Vec<BezierFace>,
+    faces: Vec<FaceConst>,
     dual: [[[f32; 3]; 3]; 20],
     fetches: usize,
 }
@@ -86,20 +92,26 @@ impl Lookup {
                 dual[f][i] = g.dual[f][i].map(|x| x as f32);
             }
         }
+        let k = 2.0 / (3.0 * 5f64.sqrt());
         let faces = (0..20)
             .map(|f| {
-                let m = basis::bezier_face_matrix(f);
-                let mut entries = Vec::new();
-                for (t, row) in m.iter().enumerate() {
-                    for (j, &v) in row.iter().enumerate() {
-                        if v != 0.0 {
-                            entries.push((t as u8, j as u8, v as f32));
-                        }
+                let tri = ico::FACES[f];
+                let mut tdot = [[[0.0f32; 2]; 2]; 3];
+                for a in 0..3 {
+                    let va = g.vertices[tri[a]];
+                    for (e, b) in [(a + 1) % 3, (a + 2) % 3].into_iter().enumerate() {
+                        let vb = g.vertices[tri[b]];
+                        let c = ico::dot(va, vb);
+                        let u = ico::normalize(ico::sub(vb, ico::scale(va, c)));
+                        tdot[a][e] = [
+                            (k * ico::dot(u, g.tangent[tri[a]])) as f32,
+                            (k * ico::dot(u, g.bitangent[tri[a]])) as f32,
+                        ];
                     }
                 }
-                BezierFace {
-                    verts: ico::FACES[f].map(|v| v as u32),
-                    entries,
+                FaceConst {
+                    verts: tri.map(|v| v as u32),
+                    tdot,
                 }
             })
             .collect();
@@ -118,7 +130,7 @@ impl Lookup {
 
     #[inline]
     fn face_bary(&self, d: [f32; 3]) -> (usize, [f32; 3]) {
-        let f = ico::face_of(d.map(|x| x as f64));
+        let f = ico::face_of_f32(d);
         let n = &self.dual[f];
         let b = [0, 1, 2].map(|i| (n[i][0] * d[0] + n[i][1] * d[1] + n[i][2] * d[2]).max(0.0));
         (f, b)
@@ -126,27 +138,26 @@ impl Lookup {
 
     #[inline]
     fn bezier_weights(&self, f: usize, b: [f32; 3]) -> [f32; 9] {
-        let [b0, b1, b2] = b;
-        let den = b1 * b2 + b0 * b2 + b0 * b1;
-        let t6 = 6.0 * b0 * b1 * b2;
-        let h = if den > 0.0 { t6 / den } else { 0.0 };
-        let terms = [
-            b0 * b0 * b0,
-            b1 * b1 * b1,
-            b2 * b2 * b2,
-            3.0 * b0 * b0 * b1,
-            3.0 * b0 * b1 * b1,
-            3.0 * b0 * b0 * b2,
-            3.0 * b0 * b2 * b2,
-            3.0 * b1 * b1 * b2,
-            3.0 * b1 * b2 * b2,
-            h * b1 * b2,
-            h * b0 * b2,
-            h * b0 * b1,
-        ];
+        // a0 = (√5 − 5)/40, a1 = (11√5 − 15)/40, a2 = √5/10, 1/√5
+        const A0: f32 = -0.069_098_3;
+        const A1: f32 = 0.239_918_97;
+        const A2: f32 = 0.223_606_8;
+        const R5: f32 = 0.447_213_6;
+        let den = b[1] * b[2] + b[0] * b[2] + b[0] * b[1];
+        let t6 = 6.0 * b[0] * b[1] * b[2];
+        let r = if den > 0.0 { t6 / den } else { 0.0 };
+        let h = [r * b[1] * b[2], r * b[0] * b[2], r * b[0] * b[1]];
+        let fc = &self.faces[f];
         let mut w = [0.0f32; 9];
-        for &(t, j, v) in &self.faces[f].entries {
-            w[j as usize] += terms[t as usize] * v;
+        for a in 0..3 {
+            let (p, q) = ((a + 1) % 3, (a + 2) % 3);
+            let wa = b[a] * b[a] * b[a] + A0 * (h[p] + h[q]);
+            let e_p = 3.0 * b[a] * b[a] * b[p] + A1 * h[q] + A2 * h[p];
+            let e_q = 3.0 * b[a] * b[a] * b[q] + A1 * h[p] + A2 * h[q];
+            let t = &fc.tdot[a];
+            w[3 * a] = wa + (e_p + e_q) * R5;
+            w[3 * a + 1] = e_p * t[0][0] + e_q * t[1][0];
+            w[3 * a + 2] = e_p * t[0][1] + e_q * t[1][1];
         }
         w
     }

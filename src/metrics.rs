@@ -192,7 +192,12 @@ mod tests {
         let total: f64 = s.weights.iter().sum();
         assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-12);
         // ∫ z² dω = 4π/3; equal-area points integrate it to O(1/n).
-        let z2: f64 = s.dirs.iter().zip(&s.weights).map(|(d, w)| w * d[2] * d[2]).sum();
+        let z2: f64 = s
+            .dirs
+            .iter()
+            .zip(&s.weights)
+            .map(|(d, w)| w * d[2] * d[2])
+            .sum();
         assert!((z2 - 4.0 * std::f64::consts::PI / 3.0).abs() < 1e-3);
     }
 
@@ -217,7 +222,13 @@ mod tests {
             v[1] = -1.0;
         }
         assert!((probe_error(&s, &r, &t2).negative_fraction - 0.25).abs() < SUM_TOL);
-        assert_eq!(probe_error(&s, &r, &r), ProbeError { smape: 0.0, ..Default::default() });
+        assert_eq!(
+            probe_error(&s, &r, &r),
+            ProbeError {
+                smape: 0.0,
+                ..Default::default()
+            }
+        );
     }
 
     #[test]
