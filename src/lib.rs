@@ -10,7 +10,10 @@
 //! - [`bc6h`], [`bc1`], [`container`]: GPU texture codecs and files;
 //! - [`envmap`], [`probe`], [`io`]: data in and out.
 
+pub mod bc1;
+pub mod container;
 pub mod error;
 pub mod fsio;
+pub mod texture;
 
 pub use error::{Error, Result};

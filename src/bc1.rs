@@ -1,0 +1,1 @@
+//! BC1 (placeholder)
