@@ -1,6 +1,9 @@
 //! BC1 through texpresso: the range map, error bounds, profile ordering, exact
 //! 5:6:5 constants, determinism, and errors for non-finite input.
 
+// Channel index loops read clearer here: the index is also the map's channel.
+#![allow(clippy::needless_range_loop)]
+
 use probepack::bc1::{
     decode_bc1_mapped, decode_bc1_surface, encode_bc1_mapped, encode_bc1_surface, psnr_8bit,
     Bc1Profile, RangeMap, Transfer,
@@ -87,7 +90,7 @@ fn range_map_fit_follows_the_documented_rule() {
         assert_eq!(map.bias[c], lo);
         assert_eq!(map.encode_value(lo, c), 0.0);
         let top = map.encode_value(hi, c);
-        assert!(top <= 1.0 && top >= 1.0 - f32::EPSILON, "max maps to {top}");
+        assert!((1.0 - f32::EPSILON..=1.0).contains(&top), "max maps to {top}");
     }
     let h = hdr_data();
     let map = RangeMap::fit(&h, Transfer::Sqrt).unwrap();
