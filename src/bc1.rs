@@ -492,3 +492,39 @@ pub fn decode_bc1_mapped(
 ) -> Result<Vec<[f32; 3]>> {
     Ok(map.decode(&decode_bc1_surface(width, height, blocks)?))
 }
+
+/// [`encode_bc1_mapped`] packaged as a [`Texture`] of format
+/// [`TextureFormat::Bc1Unorm`]: `rgb` holds `shape.slices()` slices of
+/// `width × height` texels.
+///
+/// [`Texture`]: crate::texture::Texture
+/// [`TextureFormat::Bc1Unorm`]: crate::texture::TextureFormat::Bc1Unorm
+pub fn encode_bc1_texture(
+    width: u32,
+    height: u32,
+    shape: crate::texture::TextureShape,
+    rgb: &[[f32; 3]],
+    transfer: Transfer,
+    profile: Bc1Profile,
+) -> Result<(crate::texture::Texture, RangeMap, Bc1Error)> {
+    let expected = (width as usize)
+        .checked_mul(height as usize)
+        .and_then(|n| n.checked_mul(shape.slices() as usize));
+    if expected != Some(rgb.len()) {
+        return Err(Error::input(
+            "<bc1 input>",
+            "",
+            format!("{width}×{height}×{} texels", shape.slices()),
+            format!("{} texels", rgb.len()),
+        ));
+    }
+    let (blocks, map, err) = encode_bc1_mapped(width, height, rgb, transfer, profile)?;
+    let tex = crate::texture::Texture::new(
+        crate::texture::TextureFormat::Bc1Unorm,
+        width,
+        height,
+        shape,
+        blocks,
+    )?;
+    Ok((tex, map, err))
+}

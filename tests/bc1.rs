@@ -90,7 +90,10 @@ fn range_map_fit_follows_the_documented_rule() {
         assert_eq!(map.bias[c], lo);
         assert_eq!(map.encode_value(lo, c), 0.0);
         let top = map.encode_value(hi, c);
-        assert!((1.0 - f32::EPSILON..=1.0).contains(&top), "max maps to {top}");
+        assert!(
+            (1.0 - f32::EPSILON..=1.0).contains(&top),
+            "max maps to {top}"
+        );
     }
     let h = hdr_data();
     let map = RangeMap::fit(&h, Transfer::Sqrt).unwrap();
@@ -322,4 +325,33 @@ fn names_round_trip() {
         assert_eq!(Transfer::from_name(t.name()).unwrap(), t);
     }
     assert!(Bc1Profile::from_name("fast").is_err());
+}
+
+#[test]
+fn bc1_texture_round_trips_through_both_containers() {
+    use probepack::bc1::encode_bc1_texture;
+    use probepack::container::{decode_dds, decode_ktx2, encode_dds, encode_ktx2};
+    use probepack::texture::{TextureFormat, TextureShape};
+    let (w, h) = (9, 6);
+    let shape = TextureShape::Volume { depth: 3 };
+    let data: Vec<[f32; 3]> = signed_data().into_iter().take(9 * 6 * 3).collect();
+    let (tex, map, _) =
+        encode_bc1_texture(w, h, shape, &data, Transfer::Sqrt, Bc1Profile::RangeFit).unwrap();
+    assert_eq!(tex.format, TextureFormat::Bc1Unorm);
+    let p = std::path::Path::new("mem");
+    let a = decode_dds(&encode_dds(&tex).unwrap(), p).unwrap();
+    let b = decode_ktx2(&encode_ktx2(&tex, &[]).unwrap(), p).unwrap();
+    assert_eq!(a, tex);
+    assert_eq!(b, tex);
+    let back = decode_bc1_mapped(w, h, &b.data, &map).unwrap();
+    assert_eq!(back.len(), data.len());
+    assert!(encode_bc1_texture(
+        w,
+        h,
+        shape,
+        &data[1..],
+        Transfer::Sqrt,
+        Bc1Profile::RangeFit
+    )
+    .is_err());
 }
