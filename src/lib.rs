@@ -11,6 +11,8 @@
 //! - [`envmap`], [`probe`], [`io`]: data in and out.
 
 pub mod basis;
+pub mod bc1;
+pub mod container;
 pub mod encoding;
 pub mod error;
 pub mod fsio;
@@ -22,5 +24,6 @@ pub mod projection;
 pub mod quadrature;
 pub mod sh;
 pub mod table;
+pub mod texture;
 
 pub use error::{Error, Result};
