@@ -1,0 +1,751 @@
+//! The block encoder.
+//!
+//! Works where the hardware works: a texel's target is its half-float bit pattern read
+//! as an integer (the magnitude with the sign applied, for SF16), which is close to
+//! `1024 · log2(value)` above the denormal range, so squared error on it is a log-like,
+//! perceptual error. Candidate endpoints are quantised to a mode's precision,
+//! unquantised, interpolated with the 3- or 4-bit weights and finish-unquantised exactly
+//! as the spec decoder does; indices and the block error are chosen on those exact
+//! decoded values, so the error the encoder minimises is the error the decoder gives.
+//!
+//! Fitting, per region: principal axis of the targets (mapped to the 16-bit
+//! interpolation domain) → endpoints at the extreme projections → quantise → exact
+//! index selection → least-squares endpoints for those indices → re-quantise, iterated
+//! while the error drops. Delta (transformed) modes check every delta against its field
+//! width after the anchor swaps; deltas that do not fit are clamped toward the base
+//! endpoint and the indices re-selected, so every candidate is a valid block whose true
+//! error competes with the others.
+
+use super::modes::{mode, ModeInfo, ANCHOR2, PARTITIONS, WEIGHTS3, WEIGHTS4};
+use super::pack::{pack, unquantize, Bc6hFields};
+use super::Bc6hProfile;
+
+/// A block prepared for encoding.
+pub(crate) struct Block {
+    /// Target half bits as signed integers (UF16: `0..=0x7BFF`; SF16: ±magnitude).
+    h: [[i32; 3]; 16],
+    /// Targets in the interpolation domain (the value whose finish-unquantisation
+    /// lands in the middle of the target's half-float bin).
+    u: [[f32; 3]; 16],
+    signed: bool,
+}
+
+impl Block {
+    /// From half-float bit patterns already sanitised for the variant (UF16: no sign
+    /// bit, at most 0x7BFF; SF16: magnitude at most 0x7BFF).
+    pub(crate) fn from_halfs(bits: &[[u16; 3]; 16], signed: bool) -> Block {
+        let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
+        let mut h = [[0i32; 3]; 16];
+        let mut u = [[0f32; 3]; 16];
+        for t in 0..16 {
+            for c in 0..3 {
+                let b = bits[t][c];
+                let mag = (b & 0x7FFF).min(0x7BFF) as i32;
+                let v = if signed && b & 0x8000 != 0 { -mag } else { mag };
+                h[t][c] = v;
+                u[t][c] = if v == 0 {
+                    0.0
+                } else {
+                    (v.signum() as f32) * (mag as f32 + 0.5) * scale
+                };
+            }
+        }
+        Block { h, u, signed }
+    }
+}
+
+/// Quantised endpoints of one candidate: `[region][endpoint][channel]`, at the mode's
+/// endpoint precision, after the inverse transform (what the decoder unquantises).
+type Ends = [[[i32; 3]; 2]; 2];
+/// Continuous endpoints in the interpolation domain.
+type Fit = [[[f32; 3]; 2]; 2];
+
+#[derive(Clone, Copy)]
+struct Cand {
+    err: i64,
+    mode: u8,
+    partition: u8,
+    q: Ends,
+    idx: [u8; 16],
+}
+
+/// Search settings of a profile.
+struct Config {
+    /// Try every one-region mode (else 11 and the most precise delta mode that fits).
+    all_one_region: bool,
+    /// Two-region partitions to try fully: 0, a few best guesses, or all 32.
+    partitions: usize,
+    /// Try every two-region mode (else the most precise delta mode that fits, and 10).
+    all_two_region: bool,
+    /// Least-squares refinement rounds.
+    refine: u32,
+    /// Exhaustive index search (else projection and the nearest three indices).
+    exhaustive: bool,
+}
+
+fn config(p: Bc6hProfile) -> Config {
+    match p {
+        Bc6hProfile::Fast => Config {
+            all_one_region: false,
+            partitions: 0,
+            all_two_region: false,
+            refine: 1,
+            exhaustive: false,
+        },
+        Bc6hProfile::Default => Config {
+            all_one_region: true,
+            partitions: 2,
+            all_two_region: false,
+            refine: 2,
+            exhaustive: false,
+        },
+        Bc6hProfile::Best => Config {
+            all_one_region: true,
+            partitions: 32,
+            all_two_region: true,
+            refine: 4,
+            exhaustive: true,
+        },
+    }
+}
+
+/// Two-region delta modes from the most to the least endpoint precision.
+const TWO_REGION_DELTA: [u8; 9] = [3, 4, 5, 1, 6, 7, 8, 9, 2];
+/// One-region delta modes from the most to the least endpoint precision.
+const ONE_REGION_DELTA: [u8; 3] = [14, 13, 12];
+
+/// The endpoint `q` of `bits` precision whose unquantised value is nearest `u`.
+pub(crate) fn quantize(u: f32, bits: u32, signed: bool) -> i32 {
+    if !signed {
+        if bits >= 15 {
+            return (u.round() as i32).clamp(0, (1 << bits) - 1);
+        }
+        let max = (1 << bits) - 1;
+        let q0 = ((u * (1 << bits) as f32 / 65536.0) as i32).clamp(0, max);
+        best_of(q0, max, |q| (unquantize(q, bits, false) as f32 - u).abs())
+    } else {
+        if bits >= 16 {
+            return (u.round() as i32).clamp(-0x7FFF, 0x7FFF);
+        }
+        let max = (1 << (bits - 1)) - 1;
+        let mag = u.abs();
+        let m0 = ((mag * (1 << (bits - 1)) as f32 / 32768.0) as i32).clamp(0, max);
+        let m = best_of(m0, max, |q| (unquantize(q, bits, true) as f32 - mag).abs());
+        if u < 0.0 {
+            -m
+        } else {
+            m
+        }
+    }
+}
+
+fn best_of(q0: i32, max: i32, cost: impl Fn(i32) -> f32) -> i32 {
+    let mut best = q0;
+    let mut bc = cost(q0);
+    for q in [q0 - 1, q0 + 1] {
+        if (0..=max).contains(&q) {
+            let c = cost(q);
+            if c < bc {
+                bc = c;
+                best = q;
+            }
+        }
+    }
+    best
+}
+
+/// Decoded value (half bits as a signed integer) of an interpolated value.
+#[inline]
+fn finish(v: i32, signed: bool) -> i32 {
+    if !signed {
+        (v * 31) >> 6
+    } else if v < 0 {
+        -(((-v) * 31) >> 5)
+    } else {
+        (v * 31) >> 5
+    }
+}
+
+/// The palette of one region: decoded values for every index.
+fn palette(q: &[[i32; 3]; 2], bits: u32, signed: bool, weights: &[i32]) -> [[i32; 3]; 16] {
+    let mut pal = [[0i32; 3]; 16];
+    for c in 0..3 {
+        let a = unquantize(q[0][c], bits, signed);
+        let b = unquantize(q[1][c], bits, signed);
+        for (k, &w) in weights.iter().enumerate() {
+            pal[k][c] = finish((a * (64 - w) + b * w + 32) >> 6, signed);
+        }
+    }
+    pal
+}
+
+#[inline]
+fn dist(p: &[i32; 3], h: &[i32; 3]) -> i64 {
+    let mut d = 0i64;
+    for c in 0..3 {
+        let e = (p[c] - h[c]) as i64;
+        d += e * e;
+    }
+    d
+}
+
+/// Chooses every texel's index on the exact palettes; anchors limited to the lower
+/// half when `restrict`. Returns the indices and the block error.
+#[allow(clippy::too_many_arguments)]
+fn select(
+    blk: &Block,
+    region: &[u8; 16],
+    anchors: [usize; 2],
+    pals: &[[[i32; 3]; 16]; 2],
+    n: usize,
+    restrict: bool,
+    exhaustive: bool,
+) -> ([u8; 16], i64) {
+    let mut idx = [0u8; 16];
+    let mut err = 0i64;
+    // Line through each palette's ends, for the projection search.
+    let mut line = [([0f32; 3], [0f32; 3], 0f32); 2];
+    if !exhaustive {
+        for r in 0..2 {
+            let p0 = pals[r][0];
+            let p1 = pals[r][n - 1];
+            let o = [p0[0] as f32, p0[1] as f32, p0[2] as f32];
+            let d = [
+                (p1[0] - p0[0]) as f32,
+                (p1[1] - p0[1]) as f32,
+                (p1[2] - p0[2]) as f32,
+            ];
+            let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            line[r] = (o, d, if l2 > 0.0 { (n - 1) as f32 / l2 } else { 0.0 });
+        }
+    }
+    for t in 0..16 {
+        let r = region[t] as usize;
+        let limit = if restrict && anchors[r] == t { n / 2 } else { n };
+        let h = &blk.h[t];
+        let pal = &pals[r];
+        let (lo, hi) = if exhaustive {
+            (0, limit)
+        } else {
+            let (o, d, s) = line[r];
+            let proj = ((h[0] as f32 - o[0]) * d[0]
+                + (h[1] as f32 - o[1]) * d[1]
+                + (h[2] as f32 - o[2]) * d[2])
+                * s;
+            let k = (proj.round() as i64).clamp(0, limit as i64 - 1) as usize;
+            (k.saturating_sub(1), (k + 2).min(limit))
+        };
+        let mut bk = lo;
+        let mut bd = dist(&pal[lo], h);
+        for (k, p) in pal.iter().enumerate().take(hi).skip(lo + 1) {
+            let d = dist(p, h);
+            if d < bd {
+                bd = d;
+                bk = k;
+            }
+        }
+        idx[t] = bk as u8;
+        err += bd;
+    }
+    (idx, err)
+}
+
+/// Reduces `diff` modulo `2^bits` into the signed range `[-2^(bits-1), 2^(bits-1))`.
+fn wrap(diff: i32, bits: u32) -> i32 {
+    let m = 1i32 << bits;
+    (diff + (m >> 1)).rem_euclid(m) - (m >> 1)
+}
+
+/// Whether every delta of `q` fits its field (modes with the transform only).
+fn deltas_fit(mi: &ModeInfo, q: &Ends) -> bool {
+    let wb = mi.ep_bits as u32;
+    let base = q[0][0];
+    let regions = if mi.two_region { 2 } else { 1 };
+    for c in 0..3 {
+        let half = 1i32 << (mi.delta_bits[c] - 1);
+        for (i, r) in q.iter().enumerate().take(regions) {
+            for (e, ep) in r.iter().enumerate() {
+                if i == 0 && e == 0 {
+                    continue;
+                }
+                let d = wrap(ep[c] - base[c], wb);
+                if d < -half || d >= half {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// Moves every endpoint whose delta does not fit toward the base endpoint until it does.
+fn clamp_deltas(mi: &ModeInfo, q: &mut Ends) {
+    let wb = mi.ep_bits as u32;
+    let base = q[0][0];
+    for c in 0..3 {
+        let half = 1i32 << (mi.delta_bits[c] - 1);
+        for (i, r) in q.iter_mut().enumerate() {
+            for (e, ep) in r.iter_mut().enumerate() {
+                if i == 0 && e == 0 {
+                    continue;
+                }
+                let d = wrap(ep[c] - base[c], wb);
+                if d < -half || d >= half {
+                    ep[c] = base[c] + (ep[c] - base[c]).clamp(-half, half - 1);
+                }
+            }
+        }
+    }
+}
+
+/// Full evaluation of quantised endpoints `q` in mode `mi` / `partition`: index
+/// selection, anchor swaps, delta check (clamp and re-select when needed), exact error.
+fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends, exhaustive: bool) -> Cand {
+    let bits = mi.ep_bits as u32;
+    let (region, weights, anchors): (&[u8; 16], &[i32], [usize; 2]) = if mi.two_region {
+        (
+            &PARTITIONS[partition as usize],
+            &WEIGHTS3,
+            [0, ANCHOR2[partition as usize] as usize],
+        )
+    } else {
+        (&[0u8; 16], &WEIGHTS4, [0, 16])
+    };
+    let n = weights.len();
+    let regions = if mi.two_region { 2 } else { 1 };
+    let mut pals = [[[0i32; 3]; 16]; 2];
+    for r in 0..regions {
+        pals[r] = palette(&q[r], bits, blk.signed, weights);
+    }
+    let (mut idx, mut err) = select(blk, region, anchors, &pals, n, false, exhaustive);
+    for r in 0..regions {
+        if idx[anchors[r]] as usize >= n / 2 {
+            q[r].swap(0, 1);
+            for t in 0..16 {
+                if region[t] as usize == r {
+                    idx[t] = (n - 1) as u8 - idx[t];
+                }
+            }
+        }
+    }
+    if mi.transformed && !deltas_fit(mi, &q) {
+        clamp_deltas(mi, &mut q);
+        for r in 0..regions {
+            pals[r] = palette(&q[r], bits, blk.signed, weights);
+        }
+        (idx, err) = select(blk, region, anchors, &pals, n, true, exhaustive);
+    }
+    Cand {
+        err,
+        mode: mi.number,
+        partition,
+        q,
+        idx,
+    }
+}
+
+/// Principal-axis endpoints of the texels of region `r`.
+fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
+    let mut n = 0f32;
+    let mut mean = [0f32; 3];
+    for t in 0..16 {
+        if region[t] == r {
+            n += 1.0;
+            for c in 0..3 {
+                mean[c] += blk.u[t][c];
+            }
+        }
+    }
+    if n == 0.0 {
+        return [[0.0; 3]; 2];
+    }
+    for m in &mut mean {
+        *m /= n;
+    }
+    let mut cov = [[0f32; 3]; 3];
+    for t in 0..16 {
+        if region[t] == r {
+            let d = [
+                blk.u[t][0] - mean[0],
+                blk.u[t][1] - mean[1],
+                blk.u[t][2] - mean[2],
+            ];
+            for i in 0..3 {
+                for j in 0..3 {
+                    cov[i][j] += d[i] * d[j];
+                }
+            }
+        }
+    }
+    let k = (0..3)
+        .max_by(|&a, &b| cov[a][a].total_cmp(&cov[b][b]))
+        .unwrap_or(0);
+    let mut v = cov[k];
+    for _ in 0..4 {
+        let w = [
+            cov[0][0] * v[0] + cov[0][1] * v[1] + cov[0][2] * v[2],
+            cov[1][0] * v[0] + cov[1][1] * v[1] + cov[1][2] * v[2],
+            cov[2][0] * v[0] + cov[2][1] * v[1] + cov[2][2] * v[2],
+        ];
+        let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        if norm <= 1e-20 || !norm.is_finite() {
+            break;
+        }
+        v = [w[0] / norm, w[1] / norm, w[2] / norm];
+    }
+    let norm = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if norm <= 1e-20 || !norm.is_finite() {
+        return [mean, mean];
+    }
+    let v = [v[0] / norm, v[1] / norm, v[2] / norm];
+    let (mut lo, mut hi) = (f32::MAX, f32::MIN);
+    for t in 0..16 {
+        if region[t] == r {
+            let p = (blk.u[t][0] - mean[0]) * v[0]
+                + (blk.u[t][1] - mean[1]) * v[1]
+                + (blk.u[t][2] - mean[2]) * v[2];
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    }
+    let at = |s: f32| [mean[0] + v[0] * s, mean[1] + v[1] * s, mean[2] + v[2] * s];
+    [at(lo), at(hi)]
+}
+
+/// Least-squares endpoints of every region given the indices of `c` (f64 solve);
+/// a region whose indices are all equal keeps its endpoints.
+fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
+    let (region, weights): (&[u8; 16], &[i32]) = if mi.two_region {
+        (&PARTITIONS[c.partition as usize], &WEIGHTS3)
+    } else {
+        (&[0u8; 16], &WEIGHTS4)
+    };
+    let bits = mi.ep_bits as u32;
+    let mut fit: Fit = [[[0.0; 3]; 2]; 2];
+    for r in 0..2 {
+        for e in 0..2 {
+            for ch in 0..3 {
+                fit[r][e][ch] = unquantize(c.q[r][e][ch], bits, blk.signed) as f32;
+            }
+        }
+    }
+    let regions = if mi.two_region { 2 } else { 1 };
+    for (r, fr) in fit.iter_mut().enumerate().take(regions) {
+        let (mut aa, mut ab, mut bb) = (0f64, 0f64, 0f64);
+        let mut ax = [0f64; 3];
+        let mut bx = [0f64; 3];
+        for t in 0..16 {
+            if region[t] as usize != r {
+                continue;
+            }
+            let b = weights[c.idx[t] as usize] as f64 / 64.0;
+            let a = 1.0 - b;
+            aa += a * a;
+            ab += a * b;
+            bb += b * b;
+            for ch in 0..3 {
+                let x = blk.u[t][ch] as f64;
+                ax[ch] += a * x;
+                bx[ch] += b * x;
+            }
+        }
+        let det = aa * bb - ab * ab;
+        if det.abs() < 1e-9 * (aa * bb).max(1e-30) {
+            continue;
+        }
+        for ch in 0..3 {
+            fr[0][ch] = ((bb * ax[ch] - ab * bx[ch]) / det) as f32;
+            fr[1][ch] = ((aa * bx[ch] - ab * ax[ch]) / det) as f32;
+        }
+    }
+    fit
+}
+
+fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
+    let bits = mi.ep_bits as u32;
+    let mut q: Ends = [[[0; 3]; 2]; 2];
+    for r in 0..2 {
+        for e in 0..2 {
+            for c in 0..3 {
+                q[r][e][c] = quantize(fit[r][e][c], bits, signed);
+            }
+        }
+    }
+    if !mi.two_region {
+        q[1] = [[0; 3]; 2];
+    }
+    q
+}
+
+/// Fits mode `m` on `partition` from the continuous endpoints `fit`, refining.
+fn try_mode(blk: &Block, m: u8, partition: u8, fit: &Fit, cfg: &Config) -> Cand {
+    let mi = mode(m);
+    let mut best = evaluate(blk, mi, partition, quantize_fit(fit, mi, blk.signed), cfg.exhaustive);
+    for _ in 0..cfg.refine {
+        if best.err == 0 {
+            break;
+        }
+        let f = ls_fit(blk, &best, mi);
+        let c = evaluate(blk, mi, partition, quantize_fit(&f, mi, blk.signed), cfg.exhaustive);
+        if c.err < best.err {
+            best = c;
+        } else {
+            break;
+        }
+    }
+    best
+}
+
+/// Cheap estimate of how well `partition` splits the block: per region, the squared
+/// spread off the principal axis plus 1/49 of the spread along it (the error of
+/// 8 evenly spaced levels over a uniform spread).
+fn partition_score(blk: &Block, partition: usize) -> f32 {
+    let region = &PARTITIONS[partition];
+    let mut score = 0f32;
+    for r in 0..2u8 {
+        let mut n = 0f32;
+        let mut s = [0f32; 3];
+        let mut ss = [[0f32; 3]; 3];
+        for t in 0..16 {
+            if region[t] == r {
+                n += 1.0;
+                let u = &blk.u[t];
+                for i in 0..3 {
+                    s[i] += u[i];
+                    for j in i..3 {
+                        ss[i][j] += u[i] * u[j];
+                    }
+                }
+            }
+        }
+        let mut cov = [[0f32; 3]; 3];
+        for i in 0..3 {
+            for j in i..3 {
+                cov[i][j] = ss[i][j] - s[i] * s[j] / n;
+                cov[j][i] = cov[i][j];
+            }
+        }
+        let trace = cov[0][0] + cov[1][1] + cov[2][2];
+        let k = (0..3)
+            .max_by(|&a, &b| cov[a][a].total_cmp(&cov[b][b]))
+            .unwrap_or(0);
+        let mut v = cov[k];
+        let mut lambda = 0f32;
+        for _ in 0..3 {
+            let w = [
+                cov[0][0] * v[0] + cov[0][1] * v[1] + cov[0][2] * v[2],
+                cov[1][0] * v[0] + cov[1][1] * v[1] + cov[1][2] * v[2],
+                cov[2][0] * v[0] + cov[2][1] * v[1] + cov[2][2] * v[2],
+            ];
+            let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+            if norm <= 1e-20 || !norm.is_finite() {
+                break;
+            }
+            let vn = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            lambda = norm / vn.max(1e-30);
+            v = [w[0] / norm, w[1] / norm, w[2] / norm];
+        }
+        let lambda = lambda.min(trace);
+        score += (trace - lambda) + lambda / 49.0;
+    }
+    score
+}
+
+/// Encodes one prepared block with `profile`.
+pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
+    let cfg = config(profile);
+    let one = [0u8; 16];
+    let e1 = pca_fit(blk, &one, 0);
+    let fit1: Fit = [e1, [[0.0; 3]; 2]];
+    let mut best = try_mode(blk, 11, 0, &fit1, &cfg);
+    for &m in &ONE_REGION_DELTA {
+        if best.err == 0 {
+            break;
+        }
+        let mi = mode(m);
+        if cfg.all_one_region || deltas_fit(mi, &quantize_fit(&fit1, mi, blk.signed)) {
+            let c = try_mode(blk, m, 0, &fit1, &cfg);
+            if c.err < best.err {
+                best = c;
+            }
+            if !cfg.all_one_region {
+                break;
+            }
+        }
+    }
+    if cfg.partitions > 0 && best.err > 0 {
+        let mut order: Vec<(f32, u8)> = (0..32)
+            .map(|p| (partition_score(blk, p), p as u8))
+            .collect();
+        if cfg.partitions < 32 {
+            order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            order.truncate(cfg.partitions);
+        }
+        for &(_, p) in &order {
+            let region = &PARTITIONS[p as usize];
+            let fit: Fit = [pca_fit(blk, region, 0), pca_fit(blk, region, 1)];
+            let c = try_mode(blk, 10, p, &fit, &cfg);
+            if c.err < best.err {
+                best = c;
+            }
+            for &m in &TWO_REGION_DELTA {
+                let mi = mode(m);
+                if cfg.all_two_region || deltas_fit(mi, &quantize_fit(&fit, mi, blk.signed)) {
+                    let c = try_mode(blk, m, p, &fit, &cfg);
+                    if c.err < best.err {
+                        best = c;
+                    }
+                    if !cfg.all_two_region {
+                        break;
+                    }
+                }
+            }
+        }
+    }
+    pack(&to_fields(&best))
+}
+
+/// The stored fields of a candidate.
+fn to_fields(c: &Cand) -> Bc6hFields {
+    let mi = mode(c.mode);
+    let wb = mi.ep_bits as u32;
+    let e = [c.q[0][0], c.q[0][1], c.q[1][0], c.q[1][1]];
+    let mut f = Bc6hFields {
+        mode: c.mode,
+        partition: if mi.two_region { c.partition } else { 0 },
+        indices: c.idx,
+        ..Default::default()
+    };
+    for ch in 0..3 {
+        f.endpoints[0][ch] = (e[0][ch] & ((1 << wb) - 1)) as u16;
+        let db = mi.delta_bits[ch] as u32;
+        for i in 1..mi.endpoints() {
+            let v = if mi.transformed {
+                wrap(e[i][ch] - e[0][ch], wb)
+            } else {
+                e[i][ch]
+            };
+            f.endpoints[i][ch] = (v & ((1 << db) - 1)) as u16;
+        }
+    }
+    f
+}
+
+/// The error the encoder predicts for `block` against `blk` (exact decode through the
+/// encoder's own palette code), for the tests' consistency check.
+#[cfg(test)]
+fn predicted_decode(f: &Bc6hFields, signed: bool) -> [[u16; 3]; 16] {
+    let mi = mode(f.mode);
+    let e = super::pack::endpoints_of(f, signed);
+    let q: Ends = [[e[0], e[1]], [e[2], e[3]]];
+    let (region, weights): (&[u8; 16], &[i32]) = if mi.two_region {
+        (&PARTITIONS[f.partition as usize], &WEIGHTS3)
+    } else {
+        (&[0u8; 16], &WEIGHTS4)
+    };
+    let pals = [
+        palette(&q[0], mi.ep_bits as u32, signed, weights),
+        palette(&q[1], mi.ep_bits as u32, signed, weights),
+    ];
+    let mut out = [[0u16; 3]; 16];
+    for t in 0..16 {
+        for c in 0..3 {
+            let v = pals[region[t] as usize][f.indices[t] as usize][c];
+            out[t][c] = if v < 0 { 0x8000 | (-v) as u16 } else { v as u16 };
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bc6h::pack::{finish_unquantize, reference_decode, unpack};
+
+    /// `finish` (signed-integer form) agrees with the spec's `finish_unquantize`.
+    #[test]
+    fn finish_matches_spec() {
+        for v in (-0x7FFF..=0xFFFF).step_by(7) {
+            if v >= 0 {
+                assert_eq!(finish(v, false) as u16, finish_unquantize(v, false));
+            }
+            if v <= 0x7FFF {
+                let s = finish(v, true);
+                let bits = if s < 0 { 0x8000 | (-s) as u16 } else { s as u16 };
+                assert_eq!(bits, finish_unquantize(v, true), "v = {v}");
+            }
+        }
+    }
+
+    /// `quantize` returns the endpoint whose unquantised value is nearest (brute force).
+    #[test]
+    fn quantize_is_nearest() {
+        for &signed in &[false, true] {
+            for bits in [6u32, 7, 8, 9, 10, 11, 12, 16] {
+                let lim = if signed { 1 << (bits - 1) } else { 1 << bits };
+                for k in 0..400 {
+                    let u = if signed {
+                        -32767.0 + 65534.0 * k as f32 / 399.0
+                    } else {
+                        65535.0 * k as f32 / 399.0
+                    };
+                    let q = quantize(u, bits, signed);
+                    let d = (unquantize(q, bits, signed) as f32 - u).abs();
+                    let lo = if signed { -(lim - 1) } else { 0 };
+                    let best = (lo..lim)
+                        .map(|q| (unquantize(q, bits, signed) as f32 - u).abs())
+                        .fold(f32::MAX, f32::min);
+                    assert!(d <= best, "bits {bits} signed {signed} u {u}: {d} > {best}");
+                }
+            }
+        }
+    }
+
+    /// The encoder's palette decode of its own output equals the spec decode, for every
+    /// mode and both variants, on random data (so the error it minimises is the real one).
+    #[test]
+    fn encoder_palette_matches_reference_decode() {
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        for &signed in &[false, true] {
+            for _ in 0..200 {
+                let mut bits = [[0u16; 3]; 16];
+                for t in bits.iter_mut() {
+                    for v in t.iter_mut() {
+                        let r = rnd();
+                        *v = (r % 0x7BFF) as u16 | if signed && r & (1 << 40) != 0 { 0x8000 } else { 0 };
+                    }
+                }
+                let blk = Block::from_halfs(&bits, signed);
+                let cfg = config(Bc6hProfile::Default);
+                for m in 1..=14u8 {
+                    let mi = mode(m);
+                    let p = (rnd() % 32) as u8;
+                    let region = if mi.two_region { PARTITIONS[p as usize] } else { [0; 16] };
+                    let fit: Fit = [pca_fit(&blk, &region, 0), pca_fit(&blk, &region, 1)];
+                    let c = try_mode(&blk, m, p, &fit, &cfg);
+                    let f = to_fields(&c);
+                    let packed = pack(&f);
+                    assert_eq!(unpack(&packed), Some(f));
+                    let refd = reference_decode(&f, signed);
+                    assert_eq!(predicted_decode(&f, signed), refd, "mode {m}");
+                    // The candidate's error is the true error of the decode.
+                    let mut e = 0i64;
+                    for t in 0..16 {
+                        for ch in 0..3 {
+                            let b = refd[t][ch];
+                            let v = if b & 0x8000 != 0 { -((b & 0x7FFF) as i64) } else { b as i64 };
+                            e += (v - blk.h[t][ch] as i64).pow(2);
+                        }
+                    }
+                    assert_eq!(e, c.err, "mode {m} signed {signed}");
+                }
+            }
+        }
+    }
+}

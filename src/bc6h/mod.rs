@@ -1,0 +1,284 @@
+//! BC6H (BPTC float) encoding and decoding, unsigned (UF16) and signed (SF16), all 14
+//! modes.
+//!
+//! Why our own encoder: no Rust crate encodes signed BC6H, and the ISPC-based encoders
+//! (intel_tex_2 and its ports) return garbage, up to ~65504, for negative input; probe
+//! data (SH coefficients above L0) is signed. This one is pure Rust, deterministic, and
+//! minimises the error the decoder actually produces.
+//!
+//! Units and preconditions: texels are linear RGB `f32`. A BC6H texel decodes to half
+//! floats, so the representable range is `[0, 65504]` (UF16) or `[-65504, 65504]`
+//! (SF16). [`encode_surface`] enforces it and counts every change in [`Bc6hStats`];
+//! [`encode_block`] expects finite, in-range input (out-of-range values are clamped and
+//! non-finite ones zeroed there, uncounted). Values below the half-float range (1e-30,
+//! f32 denormals) round to the nearest half (0 or a half denormal), which constant blocks
+//! reproduce exactly.
+//!
+//! Error measure: squared difference of half-float bit patterns (signed for SF16), which
+//! approximates `1024 · log2` for normal halves: a relative, log-like error.
+//!
+//! Profiles (what [`Bc6hProfile`] searches):
+//! - `Fast`: one-region modes only: mode 11 and the most precise delta mode (14, 13, 12)
+//!   whose deltas fit; one least-squares refinement; projected index search.
+//! - `Default`: all four one-region modes, plus the two partitions a cheap principal-axis
+//!   estimate ranks best, each with mode 10 and the most precise two-region delta mode
+//!   that fits; two refinements; projected index search.
+//! - `Best`: all 14 modes, all 32 partitions, up to four refinements, exhaustive index
+//!   search.
+//!
+//! Decoding uses `bcdec_rs`, which matches the spec bit for bit (tested against
+//! [`pack::reference_decode`]).
+
+pub mod encode;
+pub mod modes;
+pub mod pack;
+
+use crate::error::{Error, Location, Result};
+use half::f16;
+use rayon::prelude::*;
+
+/// Which BC6H format: `DXGI_FORMAT_BC6H_UF16` or `_SF16`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Bc6hVariant {
+    /// UF16: non-negative values only.
+    Unsigned,
+    /// SF16: signed values.
+    Signed,
+}
+
+/// How hard the encoder searches; see the module docs for what each tries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Bc6hProfile {
+    /// One-region modes, quick fit.
+    Fast,
+    /// One-region modes and a few well-guessed two-region partitions.
+    Default,
+    /// Every mode and partition.
+    Best,
+}
+
+/// What [`encode_surface`] does with NaN and ±Inf.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum NonFinitePolicy {
+    /// Return [`Error::NonFinite`] naming the first such texel (row-major).
+    Error,
+    /// Replace the value with 0 and count it.
+    Zero,
+}
+
+/// What [`encode_surface`] changed. Counts are per channel value, over the surface's
+/// texels (not the edge padding).
+#[derive(Default, Clone, Debug, PartialEq)]
+pub struct Bc6hStats {
+    /// Blocks written.
+    pub blocks: u64,
+    /// UF16 only: negative values raised to 0.
+    pub negatives_clamped: u64,
+    /// Values of magnitude above 65504 clamped to ±65504.
+    pub above_max_clamped: u64,
+    /// NaN/Inf values replaced by 0 (with [`NonFinitePolicy::Zero`]).
+    pub non_finite_zeroed: u64,
+}
+
+/// Largest finite half float.
+pub const HALF_MAX: f32 = 65504.0;
+
+fn is_signed(v: Bc6hVariant) -> bool {
+    v == Bc6hVariant::Signed
+}
+
+/// Half bits of an in-range, finite `v` for `variant` (clamping silently otherwise).
+fn to_half_bits(v: f32, variant: Bc6hVariant) -> u16 {
+    let v = if v.is_nan() { 0.0 } else { v };
+    let v = match variant {
+        Bc6hVariant::Unsigned => v.clamp(0.0, HALF_MAX),
+        Bc6hVariant::Signed => v.clamp(-HALF_MAX, HALF_MAX),
+    };
+    let b = f16::from_f32(v).to_bits();
+    // -0.0 has no meaning for UF16 (no sign bit).
+    if variant == Bc6hVariant::Unsigned {
+        b & 0x7FFF
+    } else {
+        b
+    }
+}
+
+/// Encodes one 4×4 block (texels row-major). `px` must be finite and in range for the
+/// variant (see the module docs).
+pub fn encode_block(px: &[[f32; 3]; 16], variant: Bc6hVariant, profile: Bc6hProfile) -> [u8; 16] {
+    let mut bits = [[0u16; 3]; 16];
+    for t in 0..16 {
+        for c in 0..3 {
+            bits[t][c] = to_half_bits(px[t][c], variant);
+        }
+    }
+    encode::encode(&encode::Block::from_halfs(&bits, is_signed(variant)), profile)
+}
+
+/// Decodes one block to linear RGB, texels row-major (via `bcdec_rs`).
+pub fn decode_block(block: &[u8; 16], variant: Bc6hVariant) -> [[f32; 3]; 16] {
+    let mut out = [0f32; 48];
+    bcdec_rs::bc6h_float(block, &mut out, 12, is_signed(variant));
+    let mut px = [[0f32; 3]; 16];
+    for t in 0..16 {
+        px[t] = [out[3 * t], out[3 * t + 1], out[3 * t + 2]];
+    }
+    px
+}
+
+fn block_count(width: usize, height: usize) -> Option<(usize, usize, usize)> {
+    let bw = width.div_ceil(4);
+    let bh = height.div_ceil(4);
+    let n = bw.checked_mul(bh)?;
+    n.checked_mul(16)?;
+    Some((bw, bh, n))
+}
+
+/// Sanitises one channel value; `Err` carries the non-finite name.
+fn sanitize(
+    v: f32,
+    variant: Bc6hVariant,
+    policy: NonFinitePolicy,
+    st: &mut Bc6hStats,
+) -> std::result::Result<u16, &'static str> {
+    let v = if !v.is_finite() {
+        if policy == NonFinitePolicy::Error {
+            return Err(if v.is_nan() {
+                "NaN"
+            } else if v > 0.0 {
+                "inf"
+            } else {
+                "-inf"
+            });
+        }
+        st.non_finite_zeroed += 1;
+        0.0
+    } else {
+        v
+    };
+    let v = match variant {
+        Bc6hVariant::Unsigned if v < 0.0 => {
+            st.negatives_clamped += 1;
+            0.0
+        }
+        _ if v.abs() > HALF_MAX => {
+            st.above_max_clamped += 1;
+            HALF_MAX.copysign(v)
+        }
+        _ => v,
+    };
+    Ok(to_half_bits(v, variant))
+}
+
+/// Encodes a `width × height` surface of linear RGB texels (row-major) into BC6H
+/// blocks in row-major block order. Any size works: edge blocks repeat the last row
+/// and column. Out-of-range values are clamped and counted (see [`Bc6hStats`]);
+/// NaN/Inf follow `policy`. `what` names the texture in errors. Parallel over block
+/// rows; the output does not depend on the thread count.
+pub fn encode_surface(
+    width: usize,
+    height: usize,
+    rgb: &[[f32; 3]],
+    variant: Bc6hVariant,
+    profile: Bc6hProfile,
+    policy: NonFinitePolicy,
+    what: &str,
+) -> Result<(Vec<u8>, Bc6hStats)> {
+    let (bw, bh, n) = block_count(width, height).ok_or_else(|| {
+        Error::input(what, "size", "a surface size that fits in memory", format!("{width}×{height}"))
+    })?;
+    let texels = width.checked_mul(height);
+    if texels != Some(rgb.len()) {
+        return Err(Error::input(
+            what,
+            "texel data",
+            format!("{width}×{height} texels"),
+            format!("{} texels", rgb.len()),
+        ));
+    }
+    let signed = is_signed(variant);
+    let rows: Vec<(Vec<u8>, Bc6hStats)> = (0..bh)
+        .into_par_iter()
+        .map(|by| -> Result<(Vec<u8>, Bc6hStats)> {
+            let mut st = Bc6hStats::default();
+            // Sanitise this block row's texels once (each texel counted once).
+            let y0 = by * 4;
+            let rows_here = (height - y0).min(4);
+            let mut halfs = vec![[0u16; 3]; rows_here * width];
+            for dy in 0..rows_here {
+                let y = y0 + dy;
+                for x in 0..width {
+                    let src = &rgb[y * width + x];
+                    for c in 0..3 {
+                        halfs[dy * width + x][c] = sanitize(src[c], variant, policy, &mut st)
+                            .map_err(|found| Error::NonFinite {
+                                at: Location::new(
+                                    what,
+                                    format!("texel (x {x}, y {y}), channel {c}"),
+                                ),
+                                found: found.to_string(),
+                            })?;
+                    }
+                }
+            }
+            let mut out = Vec::with_capacity(bw * 16);
+            for bx in 0..bw {
+                let mut bits = [[0u16; 3]; 16];
+                for t in 0..16 {
+                    let x = (bx * 4 + t % 4).min(width - 1);
+                    let dy = (t / 4).min(rows_here - 1);
+                    bits[t] = halfs[dy * width + x];
+                }
+                let blk = encode::Block::from_halfs(&bits, signed);
+                out.extend_from_slice(&encode::encode(&blk, profile));
+            }
+            st.blocks = bw as u64;
+            Ok((out, st))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut blocks = Vec::with_capacity(n * 16);
+    let mut stats = Bc6hStats::default();
+    for (b, s) in rows {
+        blocks.extend_from_slice(&b);
+        stats.blocks += s.blocks;
+        stats.negatives_clamped += s.negatives_clamped;
+        stats.above_max_clamped += s.above_max_clamped;
+        stats.non_finite_zeroed += s.non_finite_zeroed;
+    }
+    Ok((blocks, stats))
+}
+
+/// Decodes `blocks` (row-major block order) of a `width × height` surface to linear RGB
+/// texels, row-major. `Err` if the data is not exactly the surface's block count.
+pub fn decode_surface(
+    width: usize,
+    height: usize,
+    blocks: &[u8],
+    variant: Bc6hVariant,
+) -> Result<Vec<[f32; 3]>> {
+    let (bw, _bh, n) = block_count(width, height).ok_or_else(|| {
+        Error::input("<bc6h data>", "size", "a surface size that fits in memory", format!("{width}×{height}"))
+    })?;
+    if blocks.len() != n * 16 {
+        return Err(Error::input(
+            "<bc6h data>",
+            format!("byte {}", blocks.len()),
+            format!("{} bytes ({n} blocks of 16 for {width}×{height})", n * 16),
+            format!("{} bytes", blocks.len()),
+        ));
+    }
+    let mut out = vec![[0f32; 3]; width * height];
+    for (i, chunk) in blocks.chunks_exact(16).enumerate() {
+        let mut b = [0u8; 16];
+        b.copy_from_slice(chunk);
+        let px = decode_block(&b, variant);
+        let (bx, by) = (i % bw, i / bw);
+        for t in 0..16 {
+            let (x, y) = (bx * 4 + t % 4, by * 4 + t / 4);
+            if x < width && y < height {
+                out[y * width + x] = px[t];
+            }
+        }
+    }
+    Ok(out)
+}
