@@ -221,7 +221,11 @@ fn select(
     }
     for t in 0..16 {
         let r = region[t] as usize;
-        let limit = if restrict && anchors[r] == t { n / 2 } else { n };
+        let limit = if restrict && anchors[r] == t {
+            n / 2
+        } else {
+            n
+        };
         let h = &blk.h[t];
         let pal = &pals[r];
         let (lo, hi) = if exhaustive {
@@ -480,13 +484,25 @@ fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
 /// Fits mode `m` on `partition` from the continuous endpoints `fit`, refining.
 fn try_mode(blk: &Block, m: u8, partition: u8, fit: &Fit, cfg: &Config) -> Cand {
     let mi = mode(m);
-    let mut best = evaluate(blk, mi, partition, quantize_fit(fit, mi, blk.signed), cfg.exhaustive);
+    let mut best = evaluate(
+        blk,
+        mi,
+        partition,
+        quantize_fit(fit, mi, blk.signed),
+        cfg.exhaustive,
+    );
     for _ in 0..cfg.refine {
         if best.err == 0 {
             break;
         }
         let f = ls_fit(blk, &best, mi);
-        let c = evaluate(blk, mi, partition, quantize_fit(&f, mi, blk.signed), cfg.exhaustive);
+        let c = evaluate(
+            blk,
+            mi,
+            partition,
+            quantize_fit(&f, mi, blk.signed),
+            cfg.exhaustive,
+        );
         if c.err < best.err {
             best = c;
         } else {
@@ -651,7 +667,11 @@ fn predicted_decode(f: &Bc6hFields, signed: bool) -> [[u16; 3]; 16] {
     for t in 0..16 {
         for c in 0..3 {
             let v = pals[region[t] as usize][f.indices[t] as usize][c];
-            out[t][c] = if v < 0 { 0x8000 | (-v) as u16 } else { v as u16 };
+            out[t][c] = if v < 0 {
+                0x8000 | (-v) as u16
+            } else {
+                v as u16
+            };
         }
     }
     out
@@ -671,7 +691,11 @@ mod tests {
             }
             if v <= 0x7FFF {
                 let s = finish(v, true);
-                let bits = if s < 0 { 0x8000 | (-s) as u16 } else { s as u16 };
+                let bits = if s < 0 {
+                    0x8000 | (-s) as u16
+                } else {
+                    s as u16
+                };
                 assert_eq!(bits, finish_unquantize(v, true), "v = {v}");
             }
         }
@@ -718,7 +742,12 @@ mod tests {
                 for t in bits.iter_mut() {
                     for v in t.iter_mut() {
                         let r = rnd();
-                        *v = (r % 0x7BFF) as u16 | if signed && r & (1 << 40) != 0 { 0x8000 } else { 0 };
+                        *v = (r % 0x7BFF) as u16
+                            | if signed && r & (1 << 40) != 0 {
+                                0x8000
+                            } else {
+                                0
+                            };
                     }
                 }
                 let blk = Block::from_halfs(&bits, signed);
@@ -726,7 +755,11 @@ mod tests {
                 for m in 1..=14u8 {
                     let mi = mode(m);
                     let p = (rnd() % 32) as u8;
-                    let region = if mi.two_region { PARTITIONS[p as usize] } else { [0; 16] };
+                    let region = if mi.two_region {
+                        PARTITIONS[p as usize]
+                    } else {
+                        [0; 16]
+                    };
                     let fit: Fit = [pca_fit(&blk, &region, 0), pca_fit(&blk, &region, 1)];
                     let c = try_mode(&blk, m, p, &fit, &cfg);
                     let f = to_fields(&c);
@@ -739,7 +772,11 @@ mod tests {
                     for t in 0..16 {
                         for ch in 0..3 {
                             let b = refd[t][ch];
-                            let v = if b & 0x8000 != 0 { -((b & 0x7FFF) as i64) } else { b as i64 };
+                            let v = if b & 0x8000 != 0 {
+                                -((b & 0x7FFF) as i64)
+                            } else {
+                                b as i64
+                            };
                             e += (v - blk.h[t][ch] as i64).pow(2);
                         }
                     }

@@ -30,6 +30,7 @@
 //! [`pack::reference_decode`]).
 
 pub mod encode;
+pub mod metrics;
 pub mod modes;
 pub mod pack;
 
@@ -112,7 +113,10 @@ pub fn encode_block(px: &[[f32; 3]; 16], variant: Bc6hVariant, profile: Bc6hProf
             bits[t][c] = to_half_bits(px[t][c], variant);
         }
     }
-    encode::encode(&encode::Block::from_halfs(&bits, is_signed(variant)), profile)
+    encode::encode(
+        &encode::Block::from_halfs(&bits, is_signed(variant)),
+        profile,
+    )
 }
 
 /// Decodes one block to linear RGB, texels row-major (via `bcdec_rs`).
@@ -185,7 +189,12 @@ pub fn encode_surface(
     what: &str,
 ) -> Result<(Vec<u8>, Bc6hStats)> {
     let (bw, bh, n) = block_count(width, height).ok_or_else(|| {
-        Error::input(what, "size", "a surface size that fits in memory", format!("{width}×{height}"))
+        Error::input(
+            what,
+            "size",
+            "a surface size that fits in memory",
+            format!("{width}×{height}"),
+        )
     })?;
     let texels = width.checked_mul(height);
     if texels != Some(rgb.len()) {
@@ -257,7 +266,12 @@ pub fn decode_surface(
     variant: Bc6hVariant,
 ) -> Result<Vec<[f32; 3]>> {
     let (bw, _bh, n) = block_count(width, height).ok_or_else(|| {
-        Error::input("<bc6h data>", "size", "a surface size that fits in memory", format!("{width}×{height}"))
+        Error::input(
+            "<bc6h data>",
+            "size",
+            "a surface size that fits in memory",
+            format!("{width}×{height}"),
+        )
     })?;
     if blocks.len() != n * 16 {
         return Err(Error::input(

@@ -468,8 +468,8 @@ pub const PARTITIONS: [[u8; 16]; 32] = [
 /// Anchor (fix-up) texel of region 1 for each partition; region 0's anchor is texel 0.
 /// An anchor's index is stored with one bit less (its top bit is implicitly 0).
 pub const ANCHOR2: [u8; 32] = [
-    15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 2, 8, 2, 2, 8, 8, 15, 2,
-    8, 2, 2, 8, 8, 2, 2,
+    15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 2, 8, 2, 2, 8, 8, 15, 2, 8,
+    2, 2, 8, 8, 2, 2,
 ];
 
 /// Interpolation weights (out of 64) for 3-bit indices.
@@ -491,7 +491,12 @@ mod tests {
             for sg in mi.layout {
                 let (lo, hi) = (sg.first.min(sg.last), sg.first.max(sg.last));
                 for bit in lo..=hi {
-                    assert_eq!(seen[sg.field as usize] & (1 << bit), 0, "mode {}", mi.number);
+                    assert_eq!(
+                        seen[sg.field as usize] & (1 << bit),
+                        0,
+                        "mode {}",
+                        mi.number
+                    );
                     seen[sg.field as usize] |= 1 << bit;
                     total += 1;
                 }

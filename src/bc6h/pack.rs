@@ -166,7 +166,13 @@ pub fn finish_unquantize(v: i32, signed: bool) -> u16 {
     if !signed {
         ((v * 31) >> 6) as u16
     } else if v < 0 {
-        0x8000 | (((-v) * 31) >> 5) as u16
+        // The sign is set only on a non-zero magnitude: -0 decodes as +0.
+        let mag = (((-v) * 31) >> 5) as u16;
+        if mag == 0 {
+            0
+        } else {
+            0x8000 | mag
+        }
     } else {
         ((v * 31) >> 5) as u16
     }

@@ -1,0 +1,652 @@
+//! BC6H: packing of every mode against bcdec_rs and our spec reference, encoder quality
+//! and range handling, determinism, and the comparison with intel_tex_2 on grace.hdr.
+
+use half::f16;
+use probepack::bc6h::metrics::{quality, Quality};
+use probepack::bc6h::modes::{mode, MODES};
+use probepack::bc6h::pack::{is_anchor, pack, reference_decode, unpack, Bc6hFields};
+use probepack::bc6h::{
+    decode_block, decode_surface, encode_block, encode_surface, Bc6hProfile, Bc6hStats,
+    Bc6hVariant, NonFinitePolicy,
+};
+use probepack::Error;
+
+const VARIANTS: [Bc6hVariant; 2] = [Bc6hVariant::Unsigned, Bc6hVariant::Signed];
+const PROFILES: [Bc6hProfile; 3] = [Bc6hProfile::Fast, Bc6hProfile::Default, Bc6hProfile::Best];
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn bcdec_half(block: &[u8; 16], signed: bool) -> [[u16; 3]; 16] {
+    let mut out = [0u16; 48];
+    bcdec_rs::bc6h_half(block, &mut out, 12, signed);
+    let mut px = [[0u16; 3]; 16];
+    for t in 0..16 {
+        px[t] = [out[3 * t], out[3 * t + 1], out[3 * t + 2]];
+    }
+    px
+}
+
+/// Random fields of mode `m` in the mode's field widths (anchors' top bit clear).
+fn random_fields(m: u8, rng: &mut Rng) -> Bc6hFields {
+    let mi = mode(m);
+    let mut f = Bc6hFields {
+        mode: m,
+        partition: if mi.two_region {
+            (rng.next() % 32) as u8
+        } else {
+            0
+        },
+        ..Default::default()
+    };
+    for e in 0..mi.endpoints() {
+        for c in 0..3 {
+            let w = mi.field_width((e * 3 + c) as u8);
+            f.endpoints[e][c] = (rng.next() & ((1u64 << w) - 1)) as u16;
+        }
+    }
+    let ib = mi.index_bits();
+    for t in 0..16 {
+        let n = if is_anchor(mi, f.partition, t) {
+            ib - 1
+        } else {
+            ib
+        };
+        f.indices[t] = (rng.next() & ((1 << n) - 1)) as u8;
+    }
+    f
+}
+
+/// Test 1: hand-built blocks of every mode and both variants: pack → bcdec_rs equals
+/// our from-the-spec decode of the same fields, bit for bit; unpack(pack(f)) == f.
+/// Random fields plus the extremes of every field (all zeros, all ones).
+#[test]
+fn every_mode_packs_bit_exactly() {
+    let mut rng = Rng(0x9E3779B97F4A7C15);
+    for mi in &MODES {
+        for &signed in &[false, true] {
+            let mut cases: Vec<Bc6hFields> = (0..3000)
+                .map(|_| random_fields(mi.number, &mut rng))
+                .collect();
+            // All-zero and all-ones fields.
+            let mut ones = random_fields(mi.number, &mut rng);
+            for e in 0..mi.endpoints() {
+                for c in 0..3 {
+                    ones.endpoints[e][c] = ((1u32 << mi.field_width((e * 3 + c) as u8)) - 1) as u16;
+                }
+            }
+            cases.push(ones);
+            cases.push(Bc6hFields {
+                mode: mi.number,
+                ..Default::default()
+            });
+            for f in &cases {
+                let block = pack(f);
+                assert_eq!(unpack(&block).as_ref(), Some(f), "mode {}", mi.number);
+                assert_eq!(
+                    bcdec_half(&block, signed),
+                    reference_decode(f, signed),
+                    "mode {} signed {signed} fields {f:?}",
+                    mi.number
+                );
+            }
+        }
+    }
+}
+
+/// A hand-built mode-11 block with known values decodes to the spec's closed form: the
+/// endpoints 0 and 1023 (10 bits) unquantise to 0 and 0xFFFF, so index k gives
+/// `(0xFFFF · w_k + 32) >> 6` scaled by 31/64.
+#[test]
+fn mode11_closed_form() {
+    let mut f = Bc6hFields {
+        mode: 11,
+        ..Default::default()
+    };
+    f.endpoints[1] = [1023, 1023, 1023];
+    for t in 0..16 {
+        f.indices[t] = if t == 0 { 0 } else { t as u8 };
+    }
+    let d = bcdec_half(&pack(&f), false);
+    let w = [0, 4, 9, 13, 17, 21, 26, 30, 34, 38, 43, 47, 51, 55, 60, 64];
+    for t in 0..16 {
+        let v = ((0xFFFF * w[t] + 32) >> 6) * 31 >> 6;
+        assert_eq!(d[t], [v as u16; 3], "texel {t}");
+    }
+    assert_eq!(d[15][0], 0x7BFF, "full scale is 65504");
+}
+
+fn half_round(v: f32) -> f32 {
+    f16::from_f32(v).to_f32()
+}
+
+/// Test 2a: constant blocks decode to exactly the nearest half float, every profile and
+/// variant, including 0, values below the half range and half denormals.
+#[test]
+fn constant_blocks_are_exact() {
+    let base = vec![
+        0.0f32, 1e-30, 1e-40, 5.96e-8, 1.2e-7, 3.0e-5, 6.1e-5, 1e-3, 0.5, 1.0, 3.14159, 3504.0,
+        65504.0, 12345.678,
+    ];
+    for &p in &PROFILES {
+        for &var in &VARIANTS {
+            let mut values = base.clone();
+            if var == Bc6hVariant::Signed {
+                values.extend(base.iter().map(|v| -v));
+            }
+            for &v in &values {
+                for rgb in [[v, v, v], [v, half_round(v * 0.5), 0.0]] {
+                    let px = [rgb; 16];
+                    let d = decode_block(&encode_block(&px, var, p), var);
+                    let want = rgb.map(half_round);
+                    for t in 0..16 {
+                        assert_eq!(d[t], want, "{var:?} {p:?} value {v} texel {t}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn log2_err(a: f32, b: f32) -> f64 {
+    // Sign-aware: compare magnitudes above a floor, and count a sign flip as the full
+    // log distance across the floor.
+    let fl = 1.0 / 16384.0f64;
+    let la = (a.abs() as f64).max(fl).log2();
+    let lb = (b.abs() as f64).max(fl).log2();
+    if (a < 0.0) != (b < 0.0) && a.abs() as f64 > fl && b.abs() as f64 > fl {
+        (la - fl.log2()) + (lb - fl.log2())
+    } else {
+        (la - lb).abs()
+    }
+}
+
+fn block_rmse_log2(a: &[[f32; 3]; 16], b: &[[f32; 3]; 16]) -> f64 {
+    let mut s = 0.0;
+    for t in 0..16 {
+        for c in 0..3 {
+            s += log2_err(a[t][c], b[t][c]).powi(2);
+        }
+    }
+    (s / 48.0).sqrt()
+}
+
+/// Structured blocks: a smooth log-gradient, a two-colour edge, a hue ramp, a single
+/// bright texel (sun) on a dim background.
+fn structured_blocks(rng: &mut Rng, signed: bool) -> Vec<[[f32; 3]; 16]> {
+    let mut out = Vec::new();
+    for _ in 0..100 {
+        let base = 2f64.powf(rng.unit() * 24.0 - 12.0);
+        let gx = rng.unit() * 2.0 - 1.0;
+        let gy = rng.unit() * 2.0 - 1.0;
+        let tint = [rng.unit() + 0.2, rng.unit() + 0.2, rng.unit() + 0.2];
+        let sgn = if signed && rng.next() % 2 == 0 {
+            -1.0
+        } else {
+            1.0
+        };
+        let mut grad = [[0f32; 3]; 16];
+        let mut edge = [[0f32; 3]; 16];
+        let mut sun = [[0f32; 3]; 16];
+        let other = [rng.unit() + 0.1, rng.unit() + 0.1, rng.unit() + 0.1];
+        let sun_at = (rng.next() % 16) as usize;
+        for t in 0..16 {
+            let (x, y) = ((t % 4) as f64, (t / 4) as f64);
+            let k = 2f64.powf(gx * x + gy * y);
+            for c in 0..3 {
+                grad[t][c] = (sgn * base * k * tint[c]) as f32;
+                let colour = if x + y > 3.0 { other[c] } else { tint[c] };
+                edge[t][c] = (sgn * base * colour) as f32;
+                sun[t][c] = if t == sun_at {
+                    3504.0 * tint[c] as f32
+                } else {
+                    (0.3 * tint[c]) as f32
+                };
+            }
+        }
+        out.extend([grad, edge, sun]);
+    }
+    out
+}
+
+/// Random blocks: each channel log-uniform over a factor of 4 around a random level
+/// (independent channels: a cloud no two endpoints fit exactly).
+fn random_blocks(rng: &mut Rng, signed: bool) -> Vec<[[f32; 3]; 16]> {
+    (0..300)
+        .map(|_| {
+            let level = rng.unit() * 30.0 - 15.0;
+            let mut b = [[0f32; 3]; 16];
+            for t in b.iter_mut() {
+                for v in t.iter_mut() {
+                    let m = 2f64.powf(level + 2.0 * rng.unit()) as f32;
+                    *v = if signed && rng.next() % 8 == 0 { -m } else { m };
+                }
+            }
+            b
+        })
+        .collect()
+}
+
+/// Test 2b: encoder output decodes (with bcdec_rs) within named bounds.
+#[test]
+fn encoded_blocks_decode_within_bounds() {
+    // Smooth and structured blocks: at most 0.05 log2 RMSE per block (an endpoint step of
+    // a 10-bit mode is ~0.03 log2; measured worst ~0.02) -- except the sign-mixed and sun
+    // blocks, where interpolating through zero / across 13 stops costs more: 1.0.
+    const STRUCT_MEAN: f64 = 0.03;
+    const STRUCT_WORST: f64 = 1.0;
+    // Random clouds over a factor 4 (2 stops) per channel: 16 or 8 levels on a line
+    // cannot fit 3 independent channels; measured mean ~0.35 log2 for Fast.
+    const RANDOM_MEAN: f64 = 0.5;
+    let mut rng = Rng(77);
+    for &var in &VARIANTS {
+        let signed = var == Bc6hVariant::Signed;
+        let sblocks = structured_blocks(&mut rng, signed);
+        let rblocks = random_blocks(&mut rng, false);
+        for &p in &PROFILES {
+            let mut sum = 0.0;
+            let mut worst: f64 = 0.0;
+            for b in &sblocks {
+                let d = decode_block(&encode_block(b, var, p), var);
+                let e = block_rmse_log2(b, &d);
+                sum += e;
+                worst = worst.max(e);
+            }
+            let mean = sum / sblocks.len() as f64;
+            assert!(mean < STRUCT_MEAN, "{var:?} {p:?} structured mean {mean}");
+            assert!(
+                worst < STRUCT_WORST,
+                "{var:?} {p:?} structured worst {worst}"
+            );
+            let mut sum = 0.0;
+            for b in &rblocks {
+                let d = decode_block(&encode_block(b, var, p), var);
+                sum += block_rmse_log2(b, &d);
+            }
+            let mean = sum / rblocks.len() as f64;
+            assert!(mean < RANDOM_MEAN, "{var:?} {p:?} random mean {mean}");
+        }
+    }
+}
+
+/// Best never loses to Fast or Default by the encoder's own measure on the same block,
+/// up to ties: checked through the decoded log2 error on random blocks (Best searches a
+/// superset of modes; its error may only exceed by rounding of the measure).
+#[test]
+fn profiles_are_ordered() {
+    let mut rng = Rng(5);
+    let blocks = random_blocks(&mut rng, false);
+    let mut tot = [0.0f64; 3];
+    for b in &blocks {
+        for (i, &p) in PROFILES.iter().enumerate() {
+            let d = decode_block(
+                &encode_block(b, Bc6hVariant::Unsigned, p),
+                Bc6hVariant::Unsigned,
+            );
+            tot[i] += block_rmse_log2(b, &d);
+        }
+    }
+    assert!(
+        tot[2] <= tot[1] && tot[1] <= tot[0],
+        "Fast {} Default {} Best {}",
+        tot[0],
+        tot[1],
+        tot[2]
+    );
+}
+
+/// Test 3: negatives, overflow and NaN.
+#[test]
+fn range_handling() {
+    // Signed mode reproduces a negative gradient as well as unsigned mode reproduces its
+    // mirror image: R spans 4 stops with 16 levels, so ~(4/15)/√12 ≈ 0.08 log2 RMS is
+    // the quantisation floor; allow 0.1. SF16 endpoints carry one magnitude bit less
+    // than UF16 in every mode (measured 0.070 vs 0.056 here): allow 1.5×.
+    const NEG_BOUND: f64 = 0.1;
+    let mut px = [[0f32; 3]; 16];
+    for t in 0..16 {
+        px[t] = [-(1.0 + t as f32), -0.5 * (1.0 + t as f32), -2.0];
+    }
+    let mirror: Vec<[f32; 3]> = px.iter().map(|p| p.map(|v| -v)).collect();
+    let (blocks, st) = encode_surface(
+        4,
+        4,
+        &px,
+        Bc6hVariant::Signed,
+        Bc6hProfile::Default,
+        NonFinitePolicy::Error,
+        "neg",
+    )
+    .unwrap();
+    assert_eq!(
+        st,
+        Bc6hStats {
+            blocks: 1,
+            ..Default::default()
+        }
+    );
+    let d = decode_surface(4, 4, &blocks, Bc6hVariant::Signed).unwrap();
+    let mut a = [[0f32; 3]; 16];
+    a.copy_from_slice(&d);
+    let e = block_rmse_log2(&px, &a);
+    let (mb, _) = encode_surface(
+        4,
+        4,
+        &mirror,
+        Bc6hVariant::Unsigned,
+        Bc6hProfile::Default,
+        NonFinitePolicy::Error,
+        "pos",
+    )
+    .unwrap();
+    let md = decode_surface(4, 4, &mb, Bc6hVariant::Unsigned).unwrap();
+    let (mut m, mut ma) = ([[0f32; 3]; 16], [[0f32; 3]; 16]);
+    m.copy_from_slice(&mirror);
+    ma.copy_from_slice(&md);
+    let e_pos = block_rmse_log2(&m, &ma);
+    assert!(e < NEG_BOUND, "signed negative gradient error {e}");
+    assert!(e <= 1.5 * e_pos, "signed {e} vs unsigned mirror {e_pos}");
+    assert!(a.iter().all(|p| p.iter().all(|&v| v < 0.0)));
+
+    // Unsigned: negatives become 0 and are counted, per channel value.
+    let (blocks, st) = encode_surface(
+        4,
+        4,
+        &px,
+        Bc6hVariant::Unsigned,
+        Bc6hProfile::Default,
+        NonFinitePolicy::Error,
+        "neg",
+    )
+    .unwrap();
+    assert_eq!(st.negatives_clamped, 48);
+    let d = decode_surface(4, 4, &blocks, Bc6hVariant::Unsigned).unwrap();
+    assert!(d.iter().all(|p| *p == [0.0; 3]), "{d:?}");
+
+    // Above 65504: clamped to 65504 and counted (both variants, both signs for SF16).
+    let mut big = vec![[1e6f32, 65504.0, 70000.0]; 16];
+    big[3] = [1.0, 1.0, 1.0];
+    for &var in &VARIANTS {
+        let (b, st) = encode_surface(
+            4,
+            4,
+            &big,
+            var,
+            Bc6hProfile::Best,
+            NonFinitePolicy::Error,
+            "big",
+        )
+        .unwrap();
+        assert_eq!(st.above_max_clamped, 30, "{var:?}");
+        let d = decode_surface(4, 4, &b, var).unwrap();
+        assert_eq!(d[0], [65504.0; 3], "{var:?}");
+    }
+    let neg_big = vec![[-1e9f32, -65504.0, -3.0]; 16];
+    let (b, st) = encode_surface(
+        4,
+        4,
+        &neg_big,
+        Bc6hVariant::Signed,
+        Bc6hProfile::Best,
+        NonFinitePolicy::Error,
+        "big",
+    )
+    .unwrap();
+    assert_eq!(st.above_max_clamped, 16);
+    let d = decode_surface(4, 4, &b, Bc6hVariant::Signed).unwrap();
+    assert_eq!(d[5], [-65504.0, -65504.0, -3.0]);
+
+    // NaN / Inf: an error naming the texel by default; zeroed and counted on request.
+    let mut px = vec![[1.0f32; 3]; 6 * 5];
+    px[2 * 6 + 4] = [1.0, f32::NAN, 1.0];
+    px[4 * 6 + 1] = [f32::INFINITY, 1.0, f32::NEG_INFINITY];
+    for &var in &VARIANTS {
+        match encode_surface(
+            6,
+            5,
+            &px,
+            var,
+            Bc6hProfile::Fast,
+            NonFinitePolicy::Error,
+            "probe.hdr",
+        ) {
+            Err(Error::NonFinite { at, found }) => {
+                assert_eq!(found, "NaN");
+                assert_eq!(at.file, std::path::PathBuf::from("probe.hdr"));
+                assert!(at.position.contains("x 4, y 2"), "{}", at.position);
+            }
+            other => panic!("expected NonFinite, got {other:?}"),
+        }
+        let (b, st) = encode_surface(
+            6,
+            5,
+            &px,
+            var,
+            Bc6hProfile::Fast,
+            NonFinitePolicy::Zero,
+            "probe.hdr",
+        )
+        .unwrap();
+        assert_eq!(st.non_finite_zeroed, 3);
+        assert_eq!(st.blocks, 4);
+        let d = decode_surface(6, 5, &b, var).unwrap();
+        assert_eq!(d[2 * 6 + 4][1], 0.0);
+        assert_eq!(d[4 * 6 + 1][0], 0.0);
+        assert_eq!(d[4 * 6 + 1][2], 0.0);
+        assert_eq!(d[0], [1.0; 3]);
+    }
+}
+
+/// Odd sizes: edge blocks pad by clamping; texels decode where they were; bad lengths
+/// are errors, not panics.
+#[test]
+fn surfaces_of_any_size() {
+    let (w, h) = (7, 5);
+    // Every texel a different colour, all on one log-space line (R = 2^(s/16),
+    // B = 2^(-s/16) with s = x + 4y), so each block is well fitted and a misplaced texel
+    // shows.
+    let px: Vec<[f32; 3]> = (0..w * h)
+        .map(|i| {
+            let s = ((i % w) + 4 * (i / w)) as f32 / 16.0;
+            [s.exp2(), 1.0, (-s).exp2()]
+        })
+        .collect();
+    let (b, st) = encode_surface(
+        w,
+        h,
+        &px,
+        Bc6hVariant::Unsigned,
+        Bc6hProfile::Default,
+        NonFinitePolicy::Error,
+        "odd",
+    )
+    .unwrap();
+    assert_eq!(st.blocks, 4);
+    assert_eq!(b.len(), 64);
+    let d = decode_surface(w, h, &b, Bc6hVariant::Unsigned).unwrap();
+    for (a, b) in px.iter().zip(&d) {
+        for c in 0..3 {
+            // 16 levels over < 2 stops per block: well under 0.1 stop per texel.
+            assert!(log2_err(a[c], b[c]) < 0.1, "{a:?} vs {b:?}");
+        }
+    }
+    assert!(decode_surface(w, h, &b[..63], Bc6hVariant::Unsigned).is_err());
+    assert!(encode_surface(
+        w,
+        h,
+        &px[1..],
+        Bc6hVariant::Unsigned,
+        Bc6hProfile::Fast,
+        NonFinitePolicy::Error,
+        "odd"
+    )
+    .is_err());
+    let (b, st) = encode_surface(
+        0,
+        3,
+        &[],
+        Bc6hVariant::Signed,
+        Bc6hProfile::Fast,
+        NonFinitePolicy::Error,
+        "empty",
+    )
+    .unwrap();
+    assert!(b.is_empty());
+    assert_eq!(st.blocks, 0);
+}
+
+fn load_hdr(name: &str) -> (usize, usize, Vec<[f32; 3]>) {
+    let path = format!(
+        "{}/../shared/data/probes/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let img = image::ImageReader::open(&path)
+        .unwrap_or_else(|e| panic!("{path}: {e}"))
+        .decode()
+        .unwrap_or_else(|e| panic!("{path}: {e}"))
+        .into_rgb32f();
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let px = img.pixels().map(|p| p.0).collect();
+    (w, h, px)
+}
+
+/// Test 4: the same bytes with one thread and with the global pool.
+#[test]
+fn deterministic_across_thread_counts() {
+    let (w, h, px) = load_hdr("grace.hdr");
+    let (w, h) = (w.min(64), h.min(32));
+    let crop: Vec<[f32; 3]> = (0..h)
+        .flat_map(|y| px[y * 256..y * 256 + w].to_vec())
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    for &p in &PROFILES {
+        let one = pool
+            .install(|| {
+                encode_surface(
+                    w,
+                    h,
+                    &crop,
+                    Bc6hVariant::Signed,
+                    p,
+                    NonFinitePolicy::Error,
+                    "grace",
+                )
+            })
+            .unwrap();
+        let many = encode_surface(
+            w,
+            h,
+            &crop,
+            Bc6hVariant::Signed,
+            p,
+            NonFinitePolicy::Error,
+            "grace",
+        )
+        .unwrap();
+        assert_eq!(one, many, "{p:?}");
+    }
+}
+
+fn intel(w: usize, h: usize, px: &[[f32; 3]], s: &intel_tex_2::bc6h::EncodeSettings) -> Vec<u8> {
+    let mut bytes = Vec::with_capacity(w * h * 8);
+    for p in px {
+        for v in [p[0], p[1], p[2], 1.0] {
+            bytes.extend_from_slice(&f16::from_f32(v).to_bits().to_le_bytes());
+        }
+    }
+    let surface = intel_tex_2::RgbaSurface {
+        data: &bytes,
+        width: w as u32,
+        height: h as u32,
+        stride: (w * 8) as u32,
+    };
+    intel_tex_2::bc6h::compress_blocks(s, &surface)
+}
+
+/// Test 5: quality against intel_tex_2 on grace.hdr (UF16), decoded with bcdec_rs.
+#[test]
+fn quality_vs_intel_on_grace() {
+    let (w, h, px) = load_hdr("grace.hdr");
+    let q = |b: &[u8], var| -> Quality {
+        quality(w, h, &px, &decode_surface(w, h, b, var).unwrap()).unwrap()
+    };
+    let ours = |p, var| {
+        let (b, _) = encode_surface(w, h, &px, var, p, NonFinitePolicy::Error, "grace").unwrap();
+        q(&b, var)
+    };
+    let uf = Bc6hVariant::Unsigned;
+    let fast = ours(Bc6hProfile::Fast, uf);
+    let default = ours(Bc6hProfile::Default, uf);
+    let best = ours(Bc6hProfile::Best, uf);
+    let default_sf = ours(Bc6hProfile::Default, Bc6hVariant::Signed);
+    let i_basic = q(&intel(w, h, &px, &intel_tex_2::bc6h::basic_settings()), uf);
+    let i_slow = q(&intel(w, h, &px, &intel_tex_2::bc6h::slow_settings()), uf);
+    let i_fast = q(&intel(w, h, &px, &intel_tex_2::bc6h::fast_settings()), uf);
+    for (name, r) in [
+        ("ours fast", &fast),
+        ("ours default", &default),
+        ("ours best", &best),
+        ("ours default SF16", &default_sf),
+        ("intel fast", &i_fast),
+        ("intel basic", &i_basic),
+        ("intel slow", &i_slow),
+    ] {
+        eprintln!(
+            "{name:>18}: RMSLE {:.5} RMSE log2 {:.4} worst block {:.3} at {:?}",
+            r.rmsle, r.rmse_log2, r.worst_block_rmse_log2, r.worst_block
+        );
+    }
+    assert!(
+        default.rmsle <= i_basic.rmsle,
+        "Default RMSLE {} > intel basic {}",
+        default.rmsle,
+        i_basic.rmsle
+    );
+    assert!(
+        best.rmsle <= i_slow.rmsle,
+        "Best RMSLE {} > intel slow {}",
+        best.rmsle,
+        i_slow.rmsle
+    );
+    assert!(best.rmsle <= default.rmsle && default.rmsle <= fast.rmsle);
+    // No wrecked block: Best's worst block is no worse than intel basic's worst (block
+    // (23, 1) of grace, ~0.6 log2 RMS for every encoder tried), and stays under one stop
+    // RMS (intel slow's wrecked sun block is ~9.4).
+    const WORST_BLOCK: f64 = 1.0;
+    assert!(
+        best.worst_block_rmse_log2 <= i_basic.worst_block_rmse_log2,
+        "Best worst block {} vs intel basic {}",
+        best.worst_block_rmse_log2,
+        i_basic.worst_block_rmse_log2
+    );
+    assert!(
+        best.worst_block_rmse_log2 < WORST_BLOCK,
+        "Best worst block {}",
+        best.worst_block_rmse_log2
+    );
+    assert!(
+        default.worst_block_rmse_log2 < WORST_BLOCK,
+        "Default worst block {}",
+        default.worst_block_rmse_log2
+    );
+    // SF16 spends a bit on the sign: within 10% of UF16 on non-negative data.
+    assert!(
+        default_sf.rmsle <= 1.10 * default.rmsle,
+        "SF16 {} vs UF16 {}",
+        default_sf.rmsle,
+        default.rmsle
+    );
+}
