@@ -240,14 +240,17 @@ fn random_blocks(rng: &mut Rng, signed: bool) -> Vec<[[f32; 3]; 16]> {
 /// Test 2b: encoder output decodes (with bcdec_rs) within named bounds.
 #[test]
 fn encoded_blocks_decode_within_bounds() {
-    // Smooth and structured blocks: at most 0.05 log2 RMSE per block (an endpoint step of
-    // a 10-bit mode is ~0.03 log2; measured worst ~0.02) -- except the sign-mixed and sun
-    // blocks, where interpolating through zero / across 13 stops costs more: 1.0.
+    // Smooth and structured blocks (gradients, edges, a sun texel): mean block RMSE
+    // log2 under 0.03 (an endpoint step of a 10-bit mode is ~0.03 log2; measured
+    // 0.022-0.026), worst block under 0.25 (sun blocks span 13 stops; measured worst
+    // 0.14 Fast SF16, 0.10 otherwise).
     const STRUCT_MEAN: f64 = 0.03;
-    const STRUCT_WORST: f64 = 1.0;
+    const STRUCT_WORST: f64 = 0.25;
     // Random clouds over a factor 4 (2 stops) per channel: 16 or 8 levels on a line
-    // cannot fit 3 independent channels; measured mean ~0.35 log2 for Fast.
-    const RANDOM_MEAN: f64 = 0.5;
+    // cannot fit 3 independent channels. Measured mean 0.40 Fast (one region only),
+    // 0.31 Default and Best.
+    const RANDOM_MEAN_FAST: f64 = 0.45;
+    const RANDOM_MEAN: f64 = 0.35;
     let mut rng = Rng(77);
     for &var in &VARIANTS {
         let signed = var == Bc6hVariant::Signed;
@@ -263,6 +266,7 @@ fn encoded_blocks_decode_within_bounds() {
                 worst = worst.max(e);
             }
             let mean = sum / sblocks.len() as f64;
+            eprintln!("{var:?} {p:?}: structured mean {mean:.4} worst {worst:.4}");
             assert!(mean < STRUCT_MEAN, "{var:?} {p:?} structured mean {mean}");
             assert!(
                 worst < STRUCT_WORST,
@@ -274,7 +278,13 @@ fn encoded_blocks_decode_within_bounds() {
                 sum += block_rmse_log2(b, &d);
             }
             let mean = sum / rblocks.len() as f64;
-            assert!(mean < RANDOM_MEAN, "{var:?} {p:?} random mean {mean}");
+            eprintln!("{var:?} {p:?}: random mean {mean:.4}");
+            let bound = if p == Bc6hProfile::Fast {
+                RANDOM_MEAN_FAST
+            } else {
+                RANDOM_MEAN
+            };
+            assert!(mean < bound, "{var:?} {p:?} random mean {mean}");
         }
     }
 }

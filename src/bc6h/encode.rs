@@ -24,6 +24,8 @@ use super::Bc6hProfile;
 pub(crate) struct Block {
     /// Target half bits as signed integers (UF16: `0..=0x7BFF`; SF16: ±magnitude).
     h: [[i32; 3]; 16],
+    /// `h` as `f32`.
+    hf: [[f32; 3]; 16],
     /// Targets in the interpolation domain (the value whose finish-unquantisation
     /// lands in the middle of the target's half-float bin).
     u: [[f32; 3]; 16],
@@ -37,12 +39,14 @@ impl Block {
         let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
         let mut h = [[0i32; 3]; 16];
         let mut u = [[0f32; 3]; 16];
+        let mut hf = [[0f32; 3]; 16];
         for t in 0..16 {
             for c in 0..3 {
                 let b = bits[t][c];
                 let mag = (b & 0x7FFF).min(0x7BFF) as i32;
                 let v = if signed && b & 0x8000 != 0 { -mag } else { mag };
                 h[t][c] = v;
+                hf[t][c] = v as f32;
                 u[t][c] = if v == 0 {
                     0.0
                 } else {
@@ -50,7 +54,7 @@ impl Block {
                 };
             }
         }
-        Block { h, u, signed }
+        Block { h, hf, u, signed }
     }
 }
 
@@ -81,6 +85,9 @@ struct Config {
     refine: u32,
     /// Exhaustive index search (else projection and the nearest three indices).
     exhaustive: bool,
+    /// Skip the two-region search when the best one-region error is at most this
+    /// (sum over the block's 48 values of squared half-bit error).
+    good_enough: i64,
 }
 
 fn config(p: Bc6hProfile) -> Config {
@@ -91,13 +98,16 @@ fn config(p: Bc6hProfile) -> Config {
             all_two_region: false,
             refine: 1,
             exhaustive: false,
+            good_enough: 0,
         },
         Bc6hProfile::Default => Config {
-            all_one_region: true,
+            all_one_region: false,
             partitions: 2,
             all_two_region: false,
             refine: 2,
             exhaustive: false,
+            // 2 half-ulp RMS (~0.003 stops): a second region could not be seen.
+            good_enough: 48 * 4,
         },
         Bc6hProfile::Best => Config {
             all_one_region: true,
@@ -105,6 +115,7 @@ fn config(p: Bc6hProfile) -> Config {
             all_two_region: true,
             refine: 4,
             exhaustive: true,
+            good_enough: 0,
         },
     }
 }
@@ -115,17 +126,18 @@ const TWO_REGION_DELTA: [u8; 9] = [3, 4, 5, 1, 6, 7, 8, 9, 2];
 const ONE_REGION_DELTA: [u8; 3] = [14, 13, 12];
 
 /// The endpoint `q` of `bits` precision whose unquantised value is nearest `u`.
+#[inline]
 pub(crate) fn quantize(u: f32, bits: u32, signed: bool) -> i32 {
     if !signed {
         if bits >= 15 {
-            return (u.round() as i32).clamp(0, (1 << bits) - 1);
+            return (round(u) as i32).clamp(0, (1 << bits) - 1);
         }
         let max = (1 << bits) - 1;
         let q0 = ((u * (1 << bits) as f32 / 65536.0) as i32).clamp(0, max);
         best_of(q0, max, |q| (unquantize(q, bits, false) as f32 - u).abs())
     } else {
         if bits >= 16 {
-            return (u.round() as i32).clamp(-0x7FFF, 0x7FFF);
+            return (round(u) as i32).clamp(-0x7FFF, 0x7FFF);
         }
         let max = (1 << (bits - 1)) - 1;
         let mag = u.abs();
@@ -139,17 +151,37 @@ pub(crate) fn quantize(u: f32, bits: u32, signed: bool) -> i32 {
     }
 }
 
+/// Round half away from zero, without a libm call.
+#[inline(always)]
+fn round(x: f32) -> f32 {
+    let t = x.abs() + 0.5;
+    (t as i32 as f32).copysign(x)
+}
+
+/// Quick endpoint quantisation (bin index, no search), for choosing which modes to try.
+#[inline(always)]
+fn quantize_rough(u: f32, bits: u32, signed: bool) -> i32 {
+    if !signed {
+        ((u * (1 << bits) as f32 * (1.0 / 65536.0)) as i32).clamp(0, (1 << bits) - 1)
+    } else {
+        let max = (1i32 << (bits - 1)) - 1;
+        ((u * (1 << (bits - 1)) as f32 * (1.0 / 32768.0)) as i32).clamp(-max, max)
+    }
+}
+
+#[inline(always)]
 fn best_of(q0: i32, max: i32, cost: impl Fn(i32) -> f32) -> i32 {
     let mut best = q0;
     let mut bc = cost(q0);
-    for q in [q0 - 1, q0 + 1] {
-        if (0..=max).contains(&q) {
-            let c = cost(q);
-            if c < bc {
-                bc = c;
-                best = q;
-            }
+    if q0 > 0 {
+        let c = cost(q0 - 1);
+        if c < bc {
+            bc = c;
+            best = q0 - 1;
         }
+    }
+    if q0 < max && cost(q0 + 1) < bc {
+        best = q0 + 1;
     }
     best
 }
@@ -203,6 +235,14 @@ fn select(
 ) -> ([u8; 16], i64) {
     let mut idx = [0u8; 16];
     let mut err = 0i64;
+    let mut palf = [[[0f32; 3]; 16]; 2];
+    for r in 0..2 {
+        for k in 0..n {
+            for c in 0..3 {
+                palf[r][k][c] = pals[r][k][c] as f32;
+            }
+        }
+    }
     // Line through each palette's ends, for the projection search.
     let mut line = [([0f32; 3], [0f32; 3], 0f32); 2];
     if !exhaustive {
@@ -236,20 +276,24 @@ fn select(
                 + (h[1] as f32 - o[1]) * d[1]
                 + (h[2] as f32 - o[2]) * d[2])
                 * s;
-            let k = (proj.round() as i64).clamp(0, limit as i64 - 1) as usize;
+            let k = ((proj + 0.5).max(0.0) as usize).min(limit - 1);
             (k.saturating_sub(1), (k + 2).min(limit))
         };
         let mut bk = lo;
-        let mut bd = dist(&pal[lo], h);
-        for (k, p) in pal.iter().enumerate().take(hi).skip(lo + 1) {
-            let d = dist(p, h);
+        let mut bd = f32::MAX;
+        let hf = &blk.hf[t];
+        for k in lo..hi {
+            let p = &palf[r][k];
+            let d = (p[0] - hf[0]) * (p[0] - hf[0])
+                + (p[1] - hf[1]) * (p[1] - hf[1])
+                + (p[2] - hf[2]) * (p[2] - hf[2]);
             if d < bd {
                 bd = d;
                 bk = k;
             }
         }
         idx[t] = bk as u8;
-        err += bd;
+        err += dist(&pal[bk], h);
     }
     (idx, err)
 }
@@ -465,6 +509,21 @@ fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
     fit
 }
 
+/// [`quantize_fit`] with [`quantize_rough`]: only to test whether a mode's deltas fit.
+fn quantize_fit_rough(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
+    let bits = mi.ep_bits as u32;
+    let mut q: Ends = [[[0; 3]; 2]; 2];
+    let regions = if mi.two_region { 2 } else { 1 };
+    for r in 0..regions {
+        for e in 0..2 {
+            for c in 0..3 {
+                q[r][e][c] = quantize_rough(fit[r][e][c], bits, signed);
+            }
+        }
+    }
+    q
+}
+
 fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
     let bits = mi.ep_bits as u32;
     let mut q: Ends = [[[0; 3]; 2]; 2];
@@ -512,59 +571,87 @@ fn try_mode(blk: &Block, m: u8, partition: u8, fit: &Fit, cfg: &Config) -> Cand 
     best
 }
 
+/// Per-texel moments for [`partition_score`]: `u` and the 6 distinct products.
+type Moments = [[f32; 9]; 16];
+
+fn moments(blk: &Block) -> Moments {
+    let mut m = [[0f32; 9]; 16];
+    for t in 0..16 {
+        let u = &blk.u[t];
+        m[t] = [
+            u[0],
+            u[1],
+            u[2],
+            u[0] * u[0],
+            u[0] * u[1],
+            u[0] * u[2],
+            u[1] * u[1],
+            u[1] * u[2],
+            u[2] * u[2],
+        ];
+    }
+    m
+}
+
 /// Cheap estimate of how well `partition` splits the block: per region, the squared
 /// spread off the principal axis plus 1/49 of the spread along it (the error of
 /// 8 evenly spaced levels over a uniform spread).
-fn partition_score(blk: &Block, partition: usize) -> f32 {
+fn partition_score(mom: &Moments, total: &[f32; 9], partition: usize) -> f32 {
     let region = &PARTITIONS[partition];
-    let mut score = 0f32;
-    for r in 0..2u8 {
-        let mut n = 0f32;
-        let mut s = [0f32; 3];
-        let mut ss = [[0f32; 3]; 3];
-        for t in 0..16 {
-            if region[t] == r {
-                n += 1.0;
-                let u = &blk.u[t];
-                for i in 0..3 {
-                    s[i] += u[i];
-                    for j in i..3 {
-                        ss[i][j] += u[i] * u[j];
-                    }
-                }
+    let mut s0 = [0f32; 9];
+    let mut n0 = 0f32;
+    for t in 0..16 {
+        if region[t] == 0 {
+            n0 += 1.0;
+            for k in 0..9 {
+                s0[k] += mom[t][k];
             }
         }
-        let mut cov = [[0f32; 3]; 3];
-        for i in 0..3 {
-            for j in i..3 {
-                cov[i][j] = ss[i][j] - s[i] * s[j] / n;
-                cov[j][i] = cov[i][j];
-            }
-        }
-        let trace = cov[0][0] + cov[1][1] + cov[2][2];
-        let k = (0..3)
-            .max_by(|&a, &b| cov[a][a].total_cmp(&cov[b][b]))
-            .unwrap_or(0);
-        let mut v = cov[k];
-        let mut lambda = 0f32;
-        for _ in 0..3 {
-            let w = [
-                cov[0][0] * v[0] + cov[0][1] * v[1] + cov[0][2] * v[2],
-                cov[1][0] * v[0] + cov[1][1] * v[1] + cov[1][2] * v[2],
-                cov[2][0] * v[0] + cov[2][1] * v[1] + cov[2][2] * v[2],
-            ];
-            let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-            if norm <= 1e-20 || !norm.is_finite() {
-                break;
-            }
-            let vn = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            lambda = norm / vn.max(1e-30);
-            v = [w[0] / norm, w[1] / norm, w[2] / norm];
-        }
-        let lambda = lambda.min(trace);
-        score += (trace - lambda) + lambda / 49.0;
     }
-    score
+    let mut s1 = [0f32; 9];
+    for k in 0..9 {
+        s1[k] = total[k] - s0[k];
+    }
+    region_score(&s0, n0) + region_score(&s1, 16.0 - n0)
+}
+
+fn region_score(s: &[f32; 9], n: f32) -> f32 {
+    if n <= 0.0 {
+        return 0.0;
+    }
+    let inv = 1.0 / n;
+    let c00 = s[3] - s[0] * s[0] * inv;
+    let c01 = s[4] - s[0] * s[1] * inv;
+    let c02 = s[5] - s[0] * s[2] * inv;
+    let c11 = s[6] - s[1] * s[1] * inv;
+    let c12 = s[7] - s[1] * s[2] * inv;
+    let c22 = s[8] - s[2] * s[2] * inv;
+    let trace = c00 + c11 + c22;
+    // Power iteration from the row of the largest diagonal entry.
+    let mut v = if c00 >= c11 && c00 >= c22 {
+        [c00, c01, c02]
+    } else if c11 >= c22 {
+        [c01, c11, c12]
+    } else {
+        [c02, c12, c22]
+    };
+    let mut lambda = 0f32;
+    for _ in 0..3 {
+        let w = [
+            c00 * v[0] + c01 * v[1] + c02 * v[2],
+            c01 * v[0] + c11 * v[1] + c12 * v[2],
+            c02 * v[0] + c12 * v[1] + c22 * v[2],
+        ];
+        let wn = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        let vn = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        if wn <= 1e-20 || !wn.is_finite() || vn <= 1e-20 {
+            break;
+        }
+        lambda = wn / vn;
+        v = [w[0] / wn, w[1] / wn, w[2] / wn];
+    }
+    let lambda = lambda.clamp(0.0, trace.max(0.0));
+    (trace - lambda) + lambda / 49.0
 }
 
 /// Encodes one prepared block with `profile`.
@@ -579,7 +666,7 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
             break;
         }
         let mi = mode(m);
-        if cfg.all_one_region || deltas_fit(mi, &quantize_fit(&fit1, mi, blk.signed)) {
+        if cfg.all_one_region || deltas_fit(mi, &quantize_fit_rough(&fit1, mi, blk.signed)) {
             let c = try_mode(blk, m, 0, &fit1, &cfg);
             if c.err < best.err {
                 best = c;
@@ -589,31 +676,48 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
             }
         }
     }
-    if cfg.partitions > 0 && best.err > 0 {
-        let mut order: Vec<(f32, u8)> = (0..32)
-            .map(|p| (partition_score(blk, p), p as u8))
-            .collect();
+    if cfg.partitions > 0 && best.err > cfg.good_enough {
+        let mut order = [(0f32, 0u8); 32];
         if cfg.partitions < 32 {
-            order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            order.truncate(cfg.partitions);
+            let mom = moments(blk);
+            let mut total = [0f32; 9];
+            for m in &mom {
+                for k in 0..9 {
+                    total[k] += m[k];
+                }
+            }
+            for (p, o) in order.iter_mut().enumerate() {
+                *o = (partition_score(&mom, &total, p), p as u8);
+            }
+            // Stable, total order: ties go to the lower partition number.
+            order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        } else {
+            for (p, o) in order.iter_mut().enumerate() {
+                o.1 = p as u8;
+            }
         }
-        for &(_, p) in &order {
+        for &(_, p) in &order[..cfg.partitions] {
             let region = &PARTITIONS[p as usize];
             let fit: Fit = [pca_fit(blk, region, 0), pca_fit(blk, region, 1)];
-            let c = try_mode(blk, 10, p, &fit, &cfg);
-            if c.err < best.err {
-                best = c;
-            }
+            // The most precise delta mode that fits (all of them for Best), else mode 10.
+            let mut direct = true;
             for &m in &TWO_REGION_DELTA {
                 let mi = mode(m);
-                if cfg.all_two_region || deltas_fit(mi, &quantize_fit(&fit, mi, blk.signed)) {
+                if cfg.all_two_region || deltas_fit(mi, &quantize_fit_rough(&fit, mi, blk.signed)) {
                     let c = try_mode(blk, m, p, &fit, &cfg);
                     if c.err < best.err {
                         best = c;
                     }
                     if !cfg.all_two_region {
+                        direct = false;
                         break;
                     }
+                }
+            }
+            if direct {
+                let c = try_mode(blk, 10, p, &fit, &cfg);
+                if c.err < best.err {
+                    best = c;
                 }
             }
         }

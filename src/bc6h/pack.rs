@@ -124,6 +124,7 @@ pub fn unpack(block: &[u8; 16]) -> Option<Bc6hFields> {
 }
 
 /// Sign-extends the low `bits` bits of `v`.
+#[inline]
 pub fn sign_extend(v: i32, bits: u32) -> i32 {
     let sh = 32 - bits;
     (v << sh) >> sh
@@ -132,6 +133,7 @@ pub fn sign_extend(v: i32, bits: u32) -> i32 {
 /// Spec unquantisation of an endpoint of `bits` precision to the 16-bit interpolation
 /// domain (unsigned: 0..=0xFFFF; signed: -0x7FFF..=0x7FFF except the spec's
 /// 16-bit signed case, which passes the value through).
+#[inline]
 pub fn unquantize(q: i32, bits: u32, signed: bool) -> i32 {
     if !signed {
         if bits >= 15 || q == 0 {

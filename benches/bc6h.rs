@@ -1,0 +1,199 @@
+//! BC6H encode throughput (1 thread) and quality: our Fast/Default/Best against
+//! intel_tex_2 fast/basic/slow on grace, pisa, uffizi and a smooth synthetic 64³ volume
+//! spanning 1e-3..1e3, all UF16, decoded with bcdec_rs.
+//!
+//! Run: `cargo bench --bench bc6h -- --measurement-time 3 --warm-up-time 1`
+//! A table (Mpix/s, ratio to intel_tex_2 fast, RMSLE, RMSE log2, worst block) is printed
+//! first from its own timing loop; criterion's groups follow.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use half::f16;
+use probepack::bc6h::metrics::quality;
+use probepack::bc6h::{decode_surface, encode_surface, Bc6hProfile, Bc6hVariant, NonFinitePolicy};
+use std::time::Instant;
+
+struct Image {
+    name: &'static str,
+    w: usize,
+    h: usize,
+    px: Vec<[f32; 3]>,
+    /// RGBA f16 bytes for intel_tex_2.
+    rgba16: Vec<u8>,
+}
+
+fn rgba16(px: &[[f32; 3]]) -> Vec<u8> {
+    let mut bytes = Vec::with_capacity(px.len() * 8);
+    for p in px {
+        for v in [p[0], p[1], p[2], 1.0] {
+            bytes.extend_from_slice(&f16::from_f32(v).to_bits().to_le_bytes());
+        }
+    }
+    bytes
+}
+
+fn load(name: &'static str) -> Image {
+    let path = format!(
+        "{}/../shared/data/probes/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let img = image::ImageReader::open(&path)
+        .unwrap_or_else(|e| panic!("{path}: {e}"))
+        .decode()
+        .unwrap_or_else(|e| panic!("{path}: {e}"))
+        .into_rgb32f();
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let px: Vec<[f32; 3]> = img.pixels().map(|p| p.0).collect();
+    Image {
+        name,
+        w,
+        h,
+        rgba16: rgba16(&px),
+        px,
+    }
+}
+
+/// A smooth 64³ RGB volume, log10 of each channel a smooth function spanning -3..3,
+/// stored as 64 slices of 64×64 stacked vertically (64 × 4096 texels).
+fn volume() -> Image {
+    let n = 64;
+    let mut px = Vec::with_capacity(n * n * n);
+    for z in 0..n {
+        for y in 0..n {
+            for x in 0..n {
+                let (fx, fy, fz) = (x as f64 / 63.0, y as f64 / 63.0, z as f64 / 63.0);
+                let mut p = [0f32; 3];
+                for (c, v) in p.iter_mut().enumerate() {
+                    let ph = c as f64 * 2.1;
+                    let s = ((fx * 2.0 + fy * 1.3 + fz * 0.7 + 0.2 * c as f64)
+                        * std::f64::consts::PI
+                        + ph)
+                        .sin()
+                        * ((fy * 1.1 - fz * 1.7) * std::f64::consts::PI + ph).cos();
+                    *v = 10f64.powf(3.0 * s) as f32;
+                }
+                px.push(p);
+            }
+        }
+    }
+    Image {
+        name: "volume64",
+        w: n,
+        h: n * n,
+        rgba16: rgba16(&px),
+        px,
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Enc {
+    Ours(Bc6hProfile),
+    Intel(&'static str),
+}
+
+impl Enc {
+    fn name(&self) -> String {
+        match self {
+            Enc::Ours(p) => format!("ours {p:?}"),
+            Enc::Intel(s) => format!("intel {s}"),
+        }
+    }
+    fn run(&self, img: &Image) -> Vec<u8> {
+        match *self {
+            Enc::Ours(p) => {
+                encode_surface(
+                    img.w,
+                    img.h,
+                    &img.px,
+                    Bc6hVariant::Unsigned,
+                    p,
+                    NonFinitePolicy::Error,
+                    img.name,
+                )
+                .unwrap()
+                .0
+            }
+            Enc::Intel(s) => {
+                let settings = match s {
+                    "fast" => intel_tex_2::bc6h::fast_settings(),
+                    "basic" => intel_tex_2::bc6h::basic_settings(),
+                    _ => intel_tex_2::bc6h::slow_settings(),
+                };
+                let surface = intel_tex_2::RgbaSurface {
+                    data: &img.rgba16,
+                    width: img.w as u32,
+                    height: img.h as u32,
+                    stride: (img.w * 8) as u32,
+                };
+                intel_tex_2::bc6h::compress_blocks(&settings, &surface)
+            }
+        }
+    }
+}
+
+const ENCODERS: [Enc; 6] = [
+    Enc::Ours(Bc6hProfile::Fast),
+    Enc::Ours(Bc6hProfile::Default),
+    Enc::Ours(Bc6hProfile::Best),
+    Enc::Intel("fast"),
+    Enc::Intel("basic"),
+    Enc::Intel("slow"),
+];
+
+fn mpix_per_s(enc: Enc, img: &Image) -> f64 {
+    // At least 0.5 s or 3 runs, whichever is longer.
+    let start = Instant::now();
+    let mut runs = 0;
+    while runs < 3 || start.elapsed().as_secs_f64() < 0.5 {
+        std::hint::black_box(enc.run(img));
+        runs += 1;
+    }
+    (img.w * img.h * runs) as f64 / start.elapsed().as_secs_f64() / 1e6
+}
+
+fn bench(c: &mut Criterion) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let images = [
+        load("grace.hdr"),
+        load("pisa.hdr"),
+        load("uffizi.hdr"),
+        volume(),
+    ];
+    pool.install(|| {
+        println!("| image | encoder | Mpix/s (1 thread) | ratio to intel fast | RMSLE | RMSE log2 | worst block RMSE log2 |");
+        println!("|---|---|---|---|---|---|---|");
+        for img in &images {
+            let intel_fast = mpix_per_s(Enc::Intel("fast"), img);
+            for enc in ENCODERS {
+                let speed = if matches!(enc, Enc::Intel("fast")) { intel_fast } else { mpix_per_s(enc, img) };
+                let blocks = enc.run(img);
+                let dec = decode_surface(img.w, img.h, &blocks, Bc6hVariant::Unsigned).unwrap();
+                let q = quality(img.w, img.h, &img.px, &dec).unwrap();
+                println!(
+                    "| {} | {} | {:.2} | {:.2} | {:.5} | {:.4} | {:.3} |",
+                    img.name,
+                    enc.name(),
+                    speed,
+                    speed / intel_fast,
+                    q.rmsle,
+                    q.rmse_log2,
+                    q.worst_block_rmse_log2
+                );
+            }
+        }
+        for img in &images {
+            let mut g = c.benchmark_group(format!("bc6h/{}", img.name));
+            g.sample_size(10);
+            g.throughput(Throughput::Elements((img.w * img.h) as u64));
+            for enc in ENCODERS {
+                g.bench_function(enc.name(), |b| b.iter(|| enc.run(img)));
+            }
+            g.finish();
+        }
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
