@@ -12,6 +12,7 @@
 
 pub mod basis;
 pub mod bc1;
+pub mod bc6h;
 pub mod container;
 pub mod encoding;
 pub mod error;
