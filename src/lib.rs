@@ -21,6 +21,7 @@ pub mod ico;
 pub mod linalg;
 pub mod lookup;
 pub mod metrics;
+pub mod pack;
 pub mod projection;
 pub mod quadrature;
 pub mod sh;

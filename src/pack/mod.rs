@@ -1,0 +1,408 @@
+//! GPU packing of probe volumes: which coefficient goes in which channel of which
+//! texture, the value mapping of each texture, encoding to a texture format, and the
+//! inverse (decoding textures back to coefficients).
+//!
+//! Layouts (documented for engines in `formats/pack-layouts.md`):
+//! - every RGB encoding (`sh2`, `sh3`, `ambient-cube`, `ad-rbf`, `ad-linear`, `ad-cos2`,
+//!   `ad-rgb`, `sgN`, …): one 3D texture per coefficient `k`, texel (x, y, z) = probe
+//!   `x + X(y + Y z)`, channels (r, g, b) = (c_k.r, c_k.g, c_k.b). For `ad-rbf` that is one
+//!   3D texture per lobe: hardware trilinear filtering of each lobe texture is then
+//!   exactly the trilinear blend of the probes' functions (the lookup is linear in the
+//!   coefficients and the coefficients are stored as they are). A 2D array with
+//!   slices = z × lobe would need two fetches and a manual lerp in z for the same result.
+//! - `ad-ycocg`: per vertex i a texture `y{i}` = (Y_i, ∂Y_i/∂t, ∂Y_i/∂s) and a texture
+//!   `c{i}` = (Co_i, Cg_i, 0): a lookup touches its face's 3 vertices, 6 textures for its
+//!   15 values (5 is the minimum in 3-channel textures, reachable only by duplicating
+//!   chroma per face).
+//!
+//! Value mapping, per texture channel: `decoded = T⁻¹(stored)·scale + bias` with `T` the
+//! identity or √ (BC1 only). Float formats use scale 1 unless the data exceed the half
+//! range (then a power of two); unsigned BC6H biases channels with negative values by
+//! their minimum; BC1 maps each channel's range onto [0, 1] (see `bc1::RangeMap`).
+
+use crate::bc1::{self, Bc1Profile, RangeMap, Transfer};
+use crate::bc6h::{self, Bc6hProfile, Bc6hVariant, NonFinitePolicy};
+use crate::encoding::{ColorSpace, Encoding};
+use crate::error::{Error, Result};
+use crate::texture::{Texture, TextureFormat, TextureShape};
+use serde::{Deserialize, Serialize};
+
+/// Largest finite half float.
+const HALF_MAX: f32 = 65504.0;
+
+/// One texture of a layout: which probe values go into its three channels.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TextureSlot {
+    /// Stable texture name within the volume (`c03`, `y07`, …).
+    pub name: String,
+    /// Probe value offsets (in the encoding's per-probe layout) of channels r, g, b;
+    /// `None` for an unused channel (stored as 0).
+    pub channels: [Option<usize>; 3],
+    /// What each channel holds, for humans (`c3.r`, `Y7`, `dY7/dt`, …).
+    pub meaning: [String; 3],
+}
+
+/// The textures an encoding is packed into.
+pub fn layout(enc: &Encoding) -> Vec<TextureSlot> {
+    if enc.space() == ColorSpace::YCoCg {
+        let mut v = Vec::new();
+        for i in 0..12 {
+            v.push(TextureSlot {
+                name: format!("y{i:02}"),
+                channels: [
+                    Some(enc.offset(0, 3 * i)),
+                    Some(enc.offset(0, 3 * i + 1)),
+                    Some(enc.offset(0, 3 * i + 2)),
+                ],
+                meaning: [format!("Y{i}"), format!("dY{i}/dt"), format!("dY{i}/ds")],
+            });
+        }
+        for i in 0..12 {
+            v.push(TextureSlot {
+                name: format!("c{i:02}"),
+                channels: [Some(enc.offset(1, i)), Some(enc.offset(2, i)), None],
+                meaning: [format!("Co{i}"), format!("Cg{i}"), "unused".into()],
+            });
+        }
+        return v;
+    }
+    let n = enc.channel(0).len();
+    (0..n)
+        .map(|k| TextureSlot {
+            name: format!("c{k:02}"),
+            channels: [
+                Some(enc.offset(0, k)),
+                Some(enc.offset(1, k)),
+                Some(enc.offset(2, k)),
+            ],
+            meaning: [format!("c{k}.r"), format!("c{k}.g"), format!("c{k}.b")],
+        })
+        .collect()
+}
+
+/// The texture formats `pack` writes, by CLI name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Storage {
+    /// BC6H UF16.
+    Bc6h,
+    /// BC6H SF16.
+    Bc6hSigned,
+    /// BC1 with a per-texture range mapping.
+    Bc1,
+    /// RGBA16F (alpha unused).
+    Rgba16f,
+    /// RGBA32F (alpha unused): exact.
+    Rgba32f,
+}
+
+impl Storage {
+    /// Every storage, cheapest first.
+    pub const ALL: [Storage; 5] = [
+        Storage::Bc1,
+        Storage::Bc6h,
+        Storage::Bc6hSigned,
+        Storage::Rgba16f,
+        Storage::Rgba32f,
+    ];
+
+    /// CLI / manifest name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Storage::Bc6h => "bc6h",
+            Storage::Bc6hSigned => "bc6h-signed",
+            Storage::Bc1 => "bc1",
+            Storage::Rgba16f => "rgba16f",
+            Storage::Rgba32f => "rgba32f",
+        }
+    }
+
+    /// By name.
+    pub fn from_name(s: &str) -> Result<Storage> {
+        Storage::ALL
+            .into_iter()
+            .find(|x| x.name() == s)
+            .ok_or_else(|| Error::UnknownName {
+                kind: "texture format",
+                name: s.into(),
+                known: "bc6h, bc6h-signed, bc1, rgba16f, rgba32f".into(),
+            })
+    }
+
+    /// The texture format.
+    pub fn format(self) -> TextureFormat {
+        match self {
+            Storage::Bc6h => TextureFormat::Bc6hUf16,
+            Storage::Bc6hSigned => TextureFormat::Bc6hSf16,
+            Storage::Bc1 => TextureFormat::Bc1Unorm,
+            Storage::Rgba16f => TextureFormat::Rgba16Float,
+            Storage::Rgba32f => TextureFormat::Rgba32Float,
+        }
+    }
+
+    /// Bytes per texel of one texture (BC: per 4×4 block / 16).
+    pub fn bytes_per_texel(self) -> f64 {
+        match self {
+            Storage::Bc6h | Storage::Bc6hSigned => 1.0,
+            Storage::Bc1 => 0.5,
+            Storage::Rgba16f => 8.0,
+            Storage::Rgba32f => 16.0,
+        }
+    }
+}
+
+/// Encoder settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PackOptions {
+    /// Texture format.
+    pub storage: Storage,
+    /// BC6H search effort.
+    pub bc6h_profile: Bc6hProfile,
+    /// BC1 endpoint fit.
+    pub bc1_profile: Bc1Profile,
+    /// BC1 transfer (linear or √).
+    pub bc1_transfer: Transfer,
+}
+
+impl Default for PackOptions {
+    fn default() -> Self {
+        PackOptions {
+            storage: Storage::Bc6h,
+            bc6h_profile: Bc6hProfile::Default,
+            bc1_profile: Bc1Profile::RangeFit,
+            bc1_transfer: Transfer::Linear,
+        }
+    }
+}
+
+/// One packed texture with its mapping.
+#[derive(Debug, Clone)]
+pub struct PackedTexture {
+    /// Where the values come from.
+    pub slot: TextureSlot,
+    /// The encoded texture.
+    pub texture: Texture,
+    /// `decoded = T⁻¹(stored)·scale + bias`.
+    pub map: RangeMap,
+}
+
+/// What packing changed, counted (never silent).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PackStats {
+    /// Values raised to 0 by unsigned BC6H (should stay 0: the bias removes negatives).
+    pub negatives_clamped: u64,
+    /// Values clamped to ±65504.
+    pub above_max_clamped: u64,
+    /// Textures whose value range needed a scale ≠ 1.
+    pub textures_scaled: u64,
+    /// Textures with a bias ≠ 0.
+    pub textures_biased: u64,
+}
+
+/// Gathers one texture's texels (probe-major = x fastest, then y, then z) from the
+/// coefficient array.
+fn gather(coeffs: &[f32], cpp: usize, slot: &TextureSlot) -> Vec<[f32; 3]> {
+    coeffs
+        .chunks_exact(cpp)
+        .map(|p| slot.channels.map(|c| c.map_or(0.0, |i| p[i])))
+        .collect()
+}
+
+fn pow2_scale(max_abs: f32) -> f32 {
+    if max_abs <= HALF_MAX {
+        1.0
+    } else {
+        2f32.powi((max_abs / HALF_MAX).log2().ceil() as i32)
+    }
+}
+
+/// Packs `coeffs` (probe-major, `enc.coeffs_per_probe()` values per probe) of a volume
+/// with `dims` = (X, Y, Z) probes into textures. Values must be finite.
+pub fn pack(
+    dims: [u32; 3],
+    enc: &Encoding,
+    coeffs: &[f32],
+    opts: &PackOptions,
+) -> Result<(Vec<PackedTexture>, PackStats)> {
+    let cpp = enc.coeffs_per_probe();
+    let n = dims.iter().map(|&d| d as usize).product::<usize>();
+    if coeffs.len() != n * cpp {
+        return Err(Error::input(
+            "<pack input>",
+            "",
+            format!("{n} probes × {cpp} values"),
+            format!("{} values", coeffs.len()),
+        ));
+    }
+    if let Some(i) = coeffs.iter().position(|v| !v.is_finite()) {
+        return Err(Error::NonFinite {
+            at: crate::error::Location::new(
+                "<pack input>",
+                format!("probe {}, value {}", i / cpp, i % cpp),
+            ),
+            found: coeffs[i].to_string(),
+        });
+    }
+    let [w, h, d] = dims;
+    let shape = TextureShape::Volume { depth: d };
+    let mut stats = PackStats::default();
+    let mut out = Vec::new();
+    for slot in layout(enc) {
+        let texels = gather(coeffs, cpp, &slot);
+        let (texture, map) = match opts.storage {
+            Storage::Bc1 => {
+                let (t, map, _err) = bc1::encode_bc1_texture(
+                    w,
+                    h,
+                    shape,
+                    &texels,
+                    opts.bc1_transfer,
+                    opts.bc1_profile,
+                )?;
+                (t, map)
+            }
+            Storage::Rgba16f | Storage::Rgba32f | Storage::Bc6hSigned | Storage::Bc6h => {
+                let mut map = RangeMap::identity(Transfer::Linear);
+                for c in 0..3 {
+                    let (lo, hi) = texels
+                        .iter()
+                        .fold((0.0f32, 0.0f32), |(a, b), t| (a.min(t[c]), b.max(t[c])));
+                    if opts.storage == Storage::Bc6h && lo < 0.0 {
+                        map.bias[c] = lo;
+                    }
+                    if opts.storage != Storage::Rgba32f {
+                        map.scale[c] = pow2_scale((hi - map.bias[c]).max(-(lo - map.bias[c])));
+                    }
+                }
+                stats.textures_scaled += map.scale.iter().any(|&s| s != 1.0) as u64;
+                stats.textures_biased += map.bias.iter().any(|&b| b != 0.0) as u64;
+                let mapped: Vec<[f32; 3]> = texels
+                    .iter()
+                    .map(|t| [0, 1, 2].map(|c| map.encode_value(t[c], c)))
+                    .collect();
+                let t = match opts.storage {
+                    Storage::Rgba16f | Storage::Rgba32f => {
+                        let mut v = Vec::with_capacity(mapped.len() * 4);
+                        for m in &mapped {
+                            v.extend_from_slice(&[m[0], m[1], m[2], 0.0]);
+                        }
+                        // A value that rounds just past the half range after mapping.
+                        if opts.storage == Storage::Rgba16f {
+                            for x in v.iter_mut() {
+                                if x.abs() > HALF_MAX {
+                                    *x = x.clamp(-HALF_MAX, HALF_MAX);
+                                    stats.above_max_clamped += 1;
+                                }
+                            }
+                        }
+                        Texture::from_f32(opts.storage.format(), w, h, shape, &v)?
+                    }
+                    _ => {
+                        let variant = if opts.storage == Storage::Bc6h {
+                            Bc6hVariant::Unsigned
+                        } else {
+                            Bc6hVariant::Signed
+                        };
+                        let per = (w as usize) * (h as usize);
+                        let mut data = Vec::new();
+                        for z in 0..d as usize {
+                            let (blocks, s) = bc6h::encode_surface(
+                                w as usize,
+                                h as usize,
+                                &mapped[z * per..(z + 1) * per],
+                                variant,
+                                opts.bc6h_profile,
+                                NonFinitePolicy::Error,
+                                &slot.name,
+                            )?;
+                            stats.negatives_clamped += s.negatives_clamped;
+                            stats.above_max_clamped += s.above_max_clamped;
+                            data.extend_from_slice(&blocks);
+                        }
+                        Texture::new(opts.storage.format(), w, h, shape, data)?
+                    }
+                };
+                (t, map)
+            }
+        };
+        out.push(PackedTexture { slot, texture, map });
+    }
+    Ok((out, stats))
+}
+
+/// Decodes one texture to mapped-back values, texel-major (x fastest, y, z).
+pub fn decode_texture(t: &Texture, map: &RangeMap) -> Result<Vec<[f32; 3]>> {
+    let (w, h) = (t.width, t.height);
+    let slices = t.shape.slices();
+    let raw: Vec<[f32; 3]> = match t.format {
+        TextureFormat::Bc6hUf16 | TextureFormat::Bc6hSf16 => {
+            let variant = if t.format == TextureFormat::Bc6hUf16 {
+                Bc6hVariant::Unsigned
+            } else {
+                Bc6hVariant::Signed
+            };
+            let mut v = Vec::with_capacity((w * h * slices) as usize);
+            for z in 0..slices {
+                let s = t.slice(z).ok_or_else(|| {
+                    Error::input("<texture>", format!("slice {z}"), "a slice", "none")
+                })?;
+                v.extend(bc6h::decode_surface(w as usize, h as usize, s, variant)?);
+            }
+            v
+        }
+        TextureFormat::Bc1Unorm => {
+            let mut v = Vec::with_capacity((w * h * slices) as usize);
+            for z in 0..slices {
+                let s = t.slice(z).ok_or_else(|| {
+                    Error::input("<texture>", format!("slice {z}"), "a slice", "none")
+                })?;
+                v.extend(bc1::decode_bc1_surface(w, h, s)?);
+            }
+            v
+        }
+        TextureFormat::Rgba16Float | TextureFormat::Rgba32Float => t
+            .to_f32()?
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect(),
+        other => return Err(Error::Unsupported(format!("probe textures in {other}"))),
+    };
+    Ok(raw
+        .into_iter()
+        .map(|s| [0, 1, 2].map(|c| map.decode_value(s[c], c)))
+        .collect())
+}
+
+/// Scatters decoded textures back into probe-major coefficients (`cpp` values per probe).
+pub fn unpack(
+    probes: usize,
+    cpp: usize,
+    textures: &[(TextureSlot, Vec<[f32; 3]>)],
+) -> Result<Vec<f32>> {
+    let mut out = vec![0.0f32; probes * cpp];
+    for (slot, texels) in textures {
+        if texels.len() != probes {
+            return Err(Error::input(
+                format!("<texture {}>", slot.name),
+                "",
+                format!("{probes} texels"),
+                format!("{}", texels.len()),
+            ));
+        }
+        for (c, ch) in slot.channels.iter().enumerate() {
+            if let Some(i) = *ch {
+                if i >= cpp {
+                    return Err(Error::input(
+                        format!("<texture {}>", slot.name),
+                        format!("channel {c}"),
+                        format!("a value offset below {cpp}"),
+                        i.to_string(),
+                    ));
+                }
+                for (p, t) in texels.iter().enumerate() {
+                    out[p * cpp + i] = t[c];
+                }
+            }
+        }
+    }
+    Ok(out)
+}
