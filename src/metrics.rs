@@ -5,14 +5,14 @@
 //! over the R, G, B channels:
 //! - `rmse` = √(Σ w |t − r|² / Σ w);
 //! - `rel_rmse` = rmse / (Σ w r / Σ w) (Probulator's "relative RMS": RMS over the mean
-//!   reference), 0 when both are 0 and ∞ when only the reference mean is 0;
+//!   reference), 0 when both are 0; the mean is floored at [`MEAN_FLOOR`];
 //! - `max_abs` = max |t − r|;
 //! - `smape` = Σ w·2|t − r|/(|t| + |r|) / Σ w over samples where |t| + |r| > 0;
 //! - `rmsle` = √(Σ w (ln(1 + max(t, 0)) − ln(1 + max(r, 0)))² / Σ w);
 //! - `negative_fraction` = the weighted fraction of directions where any reconstructed
 //!   channel is negative.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A set of unit directions with solid-angle weights summing to 4π.
 #[derive(Debug, Clone)]
@@ -22,6 +22,9 @@ pub struct DirectionSet {
     /// Solid angles.
     pub weights: Vec<f64>,
 }
+
+/// Smallest mean used as the denominator of `rel_rmse`.
+pub const MEAN_FLOOR: f64 = 1e-30;
 
 /// Default number of directions per probe for error reports.
 pub const DEFAULT_DIRECTIONS: usize = 2048;
@@ -44,7 +47,7 @@ impl DirectionSet {
 }
 
 /// Per-probe error.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ProbeError {
     /// Solid-angle weighted RMSE.
     pub rmse: f64,
@@ -91,12 +94,12 @@ pub fn probe_error(set: &DirectionSet, reference: &[[f64; 3]], test: &[[f64; 3]]
     }
     let rmse = (se2 / sw).sqrt();
     let mean = sref / sw;
+    // The mean is floored at MEAN_FLOOR so a black probe with any error gets a huge but
+    // finite relative error (JSON has no infinity).
     let rel_rmse = if rmse == 0.0 {
         0.0
-    } else if mean.abs() > 0.0 {
-        rmse / mean.abs()
     } else {
-        f64::INFINITY
+        rmse / mean.abs().max(MEAN_FLOOR)
     };
     ProbeError {
         rmse,
@@ -109,7 +112,7 @@ pub fn probe_error(set: &DirectionSet, reference: &[[f64; 3]], test: &[[f64; 3]]
 }
 
 /// Mean, 95th percentile and maximum of one metric over probes, and the worst probe.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stat {
     /// Mean over probes (Neumaier-compensated).
     pub mean: f64,
@@ -148,7 +151,7 @@ impl Stat {
 }
 
 /// Every metric aggregated over probes.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Probes aggregated.
     pub probes: usize,
@@ -237,4 +240,112 @@ mod tests {
         let s = Stat::of(&v);
         assert_eq!((s.mean, s.p95, s.max, s.worst), (50.5, 95.0, 100.0, 99));
     }
+}
+
+/// Reconstructs probes of one encoding at the directions of a [`DirectionSet`] in f64,
+/// with the basis weights evaluated once for all probes.
+#[derive(Debug, Clone)]
+pub struct Sampler {
+    enc: crate::encoding::Encoding,
+    /// Per channel: `ndirs × n` weights, row-major.
+    weights: [Vec<f64>; 3],
+    ndirs: usize,
+}
+
+impl Sampler {
+    /// Prepares the weights of `enc` at `set`'s directions.
+    pub fn new(enc: &crate::encoding::Encoding, set: &DirectionSet) -> Sampler {
+        let weights = [0, 1, 2].map(|c| {
+            let b = enc.channel(c);
+            let n = b.len();
+            let mut w = vec![0.0; set.dirs.len() * n];
+            for (i, d) in set.dirs.iter().enumerate() {
+                b.eval_dense(*d, &mut w[i * n..(i + 1) * n]);
+            }
+            w
+        });
+        Sampler {
+            enc: enc.clone(),
+            weights,
+            ndirs: set.dirs.len(),
+        }
+    }
+
+    /// The RGB signal of one probe at every direction.
+    pub fn reconstruct<T: Copy + Into<f64>>(&self, probe: &[T]) -> Vec<[f64; 3]> {
+        let mut ch = [
+            vec![0.0; self.ndirs],
+            vec![0.0; self.ndirs],
+            vec![0.0; self.ndirs],
+        ];
+        for c in 0..3 {
+            let coeffs = self.enc.channel_coeffs(probe, c);
+            let n = coeffs.len();
+            for (i, o) in ch[c].iter_mut().enumerate() {
+                let row = &self.weights[c][i * n..(i + 1) * n];
+                *o = row.iter().zip(&coeffs).map(|(w, x)| w * x).sum();
+            }
+        }
+        let m = self.enc.space().to_rgb();
+        (0..self.ndirs)
+            .map(|i| {
+                [0, 1, 2].map(|r| m[r][0] * ch[0][i] + m[r][1] * ch[1][i] + m[r][2] * ch[2][i])
+            })
+            .collect()
+    }
+}
+
+/// Per-probe errors of `test` (encoding `test_enc`) against `reference` (encoding
+/// `ref_enc`), both probe-major, over `set`; probes with `valid[p] == false` are
+/// skipped (their entry is `None`). Parallel over probes, deterministic.
+pub fn compare_probes(
+    set: &DirectionSet,
+    ref_enc: &crate::encoding::Encoding,
+    reference: &[f32],
+    test_enc: &crate::encoding::Encoding,
+    test: &[f32],
+    valid: Option<&[bool]>,
+) -> Vec<Option<ProbeError>> {
+    use rayon::prelude::*;
+    let rs = Sampler::new(ref_enc, set);
+    let ts = Sampler::new(test_enc, set);
+    let (rn, tn) = (ref_enc.coeffs_per_probe(), test_enc.coeffs_per_probe());
+    let n = reference.len() / rn;
+    (0..n)
+        .into_par_iter()
+        .map(|p| {
+            if valid.is_some_and(|v| !v[p]) {
+                return None;
+            }
+            let r = rs.reconstruct(&reference[p * rn..(p + 1) * rn]);
+            let t = ts.reconstruct(&test[p * tn..(p + 1) * tn]);
+            Some(probe_error(set, &r, &t))
+        })
+        .collect()
+}
+
+/// [`Summary`] of the probes that were compared.
+pub fn summarize(errors: &[Option<ProbeError>]) -> Summary {
+    let v: Vec<ProbeError> = errors.iter().flatten().copied().collect();
+    let mut s = Summary::of(&v);
+    // `worst` indexes the compared probes: map it back to the volume's probe index.
+    let idx: Vec<usize> = errors
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e.is_some())
+        .map(|(i, _)| i)
+        .collect();
+    for st in [
+        &mut s.rmse,
+        &mut s.rel_rmse,
+        &mut s.max_abs,
+        &mut s.smape,
+        &mut s.rmsle,
+        &mut s.negative_fraction,
+    ] {
+        if let Some(&i) = idx.get(st.worst) {
+            st.worst = i;
+        }
+    }
+    s
 }

@@ -27,6 +27,8 @@ use crate::error::{Error, Result};
 use crate::texture::{Texture, TextureFormat, TextureShape};
 use serde::{Deserialize, Serialize};
 
+pub mod manifest;
+
 /// Largest finite half float.
 const HALF_MAX: f32 = 65504.0;
 

@@ -1,0 +1,308 @@
+//! The manifest of a packed volume (JSON, `formats/manifest.md`): everything an engine
+//! needs to load and sample the volume, and the measured error of the packing.
+
+use super::{PackStats, PackedTexture, TextureSlot};
+use crate::bc1::{RangeMap, Transfer};
+use crate::error::{Error, Result};
+use crate::metrics::Summary;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Current manifest version.
+pub const MANIFEST_VERSION: u32 = 1;
+
+/// One texture file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ManifestTexture {
+    /// File name, relative to the manifest.
+    pub file: String,
+    /// Which probe values its channels hold.
+    #[serde(flatten)]
+    pub slot: TextureSlot,
+    /// Texture format name (`bc6h`, `bc6h-signed`, `bc1`, `rgba16f`, `rgba32f`).
+    pub format: String,
+    /// Width, height, depth in texels (= probes along x, y, z).
+    pub size: [u32; 3],
+    /// `decoded = T⁻¹(stored)·scale + bias`, per channel.
+    pub scale: [f32; 3],
+    /// See `scale`.
+    pub bias: [f32; 3],
+    /// `linear` or `sqrt` (T).
+    pub transfer: String,
+}
+
+impl ManifestTexture {
+    /// The value mapping.
+    pub fn map(&self) -> Result<RangeMap> {
+        Ok(RangeMap {
+            scale: self.scale,
+            bias: self.bias,
+            transfer: Transfer::from_name(&self.transfer)?,
+        })
+    }
+}
+
+/// Errors of a packing, measured from the written files.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PackError {
+    /// Directions per probe.
+    pub directions: usize,
+    /// Converted float coefficients against the input's own reconstruction.
+    pub conversion: Summary,
+    /// Decoded textures against the converted float coefficients.
+    pub compression: Summary,
+    /// Decoded textures against the input.
+    pub total: Summary,
+}
+
+/// The manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// Format version ([`MANIFEST_VERSION`]).
+    pub probepack_manifest: u32,
+    /// Encoding name (`formats/basis-*.md`).
+    pub encoding: String,
+    /// Values per probe in the encoding's layout.
+    pub coeffs_per_probe: usize,
+    /// `rgb` or `ycocg`.
+    pub color_space: String,
+    /// Probes along x, y, z.
+    pub dims: [u32; 3],
+    /// World position of probe (0, 0, 0).
+    pub origin: [f32; 3],
+    /// Distance between probes along x, y, z.
+    pub spacing: [f32; 3],
+    /// Always `x fastest, then y, then z` (texel (x, y, z) = probe x + X(y + Y z)).
+    pub probe_order: String,
+    /// The signal convention of the stored coefficients (radiance/irradiance, scale,
+    /// frame), as the input declared it.
+    pub convention: serde_json::Value,
+    /// Texture format of every texture.
+    pub storage: String,
+    /// `dds` or `ktx2`.
+    pub container: String,
+    /// Encoder profile used.
+    pub profile: String,
+    /// The textures.
+    pub textures: Vec<ManifestTexture>,
+    /// File with one byte per probe (1 valid, 0 invalid), if the input had flags.
+    pub validity: Option<String>,
+    /// What packing clamped or rescaled.
+    pub stats: PackStats,
+    /// Measured error (from the files).
+    pub error: Option<PackError>,
+}
+
+impl Manifest {
+    /// Reads and checks a manifest.
+    pub fn read(path: &Path) -> Result<Manifest> {
+        let bytes = crate::fsio::read_file(path)?;
+        let m: Manifest = serde_json::from_slice(&bytes).map_err(|e| {
+            Error::input(
+                path,
+                format!("line {}, column {}", e.line(), e.column()),
+                "a probepack manifest",
+                e.to_string(),
+            )
+        })?;
+        if m.probepack_manifest != MANIFEST_VERSION {
+            return Err(Error::input(
+                path,
+                "probepack_manifest",
+                format!("version {MANIFEST_VERSION}"),
+                m.probepack_manifest.to_string(),
+            ));
+        }
+        let probes = m
+            .dims
+            .iter()
+            .try_fold(1usize, |a, &d| a.checked_mul(d as usize));
+        if probes.is_none_or(|p| p == 0 || p > 1 << 28) {
+            return Err(Error::input(
+                path,
+                "dims",
+                "1 to 2^28 probes",
+                format!("{:?}", m.dims),
+            ));
+        }
+        for (i, t) in m.textures.iter().enumerate() {
+            if t.size != m.dims {
+                return Err(Error::input(
+                    path,
+                    format!("textures[{i}].size"),
+                    format!("{:?} (the dims)", m.dims),
+                    format!("{:?}", t.size),
+                ));
+            }
+            if t.slot
+                .channels
+                .iter()
+                .flatten()
+                .any(|&c| c >= m.coeffs_per_probe)
+            {
+                return Err(Error::input(
+                    path,
+                    format!("textures[{i}].channels"),
+                    format!("offsets below {}", m.coeffs_per_probe),
+                    format!("{:?}", t.slot.channels),
+                ));
+            }
+            if Path::new(&t.file).components().count() != 1 {
+                return Err(Error::input(
+                    path,
+                    format!("textures[{i}].file"),
+                    "a plain file name beside the manifest",
+                    t.file.clone(),
+                ));
+            }
+        }
+        Ok(m)
+    }
+
+    /// Probe count.
+    pub fn probes(&self) -> usize {
+        self.dims.iter().map(|&d| d as usize).product()
+    }
+}
+
+/// Everything `write_packed` needs besides the textures.
+#[derive(Debug, Clone)]
+pub struct VolumeMeta {
+    /// Probes along x, y, z.
+    pub dims: [u32; 3],
+    /// Origin.
+    pub origin: [f32; 3],
+    /// Spacing.
+    pub spacing: [f32; 3],
+    /// Convention (JSON).
+    pub convention: serde_json::Value,
+    /// Validity flags, one per probe.
+    pub valid: Option<Vec<bool>>,
+}
+
+/// Writes textures (`{stem}_{name}.{container}`), the validity file and the manifest
+/// `{stem}.json` into `dir` (created if missing). Every file is written atomically and
+/// the manifest last, so a failure never leaves a manifest pointing at missing files.
+#[allow(clippy::too_many_arguments)]
+pub fn write_packed(
+    dir: &Path,
+    stem: &str,
+    encoding: &crate::encoding::Encoding,
+    meta: &VolumeMeta,
+    storage: super::Storage,
+    container: &str,
+    profile: &str,
+    textures: &[PackedTexture],
+    stats: &PackStats,
+    error: Option<PackError>,
+) -> Result<(PathBuf, Manifest)> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut entries = Vec::new();
+    for t in textures {
+        let file = format!("{stem}_{}.{container}", t.slot.name);
+        crate::container::write_texture(&dir.join(&file), &t.texture)?;
+        entries.push(ManifestTexture {
+            file,
+            slot: t.slot.clone(),
+            format: storage.name().into(),
+            size: meta.dims,
+            scale: t.map.scale,
+            bias: t.map.bias,
+            transfer: t.map.transfer.name().into(),
+        });
+    }
+    let validity = match &meta.valid {
+        Some(v) => {
+            let file = format!("{stem}_validity.u8");
+            let bytes: Vec<u8> = v.iter().map(|&b| b as u8).collect();
+            crate::fsio::write_atomic(&dir.join(&file), &bytes)?;
+            Some(file)
+        }
+        None => None,
+    };
+    let m = Manifest {
+        probepack_manifest: MANIFEST_VERSION,
+        encoding: encoding.name().into(),
+        coeffs_per_probe: encoding.coeffs_per_probe(),
+        color_space: match encoding.space() {
+            crate::encoding::ColorSpace::Rgb => "rgb".into(),
+            crate::encoding::ColorSpace::YCoCg => "ycocg".into(),
+        },
+        dims: meta.dims,
+        origin: meta.origin,
+        spacing: meta.spacing,
+        probe_order: "x fastest, then y, then z".into(),
+        convention: meta.convention.clone(),
+        storage: storage.name().into(),
+        container: container.into(),
+        profile: profile.into(),
+        textures: entries,
+        validity,
+        stats: stats.clone(),
+        error,
+    };
+    let path = dir.join(format!("{stem}.json"));
+    write_manifest(&path, &m)?;
+    Ok((path, m))
+}
+
+/// Writes a manifest atomically.
+pub fn write_manifest(path: &Path, m: &Manifest) -> Result<()> {
+    let json = serde_json::to_vec_pretty(m)
+        .map_err(|e| Error::Numeric(format!("manifest serialisation: {e}")))?;
+    crate::fsio::write_atomic(path, &json)
+}
+
+/// Reads a packed volume back from its files: decodes every texture named by the
+/// manifest and returns the coefficients (probe-major) and the validity flags.
+pub fn read_packed(path: &Path) -> Result<(Manifest, Vec<f32>, Option<Vec<bool>>)> {
+    let m = Manifest::read(path)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut decoded = Vec::new();
+    for (i, t) in m.textures.iter().enumerate() {
+        let tp = dir.join(&t.file);
+        let tex = crate::container::read_texture(&tp)?;
+        let depth = tex.shape.slices();
+        if [tex.width, tex.height, depth] != m.dims
+            || tex.format.name() != super::Storage::from_name(&t.format)?.format().name()
+        {
+            return Err(Error::input(
+                &tp,
+                "header",
+                format!(
+                    "a {} texture of {:?} (manifest textures[{i}])",
+                    t.format, m.dims
+                ),
+                format!(
+                    "{} of {}×{}×{}",
+                    tex.format.name(),
+                    tex.width,
+                    tex.height,
+                    depth
+                ),
+            ));
+        }
+        decoded.push((t.slot.clone(), super::decode_texture(&tex, &t.map()?)?));
+    }
+    let coeffs = super::unpack(m.probes(), m.coeffs_per_probe, &decoded)?;
+    let valid = match &m.validity {
+        Some(f) => {
+            let vp = dir.join(f);
+            let b = crate::fsio::read_file(&vp)?;
+            if b.len() != m.probes() {
+                return Err(Error::input(
+                    &vp,
+                    "",
+                    format!("{} bytes (one per probe)", m.probes()),
+                    format!("{} bytes", b.len()),
+                ));
+            }
+            Some(b.into_iter().map(|x| x != 0).collect())
+        }
+        None => None,
+    };
+    Ok((m, coeffs, valid))
+}
