@@ -12,6 +12,8 @@
 
 pub mod error;
 pub mod fsio;
+pub mod io;
+pub mod probe;
 pub mod quadrature;
 pub mod sh;
 

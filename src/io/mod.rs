@@ -1,0 +1,1 @@
+//! Probe file formats.

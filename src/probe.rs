@@ -1,0 +1,1107 @@
+//! Probe data model and the SH conventions engines store probes in.
+//!
+//! A [`ProbeSet`] is a list of probes, each `coeffs_per_probe` `f32` values of one
+//! encoding (probe-major; for RGB bases coefficient-major with rgb interleaved:
+//! `c0.r c0.g c0.b c1.r ...`). A [`ProbeVolume`] is a probe set on a regular grid.
+//!
+//! # Canonical SH
+//! Radiance `L_k` on the real orthonormal SH of [`crate::sh`] (Condon–Shortley phase,
+//! index `k = l*l + l + m`, polar axis z of the formula), in a right-handed, y-up world
+//! frame, unscaled. Units are those of the source data (radiance of the HDR map, baked
+//! exposure units, ...): no unit conversion happens here.
+//!
+//! # Stored value of a [`Convention`]
+//! Starting from canonical `L` (one colour channel, one probe):
+//! 1. frame: `L_F = D(Mᵀ) L`, where `M` = [`Frame::to_canonical`] maps a direction in
+//!    the frame to canonical (`d_c = M d_F`) and `D` is [`crate::sh::rotation`], so
+//!    `f_F(d_F) = f(M d_F)`;
+//! 2. signal: irradiance stores `E_k = Â_l L_k` ([`crate::sh::irradiance_factor`]);
+//! 3. basis: [`BasisScale::Orthonormal`] with `cs_phase == false` stores `s_k x_k`,
+//!    `s_k = (−1)^m` (the spec's SH3 pattern `(+,−,+,−,+,−,+,−,+)`: the CS phase of
+//!    the real SH is `(−1)^m` on both the `cos mφ` (m > 0) and `sin |m|φ` (m < 0)
+//!    functions, and nothing for m = 0); [`BasisScale::Polynomial`] stores the
+//!    coefficients `x_k K_k` of the monomials `P_k = Y_k / K_k` (Sloan's "pre-scaled"
+//!    packing; SH order ≤ 3 only; independent of the CS phase because `P_k` carries
+//!    no sign convention);
+//! 4. scale: the stored value is `scale ×` the above (e.g. `1/π`).
+//!
+//! Reading inverts each step exactly (irradiance → radiance divides by `Â_l`, and fails
+//! for bands with `Â_l = 0` that hold non-zero data).
+//!
+//! # Frames
+//! [`Handedness::Left`] means the right-handed frame with the same up axis, mirrored in
+//! x (`d_c = (−x, y, z)` for y-up). This is the mirror Filament's `cmgen` applies by
+//! default and the one glTF importers use for left-handed engines (UnityGLTF, FBX into
+//! Unity, Babylon's glTF loader root node); a mirror in z differs from it by a rotation
+//! of 180° about y. [`UpAxis::Z`] right-handed maps `(x, y, z)` to `(x, z, −y)` (a
+//! rotation of −90° about x, as Blender → glTF); z-up left-handed is that rotation after
+//! the x mirror: `(−x, z, −y)`. Every change is applied as an exact SH rotation
+//! ([`crate::sh::rotation`], which handles reflections); a test checks that the x
+//! mirror equals the spec's sign rule (negate k = 3, 4, 7).
+
+use crate::error::{Error, Location, Result};
+use crate::sh;
+use std::path::Path;
+
+/// What the coefficients represent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Signal {
+    /// Incident radiance `L`.
+    Radiance,
+    /// Irradiance `E = Â_l L` (clamped-cosine convolution).
+    Irradiance,
+}
+
+/// Handedness of the world frame the SH directions live in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Handedness {
+    /// Right-handed.
+    Right,
+    /// Left-handed: the right-handed frame mirrored in x (see the module docs).
+    Left,
+}
+
+/// The up axis of the world frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum UpAxis {
+    /// y up.
+    Y,
+    /// z up.
+    Z,
+}
+
+/// A world frame. Canonical: y-up, right-handed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Frame {
+    /// The up axis.
+    pub up: UpAxis,
+    /// The handedness.
+    pub handedness: Handedness,
+}
+
+impl Frame {
+    /// y-up, right-handed (canonical; glTF, three.js, Filament without mirror, Godot).
+    pub const Y_UP_RIGHT: Frame = Frame {
+        up: UpAxis::Y,
+        handedness: Handedness::Right,
+    };
+    /// y-up, left-handed (Unity, Babylon; Filament's default x mirror).
+    pub const Y_UP_LEFT: Frame = Frame {
+        up: UpAxis::Y,
+        handedness: Handedness::Left,
+    };
+    /// z-up, right-handed.
+    pub const Z_UP_RIGHT: Frame = Frame {
+        up: UpAxis::Z,
+        handedness: Handedness::Right,
+    };
+    /// z-up, left-handed.
+    pub const Z_UP_LEFT: Frame = Frame {
+        up: UpAxis::Z,
+        handedness: Handedness::Left,
+    };
+
+    /// The orthogonal matrix `M` (row-major, acting on column vectors) with
+    /// `d_canonical = M d_frame`. Its entries are 0 or ±1.
+    pub fn to_canonical(&self) -> [[f64; 3]; 3] {
+        match (self.up, self.handedness) {
+            (UpAxis::Y, Handedness::Right) => [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            (UpAxis::Y, Handedness::Left) => [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            (UpAxis::Z, Handedness::Right) => [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]],
+            (UpAxis::Z, Handedness::Left) => [[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]],
+        }
+    }
+
+    /// Whether this is the canonical frame.
+    pub fn is_canonical(&self) -> bool {
+        *self == Frame::Y_UP_RIGHT
+    }
+
+    /// Maps a position (or direction) given in this frame to canonical.
+    pub fn point_to_canonical(&self, p: [f32; 3]) -> [f32; 3] {
+        let m = self.to_canonical();
+        let v = [p[0] as f64, p[1] as f64, p[2] as f64];
+        let r = mat_vec(&m, v);
+        [r[0] as f32, r[1] as f32, r[2] as f32]
+    }
+
+    /// Maps a canonical position (or direction) into this frame.
+    pub fn point_from_canonical(&self, p: [f32; 3]) -> [f32; 3] {
+        let m = transpose(&self.to_canonical());
+        let v = [p[0] as f64, p[1] as f64, p[2] as f64];
+        let r = mat_vec(&m, v);
+        [r[0] as f32, r[1] as f32, r[2] as f32]
+    }
+}
+
+/// How the stored coefficients are normalised (step 3 of the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BasisScale {
+    /// Coefficients of the orthonormal real SH.
+    Orthonormal,
+    /// Coefficients of the monomials `P_k = Y_k / K_k` = (1, y, z, x, xy, yz, 3z²−1, xz,
+    /// x²−y²) (Sloan's "pre-scaled" packing used by Unity and Filament). SH order ≤ 3.
+    Polynomial,
+}
+
+/// How an engine stores SH: see the module docs for the exact meaning.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Convention {
+    /// Radiance or irradiance.
+    pub signal: Signal,
+    /// Stored = `scale ×` quantity (e.g. `1/π`). Finite and non-zero.
+    pub scale: f64,
+    /// Condon–Shortley phase (ignored for [`BasisScale::Polynomial`]).
+    pub cs_phase: bool,
+    /// World frame of the directions.
+    pub frame: Frame,
+    /// Orthonormal SH or pre-scaled monomial coefficients.
+    pub basis: BasisScale,
+}
+
+impl Convention {
+    /// Radiance, scale 1, CS phase, y-up right-handed, orthonormal.
+    pub const fn canonical() -> Self {
+        Convention {
+            signal: Signal::Radiance,
+            scale: 1.0,
+            cs_phase: true,
+            frame: Frame::Y_UP_RIGHT,
+            basis: BasisScale::Orthonormal,
+        }
+    }
+
+    /// Sloan's pre-scaled `u_k = L_k Â_l K_k / π` (E/π = Σ u_k P_k) in `frame`.
+    pub const fn prescaled(frame: Frame) -> Self {
+        Convention {
+            signal: Signal::Irradiance,
+            scale: 1.0 / std::f64::consts::PI,
+            cs_phase: true,
+            frame,
+            basis: BasisScale::Polynomial,
+        }
+    }
+
+    /// Whether converting with this convention is the identity.
+    pub fn is_canonical(&self) -> bool {
+        self.signal == Signal::Radiance
+            && self.scale == 1.0
+            && self.cs_phase
+            && self.frame.is_canonical()
+            && self.basis == BasisScale::Orthonormal
+    }
+
+    fn check(&self) -> Result<()> {
+        if !self.scale.is_finite() || self.scale == 0.0 {
+            return Err(Error::input(
+                "<convention>",
+                "scale",
+                "a finite, non-zero scale",
+                format!("{}", self.scale),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Default for Convention {
+    fn default() -> Self {
+        Convention::canonical()
+    }
+}
+
+/// Order of probes in a volume's flat arrays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum AxisOrder {
+    /// x fastest: `index = x + dims[0]·(y + dims[1]·z)`.
+    Xyz,
+    /// z fastest: `index = z + dims[2]·(y + dims[1]·x)`.
+    Zyx,
+}
+
+impl AxisOrder {
+    /// Flat index of grid cell `(x, y, z)` in a grid of `dims`.
+    pub fn index(&self, dims: [u32; 3], x: u32, y: u32, z: u32) -> usize {
+        let [nx, ny, nz] = dims.map(|d| d as usize);
+        let (x, y, z) = (x as usize, y as usize, z as usize);
+        match self {
+            AxisOrder::Xyz => x + nx * (y + ny * z),
+            AxisOrder::Zyx => z + nz * (y + ny * x),
+        }
+    }
+}
+
+/// What to do with NaN/Inf coefficients when building a probe set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NonFinitePolicy {
+    /// Fail with [`Error::NonFinite`] naming the file, probe and coefficient.
+    #[default]
+    Reject,
+    /// Replace with 0 and count the replacements.
+    Zero,
+}
+
+/// A list of probes of one encoding.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProbeSet {
+    /// Basis/encoding name: `sh3`, `ambient-cube`, `ad-rbf`, ...
+    pub encoding: String,
+    /// How the coefficients are stored.
+    pub convention: Convention,
+    /// Probe-major coefficients, `coeffs_per_probe` per probe.
+    pub coeffs: Vec<f32>,
+    /// Values per probe (`3 n²` for RGB SH of order n).
+    pub coeffs_per_probe: usize,
+    /// World positions of the probes, in `convention.frame`, if known.
+    pub positions: Option<Vec<[f32; 3]>>,
+}
+
+// LEAD: replace with encoding::Encoding::coeffs_per_probe
+fn expected_coeffs(encoding: &str) -> Option<usize> {
+    if let Some(n) = sh_order(encoding) {
+        return Some(3 * n * n);
+    }
+    if let Some(n) = encoding.strip_prefix("sg") {
+        if !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()) && !n.starts_with('0') {
+            return n.parse::<usize>().ok().and_then(|n| n.checked_mul(3));
+        }
+    }
+    match encoding {
+        "ambient-cube" => Some(18),
+        "ad-linear" | "ad-cos2" | "ad-rbf" | "ad-rbf-talk" => Some(36),
+        "ad-rgb" => Some(108),
+        "ad-ycocg" => Some(60),
+        _ => None,
+    }
+}
+
+/// The SH order of an `shN` encoding name (`sh1`..`sh9`), if it is one.
+pub fn sh_order(encoding: &str) -> Option<usize> {
+    let n = encoding.strip_prefix("sh")?;
+    if n.len() != 1 {
+        return None;
+    }
+    let d = n.as_bytes()[0];
+    (b'1'..=b'9').contains(&d).then_some((d - b'0') as usize)
+}
+
+/// The SH encoding name of order `order` (`sh3` for 3).
+pub fn sh_encoding(order: usize) -> String {
+    format!("sh{order}")
+}
+
+fn known_encodings() -> String {
+    "sh1..sh9, ambient-cube, sg<N>, ad-linear, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb, ad-ycocg"
+        .into()
+}
+
+/// Checks `v` for NaN/Inf: rejects naming `source`, probe and coefficient, or zeroes
+/// and counts, per `policy`.
+pub(crate) fn sanitize(
+    v: &mut [f32],
+    per_probe: usize,
+    source: &Path,
+    what: &str,
+    policy: NonFinitePolicy,
+) -> Result<usize> {
+    let mut replaced = 0;
+    for (i, x) in v.iter_mut().enumerate() {
+        if !x.is_finite() {
+            match policy {
+                NonFinitePolicy::Reject => {
+                    let (p, c) = (i / per_probe.max(1), i % per_probe.max(1));
+                    return Err(Error::NonFinite {
+                        at: Location::new(source, format!("probe {p}, {what} {c}")),
+                        found: format!("{x}"),
+                    });
+                }
+                NonFinitePolicy::Zero => {
+                    *x = 0.0;
+                    replaced += 1;
+                }
+            }
+        }
+    }
+    Ok(replaced)
+}
+
+impl ProbeSet {
+    /// A validated probe set (non-finite values rejected; errors name `<memory>`).
+    pub fn new(
+        encoding: impl Into<String>,
+        convention: Convention,
+        coeffs: Vec<f32>,
+        coeffs_per_probe: usize,
+        positions: Option<Vec<[f32; 3]>>,
+    ) -> Result<Self> {
+        Self::new_checked(
+            encoding,
+            convention,
+            coeffs,
+            coeffs_per_probe,
+            positions,
+            Path::new("<memory>"),
+            NonFinitePolicy::Reject,
+        )
+        .map(|(s, _)| s)
+    }
+
+    /// A validated probe set read from `source`: the encoding is known and
+    /// `coeffs_per_probe` matches it, the coefficient count is a whole number of probes,
+    /// positions (if any) are one per probe, and values are finite unless `policy`
+    /// replaces them. Returns the set and the number of replaced values.
+    pub fn new_checked(
+        encoding: impl Into<String>,
+        convention: Convention,
+        mut coeffs: Vec<f32>,
+        coeffs_per_probe: usize,
+        mut positions: Option<Vec<[f32; 3]>>,
+        source: &Path,
+        policy: NonFinitePolicy,
+    ) -> Result<(Self, usize)> {
+        let encoding = encoding.into();
+        match expected_coeffs(&encoding) {
+            None => {
+                return Err(Error::UnknownName {
+                    kind: "encoding",
+                    name: encoding,
+                    known: known_encodings(),
+                })
+            }
+            Some(n) if n != coeffs_per_probe => {
+                return Err(Error::input(
+                    source,
+                    "coefficients per probe",
+                    format!("{n} values per probe for encoding {encoding}"),
+                    format!("{coeffs_per_probe}"),
+                ))
+            }
+            Some(_) => {}
+        }
+        if convention.basis == BasisScale::Polynomial && sh_order(&encoding).is_none_or(|o| o > 3)
+        {
+            return Err(Error::input(
+                source,
+                "convention",
+                "pre-scaled (polynomial) coefficients only for sh1..sh3",
+                encoding,
+            ));
+        }
+        let check_scale = convention.check();
+        check_scale.map_err(|_| {
+            Error::input(
+                source,
+                "convention scale",
+                "a finite, non-zero scale",
+                format!("{}", convention.scale),
+            )
+        })?;
+        if coeffs.len() % coeffs_per_probe != 0 {
+            return Err(Error::input(
+                source,
+                format!("value {}", coeffs.len()),
+                format!("a multiple of {coeffs_per_probe} coefficients (whole probes)"),
+                format!("{} values", coeffs.len()),
+            ));
+        }
+        let count = coeffs.len() / coeffs_per_probe;
+        let mut replaced = sanitize(&mut coeffs, coeffs_per_probe, source, "coefficient", policy)?;
+        if let Some(p) = positions.as_mut() {
+            if p.len() != count {
+                return Err(Error::input(
+                    source,
+                    "positions",
+                    format!("{count} positions (one per probe)"),
+                    format!("{}", p.len()),
+                ));
+            }
+            let flat = p.as_flattened_mut();
+            replaced += sanitize(flat, 3, source, "position component", policy)?;
+        }
+        Ok((
+            ProbeSet {
+                encoding,
+                convention,
+                coeffs,
+                coeffs_per_probe,
+                positions,
+            },
+            replaced,
+        ))
+    }
+
+    /// Number of probes.
+    pub fn probe_count(&self) -> usize {
+        self.coeffs.len().checked_div(self.coeffs_per_probe).unwrap_or(0)
+    }
+
+    /// The coefficients of probe `i` (panics if out of range, like slice indexing).
+    pub fn probe(&self, i: usize) -> &[f32] {
+        &self.coeffs[i * self.coeffs_per_probe..(i + 1) * self.coeffs_per_probe]
+    }
+
+    /// SH order of the encoding, if it is `shN`.
+    pub fn sh_order(&self) -> Option<usize> {
+        sh_order(&self.encoding)
+    }
+
+    /// This set in canonical SH (radiance, CS, y-up right-handed, scale 1), exactly;
+    /// positions are mapped into the canonical frame. Errors for non-SH encodings and
+    /// for irradiance data in bands with `Â_l = 0`.
+    pub fn to_canonical_sh(&self) -> Result<ProbeSet> {
+        self.convert(&Convention::canonical())
+    }
+
+    /// This set (canonical or not) re-expressed in `convention`, exactly; positions are
+    /// mapped into `convention.frame`.
+    pub fn from_canonical_sh(&self, convention: &Convention) -> Result<ProbeSet> {
+        self.convert(convention)
+    }
+
+    /// Re-expresses SH coefficients stored in `self.convention` in `to`.
+    pub fn convert(&self, to: &Convention) -> Result<ProbeSet> {
+        let order = self.sh_order().ok_or_else(|| {
+            Error::Unsupported(format!(
+                "SH convention conversion of non-SH encoding {}",
+                self.encoding
+            ))
+        })?;
+        to.check()?;
+        if to.basis == BasisScale::Polynomial && order > 3 {
+            return Err(Error::Unsupported(format!(
+                "pre-scaled (polynomial) coefficients of SH order {order} (only up to 3)"
+            )));
+        }
+        let conv = ShConverter::new(order, &self.convention, to)?;
+        let mut out = self.coeffs.clone();
+        for (p, probe) in out.chunks_exact_mut(self.coeffs_per_probe).enumerate() {
+            conv.apply(probe, p)?;
+        }
+        let positions = self.positions.as_ref().map(|ps| {
+            ps.iter()
+                .map(|&q| {
+                    to.frame
+                        .point_from_canonical(self.convention.frame.point_to_canonical(q))
+                })
+                .collect()
+        });
+        Ok(ProbeSet {
+            encoding: self.encoding.clone(),
+            convention: *to,
+            coeffs: out,
+            coeffs_per_probe: self.coeffs_per_probe,
+            positions,
+        })
+    }
+}
+
+/// `K_k = Y_k / P_k` for SH order ≤ 3 (CS-signed), from closed forms:
+/// `1/(2√π)`, `√(3/4π)`, `√(15/4π)`, `√(5/16π)`, `√(15/16π)`.
+pub fn polynomial_constants() -> [f64; 9] {
+    use std::f64::consts::PI;
+    let c0 = 0.5 / PI.sqrt();
+    let c1 = (3.0 / (4.0 * PI)).sqrt();
+    let c2 = (15.0 / (4.0 * PI)).sqrt();
+    let c20 = (5.0 / (16.0 * PI)).sqrt();
+    let c22 = (15.0 / (16.0 * PI)).sqrt();
+    [c0, -c1, c1, -c1, c2, -c2, c20, -c2, c22]
+}
+
+/// The monomials `P_k(d)` = (1, y, z, x, xy, yz, 3z²−1, xz, x²−y²) for order ≤ 3.
+pub fn polynomial_basis(d: [f64; 3]) -> [f64; 9] {
+    let [x, y, z] = d;
+    [
+        1.0,
+        y,
+        z,
+        x,
+        x * y,
+        y * z,
+        3.0 * z * z - 1.0,
+        x * z,
+        x * x - y * y,
+    ]
+}
+
+/// `s_k = (−1)^m`: the factor between CS and no-CS real SH coefficients.
+pub fn cs_sign(k: usize) -> f64 {
+    let (_, m) = sh::band_of(k);
+    if m.rem_euclid(2) == 0 {
+        1.0
+    } else {
+        -1.0
+    }
+}
+
+/// Per-coefficient step from stored values (one channel) to "pre-frame" CS orthonormal
+/// values: `x_k = stored_k · mul_k` for each basis/scale/signal step, band by band.
+fn stored_to_cs_factors(order: usize, c: &Convention) -> Vec<f64> {
+    let n = sh::len(order);
+    let kc = polynomial_constants();
+    (0..n)
+        .map(|k| {
+            let basis = match c.basis {
+                BasisScale::Polynomial => 1.0 / kc[k],
+                BasisScale::Orthonormal if c.cs_phase => 1.0,
+                BasisScale::Orthonormal => cs_sign(k),
+            };
+            basis / c.scale
+        })
+        .collect()
+}
+
+fn transpose(m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let mut t = [[0.0; 3]; 3];
+    for (i, row) in m.iter().enumerate() {
+        for (j, v) in row.iter().enumerate() {
+            t[j][i] = *v;
+        }
+    }
+    t
+}
+
+fn mat_vec(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    [
+        m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
+        m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
+        m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
+    ]
+}
+
+fn mat_mul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let mut r = [[0.0; 3]; 3];
+    for (i, row) in r.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    r
+}
+
+/// Exact conversion of SH coefficient vectors (per RGB channel) between two conventions,
+/// precomputed for one order.
+pub(crate) struct ShConverter {
+    n: usize,
+    /// stored(from) → CS orthonormal in from's frame (before the irradiance step).
+    pre: Vec<f64>,
+    from_irr: bool,
+    /// D such that c_to_frame = D c_from_frame, or None for the identity.
+    rot: Option<Vec<f64>>,
+    to_irr: bool,
+    /// CS orthonormal (to's frame, after the irradiance step) → stored(to).
+    post: Vec<f64>,
+    ahat: Vec<f64>,
+}
+
+impl ShConverter {
+    pub(crate) fn new(order: usize, from: &Convention, to: &Convention) -> Result<Self> {
+        from.check()?;
+        to.check()?;
+        let n = sh::len(order);
+        let pre = stored_to_cs_factors(order, from);
+        let post = stored_to_cs_factors(order, to)
+            .into_iter()
+            .map(|f| 1.0 / f)
+            .collect();
+        // f_to(d_to) = f_from(d_from) with d_from = M_fromᵀ M_to d_to, i.e. Rᵀ =
+        // M_fromᵀ M_to, R = M_toᵀ M_from.
+        let r = mat_mul(&transpose(&to.frame.to_canonical()), &from.frame.to_canonical());
+        let identity = r == [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let rot = (!identity).then(|| sh::rotation(order, r));
+        let ahat = (0..n)
+            .map(|k| sh::irradiance_factor(sh::band_of(k).0))
+            .collect();
+        Ok(ShConverter {
+            n,
+            pre,
+            from_irr: from.signal == Signal::Irradiance,
+            rot,
+            to_irr: to.signal == Signal::Irradiance,
+            post,
+            ahat,
+        })
+    }
+
+    /// Converts one probe (`3·n` interleaved rgb values, or `n` for one channel) in place.
+    pub(crate) fn apply(&self, probe: &mut [f32], probe_index: usize) -> Result<()> {
+        let n = self.n;
+        let channels = probe.len() / n.max(1);
+        let mut x = vec![0.0f64; n];
+        let mut y = vec![0.0f64; n];
+        for ch in 0..channels {
+            for k in 0..n {
+                x[k] = probe[k * channels + ch] as f64 * self.pre[k];
+            }
+            if self.from_irr {
+                for k in 0..n {
+                    let a = self.ahat[k];
+                    if a == 0.0 {
+                        if x[k] != 0.0 {
+                            return Err(Error::input(
+                                "<irradiance SH>",
+                                format!("probe {probe_index}, coefficient {}", k * channels + ch),
+                                format!(
+                                    "0 (band {} has Â_l = 0: irradiance cannot hold it)",
+                                    sh::band_of(k).0
+                                ),
+                                format!("{}", x[k]),
+                            ));
+                        }
+                    } else {
+                        x[k] /= a;
+                    }
+                }
+            }
+            match &self.rot {
+                Some(d) => {
+                    for (a, ya) in y.iter_mut().enumerate() {
+                        *ya = (0..n).map(|b| d[a * n + b] * x[b]).sum();
+                    }
+                }
+                None => y.copy_from_slice(&x),
+            }
+            if self.to_irr {
+                for k in 0..n {
+                    y[k] *= self.ahat[k];
+                }
+            }
+            for k in 0..n {
+                probe[k * channels + ch] = (y[k] * self.post[k]) as f32;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A probe set on a regular grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProbeVolume {
+    /// The probes, in `axis_order`.
+    pub set: ProbeSet,
+    /// Grid size (x, y, z).
+    pub dims: [u32; 3],
+    /// World position of probe (0, 0, 0), in `set.convention.frame`.
+    pub origin: [f32; 3],
+    /// Distance between neighbouring probes along x, y, z.
+    pub spacing: [f32; 3],
+    /// Order of probes in the flat arrays.
+    pub axis_order: AxisOrder,
+    /// Validity per probe (same order).
+    pub valid: Vec<bool>,
+}
+
+/// `dims[0]·dims[1]·dims[2]` if it fits in `usize`, else `None`.
+pub fn grid_count(dims: [u32; 3]) -> Option<usize> {
+    (dims[0] as usize)
+        .checked_mul(dims[1] as usize)?
+        .checked_mul(dims[2] as usize)
+}
+
+impl ProbeVolume {
+    /// A validated volume: dims multiply to the probe count and the validity count,
+    /// origin and spacing are finite, spacing positive. Errors name `source`.
+    pub fn new(
+        set: ProbeSet,
+        dims: [u32; 3],
+        origin: [f32; 3],
+        spacing: [f32; 3],
+        axis_order: AxisOrder,
+        valid: Vec<bool>,
+        source: &Path,
+    ) -> Result<Self> {
+        let count = grid_count(dims).ok_or_else(|| {
+            Error::input(source, "dims", "a grid that fits in memory", format!("{dims:?}"))
+        })?;
+        if count != set.probe_count() {
+            return Err(Error::input(
+                source,
+                "dims",
+                format!(
+                    "dims {dims:?} = {count} probes, matching the payload's {} probes",
+                    set.probe_count()
+                ),
+                format!("{count} probes"),
+            ));
+        }
+        if valid.len() != count {
+            return Err(Error::input(
+                source,
+                "validity",
+                format!("{count} validity flags"),
+                format!("{}", valid.len()),
+            ));
+        }
+        if origin.iter().any(|v| !v.is_finite()) {
+            return Err(Error::input(
+                source,
+                "origin",
+                "finite numbers",
+                format!("{origin:?}"),
+            ));
+        }
+        if spacing.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+            return Err(Error::input(
+                source,
+                "spacing",
+                "finite positive numbers",
+                format!("{spacing:?}"),
+            ));
+        }
+        Ok(ProbeVolume {
+            set,
+            dims,
+            origin,
+            spacing,
+            axis_order,
+            valid,
+        })
+    }
+
+    /// Number of probes.
+    pub fn probe_count(&self) -> usize {
+        self.valid.len()
+    }
+
+    /// Number of valid probes.
+    pub fn valid_count(&self) -> usize {
+        self.valid.iter().filter(|v| **v).count()
+    }
+
+    /// The volume with its coefficients in canonical SH. The grid itself (origin,
+    /// spacing, axis order) is kept as stored, so this is supported only when the
+    /// frame is already canonical (`Error::Unsupported` otherwise).
+    pub fn to_canonical_sh(&self) -> Result<ProbeVolume> {
+        self.from_canonical_sh(&Convention::canonical())
+    }
+
+    /// The volume with its coefficients in `convention` (same frame as now; see
+    /// [`ProbeVolume::to_canonical_sh`]).
+    pub fn from_canonical_sh(&self, convention: &Convention) -> Result<ProbeVolume> {
+        if convention.frame != self.set.convention.frame {
+            return Err(Error::Unsupported(
+                "changing the frame of a probe volume (the grid would need remapping)".into(),
+            ));
+        }
+        Ok(ProbeVolume {
+            set: self.set.convert(convention)?,
+            ..self.clone()
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// f32 storage of O(1) values, after a handful of f64 operations.
+    const F32_TOL: f64 = 1e-5;
+
+    fn dirs() -> Vec<[f64; 3]> {
+        (0..40)
+            .map(|i| {
+                let t = i as f64 * 0.61 + 0.2;
+                let z = (t * 1.7).sin() * 0.98;
+                let r = (1.0 - z * z).sqrt();
+                [r * (t * 2.3).cos(), r * (t * 2.3).sin(), z]
+            })
+            .collect()
+    }
+
+    fn sample_l(order: usize) -> Vec<f32> {
+        (0..3 * sh::len(order))
+            .map(|i| ((i as f64 * 0.77).sin() * 0.8 + if i < 3 { 2.0 } else { 0.0 }) as f32)
+            .collect()
+    }
+
+    /// Radiance of canonical coefficients at canonical direction d, channel ch.
+    fn radiance(order: usize, c: &[f32], d: [f64; 3], ch: usize) -> f64 {
+        let mut y = vec![0.0; sh::len(order)];
+        sh::eval(order, d, &mut y);
+        (0..y.len()).map(|k| c[3 * k + ch] as f64 * y[k]).sum()
+    }
+
+    #[test]
+    fn polynomial_constants_match_sh_eval() {
+        let k = polynomial_constants();
+        for d in dirs() {
+            let mut y = [0.0; 9];
+            sh::eval(3, d, &mut y);
+            let p = polynomial_basis(d);
+            for i in 0..9 {
+                assert!((y[i] - k[i] * p[i]).abs() < 1e-12, "k={i}");
+            }
+        }
+    }
+
+    #[test]
+    fn cs_sign_matches_spec_pattern_and_sh_definition() {
+        let spec = [1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0];
+        for (k, s) in spec.iter().enumerate() {
+            assert_eq!(cs_sign(k), *s, "k={k}");
+        }
+        // sign(K_k) is the CS sign for order 3.
+        for (k, kc) in polynomial_constants().iter().enumerate() {
+            assert_eq!(kc.signum(), cs_sign(k));
+        }
+        // Higher orders: no-CS Y_lm for m > 0 is N P_l^m cos(mφ) with positive P_l^m,
+        // so at φ = 0, θ small (x > 0 small, z > 0) the no-CS cos functions are positive;
+        // the CS function times s_k must be positive too.
+        let order = 6;
+        let mut y = vec![0.0; sh::len(order)];
+        let d = [0.3f64, 0.0, (1.0f64 - 0.09).sqrt()];
+        sh::eval(order, d, &mut y);
+        for l in 1..order {
+            for m in 1..=l as i64 {
+                let k = sh::index(l, m);
+                assert!(
+                    y[k] * cs_sign(k) > 0.0,
+                    "l={l} m={m}: {} * {}",
+                    y[k],
+                    cs_sign(k)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn x_mirror_rotation_equals_spec_sign_flips() {
+        // The spec: mirroring x negates k = 3, 4, 7; y negates 1, 4, 5; z negates 2, 5, 7.
+        let cases: [([f64; 3], [usize; 3]); 3] = [
+            ([-1.0, 1.0, 1.0], [3, 4, 7]),
+            ([1.0, -1.0, 1.0], [1, 4, 5]),
+            ([1.0, 1.0, -1.0], [2, 5, 7]),
+        ];
+        for (diag, neg) in cases {
+            let m = [
+                [diag[0], 0.0, 0.0],
+                [0.0, diag[1], 0.0],
+                [0.0, 0.0, diag[2]],
+            ];
+            let d = sh::rotation(3, m);
+            for a in 0..9 {
+                for b in 0..9 {
+                    let want = if a != b {
+                        0.0
+                    } else if neg.contains(&a) {
+                        -1.0
+                    } else {
+                        1.0
+                    };
+                    assert!((d[a * 9 + b] - want).abs() < 1e-12, "{diag:?} {a} {b}");
+                }
+            }
+        }
+        // And the Y_UP_LEFT frame uses exactly the x mirror.
+        let from = Convention {
+            frame: Frame::Y_UP_LEFT,
+            ..Convention::canonical()
+        };
+        let l = sample_l(3);
+        let set = ProbeSet::new("sh3", from, l.clone(), 27, None).unwrap();
+        let c = set.to_canonical_sh().unwrap();
+        for k in 0..9 {
+            let s = if [3, 4, 7].contains(&k) { -1.0 } else { 1.0 };
+            for ch in 0..3 {
+                let i = 3 * k + ch;
+                assert!((c.coeffs[i] as f64 - s * l[i] as f64).abs() < F32_TOL);
+            }
+        }
+    }
+
+    #[test]
+    fn frame_change_matches_direct_evaluation() {
+        for frame in [
+            Frame::Y_UP_LEFT,
+            Frame::Z_UP_RIGHT,
+            Frame::Z_UP_LEFT,
+            Frame::Y_UP_RIGHT,
+        ] {
+            let m = frame.to_canonical();
+            // M is orthogonal.
+            let mtm = mat_mul(&transpose(&m), &m);
+            for (i, row) in mtm.iter().enumerate() {
+                for (j, v) in row.iter().enumerate() {
+                    assert!((v - if i == j { 1.0 } else { 0.0 }).abs() < 1e-15);
+                }
+            }
+            let order = 4;
+            let stored = sample_l(order);
+            let conv = Convention {
+                frame,
+                ..Convention::canonical()
+            };
+            let set = ProbeSet::new("sh4", conv, stored.clone(), 48, None).unwrap();
+            let c = set.to_canonical_sh().unwrap();
+            for d in dirs() {
+                // f_c(d) = f_F(Mᵀ d).
+                let df = mat_vec(&transpose(&m), d);
+                for ch in 0..3 {
+                    let want = radiance(order, &stored, df, ch);
+                    let got = radiance(order, &c.coeffs, d, ch);
+                    assert!((want - got).abs() < F32_TOL * 10.0, "{frame:?}");
+                }
+            }
+        }
+        // z-up right-handed: the z-up up vector maps to canonical +y.
+        let up = Frame::Z_UP_RIGHT.point_to_canonical([0.0, 0.0, 1.0]);
+        assert_eq!(up, [0.0, 1.0, 0.0]);
+    }
+
+    #[test]
+    fn prescaled_matches_definition() {
+        // u_k = L_k Â_l K_k / π, and E/π = Σ u_k P_k equals Σ Â L Y / π.
+        let l = sample_l(3);
+        let set = ProbeSet::new("sh3", Convention::canonical(), l.clone(), 27, None).unwrap();
+        let u = set
+            .from_canonical_sh(&Convention::prescaled(Frame::Y_UP_RIGHT))
+            .unwrap();
+        let kc = polynomial_constants();
+        for k in 0..9 {
+            let a = sh::irradiance_factor(sh::band_of(k).0);
+            for ch in 0..3 {
+                let want = l[3 * k + ch] as f64 * a * kc[k] / PI;
+                assert!((u.coeffs[3 * k + ch] as f64 - want).abs() < F32_TOL);
+            }
+        }
+        for d in dirs() {
+            let p = polynomial_basis(d);
+            let mut y = [0.0; 9];
+            sh::eval(3, d, &mut y);
+            let e: f64 = (0..9)
+                .map(|k| sh::irradiance_factor(sh::band_of(k).0) * l[3 * k] as f64 * y[k])
+                .sum();
+            let f: f64 = (0..9).map(|k| u.coeffs[3 * k] as f64 * p[k]).sum();
+            assert!((e / PI - f).abs() < F32_TOL);
+        }
+        let back = u.to_canonical_sh().unwrap();
+        for (a, b) in back.coeffs.iter().zip(&l) {
+            assert!((a - b).abs() < F32_TOL as f32);
+        }
+    }
+
+    #[test]
+    fn round_trip_every_convention() {
+        let l = sample_l(3);
+        let set = ProbeSet::new("sh3", Convention::canonical(), l.clone(), 27, None).unwrap();
+        for signal in [Signal::Radiance, Signal::Irradiance] {
+            for cs_phase in [true, false] {
+                for frame in [
+                    Frame::Y_UP_RIGHT,
+                    Frame::Y_UP_LEFT,
+                    Frame::Z_UP_RIGHT,
+                    Frame::Z_UP_LEFT,
+                ] {
+                    for basis in [BasisScale::Orthonormal, BasisScale::Polynomial] {
+                        let c = Convention {
+                            signal,
+                            scale: 0.25,
+                            cs_phase,
+                            frame,
+                            basis,
+                        };
+                        let there = set.from_canonical_sh(&c).unwrap();
+                        let back = there.to_canonical_sh().unwrap();
+                        for (a, b) in back.coeffs.iter().zip(&l) {
+                            assert!((a - b).abs() < F32_TOL as f32, "{c:?}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn no_cs_flips_odd_m() {
+        let l = sample_l(3);
+        let set = ProbeSet::new("sh3", Convention::canonical(), l.clone(), 27, None).unwrap();
+        let c = Convention {
+            cs_phase: false,
+            ..Convention::canonical()
+        };
+        let t = set.from_canonical_sh(&c).unwrap();
+        for k in 0..9 {
+            let s = if [1, 3, 5, 7].contains(&k) { -1.0 } else { 1.0 };
+            assert_eq!(t.coeffs[3 * k], s * l[3 * k]);
+        }
+    }
+
+    #[test]
+    fn irradiance_with_data_in_null_band_fails() {
+        // Order 4: band 3 has Â_3 = 0.
+        let mut v = vec![0.0f32; 48];
+        v[0] = 1.0;
+        let c = Convention {
+            signal: Signal::Irradiance,
+            ..Convention::canonical()
+        };
+        let ok = ProbeSet::new("sh4", c, v.clone(), 48, None).unwrap();
+        assert!(ok.to_canonical_sh().is_ok());
+        v[3 * 10 + 1] = 0.5;
+        let bad = ProbeSet::new("sh4", c, v, 48, None).unwrap();
+        let e = bad.to_canonical_sh().unwrap_err().to_string();
+        assert!(e.contains("band 3"), "{e}");
+    }
+
+    #[test]
+    fn validation() {
+        let c = Convention::canonical();
+        assert!(ProbeSet::new("sh3", c, vec![0.0; 26], 27, None).is_err());
+        assert!(ProbeSet::new("sh3", c, vec![0.0; 27], 26, None).is_err());
+        assert!(ProbeSet::new("sh10", c, vec![0.0; 300], 300, None).is_err());
+        assert!(ProbeSet::new("sg12", c, vec![0.0; 36], 36, None).is_ok());
+        assert!(ProbeSet::new("ad-ycocg", c, vec![0.0; 60], 60, None).is_ok());
+        assert!(ProbeSet::new("sh3", c, vec![0.0; 54], 27, Some(vec![[0.0; 3]])).is_err());
+        let mut v = vec![0.0f32; 54];
+        v[30] = f32::NAN;
+        let e = ProbeSet::new("sh3", c, v.clone(), 27, None).unwrap_err();
+        assert!(
+            e.to_string().contains("probe 1, coefficient 3"),
+            "{e}"
+        );
+        let (s, n) = ProbeSet::new_checked(
+            "sh3",
+            c,
+            v,
+            27,
+            None,
+            Path::new("x"),
+            NonFinitePolicy::Zero,
+        )
+        .unwrap();
+        assert_eq!(n, 1);
+        assert_eq!(s.coeffs[30], 0.0);
+        let set = ProbeSet::new("sh3", c, vec![0.0; 54], 27, None).unwrap();
+        let p = Path::new("v");
+        assert!(ProbeVolume::new(
+            set.clone(),
+            [2, 1, 1],
+            [0.0; 3],
+            [1.0; 3],
+            AxisOrder::Xyz,
+            vec![true; 2],
+            p
+        )
+        .is_ok());
+        assert!(ProbeVolume::new(
+            set.clone(),
+            [3, 1, 1],
+            [0.0; 3],
+            [1.0; 3],
+            AxisOrder::Xyz,
+            vec![true; 3],
+            p
+        )
+        .is_err());
+        assert!(ProbeVolume::new(
+            set,
+            [1 << 20; 3],
+            [0.0; 3],
+            [1.0; 3],
+            AxisOrder::Xyz,
+            vec![],
+            p
+        )
+        .is_err());
+    }
+}
