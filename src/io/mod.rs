@@ -1,1 +1,449 @@
-//! Probe file formats.
+//! Probe file formats: readers into canonical SH (radiance, CS phase, y-up
+//! right-handed, see [`crate::probe`]) with the source [`Convention`] recorded, and
+//! writers from canonical SH3 into each engine's convention.
+//!
+//! One file per format; each is documented in `formats/<name>.md` with its layout, its
+//! conventions, the exact conversion to canonical and its source of truth.
+//! [`detect`] guesses a format from magic bytes, the file name and (for JSON) a content
+//! sniff; it returns `None` when it cannot tell, so the CLI can ask for `--from`.
+//!
+//! Every reader takes the whole file as bytes (read with [`crate::fsio::read_file`]),
+//! checks every size against the byte count before allocating, and returns an `Err`
+//! naming the file, the position and what was expected on bad input. Every writer goes
+//! through [`crate::fsio::write_atomic`].
+
+use crate::error::{Error, Result};
+use crate::probe::{Convention, NonFinitePolicy, ProbeSet, ProbeVolume};
+use std::path::Path;
+
+pub mod babylon;
+pub mod exr_volume;
+pub mod filament;
+pub mod gltf;
+pub mod godot;
+pub mod native_bin;
+pub mod native_json;
+pub mod raw;
+pub mod threejs;
+pub mod unity;
+
+/// The file formats we know.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FormatKind {
+    /// Unity `SphericalHarmonicsL2` as a JSON array of 27 numbers (or an array of them).
+    UnityJson,
+    /// Unity text-serialised YAML asset with `sh[ n]:` fields.
+    UnityYaml,
+    /// Unity `unity_SHAr..SHC` shader constants as JSON.
+    UnityShaderConstants,
+    /// Filament `cmgen` `sh.txt`.
+    Filament,
+    /// three.js `LightProbe` JSON.
+    ThreeJs,
+    /// glTF with `EXT_lights_image_based`.
+    Gltf,
+    /// Babylon `.env` (magic + JSON header).
+    BabylonEnv,
+    /// Babylon `.env` JSON header alone.
+    BabylonJson,
+    /// Godot 4 `LightmapGIData` `.tres`.
+    Godot,
+    /// Our JSON probe set/volume.
+    NativeJson,
+    /// Our binary volume (`PPVOL`).
+    NativeBin,
+    /// A JSON layout description of raw f32 dumps (like `room.json`).
+    RawLayout,
+    /// Coefficient volume as OpenEXR.
+    ExrVolume,
+}
+
+impl FormatKind {
+    /// Every kind, in the order of [`FormatKind::name`].
+    pub const ALL: [FormatKind; 13] = [
+        FormatKind::UnityJson,
+        FormatKind::UnityYaml,
+        FormatKind::UnityShaderConstants,
+        FormatKind::Filament,
+        FormatKind::ThreeJs,
+        FormatKind::Gltf,
+        FormatKind::BabylonEnv,
+        FormatKind::BabylonJson,
+        FormatKind::Godot,
+        FormatKind::NativeJson,
+        FormatKind::NativeBin,
+        FormatKind::RawLayout,
+        FormatKind::ExrVolume,
+    ];
+
+    /// The command-line name (`--from` / `--to`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            FormatKind::UnityJson => "unity-json",
+            FormatKind::UnityYaml => "unity-yaml",
+            FormatKind::UnityShaderConstants => "unity-shader",
+            FormatKind::Filament => "filament",
+            FormatKind::ThreeJs => "threejs",
+            FormatKind::Gltf => "gltf",
+            FormatKind::BabylonEnv => "babylon-env",
+            FormatKind::BabylonJson => "babylon-json",
+            FormatKind::Godot => "godot",
+            FormatKind::NativeJson => "native-json",
+            FormatKind::NativeBin => "native-bin",
+            FormatKind::RawLayout => "raw-layout",
+            FormatKind::ExrVolume => "exr-volume",
+        }
+    }
+
+    /// The kind with command-line name `name`.
+    pub fn from_name(name: &str) -> Result<FormatKind> {
+        FormatKind::ALL
+            .iter()
+            .copied()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| Error::UnknownName {
+                kind: "format",
+                name: name.into(),
+                known: FormatKind::ALL
+                    .iter()
+                    .map(|k| k.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
+    }
+}
+
+/// A probe set or a probe volume.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ProbeData {
+    /// Probes without a grid.
+    Set(ProbeSet),
+    /// Probes on a grid.
+    Volume(ProbeVolume),
+}
+
+impl ProbeData {
+    /// The probes.
+    pub fn set(&self) -> &ProbeSet {
+        match self {
+            ProbeData::Set(s) => s,
+            ProbeData::Volume(v) => &v.set,
+        }
+    }
+}
+
+/// What a reader returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Loaded {
+    /// The probes: canonical SH for the engine formats; as stored (with the stored
+    /// convention in the set) for our own formats, which may hold any encoding.
+    pub data: ProbeData,
+    /// The convention the file stored its numbers in.
+    pub source: Convention,
+    /// Non-finite values replaced by 0 under [`NonFinitePolicy::Zero`].
+    pub replaced_non_finite: usize,
+}
+
+/// Options for readers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReadOptions {
+    /// NaN/Inf handling.
+    pub non_finite: NonFinitePolicy,
+    /// Filament `sh.txt`: the file is x-mirrored (`cmgen`'s default). Default true.
+    pub filament_mirrored: bool,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions {
+            non_finite: NonFinitePolicy::Reject,
+            filament_mirrored: true,
+        }
+    }
+}
+
+/// Options for writers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WriteOptions {
+    /// Filament `sh.txt`: write x-mirrored (`cmgen`'s default). Default true.
+    pub filament_mirrored: bool,
+    /// Native binary: store the payload as f16 instead of f32.
+    pub half: bool,
+}
+
+impl Default for WriteOptions {
+    fn default() -> Self {
+        WriteOptions {
+            filament_mirrored: true,
+            half: false,
+        }
+    }
+}
+
+/// Babylon `.env` magic.
+pub const BABYLON_MAGIC: [u8; 8] = [0x86, 0x16, 0x87, 0x96, 0xF6, 0xD6, 0x96, 0x36];
+/// OpenEXR magic.
+const EXR_MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
+
+/// Guesses the format of `path` whose content is `bytes`: by magic (Babylon `.env`,
+/// `PPVOL`, EXR), then by name (`.gltf`, `.tres`, `.asset`, `.txt` → Filament), then
+/// for `.json` by content (three.js has `"sh"` and `"intensity"` or a `LightProbe`
+/// object, native has `"encoding"`, a raw layout has `"payload"`, Unity shader constants
+/// have `"unity_SHAr"`, a Babylon header has `"irradiance"`, a top-level array is Unity).
+/// `None` when nothing or more than one thing matches.
+pub fn detect(path: &Path, bytes: &[u8]) -> Option<FormatKind> {
+    if bytes.starts_with(&BABYLON_MAGIC) {
+        return Some(FormatKind::BabylonEnv);
+    }
+    if bytes.starts_with(&native_bin::MAGIC) {
+        return Some(FormatKind::NativeBin);
+    }
+    if bytes.starts_with(&EXR_MAGIC) {
+        return Some(FormatKind::ExrVolume);
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    match ext.as_str() {
+        "gltf" => return Some(FormatKind::Gltf),
+        "tres" => return Some(FormatKind::Godot),
+        "asset" => return Some(FormatKind::UnityYaml),
+        "txt" => return Some(FormatKind::Filament),
+        "json" => {}
+        _ => return None,
+    }
+    let _ = name;
+    let v: serde_json::Value = serde_json::from_slice(bytes).ok()?;
+    if v.is_array() {
+        return Some(FormatKind::UnityJson);
+    }
+    let o = v.as_object()?;
+    let mut hits = Vec::new();
+    let is_three = (o.contains_key("sh") && o.contains_key("intensity"))
+        || o
+            .get("object")
+            .and_then(|x| x.get("type"))
+            .and_then(|t| t.as_str())
+            == Some("LightProbe");
+    if is_three {
+        hits.push(FormatKind::ThreeJs);
+    }
+    if o.contains_key("encoding") {
+        hits.push(FormatKind::NativeJson);
+    }
+    if o.contains_key("payload") {
+        hits.push(FormatKind::RawLayout);
+    }
+    if o.contains_key("unity_SHAr") || o.contains_key("probes") && is_unity_constants(o) {
+        hits.push(FormatKind::UnityShaderConstants);
+    }
+    if o.contains_key("irradiance") {
+        hits.push(FormatKind::BabylonJson);
+    }
+    if hits.len() == 1 {
+        hits.pop()
+    } else {
+        None
+    }
+}
+
+fn is_unity_constants(o: &serde_json::Map<String, serde_json::Value>) -> bool {
+    o.get("probes")
+        .and_then(|p| p.as_array())
+        .and_then(|a| a.first())
+        .and_then(|f| f.get("unity_SHAr"))
+        .is_some()
+}
+
+/// Reads `path` as `kind` (or the detected kind).
+pub fn read(path: &Path, kind: Option<FormatKind>, opts: &ReadOptions) -> Result<Loaded> {
+    let bytes = crate::fsio::read_file(path)?;
+    let kind = match kind.or_else(|| detect(path, &bytes)) {
+        Some(k) => k,
+        None => {
+            return Err(Error::input(
+                path,
+                "",
+                "a file whose format can be recognised (pass --from)",
+                "an unknown or ambiguous format",
+            ))
+        }
+    };
+    match kind {
+        FormatKind::UnityJson => unity::read_json(path, &bytes, opts),
+        FormatKind::UnityYaml => unity::read_yaml(path, &bytes, opts),
+        FormatKind::UnityShaderConstants => unity::read_shader_constants(path, &bytes, opts),
+        FormatKind::Filament => filament::read(path, &bytes, opts),
+        FormatKind::ThreeJs => threejs::read(path, &bytes, opts),
+        FormatKind::Gltf => gltf::read(path, &bytes, opts),
+        FormatKind::BabylonEnv => babylon::read_env(path, &bytes, opts),
+        FormatKind::BabylonJson => babylon::read_json(path, &bytes, opts),
+        FormatKind::Godot => godot::read(path, &bytes, opts),
+        FormatKind::NativeJson => native_json::read(path, &bytes, opts),
+        FormatKind::NativeBin => native_bin::read(path, &bytes, opts),
+        FormatKind::RawLayout => raw::read_layout_file(path, &bytes, opts),
+        FormatKind::ExrVolume => exr_volume::read(path, &bytes, opts),
+    }
+}
+
+/// Writes `data` to `path` as `kind`. Engine formats need SH3 (any convention: it is
+/// converted to canonical first).
+pub fn write(path: &Path, kind: FormatKind, data: &ProbeData, opts: &WriteOptions) -> Result<()> {
+    match kind {
+        FormatKind::UnityJson => unity::write_json(path, data.set()),
+        FormatKind::UnityShaderConstants => unity::write_shader_constants(path, data.set()),
+        FormatKind::Filament => filament::write(path, data.set(), opts.filament_mirrored),
+        FormatKind::ThreeJs => threejs::write(path, data.set()),
+        FormatKind::Gltf => gltf::write(path, data.set()),
+        FormatKind::BabylonEnv => babylon::write_env(path, data.set()),
+        FormatKind::Godot => godot::write(path, data.set()),
+        FormatKind::NativeJson => native_json::write(path, data),
+        FormatKind::NativeBin => native_bin::write(path, data, opts.half),
+        FormatKind::RawLayout => match data {
+            ProbeData::Volume(v) => raw::write_layout(path, v),
+            ProbeData::Set(_) => Err(Error::Unsupported(
+                "raw layout output of a probe set without a grid".into(),
+            )),
+        },
+        FormatKind::ExrVolume => match data {
+            ProbeData::Volume(v) => exr_volume::write(path, v),
+            ProbeData::Set(_) => Err(Error::Unsupported(
+                "EXR output of a probe set without a grid".into(),
+            )),
+        },
+        FormatKind::UnityYaml | FormatKind::BabylonJson => Err(Error::Unsupported(format!(
+            "writing {} (read-only format)",
+            kind.name()
+        ))),
+    }
+}
+
+/// The canonical SH3 form of `set` for an engine writer, or an error naming `path`.
+pub(crate) fn canonical_sh3(path: &Path, set: &ProbeSet) -> Result<ProbeSet> {
+    if set.encoding != "sh3" {
+        return Err(Error::input(
+            path,
+            "encoding",
+            "sh3 coefficients (the format holds 3 SH bands)",
+            set.encoding.clone(),
+        ));
+    }
+    set.to_canonical_sh()
+}
+
+/// An `Err` for a JSON parse failure in `path`.
+pub(crate) fn json_error(path: &Path, e: &serde_json::Error, expected: &str) -> Error {
+    Error::input(
+        path,
+        format!("line {}, column {}", e.line(), e.column()),
+        expected,
+        e.to_string(),
+    )
+}
+
+/// Builds a canonical SH3 probe set from stored engine values in `source` convention.
+pub(crate) fn engine_set(
+    path: &Path,
+    stored: Vec<f32>,
+    source: Convention,
+    positions: Option<Vec<[f32; 3]>>,
+    opts: &ReadOptions,
+) -> Result<Loaded> {
+    let (set, replaced) = ProbeSet::new_checked(
+        "sh3",
+        source,
+        stored,
+        27,
+        positions,
+        path,
+        opts.non_finite,
+    )?;
+    let canon = set.to_canonical_sh().map_err(|e| relocate(e, path))?;
+    Ok(Loaded {
+        data: ProbeData::Set(canon),
+        source,
+        replaced_non_finite: replaced,
+    })
+}
+
+/// Replaces the placeholder file name of an in-memory conversion error by `path`.
+pub(crate) fn relocate(e: Error, path: &Path) -> Error {
+    match e {
+        Error::Input {
+            mut at,
+            expected,
+            found,
+        } if at.file.to_string_lossy().starts_with('<') => {
+            at.file = path.to_path_buf();
+            Error::Input {
+                at,
+                expected,
+                found,
+            }
+        }
+        e => e,
+    }
+}
+
+/// A little-endian byte reader that names the file and byte offset in its errors.
+pub(crate) struct Cursor<'a> {
+    pub(crate) path: &'a Path,
+    pub(crate) bytes: &'a [u8],
+    pub(crate) pos: usize,
+}
+
+impl<'a> Cursor<'a> {
+    pub(crate) fn new(path: &'a Path, bytes: &'a [u8]) -> Self {
+        Cursor {
+            path,
+            bytes,
+            pos: 0,
+        }
+    }
+
+    pub(crate) fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8]> {
+        let end = self.pos.checked_add(n).filter(|&e| e <= self.bytes.len());
+        match end {
+            Some(end) => {
+                let s = &self.bytes[self.pos..end];
+                self.pos = end;
+                Ok(s)
+            }
+            None => Err(Error::input(
+                self.path,
+                format!("byte {}", self.pos),
+                format!("{n} bytes of {what}"),
+                format!("{} bytes left", self.bytes.len().saturating_sub(self.pos)),
+            )),
+        }
+    }
+
+    pub(crate) fn u8(&mut self, what: &str) -> Result<u8> {
+        Ok(self.take(1, what)?[0])
+    }
+
+    pub(crate) fn u32(&mut self, what: &str) -> Result<u32> {
+        let b = self.take(4, what)?;
+        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    }
+
+    pub(crate) fn u64(&mut self, what: &str) -> Result<u64> {
+        let b = self.take(8, what)?;
+        let mut a = [0u8; 8];
+        a.copy_from_slice(b);
+        Ok(u64::from_le_bytes(a))
+    }
+
+    pub(crate) fn f32(&mut self, what: &str) -> Result<f32> {
+        Ok(f32::from_bits(self.u32(what)?))
+    }
+
+    pub(crate) fn f64(&mut self, what: &str) -> Result<f64> {
+        Ok(f64::from_bits(self.u64(what)?))
+    }
+}
