@@ -14,6 +14,7 @@ pub mod basis;
 pub mod bc1;
 pub mod bc6h;
 pub mod container;
+pub mod convert;
 pub mod encoding;
 pub mod error;
 pub mod fsio;

@@ -4,6 +4,8 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use probepack::basis::Basis;
+use std::io::IsTerminal;
+use std::path::PathBuf;
 
 #[derive(Parser)]
 #[command(
@@ -18,6 +20,35 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Convert probe data between formats and encodings (exact least-squares cross-projection).
+    Convert {
+        /// Input file (engine SH formats, our .ppvol/.json, a raw-layout JSON like room.json, .exr).
+        input: PathBuf,
+        /// Output file; its extension picks the format unless --to-format is given.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Input format (detected from extension or magic where unambiguous).
+        #[arg(long)]
+        from: Option<String>,
+        /// Target encoding (sh2..sh9, ambient-cube, sg12, ad-linear, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb, ad-ycocg).
+        #[arg(long)]
+        to: Option<String>,
+        /// Output format (unity-json, unity-shader, filament, threejs, gltf, babylon-env, godot, native-json, native-bin, raw-layout, exr-volume).
+        #[arg(long)]
+        to_format: Option<String>,
+        /// Filament sh.txt is NOT x-mirrored (cmgen --no-mirror); applies to reading and writing.
+        #[arg(long)]
+        filament_no_mirror: bool,
+        /// Store native binary payloads as f16.
+        #[arg(long)]
+        half: bool,
+        /// Replace NaN/Inf input values with 0 and count them (default: an error).
+        #[arg(long)]
+        sanitize: bool,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Print the SH-reproduction metric ||P(SH<-B) P(B<-SH) - I||_F of every basis next to the published table.
     Table {
         /// SH orders (1..9), comma separated or ranges: 2..5, 2,3,9.
@@ -60,6 +91,34 @@ fn parse_orders(s: &str) -> Result<Vec<usize>> {
     Ok(v)
 }
 
+/// A progress bar on stderr that appears only after a second, and never when stderr is
+/// not a terminal or with --quiet.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl Progress {
+    fn new(quiet: bool, what: &str) -> Progress {
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let b = indicatif::ProgressBar::new_spinner();
+            b.set_message(what.to_string());
+            b.enable_steady_tick(std::time::Duration::from_millis(1000));
+            b
+        });
+        Progress { bar }
+    }
+    fn inc(&self, n: usize) {
+        if let Some(b) = &self.bar {
+            b.inc(n as u64);
+        }
+    }
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
 fn main() {
     if let Err(e) = run() {
         eprintln!("probepack: {e:#}");
@@ -70,6 +129,64 @@ fn main() {
 fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.cmd {
+        Cmd::Convert {
+            input,
+            output,
+            from,
+            to,
+            to_format,
+            filament_no_mirror,
+            half,
+            sanitize,
+            quiet,
+        } => {
+            use probepack::io::{FormatKind, ReadOptions, WriteOptions};
+            let opts = probepack::convert::ConvertOptions {
+                from: from.as_deref().map(FormatKind::from_name).transpose()?,
+                to,
+                to_format: to_format
+                    .as_deref()
+                    .map(FormatKind::from_name)
+                    .transpose()?,
+                read: ReadOptions {
+                    non_finite: if sanitize {
+                        probepack::probe::NonFinitePolicy::Zero
+                    } else {
+                        probepack::probe::NonFinitePolicy::Reject
+                    },
+                    filament_mirrored: !filament_no_mirror,
+                },
+                write: WriteOptions {
+                    filament_mirrored: !filament_no_mirror,
+                    half,
+                },
+            };
+            let bar = Progress::new(quiet, "converting");
+            let report = probepack::convert::convert_file(&input, &output, &opts, &|n| bar.inc(n))?;
+            bar.finish();
+            eprintln!(
+                "{}: {} probes {} -> {} (condition {:.3}{}){}; wrote {}",
+                input.display(),
+                report.probes,
+                report.from_encoding,
+                report.to_encoding,
+                report.condition,
+                if report.rank_deficient {
+                    ", rank deficient: least-squares minimum-norm solve"
+                } else {
+                    ""
+                },
+                if report.replaced_non_finite > 0 {
+                    format!(
+                        ", {} non-finite values replaced by 0",
+                        report.replaced_non_finite
+                    )
+                } else {
+                    String::new()
+                },
+                output.display()
+            );
+        }
         Cmd::Table {
             orders,
             bases,

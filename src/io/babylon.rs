@@ -89,11 +89,18 @@ pub fn read_json(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded
             .get(name)
             .and_then(|a| a.as_array())
             .filter(|a| a.len() == 3)
-            .ok_or_else(|| Error::input(path, &at, "[r, g, b]", irr.get(name).map_or("nothing".into(), |x| x.to_string())))?;
+            .ok_or_else(|| {
+                Error::input(
+                    path,
+                    &at,
+                    "[r, g, b]",
+                    irr.get(name).map_or("nothing".into(), |x| x.to_string()),
+                )
+            })?;
         for (c, x) in rgb.iter().enumerate() {
-            p[c][t] = x
-                .as_f64()
-                .ok_or_else(|| Error::input(path, format!("{at}[{c}]"), "a number", x.to_string()))?;
+            p[c][t] = x.as_f64().ok_or_else(|| {
+                Error::input(path, format!("{at}[{c}]"), "a number", x.to_string())
+            })?;
         }
     }
     let mut stored = vec![0f32; 27];
@@ -150,7 +157,10 @@ pub fn encode_env(path: &Path, set: &ProbeSet) -> Result<Vec<u8>> {
         *poly = to_polynomial(hc);
     }
     for (t, name) in TERMS.iter().enumerate() {
-        irr.insert((*name).into(), serde_json::json!([polys[0][t], polys[1][t], polys[2][t]]));
+        irr.insert(
+            (*name).into(),
+            serde_json::json!([polys[0][t], polys[1][t], polys[2][t]]),
+        );
     }
     let doc = serde_json::json!({ "version": 1, "irradiance": Value::Object(irr) });
     let mut b = BABYLON_MAGIC.to_vec();
