@@ -136,6 +136,9 @@ pub fn convert_file(
     let to = Encoding::from_name(opts.to.as_deref().unwrap_or(&from_encoding))?;
     let probes = loaded.data.set().probe_count();
     let (data, conv) = convert_data(loaded.data, &to, progress)?;
+    if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    }
     io::write(output, kind, &data, &opts.write)?;
     Ok(ConvertReport {
         probes,
