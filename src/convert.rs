@@ -50,7 +50,7 @@ pub struct ConvertReport {
 }
 
 /// Brings SH data to canonical SH; other encodings pass through.
-fn canonical(data: ProbeData) -> Result<ProbeData> {
+pub fn canonical(data: ProbeData) -> Result<ProbeData> {
     let set = data.set();
     if set.sh_order().is_none() || set.convention.is_canonical() {
         return Ok(data);

@@ -49,6 +49,44 @@ enum Cmd {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Pack probe data into GPU textures (DDS or KTX2) with a manifest, then decode the written files and record the error.
+    Pack {
+        /// Input file (any format `convert` reads).
+        input: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Input format (detected from extension or magic where unambiguous).
+        #[arg(long)]
+        from: Option<String>,
+        /// Encoding to pack (ad-rbf, ad-ycocg, sh2, sh3, ambient-cube, ...).
+        #[arg(long, default_value = "ad-rbf")]
+        encoding: String,
+        /// Texture format: bc6h, bc6h-signed, bc1, rgba16f, rgba32f.
+        #[arg(long, default_value = "bc6h")]
+        texture: String,
+        /// Container: dds or ktx2.
+        #[arg(long, default_value = "dds")]
+        container: String,
+        /// Encoder effort: fast, default, best (BC1: fast/default = range fit, best = cluster fit).
+        #[arg(long, default_value = "default")]
+        profile: String,
+        /// BC1 transfer: linear or sqrt.
+        #[arg(long, default_value = "linear")]
+        transfer: String,
+        /// Name stem of the written files (default: the input's file stem).
+        #[arg(long)]
+        name: Option<String>,
+        /// Directions per probe for the error measurement.
+        #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS)]
+        directions: usize,
+        /// Replace NaN/Inf input values with 0 and count them (default: an error).
+        #[arg(long)]
+        sanitize: bool,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Print the SH-reproduction metric ||P(SH<-B) P(B<-SH) - I||_F of every basis next to the published table.
     Table {
         /// SH orders (1..9), comma separated or ranges: 2..5, 2,3,9.
@@ -186,6 +224,92 @@ fn run() -> Result<()> {
                 },
                 output.display()
             );
+        }
+        Cmd::Pack {
+            input,
+            output,
+            from,
+            encoding,
+            texture,
+            container,
+            profile,
+            transfer,
+            name,
+            directions,
+            sanitize,
+            quiet,
+        } => {
+            use probepack::bc1::{Bc1Profile, Transfer};
+            use probepack::bc6h::Bc6hProfile;
+            use probepack::pack::{PackOptions, Storage};
+            anyhow::ensure!(
+                container == "dds" || container == "ktx2",
+                "--container: expected dds or ktx2, found '{container}'"
+            );
+            let (bc6h_profile, bc1_profile) = match profile.as_str() {
+                "fast" => (Bc6hProfile::Fast, Bc1Profile::RangeFit),
+                "default" => (Bc6hProfile::Default, Bc1Profile::RangeFit),
+                "best" => (Bc6hProfile::Best, Bc1Profile::ClusterFit),
+                other => {
+                    anyhow::bail!("--profile: expected fast, default or best, found '{other}'")
+                }
+            };
+            let opts = probepack::pack::pipeline::PackFileOptions {
+                from: from
+                    .as_deref()
+                    .map(probepack::io::FormatKind::from_name)
+                    .transpose()?,
+                read: probepack::io::ReadOptions {
+                    non_finite: if sanitize {
+                        probepack::probe::NonFinitePolicy::Zero
+                    } else {
+                        probepack::probe::NonFinitePolicy::Reject
+                    },
+                    ..Default::default()
+                },
+                encoding,
+                pack: PackOptions {
+                    storage: Storage::from_name(&texture)?,
+                    bc6h_profile,
+                    bc1_profile,
+                    bc1_transfer: Transfer::from_name(&transfer)?,
+                },
+                container,
+                profile_name: profile,
+                directions,
+            };
+            let stem = name.unwrap_or_else(|| {
+                input
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "volume".into())
+            });
+            let bar = Progress::new(quiet, "packing");
+            let (path, m) =
+                probepack::pack::pipeline::pack_file(&input, &output, &stem, &opts, &|n| {
+                    bar.inc(n)
+                })?;
+            bar.finish();
+            let e = m.error.as_ref().context("no error summary")?;
+            eprintln!(
+                "{}: {} textures ({} {}) of {:?} probes; wrote {}",
+                input.display(),
+                m.textures.len(),
+                m.storage,
+                m.container,
+                m.dims,
+                path.display()
+            );
+            for (what, s) in [
+                ("conversion", &e.conversion),
+                ("compression", &e.compression),
+                ("total", &e.total),
+            ] {
+                eprintln!(
+                    "  {what:<12} rel-RMSE mean {:.3e} p95 {:.3e} max {:.3e} (probe {})  RMSLE mean {:.3e}  negative {:.2}%",
+                    s.rel_rmse.mean, s.rel_rmse.p95, s.rel_rmse.max, s.rel_rmse.worst, s.rmsle.mean, 100.0 * s.negative_fraction.mean
+                );
+            }
         }
         Cmd::Table {
             orders,

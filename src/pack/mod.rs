@@ -28,6 +28,7 @@ use crate::texture::{Texture, TextureFormat, TextureShape};
 use serde::{Deserialize, Serialize};
 
 pub mod manifest;
+pub mod pipeline;
 
 /// Largest finite half float.
 const HALF_MAX: f32 = 65504.0;
