@@ -273,8 +273,10 @@ pub fn bc1_bytes(width: u32, height: u32, slices: usize) -> usize {
     (width as usize).div_ceil(4) * (height as usize).div_ceil(4) * BC1_BLOCK_BYTES * slices
 }
 
+/// `round(255 v)` (ties up) for `v` in [0, 1], computed exactly in f64 (255 v is
+/// exact there); truncation after +0.5 avoids a libm `round` call per channel.
 fn quantise(v: f32) -> u8 {
-    (v * 255.0).round() as u8
+    (f64::from(v) * 255.0 + 0.5) as u8
 }
 
 /// Checks `rgb` is finite and in [0, 1] and quantises to 8 bits.
