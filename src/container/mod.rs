@@ -3,7 +3,7 @@
 //! Both writers store one mip level of a [`Texture`] in any [`TextureFormat`], as a
 //! 2D texture, a 2D array or a volume; both readers accept exactly what the writers
 //! produce (and equivalent files from other tools), validate every field they rely on
-//! and return an [`Error::Input`](crate::Error::Input) naming the file, the byte
+//! and return an [`Error::Input`] naming the file, the byte
 //! offset and field, and what was expected. Sizes read from a header are checked
 //! against the file size before anything is allocated.
 //!
