@@ -626,3 +626,34 @@ fn read_errors_name_the_file() {
     assert!(read_texture(&dir.join("missing.dds")).is_err());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+mod props {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn shape() -> impl Strategy<Value = TextureShape> {
+        prop_oneof![
+            Just(TextureShape::Tex2D),
+            (1u32..5).prop_map(|layers| TextureShape::Array2D { layers }),
+            (1u32..5).prop_map(|depth| TextureShape::Volume { depth }),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Any size, format and shape survives both containers byte for byte, and
+        /// cutting the file anywhere is an error.
+        #[test]
+        fn round_trip_any_size(fi in 0usize..7, w in 1u32..20, h in 1u32..20, s in shape(),
+                               seed in any::<u64>(), cut in any::<proptest::sample::Index>()) {
+            let t = texture(TextureFormat::ALL[fi], w, h, s, seed);
+            let p = Path::new("prop");
+            let d = encode_dds(&t).unwrap();
+            prop_assert_eq!(decode_dds(&d, p).unwrap(), Texture { shape: dds_shape(s), ..t.clone() });
+            let k = encode_ktx2(&t, &[KeyValue::writer()]).unwrap();
+            prop_assert_eq!(&decode_ktx2(&k, p).unwrap(), &t);
+            prop_assert!(decode_dds(&d[..cut.index(d.len())], p).is_err());
+            prop_assert!(decode_ktx2(&k[..cut.index(k.len())], p).is_err());
+        }
+    }
+}
