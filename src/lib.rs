@@ -30,5 +30,6 @@ pub mod quadrature;
 pub mod sh;
 pub mod table;
 pub mod texture;
+pub mod validate;
 
 pub use error::{Error, Result};

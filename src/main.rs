@@ -87,6 +87,34 @@ enum Cmd {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Recompute the error of a packed volume from its files against the original input; exit 1 when a threshold is exceeded (0 pass, 2 bad input).
+    Validate {
+        /// The original input (as given to `pack`).
+        input: PathBuf,
+        /// The manifest written by `pack`.
+        manifest: PathBuf,
+        /// Input format (detected where unambiguous).
+        #[arg(long)]
+        from: Option<String>,
+        /// Largest relative RMSE (RMSE over the mean reference).
+        #[arg(long)]
+        max_rel_rmse: Option<f64>,
+        /// Largest absolute error.
+        #[arg(long)]
+        max_abs: Option<f64>,
+        /// Largest fraction of directions with a negative reconstruction.
+        #[arg(long)]
+        max_negative_fraction: Option<f64>,
+        /// Apply the thresholds to every probe (the maximum over probes) instead of the mean.
+        #[arg(long)]
+        per_probe: bool,
+        /// Directions per probe.
+        #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS)]
+        directions: usize,
+        /// Print the JSON summary on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the SH-reproduction metric ||P(SH<-B) P(B<-SH) - I||_F of every basis next to the published table.
     Table {
         /// SH orders (1..9), comma separated or ranges: 2..5, 2,3,9.
@@ -159,7 +187,18 @@ impl Progress {
 
 fn main() {
     if let Err(e) = run() {
-        eprintln!("probepack: {e:#}");
+        // The chain, without causes that the message before already quotes.
+        let mut msg = String::new();
+        for cause in e.chain() {
+            let c = cause.to_string();
+            if !msg.ends_with(&c) {
+                if !msg.is_empty() {
+                    msg.push_str(": ");
+                }
+                msg.push_str(&c);
+            }
+        }
+        eprintln!("probepack: {msg}");
         std::process::exit(2);
     }
 }
@@ -309,6 +348,67 @@ fn run() -> Result<()> {
                     "  {what:<12} rel-RMSE mean {:.3e} p95 {:.3e} max {:.3e} (probe {})  RMSLE mean {:.3e}  negative {:.2}%",
                     s.rel_rmse.mean, s.rel_rmse.p95, s.rel_rmse.max, s.rel_rmse.worst, s.rmsle.mean, 100.0 * s.negative_fraction.mean
                 );
+            }
+        }
+        Cmd::Validate {
+            input,
+            manifest,
+            from,
+            max_rel_rmse,
+            max_abs,
+            max_negative_fraction,
+            per_probe,
+            directions,
+            json,
+        } => {
+            let t = probepack::validate::Thresholds {
+                max_rel_rmse,
+                max_abs,
+                max_negative_fraction,
+                per_probe,
+            };
+            let from = from
+                .as_deref()
+                .map(probepack::io::FormatKind::from_name)
+                .transpose()?;
+            let v = probepack::validate::validate(
+                &input,
+                from,
+                &Default::default(),
+                &manifest,
+                &t,
+                directions,
+            )?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            }
+            for c in &v.checks {
+                eprintln!(
+                    "{} {} {} = {:.4e} (threshold {:.4e}){}",
+                    if c.pass { "pass" } else { "FAIL" },
+                    c.metric,
+                    c.statistic,
+                    c.value,
+                    c.threshold,
+                    if c.failing_count > 0 {
+                        format!(
+                            ", {} probes over, first {:?}",
+                            c.failing_count,
+                            &c.failing_probes[..c.failing_probes.len().min(8)]
+                        )
+                    } else {
+                        String::new()
+                    }
+                );
+            }
+            if v.checks.is_empty() {
+                eprintln!(
+                    "no thresholds given: total rel-RMSE mean {:.4e}, max {:.4e}",
+                    v.error.total.rel_rmse.mean, v.error.total.rel_rmse.max
+                );
+            }
+            if !v.pass {
+                std::process::exit(1);
             }
         }
         Cmd::Table {

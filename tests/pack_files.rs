@@ -1,0 +1,169 @@
+//! `pack` and `validate` end to end on the bundled room volume: files are written,
+//! decoded from disk, and the recorded error is the error of the files.
+
+use probepack::bc1::{Bc1Profile, Transfer};
+use probepack::bc6h::Bc6hProfile;
+use probepack::pack::pipeline::{pack_file, PackFileOptions};
+use probepack::pack::{PackOptions, Storage};
+use probepack::validate::{validate, Thresholds};
+use std::path::{Path, PathBuf};
+
+const ROOM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/room/room.json");
+/// Fewer directions than the CLI default keep the debug-profile test quick; the
+/// metrics are solid-angle weighted so the mean barely depends on it.
+const DIRS: usize = 512;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("probepack-packfiles-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn opts(encoding: &str, storage: Storage, container: &str) -> PackFileOptions {
+    PackFileOptions {
+        from: None,
+        read: Default::default(),
+        encoding: encoding.into(),
+        pack: PackOptions {
+            storage,
+            bc6h_profile: Bc6hProfile::Fast,
+            bc1_profile: Bc1Profile::RangeFit,
+            bc1_transfer: Transfer::Linear,
+        },
+        container: container.into(),
+        profile_name: "fast".into(),
+        directions: DIRS,
+    }
+}
+
+#[test]
+fn float_packing_adds_no_error_and_validate_agrees() {
+    let dir = tmp("f32");
+    let (path, m) = pack_file(
+        Path::new(ROOM),
+        &dir,
+        "room",
+        &opts("ad-rbf", Storage::Rgba32f, "dds"),
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(m.textures.len(), 12);
+    assert_eq!(m.dims, [18, 10, 18]);
+    let e = m.error.clone().unwrap();
+    // f32 textures hold the converted coefficients exactly.
+    assert_eq!(e.compression.rmse.max, 0.0);
+    assert_eq!(e.total.rel_rmse.mean, e.conversion.rel_rmse.mean);
+    assert_eq!(e.total.probes, 2016, "invalid probes are not measured");
+    // sh3 -> ad-rbf loses what RBF cannot hold of SH3: a few percent, not nothing.
+    assert!(
+        e.conversion.rel_rmse.mean > 1e-3 && e.conversion.rel_rmse.mean < 0.2,
+        "{:?}",
+        e.conversion.rel_rmse
+    );
+    let t = Thresholds {
+        max_rel_rmse: Some(e.total.rel_rmse.mean * 1.001),
+        ..Default::default()
+    };
+    let v = validate(Path::new(ROOM), None, &Default::default(), &path, &t, DIRS).unwrap();
+    assert!(v.pass, "{:?}", v.checks);
+    assert_eq!(v.error, e, "validate recomputes exactly what pack recorded");
+    let t = Thresholds {
+        max_rel_rmse: Some(e.total.rel_rmse.mean * 0.5),
+        per_probe: true,
+        ..Default::default()
+    };
+    let v = validate(Path::new(ROOM), None, &Default::default(), &path, &t, DIRS).unwrap();
+    assert!(!v.pass);
+    assert!(v.checks[0].failing_count > 0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bc6h_ktx2_packing_records_the_error_of_the_files() {
+    let dir = tmp("bc6h");
+    let (path, m) = pack_file(
+        Path::new(ROOM),
+        &dir,
+        "room",
+        &opts("ad-ycocg", Storage::Bc6hSigned, "ktx2"),
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(m.textures.len(), 24);
+    for t in &m.textures {
+        assert!(dir.join(&t.file).exists(), "{}", t.file);
+    }
+    let e = m.error.unwrap();
+    assert!(e.compression.rmse.mean > 0.0, "BC6H is lossy");
+    // Damage one texture: validate must fail with an error naming it, not panic.
+    let victim = dir.join(&m.textures[3].file);
+    let bytes = std::fs::read(&victim).unwrap();
+    std::fs::write(&victim, &bytes[..bytes.len() / 2]).unwrap();
+    let err = validate(
+        Path::new(ROOM),
+        None,
+        &Default::default(),
+        &path,
+        &Thresholds::default(),
+        DIRS,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains(&m.textures[3].file), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_manifest_that_does_not_match_its_input_is_rejected() {
+    let dir = tmp("mismatch");
+    let (path, _) = pack_file(
+        Path::new(ROOM),
+        &dir,
+        "room",
+        &opts("sh2", Storage::Rgba16f, "dds"),
+        &|_| {},
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(&path).unwrap().replacen(
+        "\"dims\": [\n    18,",
+        "\"dims\": [\n    17,",
+        1,
+    );
+    std::fs::write(&path, text).unwrap();
+    let err = validate(
+        Path::new(ROOM),
+        None,
+        &Default::default(),
+        &path,
+        &Thresholds::default(),
+        DIRS,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("room.json"), "{err}");
+    let text = std::fs::read_to_string(&path).unwrap().replacen(
+        "\"encoding\"",
+        "\"unknown_key\": 1, \"encoding\"",
+        1,
+    );
+    std::fs::write(&path, text).unwrap();
+    let err = probepack::pack::manifest::Manifest::read(&path).unwrap_err();
+    assert!(err.to_string().contains("unknown_key"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bc1_packing_with_sqrt_transfer_round_trips_through_files() {
+    let dir = tmp("bc1");
+    let mut o = opts("ambient-cube", Storage::Bc1, "dds");
+    o.pack.bc1_transfer = Transfer::Sqrt;
+    let (_, m) = pack_file(Path::new(ROOM), &dir, "room", &o, &|_| {}).unwrap();
+    assert!(m.textures.iter().all(|t| t.transfer == "sqrt"));
+    let e = m.error.unwrap();
+    // 8-bit storage: compression error well under the conversion error of AC.
+    assert!(
+        e.compression.rel_rmse.mean < e.conversion.rel_rmse.mean,
+        "{:?} vs {:?}",
+        e.compression.rel_rmse,
+        e.conversion.rel_rmse
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
