@@ -10,6 +10,7 @@
 //! - [`bc6h`], [`bc1`], [`container`]: GPU texture codecs and files;
 //! - [`envmap`], [`probe`], [`io`]: data in and out.
 
+pub mod envmap;
 pub mod error;
 pub mod fsio;
 

@@ -1,0 +1,181 @@
+//! Small numeric helpers private to the environment-map module: Gauss–Legendre nodes,
+//! Neumaier (compensated) summation and an adaptive 1-D Gauss–Legendre integrator.
+
+/// Gauss–Legendre nodes and weights on [−1, 1] for `n` ≥ 1 points, by Newton iteration
+/// on the Legendre polynomial P_n (converged to machine precision).
+pub(crate) fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let n = n.max(1);
+    let mut x = vec![0.0; n];
+    let mut w = vec![0.0; n];
+    let nf = n as f64;
+    for i in 0..n.div_ceil(2) {
+        // Tricomi's initial guess for the i-th largest root.
+        let mut z = (std::f64::consts::PI * (i as f64 + 0.75) / (nf + 0.5)).cos();
+        let mut dp = 1.0;
+        for _ in 0..100 {
+            let (p, d) = legendre_and_derivative(n, z);
+            dp = d;
+            let dz = p / d;
+            z -= dz;
+            if dz.abs() <= 1e-16 * z.abs().max(1.0) {
+                let (_, d) = legendre_and_derivative(n, z);
+                dp = d;
+                break;
+            }
+        }
+        x[i] = -z;
+        x[n - 1 - i] = z;
+        let wi = 2.0 / ((1.0 - z * z) * dp * dp);
+        w[i] = wi;
+        w[n - 1 - i] = wi;
+    }
+    if n % 2 == 1 {
+        x[n / 2] = 0.0;
+    }
+    (x, w)
+}
+
+/// P_n(z) and P_n'(z) by the three-term recurrence.
+fn legendre_and_derivative(n: usize, z: f64) -> (f64, f64) {
+    let mut p0 = 1.0;
+    let mut p1 = z;
+    if n == 0 {
+        return (1.0, 0.0);
+    }
+    for k in 2..=n {
+        let kf = k as f64;
+        let p2 = ((2.0 * kf - 1.0) * z * p1 - (kf - 1.0) * p0) / kf;
+        p0 = p1;
+        p1 = p2;
+    }
+    let d = n as f64 * (z * p1 - p0) / (z * z - 1.0);
+    (p1, d)
+}
+
+/// Neumaier's compensated sum: the error of adding `m` terms is ~ε·Σ|x| instead of
+/// ~m·ε·Σ|x|, independent of the order of magnitude of the partial sums.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Neumaier {
+    sum: f64,
+    comp: f64,
+}
+
+impl Neumaier {
+    #[inline]
+    pub(crate) fn add(&mut self, x: f64) {
+        let t = self.sum + x;
+        if self.sum.abs() >= x.abs() {
+            self.comp += (self.sum - t) + x;
+        } else {
+            self.comp += (x - t) + self.sum;
+        }
+        self.sum = t;
+    }
+
+    #[inline]
+    pub(crate) fn value(&self) -> f64 {
+        self.sum + self.comp
+    }
+}
+
+/// A fixed Gauss–Legendre rule used by [`adaptive`].
+pub(crate) struct Gl {
+    x: Vec<f64>,
+    w: Vec<f64>,
+}
+
+impl Gl {
+    pub(crate) fn new(n: usize) -> Self {
+        let (x, w) = gauss_legendre(n);
+        Gl { x, w }
+    }
+
+    /// ∫_a^b f by this rule.
+    pub(crate) fn integrate(&self, a: f64, b: f64, f: &mut impl FnMut(f64) -> f64) -> f64 {
+        let h = 0.5 * (b - a);
+        let m = 0.5 * (a + b);
+        let mut s = 0.0;
+        for (x, w) in self.x.iter().zip(&self.w) {
+            s += w * f(m + h * x);
+        }
+        s * h
+    }
+}
+
+/// ∫_a^b f by recursive bisection: a panel is accepted when the rule on it and on its
+/// two halves agree to `tol` (absolute, split evenly between halves), or at `depth` 0.
+pub(crate) fn adaptive(
+    gl: &Gl,
+    a: f64,
+    b: f64,
+    tol: f64,
+    depth: u32,
+    f: &mut impl FnMut(f64) -> f64,
+) -> f64 {
+    let whole = gl.integrate(a, b, f);
+    adaptive_rec(gl, a, b, whole, tol, depth, f)
+}
+
+fn adaptive_rec(
+    gl: &Gl,
+    a: f64,
+    b: f64,
+    whole: f64,
+    tol: f64,
+    depth: u32,
+    f: &mut impl FnMut(f64) -> f64,
+) -> f64 {
+    let m = 0.5 * (a + b);
+    let left = gl.integrate(a, m, f);
+    let right = gl.integrate(m, b, f);
+    let halves = left + right;
+    if depth == 0 || (halves - whole).abs() <= tol {
+        return halves;
+    }
+    adaptive_rec(gl, a, m, left, 0.5 * tol, depth - 1, f)
+        + adaptive_rec(gl, m, b, right, 0.5 * tol, depth - 1, f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Node/weight accuracy of the Newton iteration, relative to the integrals' size.
+    const GL_TOL: f64 = 1e-14;
+
+    #[test]
+    fn gauss_legendre_is_exact_for_degree_2n_minus_1() {
+        for n in 1..=20 {
+            let (x, w) = gauss_legendre(n);
+            for deg in 0..2 * n {
+                let q: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(deg as i32)).sum();
+                let exact = if deg % 2 == 1 {
+                    0.0
+                } else {
+                    2.0 / (deg as f64 + 1.0)
+                };
+                assert!(
+                    (q - exact).abs() < GL_TOL,
+                    "n={n} deg={deg}: {q} vs {exact}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn neumaier_recovers_cancelled_terms() {
+        let mut s = Neumaier::default();
+        for x in [1.0, 1e100, 1.0, -1e100] {
+            s.add(x);
+        }
+        assert_eq!(s.value(), 2.0);
+    }
+
+    #[test]
+    fn adaptive_handles_a_kink() {
+        // ∫_0^1 |x − 1/3| dx = (1/3)²/2 + (2/3)²/2 = 5/18.
+        let gl = Gl::new(5);
+        let q = adaptive(&gl, 0.0, 1.0, 1e-14, 40, &mut |x| (x - 1.0 / 3.0).abs());
+        assert!((q - 5.0 / 18.0).abs() < 1e-13, "{q}");
+    }
+}
