@@ -16,6 +16,7 @@ pub mod bc6h;
 pub mod container;
 pub mod convert;
 pub mod encoding;
+pub mod envmap;
 pub mod error;
 pub mod fsio;
 pub mod ico;
