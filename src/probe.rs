@@ -378,8 +378,7 @@ impl ProbeSet {
             }
             Some(_) => {}
         }
-        if convention.basis == BasisScale::Polynomial && sh_order(&encoding).is_none_or(|o| o > 3)
-        {
+        if convention.basis == BasisScale::Polynomial && sh_order(&encoding).is_none_or(|o| o > 3) {
             return Err(Error::input(
                 source,
                 "convention",
@@ -432,7 +431,10 @@ impl ProbeSet {
 
     /// Number of probes.
     pub fn probe_count(&self) -> usize {
-        self.coeffs.len().checked_div(self.coeffs_per_probe).unwrap_or(0)
+        self.coeffs
+            .len()
+            .checked_div(self.coeffs_per_probe)
+            .unwrap_or(0)
     }
 
     /// The coefficients of probe `i` (panics if out of range, like slice indexing).
@@ -605,7 +607,10 @@ impl ShConverter {
             .collect();
         // f_to(d_to) = f_from(d_from) with d_from = M_fromᵀ M_to d_to, i.e. Rᵀ =
         // M_fromᵀ M_to, R = M_toᵀ M_from.
-        let r = mat_mul(&transpose(&to.frame.to_canonical()), &from.frame.to_canonical());
+        let r = mat_mul(
+            &transpose(&to.frame.to_canonical()),
+            &from.frame.to_canonical(),
+        );
         let identity = r == [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         let rot = (!identity).then(|| sh::rotation(order, r));
         let ahat = (0..n)
@@ -633,10 +638,9 @@ impl ShConverter {
                 x[k] = probe[k * channels + ch] as f64 * self.pre[k];
             }
             if self.from_irr {
-                for k in 0..n {
-                    let a = self.ahat[k];
+                for (k, (xk, &a)) in x.iter_mut().zip(&self.ahat).enumerate() {
                     if a == 0.0 {
-                        if x[k] != 0.0 {
+                        if *xk != 0.0 {
                             return Err(Error::input(
                                 "<irradiance SH>",
                                 format!("probe {probe_index}, coefficient {}", k * channels + ch),
@@ -644,11 +648,11 @@ impl ShConverter {
                                     "0 (band {} has Â_l = 0: irradiance cannot hold it)",
                                     sh::band_of(k).0
                                 ),
-                                format!("{}", x[k]),
+                                format!("{xk}"),
                             ));
                         }
                     } else {
-                        x[k] /= a;
+                        *xk /= a;
                     }
                 }
             }
@@ -661,8 +665,8 @@ impl ShConverter {
                 None => y.copy_from_slice(&x),
             }
             if self.to_irr {
-                for k in 0..n {
-                    y[k] *= self.ahat[k];
+                for (yk, a) in y.iter_mut().zip(&self.ahat) {
+                    *yk *= a;
                 }
             }
             for k in 0..n {
@@ -710,7 +714,12 @@ impl ProbeVolume {
         source: &Path,
     ) -> Result<Self> {
         let count = grid_count(dims).ok_or_else(|| {
-            Error::input(source, "dims", "a grid that fits in memory", format!("{dims:?}"))
+            Error::input(
+                source,
+                "dims",
+                "a grid that fits in memory",
+                format!("{dims:?}"),
+            )
         })?;
         if count != set.probe_count() {
             return Err(Error::input(
@@ -1055,20 +1064,10 @@ mod tests {
         let mut v = vec![0.0f32; 54];
         v[30] = f32::NAN;
         let e = ProbeSet::new("sh3", c, v.clone(), 27, None).unwrap_err();
-        assert!(
-            e.to_string().contains("probe 1, coefficient 3"),
-            "{e}"
-        );
-        let (s, n) = ProbeSet::new_checked(
-            "sh3",
-            c,
-            v,
-            27,
-            None,
-            Path::new("x"),
-            NonFinitePolicy::Zero,
-        )
-        .unwrap();
+        assert!(e.to_string().contains("probe 1, coefficient 3"), "{e}");
+        let (s, n) =
+            ProbeSet::new_checked("sh3", c, v, 27, None, Path::new("x"), NonFinitePolicy::Zero)
+                .unwrap();
         assert_eq!(n, 1);
         assert_eq!(s.coeffs[30], 0.0);
         let set = ProbeSet::new("sh3", c, vec![0.0; 54], 27, None).unwrap();

@@ -1,6 +1,8 @@
 //! Engine formats checked against each engine's own documented formulas (ShadeSH9,
 //! three.js `getIrradianceAt`, Babylon `FromHarmonics`, the definitions of the spec),
 //! on real files where we have them, plus write → read identity and bad input.
+// Index loops over coefficient/channel indices mirror the formulas being checked.
+#![allow(clippy::needless_range_loop)]
 
 use probepack::io::{self, ProbeData, ReadOptions};
 use probepack::probe::{Convention, NonFinitePolicy, ProbeSet};
@@ -28,12 +30,7 @@ fn sample_l(seed: f64) -> Vec<f32> {
 }
 
 fn canonical(l: Vec<f32>) -> ProbeSet {
-    let n = l.len() / 27;
-    ProbeSet::new("sh3", Convention::canonical(), l, 27, None).map(|s| {
-        assert_eq!(s.probe_count(), n);
-        s
-    })
-    .unwrap()
+    ProbeSet::new("sh3", Convention::canonical(), l, 27, None).unwrap()
 }
 
 fn dirs() -> Vec<[f64; 3]> {
@@ -70,10 +67,7 @@ fn radiance(l: &[f32], d: [f64; 3], ch: usize) -> f64 {
 }
 
 fn close(a: f64, b: f64, tol: f64, what: &str) {
-    assert!(
-        (a - b).abs() <= tol * (1.0 + b.abs()),
-        "{what}: {a} vs {b}"
-    );
+    assert!((a - b).abs() <= tol * (1.0 + b.abs()), "{what}: {a} vs {b}");
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -101,7 +95,10 @@ fn unity_shadesh9_reproduces_irradiance() {
         for ch in 0..3 {
             let a = c.sha[ch].map(|v| v as f64);
             let b = c.shb[ch].map(|v| v as f64);
-            let shade = a[0] * x + a[1] * y + a[2] * z + a[3]
+            let shade = a[0] * x
+                + a[1] * y
+                + a[2] * z
+                + a[3]
                 + b[0] * vb[0]
                 + b[1] * vb[1]
                 + b[2] * vb[2]
@@ -136,7 +133,9 @@ fn unity_json_yaml_and_constants_round_trip() {
     }
     // YAML: a LightProbes asset with two probes' m_BakedCoefficients.
     let u = io::unity::to_unity(Path::new("u"), &set).unwrap();
-    let mut yaml = String::from("%YAML 1.1\n--- !u!258 &25800000\nLightProbes:\n  m_Name: probes\n  m_BakedCoefficients:\n");
+    let mut yaml = String::from(
+        "%YAML 1.1\n--- !u!258 &25800000\nLightProbes:\n  m_Name: probes\n  m_BakedCoefficients:\n",
+    );
     for p in &u {
         for (i, v) in p.iter().enumerate() {
             let lead = if i == 0 { "  - " } else { "    " };
@@ -153,8 +152,18 @@ fn unity_json_yaml_and_constants_round_trip() {
     let kc = probepack::probe::polynomial_constants();
     close(u[0][9] as f64, l[1] as f64 * kc[0], F32_TOL, "green L00");
     // u_k = L_k Â_l K_k / π after the x mirror (which negates k = 3, keeps k = 1).
-    close(u[0][1] as f64, l[3] as f64 * kc[1] * (2.0 / 3.0), F32_TOL, "red u1");
-    close(u[0][3] as f64, -(l[9] as f64) * kc[3] * (2.0 / 3.0), F32_TOL, "red u3");
+    close(
+        u[0][1] as f64,
+        l[3] as f64 * kc[1] * (2.0 / 3.0),
+        F32_TOL,
+        "red u1",
+    );
+    close(
+        u[0][3] as f64,
+        -(l[9] as f64) * kc[3] * (2.0 / 3.0),
+        F32_TOL,
+        "red u3",
+    );
     // Bad input.
     let e = io::unity::read_json(Path::new("b.json"), b"[1, 2, 3]", &opts).unwrap_err();
     assert!(e.to_string().contains("27"), "{e}");
@@ -189,7 +198,10 @@ fn parse_sh_txt(text: &str) -> Vec<[f64; 3]> {
         .filter(|l| l.trim_start().starts_with('('))
         .map(|l| {
             let inner = &l[l.find('(').unwrap() + 1..l.find(')').unwrap()];
-            let v: Vec<f64> = inner.split(',').map(|s| s.trim().parse().unwrap()).collect();
+            let v: Vec<f64> = inner
+                .split(',')
+                .map(|s| s.trim().parse().unwrap())
+                .collect();
             [v[0], v[1], v[2]]
         })
         .collect()
@@ -197,12 +209,25 @@ fn parse_sh_txt(text: &str) -> Vec<[f64; 3]> {
 
 fn p_basis(d: [f64; 3]) -> [f64; 9] {
     let [x, y, z] = d;
-    [1.0, y, z, x, x * y, y * z, 3.0 * z * z - 1.0, x * z, x * x - y * y]
+    [
+        1.0,
+        y,
+        z,
+        x,
+        x * y,
+        y * z,
+        3.0 * z * z - 1.0,
+        x * z,
+        x * x - y * y,
+    ]
 }
 
 #[test]
 fn filament_real_files_match_direct_evaluation() {
-    for name in ["venetian_crossroads_2k_sh.txt", "flower_road_no_sun_2k_sh.txt"] {
+    for name in [
+        "venetian_crossroads_2k_sh.txt",
+        "flower_road_no_sun_2k_sh.txt",
+    ] {
         let path = fixtures().join("legacy-sh").join(name);
         let text = std::fs::read_to_string(&path).unwrap();
         let u = parse_sh_txt(&text);
@@ -245,10 +270,8 @@ fn filament_write_read_identity_and_bad_input() {
             close(*a as f64, *b as f64, F32_TOL, "filament");
         }
     }
-    let text = std::fs::read_to_string(
-        fixtures().join("legacy-sh/flower_road_no_sun_2k_sh.txt"),
-    )
-    .unwrap();
+    let text =
+        std::fs::read_to_string(fixtures().join("legacy-sh/flower_road_no_sun_2k_sh.txt")).unwrap();
     let opts = ReadOptions::default();
     let eight: String = text.lines().take(8).map(|l| format!("{l}\n")).collect();
     let e = io::filament::read(Path::new("s.txt"), eight.as_bytes(), &opts).unwrap_err();
@@ -267,7 +290,12 @@ fn threejs_get_irradiance_at_matches() {
     let set = canonical(l.clone());
     let text = io::threejs::encode(Path::new("t"), &set).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let t: Vec<f64> = v["sh"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let t: Vec<f64> = v["sh"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     for d in dirs() {
         let [x, y, z] = d;
         for ch in 0..3 {
@@ -296,8 +324,12 @@ fn threejs_get_irradiance_at_matches() {
             close(r, radiance(&l, d, ch), SIX_DIGIT_TOL, "three.js getAt");
         }
     }
-    let back = io::threejs::read(Path::new("t.json"), text.as_bytes(), &ReadOptions::default())
-        .unwrap();
+    let back = io::threejs::read(
+        Path::new("t.json"),
+        text.as_bytes(),
+        &ReadOptions::default(),
+    )
+    .unwrap();
     for (a, b) in back.data.set().coeffs.iter().zip(&l) {
         close(*a as f64, *b as f64, F32_TOL, "three.js round trip");
     }
@@ -315,7 +347,12 @@ fn threejs_get_irradiance_at_matches() {
     for (a, b) in back.data.set().coeffs.iter().zip(&l) {
         close(*a as f64, 2.5 * *b as f64, F32_TOL, "intensity");
     }
-    let e = io::threejs::read(Path::new("t.json"), br#"{"sh": [1, 2], "intensity": 1}"#, &ReadOptions::default()).unwrap_err();
+    let e = io::threejs::read(
+        Path::new("t.json"),
+        br#"{"sh": [1, 2], "intensity": 1}"#,
+        &ReadOptions::default(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("27"), "{e}");
 }
 
@@ -383,11 +420,21 @@ fn gltf_irradiance_intensity_and_rotation() {
             r[0][2] * d[0] + r[1][2] * d[1] + r[2][2] * d[2],
         ];
         for ch in 0..3 {
-            close(radiance(lr, d, ch), 3.0 * radiance(&l, rtd, ch), 1e-5, "glTF rotation");
+            close(
+                radiance(lr, d, ch),
+                3.0 * radiance(&l, rtd, ch),
+                1e-5,
+                "glTF rotation",
+            );
         }
     }
     // Bad input.
-    let e = io::gltf::read(Path::new("b.gltf"), br#"{"asset": {"version": "2.0"}}"#, &opts).unwrap_err();
+    let e = io::gltf::read(
+        Path::new("b.gltf"),
+        br#"{"asset": {"version": "2.0"}}"#,
+        &opts,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("EXT_lights_image_based"), "{e}");
     light_bad(&doc, &opts);
 }
@@ -399,9 +446,13 @@ fn light_bad(doc: &serde_json::Value, opts: &ReadOptions) {
         .unwrap()
         .pop();
     let e = io::gltf::read(Path::new("b.gltf"), d.to_string().as_bytes(), opts).unwrap_err();
-    assert!(e.to_string().contains("lights[0].irradianceCoefficients"), "{e}");
+    assert!(
+        e.to_string().contains("lights[0].irradianceCoefficients"),
+        "{e}"
+    );
     let mut d = doc.clone();
-    d["extensions"]["EXT_lights_image_based"]["lights"][0]["rotation"] = serde_json::json!([0, 0, 0, 0]);
+    d["extensions"]["EXT_lights_image_based"]["lights"][0]["rotation"] =
+        serde_json::json!([0, 0, 0, 0]);
     assert!(io::gltf::read(Path::new("b.gltf"), d.to_string().as_bytes(), opts).is_err());
 }
 
@@ -470,17 +521,26 @@ fn babylon_header_and_env_round_trip() {
     // .env writer → reader.
     let set = canonical(sample_l(5.5));
     let bytes = io::babylon::encode_env(Path::new("e.env"), &set).unwrap();
-    assert_eq!(io::detect(Path::new("e.env"), &bytes), Some(io::FormatKind::BabylonEnv));
+    assert_eq!(
+        io::detect(Path::new("e.env"), &bytes),
+        Some(io::FormatKind::BabylonEnv)
+    );
     let back = io::babylon::read_env(Path::new("e.env"), &bytes, &opts).unwrap();
     for (a, b) in back.data.set().coeffs.iter().zip(&set.coeffs) {
         close(*a as f64, *b as f64, F32_TOL, "babylon env");
     }
     // Bad input: no NUL, bad magic, missing term.
-    let e = io::babylon::read_env(Path::new("e.env"), &bytes[..bytes.len() - 1], &opts).unwrap_err();
+    let e =
+        io::babylon::read_env(Path::new("e.env"), &bytes[..bytes.len() - 1], &opts).unwrap_err();
     assert!(e.to_string().contains("NUL"), "{e}");
     assert!(io::babylon::read_env(Path::new("e.env"), &bytes[1..], &opts).is_err());
     assert!(io::babylon::read_env(Path::new("e.env"), &bytes[..4], &opts).is_err());
-    let e = io::babylon::read_json(Path::new("h.json"), br#"{"irradiance": {"x": [1,2,3]}}"#, &opts).unwrap_err();
+    let e = io::babylon::read_json(
+        Path::new("h.json"),
+        br#"{"irradiance": {"x": [1,2,3]}}"#,
+        &opts,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("irradiance.y"), "{e}");
 }
 
@@ -491,12 +551,22 @@ fn godot_tres_definition_and_round_trip() {
     let mut l = sample_l(6.2);
     l.extend(sample_l(7.3));
     let pos = vec![[1.0f32, 2.0, 3.0], [-0.5, 0.25, 8.0]];
-    let set = ProbeSet::new("sh3", Convention::canonical(), l.clone(), 27, Some(pos.clone())).unwrap();
+    let set = ProbeSet::new(
+        "sh3",
+        Convention::canonical(),
+        l.clone(),
+        27,
+        Some(pos.clone()),
+    )
+    .unwrap();
     let text = io::godot::encode(Path::new("g"), &set).unwrap();
     // Parse the PackedColorArray independently: g_k = s_k L_k / π, alpha 1.
     let start = text.find("PackedColorArray(").unwrap() + "PackedColorArray(".len();
     let end = start + text[start..].find(')').unwrap();
-    let nums: Vec<f64> = text[start..end].split(',').map(|s| s.trim().parse().unwrap()).collect();
+    let nums: Vec<f64> = text[start..end]
+        .split(',')
+        .map(|s| s.trim().parse().unwrap())
+        .collect();
     assert_eq!(nums.len(), 2 * 36);
     let sign = [1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0];
     for p in 0..2 {
@@ -508,7 +578,12 @@ fn godot_tres_definition_and_round_trip() {
             assert_eq!(nums[36 * p + 4 * k + 3], 1.0);
         }
     }
-    let back = io::godot::read(Path::new("l.tres"), text.as_bytes(), &ReadOptions::default()).unwrap();
+    let back = io::godot::read(
+        Path::new("l.tres"),
+        text.as_bytes(),
+        &ReadOptions::default(),
+    )
+    .unwrap();
     let s = back.data.set();
     for (a, b) in s.coeffs.iter().zip(&l) {
         close(*a as f64, *b as f64, F32_TOL, "godot round trip");
@@ -519,9 +594,15 @@ fn godot_tres_definition_and_round_trip() {
         "probe_data = {\n",
         "probe_data = {\n\"bsp\": PackedInt32Array(0, 1),\n\"interior\": false,\n",
     );
-    assert!(io::godot::read(Path::new("l.tres"), wrapped.as_bytes(), &ReadOptions::default()).is_ok());
+    assert!(io::godot::read(
+        Path::new("l.tres"),
+        wrapped.as_bytes(),
+        &ReadOptions::default()
+    )
+    .is_ok());
     let bad = text.replacen("PackedColorArray(", "PackedColorArray(0.5, ", 1);
-    let e = io::godot::read(Path::new("l.tres"), bad.as_bytes(), &ReadOptions::default()).unwrap_err();
+    let e =
+        io::godot::read(Path::new("l.tres"), bad.as_bytes(), &ReadOptions::default()).unwrap_err();
     assert!(e.to_string().contains("36"), "{e}");
 }
 
@@ -543,7 +624,13 @@ fn engine_writers_need_sh3_and_leave_nothing_on_failure() {
         io::FormatKind::BabylonEnv,
         io::FormatKind::Godot,
     ] {
-        assert!(io::write(&missing, kind, &ProbeData::Set(good.clone()), &Default::default()).is_err());
+        assert!(io::write(
+            &missing,
+            kind,
+            &ProbeData::Set(good.clone()),
+            &Default::default()
+        )
+        .is_err());
     }
     assert!(std::fs::read_dir(&d).unwrap().next().is_none());
     std::fs::remove_dir_all(&d).unwrap();

@@ -1,5 +1,7 @@
 //! Our own formats (native JSON/binary, raw layout, EXR volume), the room volume, format
 //! detection and bad input.
+// Index loops over coefficient/channel indices mirror the formulas being checked.
+#![allow(clippy::needless_range_loop)]
 
 use probepack::io::{self, FormatKind, Loaded, ProbeData, ReadOptions, WriteOptions};
 use probepack::probe::{
@@ -55,8 +57,8 @@ fn native_bin_round_trip_is_bit_identical() {
         let vol = sample_volume(enc, cpp, odd_convention());
         let data = ProbeData::Volume(vol.clone());
         let bytes = io::native_bin::encode(&data, false).unwrap();
-        let back = io::native_bin::read(Path::new("t.ppvol"), &bytes, &ReadOptions::default())
-            .unwrap();
+        let back =
+            io::native_bin::read(Path::new("t.ppvol"), &bytes, &ReadOptions::default()).unwrap();
         assert_eq!(back.data, data, "{enc}");
         assert_eq!(back.source, odd_convention());
     }
@@ -103,7 +105,11 @@ fn native_bin_every_truncation_fails_cleanly() {
     let vol = sample_volume("sh3", 27, Convention::canonical());
     let bytes = io::native_bin::encode(&ProbeData::Volume(vol), false).unwrap();
     for len in 0..bytes.len() {
-        let r = io::native_bin::read(Path::new("cut.ppvol"), &bytes[..len], &ReadOptions::default());
+        let r = io::native_bin::read(
+            Path::new("cut.ppvol"),
+            &bytes[..len],
+            &ReadOptions::default(),
+        );
         let e = r.expect_err("truncated file accepted");
         let s = e.to_string();
         assert!(s.contains("cut.ppvol"), "{len}: {s}");
@@ -139,7 +145,10 @@ fn native_bin_bad_headers() {
     // Wrong version, magic, flag byte, coeffs per probe.
     let mut b = good.clone();
     patch_u32(&mut b, 8, 2);
-    assert!(io::native_bin::read(p, &b, &opts).unwrap_err().to_string().contains("version"));
+    assert!(io::native_bin::read(p, &b, &opts)
+        .unwrap_err()
+        .to_string()
+        .contains("version"));
     let mut b = good.clone();
     b[0] = b'Q';
     assert!(io::native_bin::read(p, &b, &opts).is_err());
@@ -182,9 +191,12 @@ fn native_json_round_trip_and_rejections() {
         ),
     ] {
         let text = io::native_json::encode(&data).unwrap();
-        let back =
-            io::native_json::read(Path::new("a.json"), text.as_bytes(), &ReadOptions::default())
-                .unwrap();
+        let back = io::native_json::read(
+            Path::new("a.json"),
+            text.as_bytes(),
+            &ReadOptions::default(),
+        )
+        .unwrap();
         assert_eq!(back.data, data);
     }
     let text = io::native_json::encode(&ProbeData::Volume(sample_volume(
@@ -197,15 +209,21 @@ fn native_json_round_trip_and_rejections() {
     let opts = ReadOptions::default();
     // Unknown keys, at the top and inside the convention, are named.
     let bad = text.replacen("\"encoding\"", "\"colour\": 1, \"encoding\"", 1);
-    let e = io::native_json::read(p, bad.as_bytes(), &opts).unwrap_err().to_string();
+    let e = io::native_json::read(p, bad.as_bytes(), &opts)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("colour") && e.contains("n.json"), "{e}");
     let bad = text.replacen("\"cs_phase\"", "\"gamma\": 2.2, \"cs_phase\"", 1);
-    let e = io::native_json::read(p, bad.as_bytes(), &opts).unwrap_err().to_string();
+    let e = io::native_json::read(p, bad.as_bytes(), &opts)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("gamma"), "{e}");
     // Dims not matching the payload.
     let bad = text.replacen("\"dims\": [\n      3,", "\"dims\": [\n      5,", 1);
     assert_ne!(bad, text);
-    let e = io::native_json::read(p, bad.as_bytes(), &opts).unwrap_err().to_string();
+    let e = io::native_json::read(p, bad.as_bytes(), &opts)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("dims"), "{e}");
     // A number that overflows f32 is a non-finite value.
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -217,7 +235,9 @@ fn native_json_round_trip_and_rejections() {
     // Wrong count in one probe.
     let mut v3 = v.clone();
     v3["probes"][4].as_array_mut().unwrap().pop();
-    let e = io::native_json::read(p, v3.to_string().as_bytes(), &opts).unwrap_err().to_string();
+    let e = io::native_json::read(p, v3.to_string().as_bytes(), &opts)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("probes[4]"), "{e}");
     // Truncated text.
     for cut in [0, 1, text.len() / 2, text.len() - 1] {
@@ -280,7 +300,9 @@ fn raw_layout_round_trip_and_dims_mismatch() {
     let mut j: serde_json::Value = serde_json::from_str(&text).unwrap();
     j["dims"] = serde_json::json!([18, 10, 17]);
     std::fs::write(&p, j.to_string()).unwrap();
-    let e = io::read(&p, None, &ReadOptions::default()).unwrap_err().to_string();
+    let e = io::read(&p, None, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("bytes"), "{e}");
     // A planar BGR layout decodes to the same interleaved RGB values.
     let n = 4;
@@ -301,9 +323,16 @@ fn raw_layout_round_trip_and_dims_mismatch() {
         sh_order: 3,
         convention: Convention::canonical(),
     };
-    let (s, _) = io::raw::decode(Path::new("p"), &planar, &layout, &ReadOptions::default()).unwrap();
+    let (s, _) =
+        io::raw::decode(Path::new("p"), &planar, &layout, &ReadOptions::default()).unwrap();
     assert_eq!(s.coeffs[..], v.set.coeffs[100 * 27..104 * 27]);
-    assert!(io::raw::decode(Path::new("p"), &planar[..planar.len() - 4], &layout, &ReadOptions::default()).is_err());
+    assert!(io::raw::decode(
+        Path::new("p"),
+        &planar[..planar.len() - 4],
+        &layout,
+        &ReadOptions::default()
+    )
+    .is_err());
     std::fs::remove_dir_all(&d).unwrap();
 }
 
@@ -369,14 +398,20 @@ fn detection() {
         Some(FormatKind::BabylonJson)
     );
     let j = |s: &str| io::detect(Path::new("x.json"), s.as_bytes());
-    assert_eq!(j(r#"{"sh": [], "intensity": 1}"#), Some(FormatKind::ThreeJs));
+    assert_eq!(
+        j(r#"{"sh": [], "intensity": 1}"#),
+        Some(FormatKind::ThreeJs)
+    );
     assert_eq!(
         j(r#"{"object": {"type": "LightProbe", "sh": []}}"#),
         Some(FormatKind::ThreeJs)
     );
     assert_eq!(j(r#"{"encoding": "sh3"}"#), Some(FormatKind::NativeJson));
     assert_eq!(j("[1, 2, 3]"), Some(FormatKind::UnityJson));
-    assert_eq!(j(r#"{"unity_SHAr": [0,0,0,0]}"#), Some(FormatKind::UnityShaderConstants));
+    assert_eq!(
+        j(r#"{"unity_SHAr": [0,0,0,0]}"#),
+        Some(FormatKind::UnityShaderConstants)
+    );
     // Ambiguous or unknown: None.
     assert_eq!(j(r#"{"encoding": "sh3", "payload": {}}"#), None);
     assert_eq!(j(r#"{"hello": 1}"#), None);
@@ -384,14 +419,26 @@ fn detection() {
     assert_eq!(io::detect(Path::new("x.bin"), b"abc"), None);
     let vol = sample_volume("sh3", 27, Convention::canonical());
     let b = io::native_bin::encode(&ProbeData::Volume(vol), false).unwrap();
-    assert_eq!(io::detect(Path::new("any.name"), &b), Some(FormatKind::NativeBin));
+    assert_eq!(
+        io::detect(Path::new("any.name"), &b),
+        Some(FormatKind::NativeBin)
+    );
     assert_eq!(
         io::detect(Path::new("a.env"), &io::BABYLON_MAGIC),
         Some(FormatKind::BabylonEnv)
     );
-    assert_eq!(io::detect(Path::new("a.gltf"), b"{}"), Some(FormatKind::Gltf));
-    assert_eq!(io::detect(Path::new("a.tres"), b""), Some(FormatKind::Godot));
-    assert_eq!(io::detect(Path::new("a.asset"), b""), Some(FormatKind::UnityYaml));
+    assert_eq!(
+        io::detect(Path::new("a.gltf"), b"{}"),
+        Some(FormatKind::Gltf)
+    );
+    assert_eq!(
+        io::detect(Path::new("a.tres"), b""),
+        Some(FormatKind::Godot)
+    );
+    assert_eq!(
+        io::detect(Path::new("a.asset"), b""),
+        Some(FormatKind::UnityYaml)
+    );
     for k in FormatKind::ALL {
         assert_eq!(FormatKind::from_name(k.name()).unwrap(), k);
     }

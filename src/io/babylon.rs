@@ -89,11 +89,18 @@ pub fn read_json(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded
             .get(name)
             .and_then(|a| a.as_array())
             .filter(|a| a.len() == 3)
-            .ok_or_else(|| Error::input(path, &at, "[r, g, b]", irr.get(name).map_or("nothing".into(), |x| x.to_string())))?;
+            .ok_or_else(|| {
+                Error::input(
+                    path,
+                    &at,
+                    "[r, g, b]",
+                    irr.get(name).map_or("nothing".into(), |x| x.to_string()),
+                )
+            })?;
         for (c, x) in rgb.iter().enumerate() {
-            p[c][t] = x
-                .as_f64()
-                .ok_or_else(|| Error::input(path, format!("{at}[{c}]"), "a number", x.to_string()))?;
+            p[c][t] = x.as_f64().ok_or_else(|| {
+                Error::input(path, format!("{at}[{c}]"), "a number", x.to_string())
+            })?;
         }
     }
     let mut stored = vec![0f32; 27];
@@ -143,14 +150,14 @@ pub fn encode_env(path: &Path, set: &ProbeSet) -> Result<Vec<u8>> {
     let mut irr = serde_json::Map::new();
     let mut polys = [[0f64; 9]; 3];
     for (c, poly) in polys.iter_mut().enumerate() {
-        let mut hc = [0f64; 9];
-        for k in 0..9 {
-            hc[k] = h.coeffs[3 * k + c] as f64;
-        }
+        let hc: [f64; 9] = std::array::from_fn(|k| h.coeffs[3 * k + c] as f64);
         *poly = to_polynomial(hc);
     }
     for (t, name) in TERMS.iter().enumerate() {
-        irr.insert((*name).into(), serde_json::json!([polys[0][t], polys[1][t], polys[2][t]]));
+        irr.insert(
+            (*name).into(),
+            serde_json::json!([polys[0][t], polys[1][t], polys[2][t]]),
+        );
     }
     let doc = serde_json::json!({ "version": 1, "irradiance": Value::Object(irr) });
     let mut b = BABYLON_MAGIC.to_vec();

@@ -45,8 +45,8 @@ fn channel_names(cpp: usize) -> Vec<String> {
 
 /// The EXR bytes of `vol`.
 pub fn encode(vol: &ProbeVolume) -> Result<Vec<u8>> {
-    use exr::prelude::*;
     use crate::error::Error;
+    use exr::prelude::*;
     let [nx, ny, nz] = vol.dims.map(|d| d as usize);
     let w = nx * nz;
     let h = ny;
@@ -84,14 +84,20 @@ pub fn encode(vol: &ProbeVolume) -> Result<Vec<u8>> {
             AxisOrder::Zyx => "zyx".into(),
         },
     };
-    let json = serde_json::to_string(&meta).map_err(|e| Error::Unsupported(format!("JSON: {e}")))?;
+    let json =
+        serde_json::to_string(&meta).map_err(|e| Error::Unsupported(format!("JSON: {e}")))?;
     let mut attrs = LayerAttributes::named("probes");
     let text = Text::new_or_none(&json)
         .ok_or_else(|| Error::Unsupported("non-Latin-1 metadata in EXR".into()))?;
     attrs
         .other
         .insert(Text::from(META_ATTRIBUTE), AttributeValue::Text(text));
-    let layer = Layer::new((w, h), attrs, Encoding::SMALL_LOSSLESS, AnyChannels::sort(chans));
+    let layer = Layer::new(
+        (w, h),
+        attrs,
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(chans),
+    );
     let image = Image::from_layer(layer);
     let mut buf = std::io::Cursor::new(Vec::new());
     image
@@ -113,9 +119,10 @@ const MAX_EXPANSION: u64 = 1100;
 
 /// Reads an EXR volume written by [`write`]. The probes keep their stored convention.
 pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
-    use exr::prelude::*;
     use crate::error::{Error, Result};
-    let bad_exr = |e: exr::error::Error| Error::input(path, "", "a readable OpenEXR file", e.to_string());
+    use exr::prelude::*;
+    let bad_exr =
+        |e: exr::error::Error| Error::input(path, "", "a readable OpenEXR file", e.to_string());
     let meta_data = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
         .map_err(bad_exr)?;
     let header = meta_data
@@ -132,7 +139,12 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
             path,
             "header",
             format!("an image whose pixels fit the {}-byte file", bytes.len()),
-            format!("{}×{} with {} channels", size.0, size.1, header.channels.list.len()),
+            format!(
+                "{}×{} with {} channels",
+                size.0,
+                size.1,
+                header.channels.list.len()
+            ),
         ));
     }
     let meta_text = header
@@ -143,20 +155,51 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
             AttributeValue::Text(t) => Some(t.to_string()),
             _ => None,
         })
-        .ok_or_else(|| Error::input(path, "header", format!("a text attribute '{META_ATTRIBUTE}'"), "none"))?;
-    let meta: Meta = serde_json::from_str(&meta_text)
-        .map_err(|e| Error::input(path, format!("attribute {META_ATTRIBUTE}"), "probepack EXR metadata", e.to_string()))?;
+        .ok_or_else(|| {
+            Error::input(
+                path,
+                "header",
+                format!("a text attribute '{META_ATTRIBUTE}'"),
+                "none",
+            )
+        })?;
+    let meta: Meta = serde_json::from_str(&meta_text).map_err(|e| {
+        Error::input(
+            path,
+            format!("attribute {META_ATTRIBUTE}"),
+            "probepack EXR metadata",
+            e.to_string(),
+        )
+    })?;
     if meta.version != 1 {
-        return Err(Error::input(path, format!("attribute {META_ATTRIBUTE}"), "version 1", meta.version.to_string()));
+        return Err(Error::input(
+            path,
+            format!("attribute {META_ATTRIBUTE}"),
+            "version 1",
+            meta.version.to_string(),
+        ));
     }
     let axis_order = match meta.axis_order.as_str() {
         "xyz" => AxisOrder::Xyz,
         "zyx" => AxisOrder::Zyx,
-        o => return Err(Error::input(path, format!("attribute {META_ATTRIBUTE}: axis_order"), "xyz or zyx", o)),
+        o => {
+            return Err(Error::input(
+                path,
+                format!("attribute {META_ATTRIBUTE}: axis_order"),
+                "xyz or zyx",
+                o,
+            ))
+        }
     };
     let [nx, ny, nz] = meta.dims.map(|d| d as usize);
-    let count = grid_count(meta.dims)
-        .ok_or_else(|| Error::input(path, "dims", "a grid that fits in memory", format!("{:?}", meta.dims)))?;
+    let count = grid_count(meta.dims).ok_or_else(|| {
+        Error::input(
+            path,
+            "dims",
+            "a grid that fits in memory",
+            format!("{:?}", meta.dims),
+        )
+    })?;
     let (w, h) = (nx.saturating_mul(nz), ny);
     if (size.0, size.1) != (w, h) {
         return Err(Error::input(
@@ -184,7 +227,12 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
             .ok_or_else(|| Error::input(path, "channels", format!("a channel '{name}'"), "none"))?;
         match &ch.sample_data {
             FlatSamples::F32(v) if v.len() == w * h => Ok(v.clone()),
-            _ => Err(Error::input(path, format!("channel {name}"), format!("{} f32 samples", w * h), "another sample type or count")),
+            _ => Err(Error::input(
+                path,
+                format!("channel {name}"),
+                format!("{} f32 samples", w * h),
+                "another sample type or count",
+            )),
         }
     };
     let mut coeffs = vec![0f32; count.saturating_mul(cpp)];
@@ -210,8 +258,24 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
         }
     }
     let convention = doc_to_convention(&meta.convention);
-    let (set, replaced) = ProbeSet::new_checked(meta.encoding, convention, coeffs, cpp, None, path, opts.non_finite)?;
-    let vol = ProbeVolume::new(set, meta.dims, meta.origin, meta.spacing, axis_order, valid, path)?;
+    let (set, replaced) = ProbeSet::new_checked(
+        meta.encoding,
+        convention,
+        coeffs,
+        cpp,
+        None,
+        path,
+        opts.non_finite,
+    )?;
+    let vol = ProbeVolume::new(
+        set,
+        meta.dims,
+        meta.origin,
+        meta.spacing,
+        axis_order,
+        valid,
+        path,
+    )?;
     Ok(Loaded {
         data: ProbeData::Volume(vol),
         source: convention,

@@ -17,7 +17,9 @@ pub const fn convention(mirrored: bool) -> Convention {
     })
 }
 
-const NAMES: [&str; 9] = ["L00", "L1-1", "L10", "L11", "L2-2", "L2-1", "L20", "L21", "L22"];
+const NAMES: [&str; 9] = [
+    "L00", "L1-1", "L10", "L11", "L2-2", "L2-1", "L20", "L21", "L22",
+];
 
 /// Parses the 27 stored values (interleaved rgb) of a `sh.txt`.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<f32>> {

@@ -31,9 +31,21 @@ pub fn quaternion_matrix(q: [f64; 4]) -> Option<[[f64; 3]; 3]> {
     }
     let [x, y, z, w] = q.map(|c| c / n);
     Some([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - z * w),
+            2.0 * (x * z + y * w),
+        ],
+        [
+            2.0 * (x * y + z * w),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - x * w),
+        ],
+        [
+            2.0 * (x * z - y * w),
+            2.0 * (y * z + x * w),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
     ])
 }
 
@@ -54,7 +66,12 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
         .and_then(|l| l.as_array())
         .ok_or_else(|| Error::input(path, base, "an array of image-based lights", "nothing"))?;
     if lights.is_empty() {
-        return Err(Error::input(path, base, "at least one light", "an empty array"));
+        return Err(Error::input(
+            path,
+            base,
+            "at least one light",
+            "an empty array",
+        ));
     }
     let mut out = Vec::with_capacity(lights.len() * 27);
     let mut replaced = 0;
@@ -91,32 +108,48 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
             Some(i) => num(path, &format!("{at}.intensity"), i)?,
         };
         if !intensity.is_finite() {
-            return Err(Error::input(path, format!("{at}.intensity"), "a finite number", intensity.to_string()));
+            return Err(Error::input(
+                path,
+                format!("{at}.intensity"),
+                "a finite number",
+                intensity.to_string(),
+            ));
         }
         intensities.push(intensity);
         let rot = match light.get("rotation") {
             None => None,
             Some(r) => {
                 let a = r.as_array().filter(|a| a.len() == 4).ok_or_else(|| {
-                    Error::input(path, format!("{at}.rotation"), "a quaternion [x, y, z, w]", r.to_string())
+                    Error::input(
+                        path,
+                        format!("{at}.rotation"),
+                        "a quaternion [x, y, z, w]",
+                        r.to_string(),
+                    )
                 })?;
                 let mut q = [0.0; 4];
                 for (i, x) in a.iter().enumerate() {
                     q[i] = num(path, &format!("{at}.rotation[{i}]"), x)?;
                 }
                 Some(quaternion_matrix(q).ok_or_else(|| {
-                    Error::input(path, format!("{at}.rotation"), "a non-zero finite quaternion", r.to_string())
+                    Error::input(
+                        path,
+                        format!("{at}.rotation"),
+                        "a non-zero finite quaternion",
+                        r.to_string(),
+                    )
                 })?)
             }
         };
-        let (set, n) = ProbeSet::new_checked("sh3", convention(), g, 27, None, path, opts.non_finite)
-            .map_err(|e| match e {
-                Error::NonFinite { mut at, found } => {
-                    at.position = format!("light {li}: {}", at.position);
-                    Error::NonFinite { at, found }
-                }
-                e => e,
-            })?;
+        let (set, n) =
+            ProbeSet::new_checked("sh3", convention(), g, 27, None, path, opts.non_finite)
+                .map_err(|e| match e {
+                    Error::NonFinite { mut at, found } => {
+                        at.position = format!("light {li}: {}", at.position);
+                        Error::NonFinite { at, found }
+                    }
+                    e => e,
+                })?;
         replaced += n;
         let mut l: Vec<f64> = set
             .to_canonical_sh()?

@@ -31,14 +31,26 @@ fn packed(path: &Path, text: &str, key: &str, ty: &str) -> Result<Option<Vec<f32
         return Ok(None);
     };
     let after = &text[at + needle.len()..];
-    let bad = |what: String| Error::input(path, format!("line {}", line_of(text, at)), what, format!("\"{key}\" without it"));
-    let after = after.trim_start().strip_prefix(':').ok_or_else(|| bad(format!("\"{key}\": {ty}(...)")))?;
+    let bad = |what: String| {
+        Error::input(
+            path,
+            format!("line {}", line_of(text, at)),
+            what,
+            format!("\"{key}\" without it"),
+        )
+    };
+    let after = after
+        .trim_start()
+        .strip_prefix(':')
+        .ok_or_else(|| bad(format!("\"{key}\": {ty}(...)")))?;
     let after = after.trim_start();
     let body = after
         .strip_prefix(ty)
         .and_then(|r| r.trim_start().strip_prefix('('))
         .ok_or_else(|| bad(format!("\"{key}\": {ty}(...)")))?;
-    let close = body.find(')').ok_or_else(|| bad(format!("a ')' closing {ty}(")))?;
+    let close = body
+        .find(')')
+        .ok_or_else(|| bad(format!("a ')' closing {ty}(")))?;
     let inner = body[..close].trim();
     if inner.is_empty() {
         return Ok(Some(Vec::new()));
@@ -55,7 +67,11 @@ fn packed(path: &Path, text: &str, key: &str, ty: &str) -> Result<Option<Vec<f32
             _ => t.parse::<f32>().map_err(|_| {
                 Error::input(
                     path,
-                    format!("line {}, value {} of \"{key}\"", line_of(text, base + off), out.len()),
+                    format!(
+                        "line {}, value {} of \"{key}\"",
+                        line_of(text, base + off),
+                        out.len()
+                    ),
                     "a number",
                     t.to_string(),
                 )
@@ -70,10 +86,21 @@ fn packed(path: &Path, text: &str, key: &str, ty: &str) -> Result<Option<Vec<f32
 /// Reads the probes of a `LightmapGIData` `.tres` into canonical SH3.
 pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        Error::input(path, format!("byte {}", e.valid_up_to()), "UTF-8 text", "invalid UTF-8")
+        Error::input(
+            path,
+            format!("byte {}", e.valid_up_to()),
+            "UTF-8 text",
+            "invalid UTF-8",
+        )
     })?;
-    let sh = packed(path, text, "sh", "PackedColorArray")?
-        .ok_or_else(|| Error::input(path, "probe_data", "a \"sh\": PackedColorArray(...) entry", "none"))?;
+    let sh = packed(path, text, "sh", "PackedColorArray")?.ok_or_else(|| {
+        Error::input(
+            path,
+            "probe_data",
+            "a \"sh\": PackedColorArray(...) entry",
+            "none",
+        )
+    })?;
     if sh.is_empty() || sh.len() % 36 != 0 {
         return Err(Error::input(
             path,
@@ -114,12 +141,20 @@ pub fn encode(path: &Path, set: &ProbeSet) -> Result<String> {
         sh.extend(c.iter().map(|v| format!("{v:?}")));
         sh.push("1.0".into());
     }
-    let mut s = String::from("[gd_resource type=\"LightmapGIData\" format=3]\n\n[resource]\nprobe_data = {\n");
+    let mut s = String::from(
+        "[gd_resource type=\"LightmapGIData\" format=3]\n\n[resource]\nprobe_data = {\n",
+    );
     if let Some(ps) = &g.positions {
         let pts: Vec<String> = ps.as_flattened().iter().map(|v| format!("{v:?}")).collect();
-        s.push_str(&format!("\"points\": PackedVector3Array({}),\n", pts.join(", ")));
+        s.push_str(&format!(
+            "\"points\": PackedVector3Array({}),\n",
+            pts.join(", ")
+        ));
     }
-    s.push_str(&format!("\"sh\": PackedColorArray({})\n}}\n", sh.join(", ")));
+    s.push_str(&format!(
+        "\"sh\": PackedColorArray({})\n}}\n",
+        sh.join(", ")
+    ));
     Ok(s)
 }
 

@@ -225,8 +225,7 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Option<FormatKind> {
     let o = v.as_object()?;
     let mut hits = Vec::new();
     let is_three = (o.contains_key("sh") && o.contains_key("intensity"))
-        || o
-            .get("object")
+        || o.get("object")
             .and_then(|x| x.get("type"))
             .and_then(|t| t.as_str())
             == Some("LightProbe");
@@ -354,15 +353,8 @@ pub(crate) fn engine_set(
     positions: Option<Vec<[f32; 3]>>,
     opts: &ReadOptions,
 ) -> Result<Loaded> {
-    let (set, replaced) = ProbeSet::new_checked(
-        "sh3",
-        source,
-        stored,
-        27,
-        positions,
-        path,
-        opts.non_finite,
-    )?;
+    let (set, replaced) =
+        ProbeSet::new_checked("sh3", source, stored, 27, positions, path, opts.non_finite)?;
     let canon = set.to_canonical_sh().map_err(|e| relocate(e, path))?;
     Ok(Loaded {
         data: ProbeData::Set(canon),

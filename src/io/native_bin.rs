@@ -37,8 +37,7 @@ pub fn encode(data: &ProbeData, half: bool) -> Result<Vec<u8>> {
             NAME_BYTES - 1
         )));
     }
-    let (mut flags, dims, origin, spacing, axis, valid): (u32, _, _, _, _, Vec<bool>) = match data
-    {
+    let (mut flags, dims, origin, spacing, axis, valid): (u32, _, _, _, _, Vec<bool>) = match data {
         ProbeData::Set(_) => (
             0,
             [0u32; 3],
@@ -265,9 +264,11 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
     } else {
         Some(0)
     };
-    let total = payload
-        .zip(pos_len)
-        .and_then(|(p, q)| (HEADER_BYTES as u64 + mask_len).checked_add(p)?.checked_add(q));
+    let total = payload.zip(pos_len).and_then(|(p, q)| {
+        (HEADER_BYTES as u64 + mask_len)
+            .checked_add(p)?
+            .checked_add(q)
+    });
     match total {
         Some(t) if t == bytes.len() as u64 => {}
         _ => {
@@ -288,7 +289,9 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
     let count = count as usize;
     let cpp = cpp as usize;
     let mask = c.take(mask_len as usize, "validity mask")?;
-    let valid: Vec<bool> = (0..count).map(|i| mask[i / 8] & (1 << (i % 8)) != 0).collect();
+    let valid: Vec<bool> = (0..count)
+        .map(|i| mask[i / 8] & (1 << (i % 8)) != 0)
+        .collect();
     let raw = c.take(count * cpp * elem as usize, "payload")?;
     let coeffs: Vec<f32> = if half {
         raw.chunks_exact(2)

@@ -180,8 +180,13 @@ pub fn write(path: &Path, data: &ProbeData) -> Result<()> {
 /// Reads our JSON document. The probes keep their stored convention (also returned as
 /// `source`).
 pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
-    let doc: Doc = serde_json::from_slice(bytes)
-        .map_err(|e| json_error(path, &e, "a probepack JSON document (formats/native_json.md)"))?;
+    let doc: Doc = serde_json::from_slice(bytes).map_err(|e| {
+        json_error(
+            path,
+            &e,
+            "a probepack JSON document (formats/native_json.md)",
+        )
+    })?;
     if doc.format != FORMAT_TAG {
         return Err(Error::input(
             path,

@@ -106,9 +106,14 @@ pub fn decode(
             stride.to_string(),
         ));
     }
-    let count = layout
-        .probes()
-        .ok_or_else(|| Error::input(path, "layout", "a probe count that fits in memory", "overflow"))?;
+    let count = layout.probes().ok_or_else(|| {
+        Error::input(
+            path,
+            "layout",
+            "a probe count that fits in memory",
+            "overflow",
+        )
+    })?;
     // The last probe needs only `per` floats, not a whole stride.
     let need = count
         .checked_sub(1)
@@ -125,7 +130,10 @@ pub fn decode(
                 return Err(Error::input(
                     path,
                     format!("byte {}", bytes.len()),
-                    format!("{need} bytes ({count} probes × {per} f32 + offset {})", layout.offset_bytes),
+                    format!(
+                        "{need} bytes ({count} probes × {per} f32 + offset {})",
+                        layout.offset_bytes
+                    ),
                     format!("{} bytes", bytes.len()),
                 ));
             }
@@ -188,9 +196,10 @@ fn num3(path: &Path, v: &Value, key: &str, allow_scalar: bool) -> Result<[f64; 3
             return Ok([x; 3]);
         }
     }
-    let a = f.as_array().filter(|a| a.len() == 3).ok_or_else(|| {
-        Error::input(path, key, "an array of 3 numbers", f.to_string())
-    })?;
+    let a = f
+        .as_array()
+        .filter(|a| a.len() == 3)
+        .ok_or_else(|| Error::input(path, key, "an array of 3 numbers", f.to_string()))?;
     let mut out = [0.0; 3];
     for (i, x) in a.iter().enumerate() {
         out[i] = x
@@ -210,10 +219,21 @@ fn parse_convention(path: &Path, c: &Value) -> Result<Convention> {
     } else if signal.contains("radiance") {
         Signal::Radiance
     } else {
-        return Err(Error::input(path, "convention.signal", "radiance or irradiance", signal));
+        return Err(Error::input(
+            path,
+            "convention.signal",
+            "radiance or irradiance",
+            signal,
+        ));
     };
     let basis = text(path, c, "basis")?.to_ascii_lowercase();
-    let no_cs = ["no condon", "without condon", "no cs", "no-cs", "without cs"];
+    let no_cs = [
+        "no condon",
+        "without condon",
+        "no cs",
+        "no-cs",
+        "without cs",
+    ];
     let cs_phase = if no_cs.iter().any(|s| basis.contains(s)) {
         false
     } else if basis.contains("condon") || basis.contains("cs phase") {
@@ -240,14 +260,24 @@ fn parse_convention(path: &Path, c: &Value) -> Result<Convention> {
     } else if frame.contains("left-handed") || frame.contains("left handed") {
         Handedness::Left
     } else {
-        return Err(Error::input(path, "convention.frame", "right-handed or left-handed", frame));
+        return Err(Error::input(
+            path,
+            "convention.frame",
+            "right-handed or left-handed",
+            frame,
+        ));
     };
     let up = if frame.contains("y up") || frame.contains("y-up") {
         UpAxis::Y
     } else if frame.contains("z up") || frame.contains("z-up") {
         UpAxis::Z
     } else {
-        return Err(Error::input(path, "convention.frame", "y up or z up", frame));
+        return Err(Error::input(
+            path,
+            "convention.frame",
+            "y up or z up",
+            frame,
+        ));
     };
     let scale = match c.get("scale") {
         None => 1.0,
@@ -360,7 +390,12 @@ pub fn parse_layout(path: &Path, bytes: &[u8]) -> Result<LayoutFile> {
         match payload.get(key) {
             None => Ok(0),
             Some(x) => x.as_u64().map(|x| x as usize).ok_or_else(|| {
-                Error::input(path, format!("payload.{key}"), "a non-negative integer", x.to_string())
+                Error::input(
+                    path,
+                    format!("payload.{key}"),
+                    "a non-negative integer",
+                    x.to_string(),
+                )
             }),
         }
     };
@@ -369,7 +404,12 @@ pub fn parse_layout(path: &Path, bytes: &[u8]) -> Result<LayoutFile> {
     let payload_bytes = match payload.get("bytes") {
         None => None,
         Some(b) => Some(b.as_u64().ok_or_else(|| {
-            Error::input(path, "payload.bytes", "a non-negative integer", b.to_string())
+            Error::input(
+                path,
+                "payload.bytes",
+                "a non-negative integer",
+                b.to_string(),
+            )
         })?),
     };
     let convention = parse_convention(path, field(path, &v, "convention")?)?;
@@ -462,7 +502,9 @@ pub fn read_layout_file(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result
         return Err(Error::Unsupported("layout without a grid".into()));
     };
     let vol = ProbeVolume::new(set, dims, origin, spacing, axis_order, valid, path)?;
-    let vol = vol.to_canonical_sh().map_err(|e| super::relocate(e, path))?;
+    let vol = vol
+        .to_canonical_sh()
+        .map_err(|e| super::relocate(e, path))?;
     Ok(Loaded {
         data: ProbeData::Volume(vol),
         source,
@@ -475,7 +517,10 @@ pub fn read_layout_file(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result
 /// `room.json`. The data files are written first, the description last.
 pub fn write_layout(path: &Path, vol: &ProbeVolume) -> Result<()> {
     let order = vol.set.sh_order().ok_or_else(|| {
-        Error::Unsupported(format!("raw layout of non-SH encoding {}", vol.set.encoding))
+        Error::Unsupported(format!(
+            "raw layout of non-SH encoding {}",
+            vol.set.encoding
+        ))
     })?;
     let canon = vol.to_canonical_sh()?;
     let stem = path
@@ -517,8 +562,8 @@ pub fn write_layout(path: &Path, vol: &ProbeVolume) -> Result<()> {
         "probes": canon.probe_count(),
         "valid_probes": canon.valid_count(),
     });
-    let text = serde_json::to_string_pretty(&doc)
-        .map_err(|e| Error::Unsupported(format!("JSON: {e}")))?;
+    let text =
+        serde_json::to_string_pretty(&doc).map_err(|e| Error::Unsupported(format!("JSON: {e}")))?;
     crate::fsio::write_atomic(&dir.join(&payload_name), &raw)?;
     crate::fsio::write_atomic(&dir.join(&valid_name), &validity)?;
     crate::fsio::write_atomic(path, text.as_bytes())

@@ -40,7 +40,12 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
         None => (&v, ""),
     };
     let sh = obj.get("sh").and_then(|s| s.as_array()).ok_or_else(|| {
-        Error::input(path, format!("{prefix}sh"), "an array of 27 numbers", "nothing")
+        Error::input(
+            path,
+            format!("{prefix}sh"),
+            "an array of 27 numbers",
+            "nothing",
+        )
     })?;
     if sh.len() != 27 {
         return Err(Error::input(
@@ -59,7 +64,12 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
     let intensity = match obj.get("intensity") {
         None => 1.0,
         Some(i) => i.as_f64().filter(|f| f.is_finite()).ok_or_else(|| {
-            Error::input(path, format!("{prefix}intensity"), "a finite number", i.to_string())
+            Error::input(
+                path,
+                format!("{prefix}intensity"),
+                "a finite number",
+                i.to_string(),
+            )
         })?,
     };
     let (set, replaced) =

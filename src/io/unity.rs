@@ -57,7 +57,10 @@ fn numbers(path: &Path, v: &Value, at: &str, n: usize) -> Result<Vec<f32>> {
 fn short(v: &Value) -> String {
     let s = v.to_string();
     if s.len() > 60 {
-        format!("{}...", &s[..s.char_indices().nth(57).map_or(s.len(), |(i, _)| i)])
+        format!(
+            "{}...",
+            &s[..s.char_indices().nth(57).map_or(s.len(), |(i, _)| i)]
+        )
     } else {
         s
     }
@@ -105,7 +108,14 @@ pub fn read_yaml(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded
         let Some(rest) = t.strip_prefix("sh[") else {
             continue;
         };
-        let bad = |what: &str| Error::input(path, format!("line {}", ln + 1), what.to_string(), line.trim().to_string());
+        let bad = |what: &str| {
+            Error::input(
+                path,
+                format!("line {}", ln + 1),
+                what.to_string(),
+                line.trim().to_string(),
+            )
+        };
         let close = rest.find(']').ok_or_else(|| bad("sh[<index>]: <number>"))?;
         let idx: usize = rest[..close]
             .trim()
@@ -118,7 +128,9 @@ pub fn read_yaml(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded
             .trim();
         let expect = planar.len();
         if idx != expect {
-            return Err(bad(&format!("sh[{expect:2}] (27 fields per probe, in order)")));
+            return Err(bad(&format!(
+                "sh[{expect:2}] (27 fields per probe, in order)"
+            )));
         }
         let v: f32 = parse_yaml_float(val).ok_or_else(|| bad("a number after sh[n]:"))?;
         planar.push(v);
@@ -155,7 +167,10 @@ fn parse_yaml_float(s: &str) -> Option<f32> {
 /// Unity's 27 planar floats per probe for canonical SH3 `set`.
 pub fn to_unity(path: &Path, set: &ProbeSet) -> Result<Vec<[f32; 27]>> {
     let u = canonical_sh3(path, set)?.from_canonical_sh(&convention())?;
-    Ok(u.coeffs.chunks_exact(27).map(interleaved_to_planar).collect())
+    Ok(u.coeffs
+        .chunks_exact(27)
+        .map(interleaved_to_planar)
+        .collect())
 }
 
 /// Writes the probes as JSON: one array of 27 numbers for one probe, an array of them
@@ -205,7 +220,17 @@ pub fn unpack(s: &ShaderConstants) -> [f32; 27] {
         let a = s.sha[c].map(|x| x as f64);
         let b = s.shb[c].map(|x| x as f64);
         let u6 = b[2] / 3.0;
-        let vals = [a[3] + u6, a[1], a[2], a[0], b[0], b[1], u6, b[3], s.shc[c] as f64];
+        let vals = [
+            a[3] + u6,
+            a[1],
+            a[2],
+            a[0],
+            b[0],
+            b[1],
+            u6,
+            b[3],
+            s.shc[c] as f64,
+        ];
         for (k, v) in vals.iter().enumerate() {
             u[c * 9 + k] = *v as f32;
         }
@@ -258,10 +283,16 @@ pub fn read_shader_constants(path: &Path, bytes: &[u8], opts: &ReadOptions) -> R
     let mut stored = Vec::with_capacity(objs.len() * 27);
     for (prefix, o) in objs {
         let m = o.as_object().ok_or_else(|| {
-            Error::input(path, prefix.clone(), "an object of unity_SH* constants", short(o))
+            Error::input(
+                path,
+                prefix.clone(),
+                "an object of unity_SH* constants",
+                short(o),
+            )
         })?;
         for k in m.keys() {
-            if !NAMES_A.contains(&k.as_str()) && !NAMES_B.contains(&k.as_str()) && k != "unity_SHC" {
+            if !NAMES_A.contains(&k.as_str()) && !NAMES_B.contains(&k.as_str()) && k != "unity_SHC"
+            {
                 return Err(Error::input(
                     path,
                     format!("{prefix}{k}"),
@@ -272,7 +303,12 @@ pub fn read_shader_constants(path: &Path, bytes: &[u8], opts: &ReadOptions) -> R
         }
         let get = |name: &str| -> Result<[f32; 4]> {
             let x = m.get(name).ok_or_else(|| {
-                Error::input(path, format!("{prefix}{name}"), format!("a \"{name}\" key"), "nothing")
+                Error::input(
+                    path,
+                    format!("{prefix}{name}"),
+                    format!("a \"{name}\" key"),
+                    "nothing",
+                )
             })?;
             let n = numbers(path, x, &format!("{prefix}{name}"), 4)?;
             Ok([n[0], n[1], n[2], n[3]])
