@@ -295,6 +295,14 @@ fn raw_layout_round_trip_and_dims_mismatch() {
     io::write(&p, FormatKind::RawLayout, &l.data, &WriteOptions::default()).unwrap();
     let back = io::read(&p, None, &ReadOptions::default()).unwrap();
     assert_eq!(&back.data, &l.data);
+    // A stated valid count that the validity file contradicts.
+    let text0 = std::fs::read_to_string(&p).unwrap();
+    let mut j: serde_json::Value = serde_json::from_str(&text0).unwrap();
+    j["valid_probes"] = serde_json::json!(2015);
+    std::fs::write(&p, j.to_string()).unwrap();
+    let e = io::read(&p, None, &ReadOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("valid_probes") && e.contains("2016"), "{e}");
+    std::fs::write(&p, &text0).unwrap();
     // dims that do not match the payload: named.
     let text = std::fs::read_to_string(&p).unwrap();
     let mut j: serde_json::Value = serde_json::from_str(&text).unwrap();

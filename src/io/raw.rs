@@ -512,6 +512,22 @@ pub fn read_layout_file(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result
     })
 }
 
+/// If the description states `key` (a count), it must equal `actual`.
+fn check_stated_count(path: &Path, bytes: &[u8], key: &str, actual: usize) -> Result<()> {
+    let v: Value = serde_json::from_slice(bytes)
+        .map_err(|e| super::json_error(path, &e, "a JSON layout description"))?;
+    match v.get(key) {
+        None => Ok(()),
+        Some(n) if n.as_u64() == Some(actual as u64) => Ok(()),
+        Some(n) => Err(Error::input(
+            path,
+            key,
+            format!("{actual} (as counted in the data files)"),
+            n.to_string(),
+        )),
+    }
+}
+
 /// Writes `vol` (converted to canonical SH) as a layout description at `path` plus
 /// `<stem>_sh<order>.f32` and `<stem>_validity.u8` beside it, in the style of
 /// `room.json`. The data files are written first, the description last.
