@@ -165,14 +165,20 @@ fn unity_json_yaml_and_constants_round_trip() {
         "red u3",
     );
     // Bad input.
-    let e = io::unity::read_json(Path::new("b.json"), b"[1, 2, 3]", &opts).unwrap_err();
+    let e = io::unity::read_json(Path::new("b.json"), b"[1, 2, 3]", &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("27"), "{e}");
     let cut = yaml.replacen("    sh[13]", "    sh[14]", 1);
-    let e = io::unity::read_yaml(Path::new("b.asset"), cut.as_bytes(), &opts).unwrap_err();
+    let e = io::unity::read_yaml(Path::new("b.asset"), cut.as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("line"), "{e}");
     let nan = yaml.replacen(&format!("sh[ 5]: {:?}", u[0][5]), "sh[ 5]: .nan", 1);
     assert_ne!(nan, yaml);
-    let e = io::unity::read_yaml(Path::new("n.asset"), nan.as_bytes(), &opts).unwrap_err();
+    let e = io::unity::read_yaml(Path::new("n.asset"), nan.as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(matches!(e, Error::NonFinite { .. }), "{e}");
     let zero = ReadOptions {
         non_finite: NonFinitePolicy::Zero,
@@ -185,7 +191,7 @@ fn unity_json_yaml_and_constants_round_trip() {
         br#"{"unity_SHAr":[0,0,0,0],"unity_SHAg":[0,0,0,0],"unity_SHAb":[0,0,0,0],"unity_SHBr":[0,0,0,0],"unity_SHBg":[0,0,0,0],"unity_SHBb":[0,0,0,0],"unity_SHC":[0,0,0,1],"unity_SHD":[1]}"#,
         &opts,
     )
-    .unwrap_err();
+    .err().expect("accepted bad input");
     assert!(e.to_string().contains("unity_SHD"), "{e}");
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -274,10 +280,14 @@ fn filament_write_read_identity_and_bad_input() {
         std::fs::read_to_string(fixtures().join("legacy-sh/flower_road_no_sun_2k_sh.txt")).unwrap();
     let opts = ReadOptions::default();
     let eight: String = text.lines().take(8).map(|l| format!("{l}\n")).collect();
-    let e = io::filament::read(Path::new("s.txt"), eight.as_bytes(), &opts).unwrap_err();
+    let e = io::filament::read(Path::new("s.txt"), eight.as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("8 lines"), "{e}");
     let broken = text.replacen("(-0.162924304604530", "(-0.16x", 1);
-    let e = io::filament::read(Path::new("s.txt"), broken.as_bytes(), &opts).unwrap_err();
+    let e = io::filament::read(Path::new("s.txt"), broken.as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("line 2"), "{e}");
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -352,7 +362,8 @@ fn threejs_get_irradiance_at_matches() {
         br#"{"sh": [1, 2], "intensity": 1}"#,
         &ReadOptions::default(),
     )
-    .unwrap_err();
+    .err()
+    .expect("accepted bad input");
     assert!(e.to_string().contains("27"), "{e}");
 }
 
@@ -434,7 +445,8 @@ fn gltf_irradiance_intensity_and_rotation() {
         br#"{"asset": {"version": "2.0"}}"#,
         &opts,
     )
-    .unwrap_err();
+    .err()
+    .expect("accepted bad input");
     assert!(e.to_string().contains("EXT_lights_image_based"), "{e}");
     light_bad(&doc, &opts);
 }
@@ -445,7 +457,9 @@ fn light_bad(doc: &serde_json::Value, opts: &ReadOptions) {
         .as_array_mut()
         .unwrap()
         .pop();
-    let e = io::gltf::read(Path::new("b.gltf"), d.to_string().as_bytes(), opts).unwrap_err();
+    let e = io::gltf::read(Path::new("b.gltf"), d.to_string().as_bytes(), opts)
+        .err()
+        .expect("accepted bad input");
     assert!(
         e.to_string().contains("lights[0].irradianceCoefficients"),
         "{e}"
@@ -530,8 +544,9 @@ fn babylon_header_and_env_round_trip() {
         close(*a as f64, *b as f64, F32_TOL, "babylon env");
     }
     // Bad input: no NUL, bad magic, missing term.
-    let e =
-        io::babylon::read_env(Path::new("e.env"), &bytes[..bytes.len() - 1], &opts).unwrap_err();
+    let e = io::babylon::read_env(Path::new("e.env"), &bytes[..bytes.len() - 1], &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("NUL"), "{e}");
     assert!(io::babylon::read_env(Path::new("e.env"), &bytes[1..], &opts).is_err());
     assert!(io::babylon::read_env(Path::new("e.env"), &bytes[..4], &opts).is_err());
@@ -540,7 +555,8 @@ fn babylon_header_and_env_round_trip() {
         br#"{"irradiance": {"x": [1,2,3]}}"#,
         &opts,
     )
-    .unwrap_err();
+    .err()
+    .expect("accepted bad input");
     assert!(e.to_string().contains("irradiance.y"), "{e}");
 }
 
@@ -601,8 +617,9 @@ fn godot_tres_definition_and_round_trip() {
     )
     .is_ok());
     let bad = text.replacen("PackedColorArray(", "PackedColorArray(0.5, ", 1);
-    let e =
-        io::godot::read(Path::new("l.tres"), bad.as_bytes(), &ReadOptions::default()).unwrap_err();
+    let e = io::godot::read(Path::new("l.tres"), bad.as_bytes(), &ReadOptions::default())
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("36"), "{e}");
 }
 
@@ -611,7 +628,9 @@ fn engine_writers_need_sh3_and_leave_nothing_on_failure() {
     let set = ProbeSet::new("sh2", Convention::canonical(), vec![0.5; 12], 12, None).unwrap();
     let d = tmp("sh2");
     let p = d.join("x.json");
-    let e = io::unity::write_json(&p, &set).unwrap_err();
+    let e = io::unity::write_json(&p, &set)
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("sh3"), "{e}");
     let good = canonical(sample_l(0.1));
     let missing = d.join("nope/x.txt");

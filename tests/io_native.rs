@@ -110,7 +110,7 @@ fn native_bin_every_truncation_fails_cleanly() {
             &bytes[..len],
             &ReadOptions::default(),
         );
-        let e = r.expect_err("truncated file accepted");
+        let e = r.err().expect("truncated file accepted");
         let s = e.to_string();
         assert!(s.contains("cut.ppvol"), "{len}: {s}");
         assert!(s.contains("byte"), "{len}: {s}");
@@ -136,17 +136,24 @@ fn native_bin_bad_headers() {
     for i in 0..3 {
         patch_u32(&mut b, 20 + 4 * i, 1 << 20);
     }
-    let e = io::native_bin::read(p, &b, &opts).unwrap_err().to_string();
+    let e = io::native_bin::read(p, &b, &opts)
+        .err()
+        .expect("accepted bad input")
+        .to_string();
     assert!(e.contains("bad.ppvol") && e.contains("dims"), "{e}");
     // Absurd probe count matching absurd dims: caught by the file-length check.
     b[108..116].copy_from_slice(&(1u64 << 60).to_le_bytes());
-    let e = io::native_bin::read(p, &b, &opts).unwrap_err().to_string();
+    let e = io::native_bin::read(p, &b, &opts)
+        .err()
+        .expect("accepted bad input")
+        .to_string();
     assert!(e.contains("bytes"), "{e}");
     // Wrong version, magic, flag byte, coeffs per probe.
     let mut b = good.clone();
     patch_u32(&mut b, 8, 2);
     assert!(io::native_bin::read(p, &b, &opts)
-        .unwrap_err()
+        .err()
+        .expect("accepted bad input")
         .to_string()
         .contains("version"));
     let mut b = good.clone();
@@ -154,7 +161,10 @@ fn native_bin_bad_headers() {
     assert!(io::native_bin::read(p, &b, &opts).is_err());
     let mut b = good.clone();
     b[98] = 7;
-    let e = io::native_bin::read(p, &b, &opts).unwrap_err().to_string();
+    let e = io::native_bin::read(p, &b, &opts)
+        .err()
+        .expect("accepted bad input")
+        .to_string();
     assert!(e.contains("signal"), "{e}");
     let mut b = good.clone();
     patch_u32(&mut b, 104, 26);
@@ -163,7 +173,9 @@ fn native_bin_bad_headers() {
     let mut b = good.clone();
     let at = 128 + 3 + (2 * 27 + 4) * 4;
     b[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
-    let e = io::native_bin::read(p, &b, &opts).unwrap_err();
+    let e = io::native_bin::read(p, &b, &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(matches!(e, Error::NonFinite { .. }), "{e}");
     assert!(e.to_string().contains("probe 2, coefficient 4"), "{e}");
     let zero = ReadOptions {
@@ -210,33 +222,39 @@ fn native_json_round_trip_and_rejections() {
     // Unknown keys, at the top and inside the convention, are named.
     let bad = text.replacen("\"encoding\"", "\"colour\": 1, \"encoding\"", 1);
     let e = io::native_json::read(p, bad.as_bytes(), &opts)
-        .unwrap_err()
+        .err()
+        .expect("accepted bad input")
         .to_string();
     assert!(e.contains("colour") && e.contains("n.json"), "{e}");
     let bad = text.replacen("\"cs_phase\"", "\"gamma\": 2.2, \"cs_phase\"", 1);
     let e = io::native_json::read(p, bad.as_bytes(), &opts)
-        .unwrap_err()
+        .err()
+        .expect("accepted bad input")
         .to_string();
     assert!(e.contains("gamma"), "{e}");
     // Dims not matching the payload.
     let bad = text.replacen("\"dims\": [\n      3,", "\"dims\": [\n      5,", 1);
     assert_ne!(bad, text);
     let e = io::native_json::read(p, bad.as_bytes(), &opts)
-        .unwrap_err()
+        .err()
+        .expect("accepted bad input")
         .to_string();
     assert!(e.contains("dims"), "{e}");
     // A number that overflows f32 is a non-finite value.
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     let mut v2 = v.clone();
     v2["probes"][1][2] = serde_json::json!(1e39);
-    let e = io::native_json::read(p, v2.to_string().as_bytes(), &opts).unwrap_err();
+    let e = io::native_json::read(p, v2.to_string().as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(matches!(e, Error::NonFinite { .. }), "{e}");
     assert!(e.to_string().contains("probe 1, coefficient 2"), "{e}");
     // Wrong count in one probe.
     let mut v3 = v.clone();
     v3["probes"][4].as_array_mut().unwrap().pop();
     let e = io::native_json::read(p, v3.to_string().as_bytes(), &opts)
-        .unwrap_err()
+        .err()
+        .expect("accepted bad input")
         .to_string();
     assert!(e.contains("probes[4]"), "{e}");
     // Truncated text.
@@ -300,7 +318,10 @@ fn raw_layout_round_trip_and_dims_mismatch() {
     let mut j: serde_json::Value = serde_json::from_str(&text0).unwrap();
     j["valid_probes"] = serde_json::json!(2015);
     std::fs::write(&p, j.to_string()).unwrap();
-    let e = io::read(&p, None, &ReadOptions::default()).unwrap_err().to_string();
+    let e = io::read(&p, None, &ReadOptions::default())
+        .err()
+        .expect("accepted bad input")
+        .to_string();
     assert!(e.contains("valid_probes") && e.contains("2016"), "{e}");
     std::fs::write(&p, &text0).unwrap();
     // dims that do not match the payload: named.
@@ -309,7 +330,8 @@ fn raw_layout_round_trip_and_dims_mismatch() {
     j["dims"] = serde_json::json!([18, 10, 17]);
     std::fs::write(&p, j.to_string()).unwrap();
     let e = io::read(&p, None, &ReadOptions::default())
-        .unwrap_err()
+        .err()
+        .expect("accepted bad input")
         .to_string();
     assert!(e.contains("bytes"), "{e}");
     // A planar BGR layout decodes to the same interleaved RGB values.
