@@ -3,6 +3,8 @@
 //! on real files where we have them, plus write → read identity and bad input.
 // Index loops over coefficient/channel indices mirror the formulas being checked.
 #![allow(clippy::needless_range_loop)]
+// `.err().expect()` on purpose: `expect_err` would print the whole (large) Ok value.
+#![allow(clippy::err_expect)]
 
 use probepack::io::{self, ProbeData, ReadOptions};
 use probepack::probe::{Convention, NonFinitePolicy, ProbeSet};

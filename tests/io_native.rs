@@ -2,6 +2,8 @@
 //! detection and bad input.
 // Index loops over coefficient/channel indices mirror the formulas being checked.
 #![allow(clippy::needless_range_loop)]
+// `.err().expect()` on purpose: `expect_err` would print the whole (large) Ok value.
+#![allow(clippy::err_expect)]
 
 use probepack::io::{self, FormatKind, Loaded, ProbeData, ReadOptions, WriteOptions};
 use probepack::probe::{
