@@ -776,25 +776,98 @@ impl ProbeVolume {
         self.valid.iter().filter(|v| **v).count()
     }
 
-    /// The volume with its coefficients in canonical SH. The grid itself (origin,
-    /// spacing, axis order) is kept as stored, so this is supported only when the
-    /// frame is already canonical (`Error::Unsupported` otherwise).
+    /// The volume in canonical SH and the canonical frame (see [`ProbeVolume::convert`]).
     pub fn to_canonical_sh(&self) -> Result<ProbeVolume> {
-        self.from_canonical_sh(&Convention::canonical())
+        self.convert(&Convention::canonical())
     }
 
-    /// The volume with its coefficients in `convention` (same frame as now; see
-    /// [`ProbeVolume::to_canonical_sh`]).
+    /// The volume re-expressed in `convention` (see [`ProbeVolume::convert`]).
     pub fn from_canonical_sh(&self, convention: &Convention) -> Result<ProbeVolume> {
-        if convention.frame != self.set.convention.frame {
-            return Err(Error::Unsupported(
-                "changing the frame of a probe volume (the grid would need remapping)".into(),
-            ));
+        self.convert(convention)
+    }
+
+    /// Re-expresses the volume in `to`: the coefficients exactly ([`ProbeSet::convert`]),
+    /// and, when the frame changes, the grid too. Frame changes are signed axis
+    /// permutations, so the grid stays a grid: new axis `a` is old axis `σ(a)` (its
+    /// dims and spacing), reversed when the sign is negative (origin moved to the far
+    /// end, mapped); probes are reordered to keep `axis_order` and validity follows.
+    pub fn convert(&self, to: &Convention) -> Result<ProbeVolume> {
+        let set = self.set.convert(to)?;
+        let from_frame = self.set.convention.frame;
+        if from_frame == to.frame {
+            return Ok(ProbeVolume {
+                set,
+                ..self.clone()
+            });
+        }
+        // p_to = R p_from with R = M_toᵀ M_from (a signed permutation).
+        let r = mat_mul(
+            &transpose(&to.frame.to_canonical()),
+            &from_frame.to_canonical(),
+        );
+        let mut sigma = [0usize; 3];
+        let mut sign = [1i8; 3];
+        for a in 0..3 {
+            let col = (0..3).find(|&b| r[a][b] != 0.0).unwrap_or(a);
+            sigma[a] = col;
+            sign[a] = if r[a][col] < 0.0 { -1 } else { 1 };
+        }
+        let dims = [0, 1, 2].map(|a| self.dims[sigma[a]]);
+        let spacing = [0, 1, 2].map(|a| self.spacing[sigma[a]]);
+        let origin = [0, 1, 2].map(|a| {
+            let b = sigma[a];
+            let o = self.origin[b] as f64;
+            if sign[a] > 0 {
+                o as f32
+            } else {
+                let far = o + (self.dims[b].saturating_sub(1)) as f64 * self.spacing[b] as f64;
+                (-far) as f32
+            }
+        });
+        let cpp = set.coeffs_per_probe;
+        let mut coeffs = vec![0f32; set.coeffs.len()];
+        let mut valid = vec![false; self.valid.len()];
+        let mut positions = set.positions.as_ref().map(|p| vec![[0f32; 3]; p.len()]);
+        for z in 0..self.dims[2] {
+            for y in 0..self.dims[1] {
+                for x in 0..self.dims[0] {
+                    let old = [x, y, z];
+                    let i = self.axis_order.index(self.dims, x, y, z);
+                    let new = [0, 1, 2].map(|a| {
+                        let b = sigma[a];
+                        if sign[a] > 0 {
+                            old[b]
+                        } else {
+                            self.dims[b] - 1 - old[b]
+                        }
+                    });
+                    let j = self.axis_order.index(dims, new[0], new[1], new[2]);
+                    coeffs[j * cpp..(j + 1) * cpp].copy_from_slice(set.probe(i));
+                    valid[j] = self.valid[i];
+                    if let (Some(np), Some(op)) = (positions.as_mut(), set.positions.as_ref()) {
+                        np[j] = op[i];
+                    }
+                }
+            }
         }
         Ok(ProbeVolume {
-            set: self.set.convert(convention)?,
-            ..self.clone()
+            set: ProbeSet {
+                coeffs,
+                positions,
+                ..set
+            },
+            dims,
+            origin,
+            spacing,
+            axis_order: self.axis_order,
+            valid,
         })
+    }
+
+    /// World position of grid cell `(x, y, z)` in the volume's frame.
+    pub fn position(&self, x: u32, y: u32, z: u32) -> [f32; 3] {
+        let g = [x, y, z];
+        [0, 1, 2].map(|a| (self.origin[a] as f64 + g[a] as f64 * self.spacing[a] as f64) as f32)
     }
 }
 
@@ -1102,5 +1175,65 @@ mod tests {
             p
         )
         .is_err());
+    }
+
+    #[test]
+    fn volume_frame_change_remaps_grid() {
+        let dims = [3u32, 4, 2];
+        let n = 24;
+        let coeffs: Vec<f32> = (0..n * 27)
+            .map(|i| ((i as f64) * 0.31).sin() as f32)
+            .collect();
+        let valid: Vec<bool> = (0..n).map(|i| i % 4 != 1).collect();
+        for frame in [Frame::Z_UP_RIGHT, Frame::Y_UP_LEFT, Frame::Z_UP_LEFT] {
+            let conv = Convention {
+                frame,
+                ..Convention::canonical()
+            };
+            let set = ProbeSet::new("sh3", conv, coeffs.clone(), 27, None).unwrap();
+            for order in [AxisOrder::Xyz, AxisOrder::Zyx] {
+                let vol = ProbeVolume::new(
+                    set.clone(),
+                    dims,
+                    [1.0, -2.0, 0.5],
+                    [0.5, 0.25, 2.0],
+                    order,
+                    valid.clone(),
+                    Path::new("v"),
+                )
+                .unwrap();
+                let c = vol.to_canonical_sh().unwrap();
+                assert_eq!(c.valid_count(), vol.valid_count());
+                let m = frame.to_canonical();
+                // Every old probe appears at its mapped position with the rotated function.
+                for z in 0..dims[2] {
+                    for y in 0..dims[1] {
+                        for x in 0..dims[0] {
+                            let i = order.index(dims, x, y, z);
+                            let p = vol.position(x, y, z).map(|v| v as f64);
+                            let pc = mat_vec(&m, p);
+                            // Find the canonical grid cell at pc.
+                            let g: Vec<u32> = (0..3)
+                                .map(|a| {
+                                    let t = (pc[a] - c.origin[a] as f64) / c.spacing[a] as f64;
+                                    assert!((t - t.round()).abs() < 1e-5, "{frame:?} off-grid {t}");
+                                    t.round() as u32
+                                })
+                                .collect();
+                            let j = order.index(c.dims, g[0], g[1], g[2]);
+                            assert_eq!(c.valid[j], vol.valid[i]);
+                            for d in dirs() {
+                                let df = mat_vec(&transpose(&m), d);
+                                for ch in 0..3 {
+                                    let want = radiance(3, vol.set.probe(i), df, ch);
+                                    let got = radiance(3, c.set.probe(j), d, ch);
+                                    assert!((want - got).abs() < F32_TOL * 10.0);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
     }
 }
