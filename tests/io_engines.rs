@@ -656,3 +656,112 @@ fn engine_writers_need_sh3_and_leave_nothing_on_failure() {
     assert!(std::fs::read_dir(&d).unwrap().next().is_none());
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+// ---------------------------------------------------------------- Source ambient cube
+
+#[test]
+fn source_cube_write_is_exact_irradiance_at_axes() {
+    let l = sample_l(8.8);
+    let set = canonical(l.clone());
+    let cubes = io::source::sh3_to_cubes(Path::new("s"), &set).unwrap();
+    // Source is z-up right-handed: d_canonical = (x, z, −y).
+    let m = probepack::probe::Frame::Z_UP_RIGHT.to_canonical();
+    for (f, axis) in io::source::FACES.iter().enumerate() {
+        let d = [0, 1, 2].map(|r| (0..3).map(|c| m[r][c] * axis[c]).sum::<f64>());
+        for ch in 0..3 {
+            close(
+                cubes[0][f][ch] as f64,
+                irradiance(&l, d, ch) / PI,
+                F32_TOL,
+                "cube face",
+            );
+        }
+    }
+    // The spec's closed form C(+X) with L in the Source frame.
+    let ls = set
+        .from_canonical_sh(&Convention {
+            frame: probepack::probe::Frame::Z_UP_RIGHT,
+            ..Convention::canonical()
+        })
+        .unwrap();
+    let c = |k: usize| ls.coeffs[3 * k] as f64;
+    let cx = 0.282095 * c(0) - 0.325735 * c(3) - 0.078848 * c(6) + 0.136569 * c(8);
+    close(
+        cubes[0][0][0] as f64,
+        cx,
+        SIX_DIGIT_TOL,
+        "C(+X) closed form",
+    );
+    // Bytes: every face within 8-bit quantisation of its value.
+    let bytes = io::source::encode(Path::new("s"), &set).unwrap();
+    assert_eq!(bytes.len(), 24);
+    let back = io::source::parse(Path::new("s"), &bytes).unwrap();
+    for f in 0..6 {
+        let max = cubes[0][f].iter().cloned().fold(0.0f32, f32::max) as f64;
+        for ch in 0..3 {
+            let want = (cubes[0][f][ch] as f64).max(0.0);
+            // Half a step of 2^e/255 with 2^e < 2·max.
+            assert!((back[0][f][ch] as f64 - want).abs() <= max / 255.0 + 1e-12);
+        }
+    }
+    let e = io::source::read(Path::new("c.bin"), &bytes[..23], &ReadOptions::default())
+        .err()
+        .expect("accepted bad input");
+    assert!(e.to_string().contains("24"), "{e}");
+}
+
+#[test]
+fn source_cube_read_is_the_exact_projection() {
+    // Cube faces (E/π), one probe.
+    let cube: [[f32; 3]; 6] = [
+        [0.9, 0.5, 0.1],
+        [0.2, 0.3, 0.4],
+        [1.5, 1.2, 0.8],
+        [0.05, 0.1, 0.2],
+        [0.7, 0.6, 0.5],
+        [0.3, 0.2, 0.1],
+    ];
+    let set = io::source::cubes_to_sh3(&[cube]).unwrap();
+    let ls = set
+        .from_canonical_sh(&Convention {
+            frame: probepack::probe::Frame::Z_UP_RIGHT,
+            ..Convention::canonical()
+        })
+        .unwrap();
+    // Brute-force projection of E(n)/π = Σ n_i² C(face) onto Y_k, midpoint rule in
+    // (cos θ, φ) (exact in φ for these low-degree trigonometric terms, O(h²) in z).
+    const NZ: usize = 2000;
+    const NP: usize = 64;
+    // Midpoint rule in z on functions with a kink at z = 0 (face switch): O(1/NZ²).
+    const QUAD_TOL: f64 = 1e-5;
+    let mut proj = [[0.0f64; 3]; 9];
+    let mut y = [0.0; 9];
+    for iz in 0..NZ {
+        let z = -1.0 + (iz as f64 + 0.5) * 2.0 / NZ as f64;
+        let r = (1.0 - z * z).sqrt();
+        for ip in 0..NP {
+            let phi = 2.0 * PI * (ip as f64 + 0.5) / NP as f64;
+            let n = [r * phi.cos(), r * phi.sin(), z];
+            let w = (2.0 / NZ as f64) * (2.0 * PI / NP as f64);
+            sh::eval(3, n, &mut y);
+            for ch in 0..3 {
+                let mut g = 0.0;
+                for a in 0..3 {
+                    let f = 2 * a + if n[a] >= 0.0 { 0 } else { 1 };
+                    g += n[a] * n[a] * cube[f][ch] as f64;
+                }
+                for k in 0..9 {
+                    proj[k][ch] += w * g * y[k];
+                }
+            }
+        }
+    }
+    for k in 0..9 {
+        let a = sh::irradiance_factor(sh::band_of(k).0);
+        for ch in 0..3 {
+            // The reader's L: π · projection / Â.
+            let got = ls.coeffs[3 * k + ch] as f64 * a / PI;
+            close(got, proj[k][ch], QUAD_TOL, "cube projection");
+        }
+    }
+}

@@ -24,6 +24,7 @@ pub mod godot;
 pub mod native_bin;
 pub mod native_json;
 pub mod raw;
+pub mod source;
 pub mod threejs;
 pub mod unity;
 
@@ -56,11 +57,14 @@ pub enum FormatKind {
     RawLayout,
     /// Coefficient volume as OpenEXR.
     ExrVolume,
+    /// Source engine `CompressedLightCube` array (ambient cubes; no magic, so never
+    /// detected: pass `--from source-cube`).
+    SourceCube,
 }
 
 impl FormatKind {
     /// Every kind, in the order of [`FormatKind::name`].
-    pub const ALL: [FormatKind; 13] = [
+    pub const ALL: [FormatKind; 14] = [
         FormatKind::UnityJson,
         FormatKind::UnityYaml,
         FormatKind::UnityShaderConstants,
@@ -74,6 +78,7 @@ impl FormatKind {
         FormatKind::NativeBin,
         FormatKind::RawLayout,
         FormatKind::ExrVolume,
+        FormatKind::SourceCube,
     ];
 
     /// The command-line name (`--from` / `--to`).
@@ -92,6 +97,7 @@ impl FormatKind {
             FormatKind::NativeBin => "native-bin",
             FormatKind::RawLayout => "raw-layout",
             FormatKind::ExrVolume => "exr-volume",
+            FormatKind::SourceCube => "source-cube",
         }
     }
 
@@ -287,6 +293,7 @@ pub fn read(path: &Path, kind: Option<FormatKind>, opts: &ReadOptions) -> Result
         FormatKind::NativeBin => native_bin::read(path, &bytes, opts),
         FormatKind::RawLayout => raw::read_layout_file(path, &bytes, opts),
         FormatKind::ExrVolume => exr_volume::read(path, &bytes, opts),
+        FormatKind::SourceCube => source::read(path, &bytes, opts),
     }
 }
 
@@ -315,6 +322,7 @@ pub fn write(path: &Path, kind: FormatKind, data: &ProbeData, opts: &WriteOption
                 "EXR output of a probe set without a grid".into(),
             )),
         },
+        FormatKind::SourceCube => source::write(path, data.set()),
         FormatKind::UnityYaml | FormatKind::BabylonJson => Err(Error::Unsupported(format!(
             "writing {} (read-only format)",
             kind.name()
