@@ -411,6 +411,23 @@ fn exr_volume_round_trip() {
         let i = x + nx * (y + ny * z);
         assert_eq!(samples[y * nx * nz + x + z * nx], v.set.coeffs[i * 27 + 4]);
     }
+    // Damaged metadata (same length, so the EXR stays well-formed): caught by name.
+    let patch = |from: &str, to: &str| -> String {
+        let mut b = bytes_room.clone();
+        let at = b
+            .windows(from.len())
+            .position(|w| w == from.as_bytes())
+            .expect("metadata text present");
+        b[at..at + from.len()].copy_from_slice(to.as_bytes());
+        match io::exr_volume::read(p, &b, &ReadOptions::default()) {
+            Ok(_) => panic!("accepted damaged metadata {to}"),
+            Err(e) => e.to_string(),
+        }
+    };
+    let e = patch("\"coeffs_per_probe\":27", "\"coeffs_per_probe\":99");
+    assert!(e.contains("coeffs_per_probe"), "{e}");
+    let e = patch("\"dims\":[18,10,18]", "\"dims\":[18,10,19]");
+    assert!(e.contains("image size"), "{e}");
     for cut in [0usize, 10, 100, bytes.len() / 2] {
         assert!(io::exr_volume::read(p, &bytes[..cut], &ReadOptions::default()).is_err());
     }

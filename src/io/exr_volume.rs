@@ -210,6 +210,18 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
         ));
     }
     let cpp = meta.coeffs_per_probe;
+    // Every value needs its own channel (plus `valid`): bounds cpp before allocating.
+    if cpp == 0 || cpp >= header.channels.list.len() {
+        return Err(Error::input(
+            path,
+            format!("attribute {META_ATTRIBUTE}: coeffs_per_probe"),
+            format!(
+                "1..{} (one channel per value, plus 'valid')",
+                header.channels.list.len().saturating_sub(1)
+            ),
+            cpp.to_string(),
+        ));
+    }
     let names = channel_names(cpp);
     let image = read()
         .no_deep_data()

@@ -207,10 +207,6 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Option<FormatKind> {
     if bytes.starts_with(&EXR_MAGIC) {
         return Some(FormatKind::ExrVolume);
     }
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
@@ -223,7 +219,6 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Option<FormatKind> {
         "json" => {}
         _ => return None,
     }
-    let _ = name;
     let v: serde_json::Value = serde_json::from_slice(bytes).ok()?;
     if v.is_array() {
         return Some(FormatKind::UnityJson);
