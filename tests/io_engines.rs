@@ -765,3 +765,87 @@ fn source_cube_read_is_the_exact_projection() {
         }
     }
 }
+
+// ---------------------------------------------------------------- Unreal voxels
+
+#[test]
+fn r11g11b10_matches_half_float_bits() {
+    // R11/G11 are f16 without sign and the low 4 mantissa bits; B10 without the low 5.
+    for bits in (0u32..2048).step_by(3) {
+        let want = half::f16::from_bits((bits as u16) << 4).to_f32();
+        let got = io::unreal::decode_r11g11b10(bits)[0];
+        assert!(got == want || (got.is_nan() && want.is_nan()), "{bits}");
+        let got_g = io::unreal::decode_r11g11b10(bits << 11)[1];
+        assert!(got_g == want || (got_g.is_nan() && want.is_nan()));
+    }
+    for bits in 0u32..1024 {
+        let want = half::f16::from_bits((bits as u16) << 5).to_f32();
+        let got = io::unreal::decode_r11g11b10(bits << 22)[2];
+        assert!(got == want || (got.is_nan() && want.is_nan()), "{bits}");
+    }
+    // Encoding rounds to nearest: relative error ≤ half an ulp (2^-7 for 6 mantissa
+    // bits, 2^-6 for 5) in the normal range.
+    for i in 0..500 {
+        let v = (1.07f32).powi(i - 250);
+        let d = io::unreal::decode_r11g11b10(io::unreal::encode_r11g11b10([v, v, v]));
+        if v > 1e-4 && v < 6e4 {
+            assert!(((d[0] - v) / v).abs() <= 1.0 / 128.0 + 1e-7, "{v} {}", d[0]);
+            assert!(((d[2] - v) / v).abs() <= 1.0 / 64.0 + 1e-7, "{v} {}", d[2]);
+        }
+    }
+}
+
+#[test]
+fn unreal_voxel_layout_and_round_trip() {
+    // Hand-built record: V0 = 1 in every channel; red layer 0 byte 0 (V1 red) = 255,
+    // green layer 1 byte 2 (V7 green) = 0, everything else 128.
+    let one_r = 15u32 << 6;
+    let one_b = 15u32 << 5;
+    let packed = one_r | (one_r << 11) | (one_b << 22);
+    let mut rec = packed.to_le_bytes().to_vec();
+    let mut layers = [128u8; 24];
+    layers[0] = 255;
+    layers[4 * 3 + 2] = 0;
+    rec.extend_from_slice(&layers);
+    let v = io::unreal::decode(Path::new("v"), &rec, false).unwrap();
+    let k0 = 0.282095;
+    assert_eq!(v[0], 1.0);
+    close(v[3] as f64, 0.488603 / k0, F32_TOL, "V1 red = d1");
+    close(
+        v[3 * 7 + 1] as f64,
+        -1.092548 / k0,
+        F32_TOL,
+        "V7 green = -d7",
+    );
+    close(
+        v[3 * 6 + 2] as f64,
+        (1.0 / 255.0) * 4.0 * 0.315392 / k0,
+        F32_TOL,
+        "V6 blue",
+    );
+    // swap_rb: the red coefficients come from the blue layers.
+    let s = io::unreal::decode(Path::new("v"), &rec, true).unwrap();
+    close(s[3 + 2] as f64, 0.488603 / k0, F32_TOL, "swapped");
+    // Write → read within the 8-bit quantisation of each ratio (in Unreal's frame).
+    let set = canonical(sample_l(9.4));
+    let bytes = io::unreal::encode(Path::new("u"), &set, false).unwrap();
+    let back = io::unreal::read(Path::new("u"), &bytes, &ReadOptions::default()).unwrap();
+    let conv = io::unreal::convention();
+    let a = set.from_canonical_sh(&conv).unwrap().coeffs;
+    let b = back.data.set().from_canonical_sh(&conv).unwrap().coeffs;
+    let dk = io::unreal::d();
+    for ch in 0..3 {
+        close(b[ch] as f64, a[ch] as f64, 1.0 / 128.0, "V0 (R11G11B10F)");
+        for k in 1..9 {
+            let step = b[ch] as f64 * dk[k - 1] / 255.0;
+            assert!(
+                (b[3 * k + ch] as f64 - a[3 * k + ch] as f64).abs() <= step * 1.0001,
+                "k={k} ch={ch}"
+            );
+        }
+    }
+    let e = io::unreal::read(Path::new("u"), &bytes[..27], &ReadOptions::default())
+        .err()
+        .expect("accepted bad input");
+    assert!(e.to_string().contains("28"), "{e}");
+}

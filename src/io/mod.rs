@@ -27,6 +27,7 @@ pub mod raw;
 pub mod source;
 pub mod threejs;
 pub mod unity;
+pub mod unreal;
 
 /// The file formats we know.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -60,11 +61,13 @@ pub enum FormatKind {
     /// Source engine `CompressedLightCube` array (ambient cubes; no magic, so never
     /// detected: pass `--from source-cube`).
     SourceCube,
+    /// Unreal volumetric lightmap voxel records (no magic: pass `--from unreal-voxels`).
+    UnrealVoxels,
 }
 
 impl FormatKind {
     /// Every kind, in the order of [`FormatKind::name`].
-    pub const ALL: [FormatKind; 14] = [
+    pub const ALL: [FormatKind; 15] = [
         FormatKind::UnityJson,
         FormatKind::UnityYaml,
         FormatKind::UnityShaderConstants,
@@ -79,6 +82,7 @@ impl FormatKind {
         FormatKind::RawLayout,
         FormatKind::ExrVolume,
         FormatKind::SourceCube,
+        FormatKind::UnrealVoxels,
     ];
 
     /// The command-line name (`--from` / `--to`).
@@ -98,6 +102,7 @@ impl FormatKind {
             FormatKind::RawLayout => "raw-layout",
             FormatKind::ExrVolume => "exr-volume",
             FormatKind::SourceCube => "source-cube",
+            FormatKind::UnrealVoxels => "unreal-voxels",
         }
     }
 
@@ -289,6 +294,7 @@ pub fn read(path: &Path, kind: Option<FormatKind>, opts: &ReadOptions) -> Result
         FormatKind::RawLayout => raw::read_layout_file(path, &bytes, opts),
         FormatKind::ExrVolume => exr_volume::read(path, &bytes, opts),
         FormatKind::SourceCube => source::read(path, &bytes, opts),
+        FormatKind::UnrealVoxels => unreal::read(path, &bytes, opts),
     }
 }
 
@@ -318,6 +324,7 @@ pub fn write(path: &Path, kind: FormatKind, data: &ProbeData, opts: &WriteOption
             )),
         },
         FormatKind::SourceCube => source::write(path, data.set()),
+        FormatKind::UnrealVoxels => unreal::write(path, data.set()),
         FormatKind::UnityYaml | FormatKind::BabylonJson => Err(Error::Unsupported(format!(
             "writing {} (read-only format)",
             kind.name()
