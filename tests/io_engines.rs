@@ -145,6 +145,26 @@ fn unity_json_yaml_and_constants_round_trip() {
         }
     }
     yaml.push_str("  m_BakedLightOcclusion: []\n");
+    // With positions (Unity's left-handed frame: canonical x is negated).
+    let with_pos = yaml.replacen(
+        "  m_BakedCoefficients:\n",
+        "  m_Data:\n    m_Positions:\n    - {x: 1.5, y: 2, z: -3}\n    - {x: -0.25, y: 0, z: 4}\n    m_NonTetrahedralizedProbeSetIndexMap: {}\n  m_BakedCoefficients:\n",
+        1,
+    );
+    let back = io::unity::read_yaml(Path::new("p.asset"), with_pos.as_bytes(), &opts).unwrap();
+    assert_eq!(
+        back.data.set().positions.as_ref().unwrap(),
+        &vec![[-1.5, 2.0, -3.0], [0.25, 0.0, 4.0]]
+    );
+    let three = with_pos.replacen(
+        "    - {x: -0.25",
+        "    - {x: 9, y: 9, z: 9}\n    - {x: -0.25",
+        1,
+    );
+    let e = io::unity::read_yaml(Path::new("p.asset"), three.as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
+    assert!(e.to_string().contains("m_Positions"), "{e}");
     let back = io::unity::read_yaml(Path::new("a.asset"), yaml.as_bytes(), &opts).unwrap();
     assert_eq!(back.data.set().probe_count(), 2);
     for (a, b) in back.data.set().coeffs.iter().zip(&l) {

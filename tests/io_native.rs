@@ -63,6 +63,19 @@ fn native_bin_round_trip_is_bit_identical() {
             io::native_bin::read(Path::new("t.ppvol"), &bytes, &ReadOptions::default()).unwrap();
         assert_eq!(back.data, data, "{enc}");
         assert_eq!(back.source, odd_convention());
+        // SH data converts to canonical (exactly: back to the same function); others refuse.
+        match back.canonical() {
+            Ok(ProbeData::Volume(c)) => {
+                assert_eq!(enc, "sh3");
+                assert_eq!(c.set.convention, Convention::canonical());
+                let there = c.from_canonical_sh(&odd_convention()).unwrap();
+                for (a, b) in there.set.coeffs.iter().zip(&vol.set.coeffs) {
+                    assert!((a - b).abs() < 1e-5 * (1.0 + b.abs()), "{a} {b}");
+                }
+            }
+            Ok(_) => panic!("not a volume"),
+            Err(e) => assert_ne!(enc, "sh3", "{e}"),
+        }
     }
     // A probe set with positions.
     let set = ProbeSet::new(

@@ -155,6 +155,17 @@ pub struct Loaded {
     pub replaced_non_finite: usize,
 }
 
+impl Loaded {
+    /// The data in canonical SH (already so for engine formats; our own formats keep
+    /// what was stored). `Error::Unsupported` for non-SH encodings.
+    pub fn canonical(&self) -> Result<ProbeData> {
+        Ok(match &self.data {
+            ProbeData::Set(s) => ProbeData::Set(s.to_canonical_sh()?),
+            ProbeData::Volume(v) => ProbeData::Volume(v.to_canonical_sh()?),
+        })
+    }
+}
+
 /// Options for readers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReadOptions {

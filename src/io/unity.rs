@@ -150,7 +150,81 @@ pub fn read_yaml(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded
     if stored.is_empty() {
         return Err(Error::input(path, "", "sh[ n]: fields", "none"));
     }
-    engine_set(path, stored, convention(), None, opts)
+    let positions = yaml_positions(path, text)?;
+    if let Some(p) = &positions {
+        if p.len() * 27 != stored.len() {
+            return Err(Error::input(
+                path,
+                "m_Positions",
+                format!("{} positions (one per probe)", stored.len() / 27),
+                format!("{}", p.len()),
+            ));
+        }
+    }
+    engine_set(path, stored, convention(), positions, opts)
+}
+
+/// The `- {x: a, y: b, z: c}` entries of an `m_Positions:` list (LightProbes assets),
+/// in Unity's frame, if the asset has one.
+fn yaml_positions(path: &Path, text: &str) -> Result<Option<Vec<[f32; 3]>>> {
+    let mut lines = text.lines().enumerate();
+    let Some((_, head)) = lines.find(|(_, l)| l.trim() == "m_Positions:") else {
+        return Ok(None);
+    };
+    let indent = head.len() - head.trim_start().len();
+    let mut out = Vec::new();
+    for (ln, line) in lines {
+        let t = line.trim();
+        let ind = line.len() - line.trim_start().len();
+        let Some(body) = t.strip_prefix("- {").and_then(|b| b.strip_suffix('}')) else {
+            // The list ends at the first line that is not an item at this depth.
+            if t.starts_with('-') && ind >= indent {
+                return Err(Error::input(
+                    path,
+                    format!("line {}", ln + 1),
+                    "- {x: <n>, y: <n>, z: <n>}",
+                    t.to_string(),
+                ));
+            }
+            break;
+        };
+        let mut p = [0f32; 3];
+        let mut seen = [false; 3];
+        for part in body.split(',') {
+            let (k, v) = part.split_once(':').unwrap_or(("", ""));
+            let idx = match k.trim() {
+                "x" => 0,
+                "y" => 1,
+                "z" => 2,
+                _ => 3,
+            };
+            let val = parse_yaml_float(v.trim());
+            match (idx, val) {
+                (0..=2, Some(v)) => {
+                    p[idx] = v;
+                    seen[idx] = true;
+                }
+                _ => {
+                    return Err(Error::input(
+                        path,
+                        format!("line {}", ln + 1),
+                        "- {x: <n>, y: <n>, z: <n>}",
+                        t.to_string(),
+                    ))
+                }
+            }
+        }
+        if seen != [true; 3] {
+            return Err(Error::input(
+                path,
+                format!("line {}", ln + 1),
+                "- {x: <n>, y: <n>, z: <n>}",
+                t.to_string(),
+            ));
+        }
+        out.push(p);
+    }
+    Ok(Some(out))
 }
 
 /// YAML floats, including Unity's `.inf`, `-.inf`, `.nan` spellings (passed on as
