@@ -17,6 +17,7 @@ pub mod container;
 pub mod convert;
 pub mod encoding;
 pub mod envmap;
+pub mod envproj;
 pub mod error;
 pub mod fsio;
 pub mod ico;

@@ -1,6 +1,10 @@
 //! Engine formats checked against each engine's own documented formulas (ShadeSH9,
 //! three.js `getIrradianceAt`, Babylon `FromHarmonics`, the definitions of the spec),
 //! on real files where we have them, plus write → read identity and bad input.
+// Index loops over coefficient/channel indices mirror the formulas being checked.
+#![allow(clippy::needless_range_loop)]
+// `.err().expect()` on purpose: `expect_err` would print the whole (large) Ok value.
+#![allow(clippy::err_expect)]
 
 use probepack::io::{self, ProbeData, ReadOptions};
 use probepack::probe::{Convention, NonFinitePolicy, ProbeSet};
@@ -28,6 +32,7 @@ fn sample_l(seed: f64) -> Vec<f32> {
 }
 
 fn canonical(l: Vec<f32>) -> ProbeSet {
+<<<<<<< HEAD
     let n = l.len() / 27;
     ProbeSet::new("sh3", Convention::canonical(), l, 27, None)
         .map(|s| {
@@ -35,6 +40,9 @@ fn canonical(l: Vec<f32>) -> ProbeSet {
             s
         })
         .unwrap()
+=======
+    ProbeSet::new("sh3", Convention::canonical(), l, 27, None).unwrap()
+>>>>>>> io
 }
 
 fn dirs() -> Vec<[f64; 3]> {
@@ -147,6 +155,26 @@ fn unity_json_yaml_and_constants_round_trip() {
         }
     }
     yaml.push_str("  m_BakedLightOcclusion: []\n");
+    // With positions (Unity's left-handed frame: canonical x is negated).
+    let with_pos = yaml.replacen(
+        "  m_BakedCoefficients:\n",
+        "  m_Data:\n    m_Positions:\n    - {x: 1.5, y: 2, z: -3}\n    - {x: -0.25, y: 0, z: 4}\n    m_NonTetrahedralizedProbeSetIndexMap: {}\n  m_BakedCoefficients:\n",
+        1,
+    );
+    let back = io::unity::read_yaml(Path::new("p.asset"), with_pos.as_bytes(), &opts).unwrap();
+    assert_eq!(
+        back.data.set().positions.as_ref().unwrap(),
+        &vec![[-1.5, 2.0, -3.0], [0.25, 0.0, 4.0]]
+    );
+    let three = with_pos.replacen(
+        "    - {x: -0.25",
+        "    - {x: 9, y: 9, z: 9}\n    - {x: -0.25",
+        1,
+    );
+    let e = io::unity::read_yaml(Path::new("p.asset"), three.as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
+    assert!(e.to_string().contains("m_Positions"), "{e}");
     let back = io::unity::read_yaml(Path::new("a.asset"), yaml.as_bytes(), &opts).unwrap();
     assert_eq!(back.data.set().probe_count(), 2);
     for (a, b) in back.data.set().coeffs.iter().zip(&l) {
@@ -169,14 +197,20 @@ fn unity_json_yaml_and_constants_round_trip() {
         "red u3",
     );
     // Bad input.
-    let e = io::unity::read_json(Path::new("b.json"), b"[1, 2, 3]", &opts).unwrap_err();
+    let e = io::unity::read_json(Path::new("b.json"), b"[1, 2, 3]", &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("27"), "{e}");
     let cut = yaml.replacen("    sh[13]", "    sh[14]", 1);
-    let e = io::unity::read_yaml(Path::new("b.asset"), cut.as_bytes(), &opts).unwrap_err();
+    let e = io::unity::read_yaml(Path::new("b.asset"), cut.as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("line"), "{e}");
     let nan = yaml.replacen(&format!("sh[ 5]: {:?}", u[0][5]), "sh[ 5]: .nan", 1);
     assert_ne!(nan, yaml);
-    let e = io::unity::read_yaml(Path::new("n.asset"), nan.as_bytes(), &opts).unwrap_err();
+    let e = io::unity::read_yaml(Path::new("n.asset"), nan.as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(matches!(e, Error::NonFinite { .. }), "{e}");
     let zero = ReadOptions {
         non_finite: NonFinitePolicy::Zero,
@@ -189,7 +223,7 @@ fn unity_json_yaml_and_constants_round_trip() {
         br#"{"unity_SHAr":[0,0,0,0],"unity_SHAg":[0,0,0,0],"unity_SHAb":[0,0,0,0],"unity_SHBr":[0,0,0,0],"unity_SHBg":[0,0,0,0],"unity_SHBb":[0,0,0,0],"unity_SHC":[0,0,0,1],"unity_SHD":[1]}"#,
         &opts,
     )
-    .unwrap_err();
+    .err().expect("accepted bad input");
     assert!(e.to_string().contains("unity_SHD"), "{e}");
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -278,10 +312,14 @@ fn filament_write_read_identity_and_bad_input() {
         std::fs::read_to_string(fixtures().join("legacy-sh/flower_road_no_sun_2k_sh.txt")).unwrap();
     let opts = ReadOptions::default();
     let eight: String = text.lines().take(8).map(|l| format!("{l}\n")).collect();
-    let e = io::filament::read(Path::new("s.txt"), eight.as_bytes(), &opts).unwrap_err();
+    let e = io::filament::read(Path::new("s.txt"), eight.as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("8 lines"), "{e}");
     let broken = text.replacen("(-0.162924304604530", "(-0.16x", 1);
-    let e = io::filament::read(Path::new("s.txt"), broken.as_bytes(), &opts).unwrap_err();
+    let e = io::filament::read(Path::new("s.txt"), broken.as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("line 2"), "{e}");
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -356,7 +394,12 @@ fn threejs_get_irradiance_at_matches() {
         br#"{"sh": [1, 2], "intensity": 1}"#,
         &ReadOptions::default(),
     )
+<<<<<<< HEAD
     .unwrap_err();
+=======
+    .err()
+    .expect("accepted bad input");
+>>>>>>> io
     assert!(e.to_string().contains("27"), "{e}");
 }
 
@@ -438,7 +481,12 @@ fn gltf_irradiance_intensity_and_rotation() {
         br#"{"asset": {"version": "2.0"}}"#,
         &opts,
     )
+<<<<<<< HEAD
     .unwrap_err();
+=======
+    .err()
+    .expect("accepted bad input");
+>>>>>>> io
     assert!(e.to_string().contains("EXT_lights_image_based"), "{e}");
     light_bad(&doc, &opts);
 }
@@ -449,7 +497,13 @@ fn light_bad(doc: &serde_json::Value, opts: &ReadOptions) {
         .as_array_mut()
         .unwrap()
         .pop();
+<<<<<<< HEAD
     let e = io::gltf::read(Path::new("b.gltf"), d.to_string().as_bytes(), opts).unwrap_err();
+=======
+    let e = io::gltf::read(Path::new("b.gltf"), d.to_string().as_bytes(), opts)
+        .err()
+        .expect("accepted bad input");
+>>>>>>> io
     assert!(
         e.to_string().contains("lights[0].irradianceCoefficients"),
         "{e}"
@@ -534,8 +588,14 @@ fn babylon_header_and_env_round_trip() {
         close(*a as f64, *b as f64, F32_TOL, "babylon env");
     }
     // Bad input: no NUL, bad magic, missing term.
+<<<<<<< HEAD
     let e =
         io::babylon::read_env(Path::new("e.env"), &bytes[..bytes.len() - 1], &opts).unwrap_err();
+=======
+    let e = io::babylon::read_env(Path::new("e.env"), &bytes[..bytes.len() - 1], &opts)
+        .err()
+        .expect("accepted bad input");
+>>>>>>> io
     assert!(e.to_string().contains("NUL"), "{e}");
     assert!(io::babylon::read_env(Path::new("e.env"), &bytes[1..], &opts).is_err());
     assert!(io::babylon::read_env(Path::new("e.env"), &bytes[..4], &opts).is_err());
@@ -544,7 +604,12 @@ fn babylon_header_and_env_round_trip() {
         br#"{"irradiance": {"x": [1,2,3]}}"#,
         &opts,
     )
+<<<<<<< HEAD
     .unwrap_err();
+=======
+    .err()
+    .expect("accepted bad input");
+>>>>>>> io
     assert!(e.to_string().contains("irradiance.y"), "{e}");
 }
 
@@ -605,8 +670,14 @@ fn godot_tres_definition_and_round_trip() {
     )
     .is_ok());
     let bad = text.replacen("PackedColorArray(", "PackedColorArray(0.5, ", 1);
+<<<<<<< HEAD
     let e =
         io::godot::read(Path::new("l.tres"), bad.as_bytes(), &ReadOptions::default()).unwrap_err();
+=======
+    let e = io::godot::read(Path::new("l.tres"), bad.as_bytes(), &ReadOptions::default())
+        .err()
+        .expect("accepted bad input");
+>>>>>>> io
     assert!(e.to_string().contains("36"), "{e}");
 }
 
@@ -615,7 +686,9 @@ fn engine_writers_need_sh3_and_leave_nothing_on_failure() {
     let set = ProbeSet::new("sh2", Convention::canonical(), vec![0.5; 12], 12, None).unwrap();
     let d = tmp("sh2");
     let p = d.join("x.json");
-    let e = io::unity::write_json(&p, &set).unwrap_err();
+    let e = io::unity::write_json(&p, &set)
+        .err()
+        .expect("accepted bad input");
     assert!(e.to_string().contains("sh3"), "{e}");
     let good = canonical(sample_l(0.1));
     let missing = d.join("nope/x.txt");
@@ -638,4 +711,197 @@ fn engine_writers_need_sh3_and_leave_nothing_on_failure() {
     }
     assert!(std::fs::read_dir(&d).unwrap().next().is_none());
     std::fs::remove_dir_all(&d).unwrap();
+}
+
+// ---------------------------------------------------------------- Source ambient cube
+
+#[test]
+fn source_cube_write_is_exact_irradiance_at_axes() {
+    let l = sample_l(8.8);
+    let set = canonical(l.clone());
+    let cubes = io::source::sh3_to_cubes(Path::new("s"), &set).unwrap();
+    // Source is z-up right-handed: d_canonical = (x, z, −y).
+    let m = probepack::probe::Frame::Z_UP_RIGHT.to_canonical();
+    for (f, axis) in io::source::FACES.iter().enumerate() {
+        let d = [0, 1, 2].map(|r| (0..3).map(|c| m[r][c] * axis[c]).sum::<f64>());
+        for ch in 0..3 {
+            close(
+                cubes[0][f][ch] as f64,
+                irradiance(&l, d, ch) / PI,
+                F32_TOL,
+                "cube face",
+            );
+        }
+    }
+    // The spec's closed form C(+X) with L in the Source frame.
+    let ls = set
+        .from_canonical_sh(&Convention {
+            frame: probepack::probe::Frame::Z_UP_RIGHT,
+            ..Convention::canonical()
+        })
+        .unwrap();
+    let c = |k: usize| ls.coeffs[3 * k] as f64;
+    let cx = 0.282095 * c(0) - 0.325735 * c(3) - 0.078848 * c(6) + 0.136569 * c(8);
+    close(
+        cubes[0][0][0] as f64,
+        cx,
+        SIX_DIGIT_TOL,
+        "C(+X) closed form",
+    );
+    // Bytes: every face within 8-bit quantisation of its value.
+    let bytes = io::source::encode(Path::new("s"), &set).unwrap();
+    assert_eq!(bytes.len(), 24);
+    let back = io::source::parse(Path::new("s"), &bytes).unwrap();
+    for f in 0..6 {
+        let max = cubes[0][f].iter().cloned().fold(0.0f32, f32::max) as f64;
+        for ch in 0..3 {
+            let want = (cubes[0][f][ch] as f64).max(0.0);
+            // Half a step of 2^e/255 with 2^e < 2·max.
+            assert!((back[0][f][ch] as f64 - want).abs() <= max / 255.0 + 1e-12);
+        }
+    }
+    let e = io::source::read(Path::new("c.bin"), &bytes[..23], &ReadOptions::default())
+        .err()
+        .expect("accepted bad input");
+    assert!(e.to_string().contains("24"), "{e}");
+}
+
+#[test]
+fn source_cube_read_is_the_exact_projection() {
+    // Cube faces (E/π), one probe.
+    let cube: [[f32; 3]; 6] = [
+        [0.9, 0.5, 0.1],
+        [0.2, 0.3, 0.4],
+        [1.5, 1.2, 0.8],
+        [0.05, 0.1, 0.2],
+        [0.7, 0.6, 0.5],
+        [0.3, 0.2, 0.1],
+    ];
+    let set = io::source::cubes_to_sh3(&[cube]).unwrap();
+    let ls = set
+        .from_canonical_sh(&Convention {
+            frame: probepack::probe::Frame::Z_UP_RIGHT,
+            ..Convention::canonical()
+        })
+        .unwrap();
+    // Brute-force projection of E(n)/π = Σ n_i² C(face) onto Y_k, midpoint rule in
+    // (cos θ, φ) (exact in φ for these low-degree trigonometric terms, O(h²) in z).
+    const NZ: usize = 2000;
+    const NP: usize = 64;
+    // Midpoint rule in z on functions with a kink at z = 0 (face switch): O(1/NZ²).
+    const QUAD_TOL: f64 = 1e-5;
+    let mut proj = [[0.0f64; 3]; 9];
+    let mut y = [0.0; 9];
+    for iz in 0..NZ {
+        let z = -1.0 + (iz as f64 + 0.5) * 2.0 / NZ as f64;
+        let r = (1.0 - z * z).sqrt();
+        for ip in 0..NP {
+            let phi = 2.0 * PI * (ip as f64 + 0.5) / NP as f64;
+            let n = [r * phi.cos(), r * phi.sin(), z];
+            let w = (2.0 / NZ as f64) * (2.0 * PI / NP as f64);
+            sh::eval(3, n, &mut y);
+            for ch in 0..3 {
+                let mut g = 0.0;
+                for a in 0..3 {
+                    let f = 2 * a + if n[a] >= 0.0 { 0 } else { 1 };
+                    g += n[a] * n[a] * cube[f][ch] as f64;
+                }
+                for k in 0..9 {
+                    proj[k][ch] += w * g * y[k];
+                }
+            }
+        }
+    }
+    for k in 0..9 {
+        let a = sh::irradiance_factor(sh::band_of(k).0);
+        for ch in 0..3 {
+            // The reader's L: π · projection / Â.
+            let got = ls.coeffs[3 * k + ch] as f64 * a / PI;
+            close(got, proj[k][ch], QUAD_TOL, "cube projection");
+        }
+    }
+}
+
+// ---------------------------------------------------------------- Unreal voxels
+
+#[test]
+fn r11g11b10_matches_half_float_bits() {
+    // R11/G11 are f16 without sign and the low 4 mantissa bits; B10 without the low 5.
+    for bits in (0u32..2048).step_by(3) {
+        let want = half::f16::from_bits((bits as u16) << 4).to_f32();
+        let got = io::unreal::decode_r11g11b10(bits)[0];
+        assert!(got == want || (got.is_nan() && want.is_nan()), "{bits}");
+        let got_g = io::unreal::decode_r11g11b10(bits << 11)[1];
+        assert!(got_g == want || (got_g.is_nan() && want.is_nan()));
+    }
+    for bits in 0u32..1024 {
+        let want = half::f16::from_bits((bits as u16) << 5).to_f32();
+        let got = io::unreal::decode_r11g11b10(bits << 22)[2];
+        assert!(got == want || (got.is_nan() && want.is_nan()), "{bits}");
+    }
+    // Encoding rounds to nearest: relative error ≤ half an ulp (2^-7 for 6 mantissa
+    // bits, 2^-6 for 5) in the normal range.
+    for i in 0..500 {
+        let v = (1.07f32).powi(i - 250);
+        let d = io::unreal::decode_r11g11b10(io::unreal::encode_r11g11b10([v, v, v]));
+        if v > 1e-4 && v < 6e4 {
+            assert!(((d[0] - v) / v).abs() <= 1.0 / 128.0 + 1e-7, "{v} {}", d[0]);
+            assert!(((d[2] - v) / v).abs() <= 1.0 / 64.0 + 1e-7, "{v} {}", d[2]);
+        }
+    }
+}
+
+#[test]
+fn unreal_voxel_layout_and_round_trip() {
+    // Hand-built record: V0 = 1 in every channel; red layer 0 byte 0 (V1 red) = 255,
+    // green layer 1 byte 2 (V7 green) = 0, everything else 128.
+    let one_r = 15u32 << 6;
+    let one_b = 15u32 << 5;
+    let packed = one_r | (one_r << 11) | (one_b << 22);
+    let mut rec = packed.to_le_bytes().to_vec();
+    let mut layers = [128u8; 24];
+    layers[0] = 255;
+    layers[4 * 3 + 2] = 0;
+    rec.extend_from_slice(&layers);
+    let v = io::unreal::decode(Path::new("v"), &rec, false).unwrap();
+    let k0 = 0.282095;
+    assert_eq!(v[0], 1.0);
+    close(v[3] as f64, 0.488603 / k0, F32_TOL, "V1 red = d1");
+    close(
+        v[3 * 7 + 1] as f64,
+        -1.092548 / k0,
+        F32_TOL,
+        "V7 green = -d7",
+    );
+    close(
+        v[3 * 6 + 2] as f64,
+        (1.0 / 255.0) * 4.0 * 0.315392 / k0,
+        F32_TOL,
+        "V6 blue",
+    );
+    // swap_rb: the red coefficients come from the blue layers.
+    let s = io::unreal::decode(Path::new("v"), &rec, true).unwrap();
+    close(s[3 + 2] as f64, 0.488603 / k0, F32_TOL, "swapped");
+    // Write → read within the 8-bit quantisation of each ratio (in Unreal's frame).
+    let set = canonical(sample_l(9.4));
+    let bytes = io::unreal::encode(Path::new("u"), &set, false).unwrap();
+    let back = io::unreal::read(Path::new("u"), &bytes, &ReadOptions::default()).unwrap();
+    let conv = io::unreal::convention();
+    let a = set.from_canonical_sh(&conv).unwrap().coeffs;
+    let b = back.data.set().from_canonical_sh(&conv).unwrap().coeffs;
+    let dk = io::unreal::d();
+    for ch in 0..3 {
+        close(b[ch] as f64, a[ch] as f64, 1.0 / 128.0, "V0 (R11G11B10F)");
+        for k in 1..9 {
+            let step = b[ch] as f64 * dk[k - 1] / 255.0;
+            assert!(
+                (b[3 * k + ch] as f64 - a[3 * k + ch] as f64).abs() <= step * 1.0001,
+                "k={k} ch={ch}"
+            );
+        }
+    }
+    let e = io::unreal::read(Path::new("u"), &bytes[..27], &ReadOptions::default())
+        .err()
+        .expect("accepted bad input");
+    assert!(e.to_string().contains("28"), "{e}");
 }

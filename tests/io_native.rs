@@ -1,5 +1,9 @@
 //! Our own formats (native JSON/binary, raw layout, EXR volume), the room volume, format
 //! detection and bad input.
+// Index loops over coefficient/channel indices mirror the formulas being checked.
+#![allow(clippy::needless_range_loop)]
+// `.err().expect()` on purpose: `expect_err` would print the whole (large) Ok value.
+#![allow(clippy::err_expect)]
 
 use probepack::io::{self, FormatKind, Loaded, ProbeData, ReadOptions, WriteOptions};
 use probepack::probe::{
@@ -59,6 +63,19 @@ fn native_bin_round_trip_is_bit_identical() {
             io::native_bin::read(Path::new("t.ppvol"), &bytes, &ReadOptions::default()).unwrap();
         assert_eq!(back.data, data, "{enc}");
         assert_eq!(back.source, odd_convention());
+        // SH data converts to canonical (exactly: back to the same function); others refuse.
+        match back.canonical() {
+            Ok(ProbeData::Volume(c)) => {
+                assert_eq!(enc, "sh3");
+                assert_eq!(c.set.convention, Convention::canonical());
+                let there = c.from_canonical_sh(&odd_convention()).unwrap();
+                for (a, b) in there.set.coeffs.iter().zip(&vol.set.coeffs) {
+                    assert!((a - b).abs() < 1e-5 * (1.0 + b.abs()), "{a} {b}");
+                }
+            }
+            Ok(_) => panic!("not a volume"),
+            Err(e) => assert_ne!(enc, "sh3", "{e}"),
+        }
     }
     // A probe set with positions.
     let set = ProbeSet::new(
@@ -108,7 +125,11 @@ fn native_bin_every_truncation_fails_cleanly() {
             &bytes[..len],
             &ReadOptions::default(),
         );
+<<<<<<< HEAD
         let e = r.expect_err("truncated file accepted");
+=======
+        let e = r.err().expect("truncated file accepted");
+>>>>>>> io
         let s = e.to_string();
         assert!(s.contains("cut.ppvol"), "{len}: {s}");
         assert!(s.contains("byte"), "{len}: {s}");
@@ -134,17 +155,28 @@ fn native_bin_bad_headers() {
     for i in 0..3 {
         patch_u32(&mut b, 20 + 4 * i, 1 << 20);
     }
-    let e = io::native_bin::read(p, &b, &opts).unwrap_err().to_string();
+    let e = io::native_bin::read(p, &b, &opts)
+        .err()
+        .expect("accepted bad input")
+        .to_string();
     assert!(e.contains("bad.ppvol") && e.contains("dims"), "{e}");
     // Absurd probe count matching absurd dims: caught by the file-length check.
     b[108..116].copy_from_slice(&(1u64 << 60).to_le_bytes());
-    let e = io::native_bin::read(p, &b, &opts).unwrap_err().to_string();
+    let e = io::native_bin::read(p, &b, &opts)
+        .err()
+        .expect("accepted bad input")
+        .to_string();
     assert!(e.contains("bytes"), "{e}");
     // Wrong version, magic, flag byte, coeffs per probe.
     let mut b = good.clone();
     patch_u32(&mut b, 8, 2);
     assert!(io::native_bin::read(p, &b, &opts)
+<<<<<<< HEAD
         .unwrap_err()
+=======
+        .err()
+        .expect("accepted bad input")
+>>>>>>> io
         .to_string()
         .contains("version"));
     let mut b = good.clone();
@@ -152,7 +184,10 @@ fn native_bin_bad_headers() {
     assert!(io::native_bin::read(p, &b, &opts).is_err());
     let mut b = good.clone();
     b[98] = 7;
-    let e = io::native_bin::read(p, &b, &opts).unwrap_err().to_string();
+    let e = io::native_bin::read(p, &b, &opts)
+        .err()
+        .expect("accepted bad input")
+        .to_string();
     assert!(e.contains("signal"), "{e}");
     let mut b = good.clone();
     patch_u32(&mut b, 104, 26);
@@ -161,7 +196,9 @@ fn native_bin_bad_headers() {
     let mut b = good.clone();
     let at = 128 + 3 + (2 * 27 + 4) * 4;
     b[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
-    let e = io::native_bin::read(p, &b, &opts).unwrap_err();
+    let e = io::native_bin::read(p, &b, &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(matches!(e, Error::NonFinite { .. }), "{e}");
     assert!(e.to_string().contains("probe 2, coefficient 4"), "{e}");
     let zero = ReadOptions {
@@ -208,33 +245,55 @@ fn native_json_round_trip_and_rejections() {
     // Unknown keys, at the top and inside the convention, are named.
     let bad = text.replacen("\"encoding\"", "\"colour\": 1, \"encoding\"", 1);
     let e = io::native_json::read(p, bad.as_bytes(), &opts)
+<<<<<<< HEAD
         .unwrap_err()
+=======
+        .err()
+        .expect("accepted bad input")
+>>>>>>> io
         .to_string();
     assert!(e.contains("colour") && e.contains("n.json"), "{e}");
     let bad = text.replacen("\"cs_phase\"", "\"gamma\": 2.2, \"cs_phase\"", 1);
     let e = io::native_json::read(p, bad.as_bytes(), &opts)
+<<<<<<< HEAD
         .unwrap_err()
+=======
+        .err()
+        .expect("accepted bad input")
+>>>>>>> io
         .to_string();
     assert!(e.contains("gamma"), "{e}");
     // Dims not matching the payload.
     let bad = text.replacen("\"dims\": [\n      3,", "\"dims\": [\n      5,", 1);
     assert_ne!(bad, text);
     let e = io::native_json::read(p, bad.as_bytes(), &opts)
+<<<<<<< HEAD
         .unwrap_err()
+=======
+        .err()
+        .expect("accepted bad input")
+>>>>>>> io
         .to_string();
     assert!(e.contains("dims"), "{e}");
     // A number that overflows f32 is a non-finite value.
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     let mut v2 = v.clone();
     v2["probes"][1][2] = serde_json::json!(1e39);
-    let e = io::native_json::read(p, v2.to_string().as_bytes(), &opts).unwrap_err();
+    let e = io::native_json::read(p, v2.to_string().as_bytes(), &opts)
+        .err()
+        .expect("accepted bad input");
     assert!(matches!(e, Error::NonFinite { .. }), "{e}");
     assert!(e.to_string().contains("probe 1, coefficient 2"), "{e}");
     // Wrong count in one probe.
     let mut v3 = v.clone();
     v3["probes"][4].as_array_mut().unwrap().pop();
     let e = io::native_json::read(p, v3.to_string().as_bytes(), &opts)
+<<<<<<< HEAD
         .unwrap_err()
+=======
+        .err()
+        .expect("accepted bad input")
+>>>>>>> io
         .to_string();
     assert!(e.contains("probes[4]"), "{e}");
     // Truncated text.
@@ -293,13 +352,29 @@ fn raw_layout_round_trip_and_dims_mismatch() {
     io::write(&p, FormatKind::RawLayout, &l.data, &WriteOptions::default()).unwrap();
     let back = io::read(&p, None, &ReadOptions::default()).unwrap();
     assert_eq!(&back.data, &l.data);
+    // A stated valid count that the validity file contradicts.
+    let text0 = std::fs::read_to_string(&p).unwrap();
+    let mut j: serde_json::Value = serde_json::from_str(&text0).unwrap();
+    j["valid_probes"] = serde_json::json!(2015);
+    std::fs::write(&p, j.to_string()).unwrap();
+    let e = io::read(&p, None, &ReadOptions::default())
+        .err()
+        .expect("accepted bad input")
+        .to_string();
+    assert!(e.contains("valid_probes") && e.contains("2016"), "{e}");
+    std::fs::write(&p, &text0).unwrap();
     // dims that do not match the payload: named.
     let text = std::fs::read_to_string(&p).unwrap();
     let mut j: serde_json::Value = serde_json::from_str(&text).unwrap();
     j["dims"] = serde_json::json!([18, 10, 17]);
     std::fs::write(&p, j.to_string()).unwrap();
     let e = io::read(&p, None, &ReadOptions::default())
+<<<<<<< HEAD
         .unwrap_err()
+=======
+        .err()
+        .expect("accepted bad input")
+>>>>>>> io
         .to_string();
     assert!(e.contains("bytes"), "{e}");
     // A planar BGR layout decodes to the same interleaved RGB values.
@@ -377,6 +452,23 @@ fn exr_volume_round_trip() {
         let i = x + nx * (y + ny * z);
         assert_eq!(samples[y * nx * nz + x + z * nx], v.set.coeffs[i * 27 + 4]);
     }
+    // Damaged metadata (same length, so the EXR stays well-formed): caught by name.
+    let patch = |from: &str, to: &str| -> String {
+        let mut b = bytes_room.clone();
+        let at = b
+            .windows(from.len())
+            .position(|w| w == from.as_bytes())
+            .expect("metadata text present");
+        b[at..at + from.len()].copy_from_slice(to.as_bytes());
+        match io::exr_volume::read(p, &b, &ReadOptions::default()) {
+            Ok(_) => panic!("accepted damaged metadata {to}"),
+            Err(e) => e.to_string(),
+        }
+    };
+    let e = patch("\"coeffs_per_probe\":27", "\"coeffs_per_probe\":99");
+    assert!(e.contains("coeffs_per_probe"), "{e}");
+    let e = patch("\"dims\":[18,10,18]", "\"dims\":[18,10,19]");
+    assert!(e.contains("image size"), "{e}");
     for cut in [0usize, 10, 100, bytes.len() / 2] {
         assert!(io::exr_volume::read(p, &bytes[..cut], &ReadOptions::default()).is_err());
     }

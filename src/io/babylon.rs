@@ -150,10 +150,7 @@ pub fn encode_env(path: &Path, set: &ProbeSet) -> Result<Vec<u8>> {
     let mut irr = serde_json::Map::new();
     let mut polys = [[0f64; 9]; 3];
     for (c, poly) in polys.iter_mut().enumerate() {
-        let mut hc = [0f64; 9];
-        for k in 0..9 {
-            hc[k] = h.coeffs[3 * k + c] as f64;
-        }
+        let hc: [f64; 9] = std::array::from_fn(|k| h.coeffs[3 * k + c] as f64);
         *poly = to_polynomial(hc);
     }
     for (t, name) in TERMS.iter().enumerate() {

@@ -24,8 +24,10 @@ pub mod godot;
 pub mod native_bin;
 pub mod native_json;
 pub mod raw;
+pub mod source;
 pub mod threejs;
 pub mod unity;
+pub mod unreal;
 
 /// The file formats we know.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -56,11 +58,16 @@ pub enum FormatKind {
     RawLayout,
     /// Coefficient volume as OpenEXR.
     ExrVolume,
+    /// Source engine `CompressedLightCube` array (ambient cubes; no magic, so never
+    /// detected: pass `--from source-cube`).
+    SourceCube,
+    /// Unreal volumetric lightmap voxel records (no magic: pass `--from unreal-voxels`).
+    UnrealVoxels,
 }
 
 impl FormatKind {
     /// Every kind, in the order of [`FormatKind::name`].
-    pub const ALL: [FormatKind; 13] = [
+    pub const ALL: [FormatKind; 15] = [
         FormatKind::UnityJson,
         FormatKind::UnityYaml,
         FormatKind::UnityShaderConstants,
@@ -74,6 +81,8 @@ impl FormatKind {
         FormatKind::NativeBin,
         FormatKind::RawLayout,
         FormatKind::ExrVolume,
+        FormatKind::SourceCube,
+        FormatKind::UnrealVoxels,
     ];
 
     /// The command-line name (`--from` / `--to`).
@@ -92,6 +101,8 @@ impl FormatKind {
             FormatKind::NativeBin => "native-bin",
             FormatKind::RawLayout => "raw-layout",
             FormatKind::ExrVolume => "exr-volume",
+            FormatKind::SourceCube => "source-cube",
+            FormatKind::UnrealVoxels => "unreal-voxels",
         }
     }
 
@@ -142,6 +153,17 @@ pub struct Loaded {
     pub source: Convention,
     /// Non-finite values replaced by 0 under [`NonFinitePolicy::Zero`].
     pub replaced_non_finite: usize,
+}
+
+impl Loaded {
+    /// The data in canonical SH (already so for engine formats; our own formats keep
+    /// what was stored). `Error::Unsupported` for non-SH encodings.
+    pub fn canonical(&self) -> Result<ProbeData> {
+        Ok(match &self.data {
+            ProbeData::Set(s) => ProbeData::Set(s.to_canonical_sh()?),
+            ProbeData::Volume(v) => ProbeData::Volume(v.to_canonical_sh()?),
+        })
+    }
 }
 
 /// Options for readers.
@@ -201,10 +223,6 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Option<FormatKind> {
     if bytes.starts_with(&EXR_MAGIC) {
         return Some(FormatKind::ExrVolume);
     }
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
@@ -217,7 +235,6 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Option<FormatKind> {
         "json" => {}
         _ => return None,
     }
-    let _ = name;
     let v: serde_json::Value = serde_json::from_slice(bytes).ok()?;
     if v.is_array() {
         return Some(FormatKind::UnityJson);
@@ -287,6 +304,8 @@ pub fn read(path: &Path, kind: Option<FormatKind>, opts: &ReadOptions) -> Result
         FormatKind::NativeBin => native_bin::read(path, &bytes, opts),
         FormatKind::RawLayout => raw::read_layout_file(path, &bytes, opts),
         FormatKind::ExrVolume => exr_volume::read(path, &bytes, opts),
+        FormatKind::SourceCube => source::read(path, &bytes, opts),
+        FormatKind::UnrealVoxels => unreal::read(path, &bytes, opts),
     }
 }
 
@@ -315,6 +334,8 @@ pub fn write(path: &Path, kind: FormatKind, data: &ProbeData, opts: &WriteOption
                 "EXR output of a probe set without a grid".into(),
             )),
         },
+        FormatKind::SourceCube => source::write(path, data.set()),
+        FormatKind::UnrealVoxels => unreal::write(path, data.set()),
         FormatKind::UnityYaml | FormatKind::BabylonJson => Err(Error::Unsupported(format!(
             "writing {} (read-only format)",
             kind.name()

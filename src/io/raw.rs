@@ -502,6 +502,11 @@ pub fn read_layout_file(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result
         return Err(Error::Unsupported("layout without a grid".into()));
     };
     let vol = ProbeVolume::new(set, dims, origin, spacing, axis_order, valid, path)?;
+<<<<<<< HEAD
+=======
+    check_stated_count(path, bytes, "probes", vol.probe_count())?;
+    check_stated_count(path, bytes, "valid_probes", vol.valid_count())?;
+>>>>>>> io
     let vol = vol
         .to_canonical_sh()
         .map_err(|e| super::relocate(e, path))?;
@@ -510,6 +515,22 @@ pub fn read_layout_file(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result
         source,
         replaced_non_finite: replaced,
     })
+}
+
+/// If the description states `key` (a count), it must equal `actual`.
+fn check_stated_count(path: &Path, bytes: &[u8], key: &str, actual: usize) -> Result<()> {
+    let v: Value = serde_json::from_slice(bytes)
+        .map_err(|e| super::json_error(path, &e, "a JSON layout description"))?;
+    match v.get(key) {
+        None => Ok(()),
+        Some(n) if n.as_u64() == Some(actual as u64) => Ok(()),
+        Some(n) => Err(Error::input(
+            path,
+            key,
+            format!("{actual} (as counted in the data files)"),
+            n.to_string(),
+        )),
+    }
 }
 
 /// Writes `vol` (converted to canonical SH) as a layout description at `path` plus
