@@ -17,7 +17,10 @@ use crate::projection::{rule_for, solve_rhs};
 /// to ~1e-13 for smooth bases on 256×128 maps, see `envmap`).
 pub const TEXEL_ORDER: usize = 4;
 
-fn solve_channels(enc: &Encoding, rhs_of: impl Fn(&crate::basis::Basis) -> Vec<[f64; 3]>) -> (Vec<f64>, SolveInfo) {
+fn solve_channels(
+    enc: &Encoding,
+    rhs_of: impl Fn(&crate::basis::Basis) -> Vec<[f64; 3]>,
+) -> (Vec<f64>, SolveInfo) {
     let m = enc.space().from_rgb();
     let mut out = vec![0.0; enc.coeffs_per_probe()];
     let mut info = None::<SolveInfo>;
@@ -28,7 +31,10 @@ fn solve_channels(enc: &Encoding, rhs_of: impl Fn(&crate::basis::Basis) -> Vec<[
             cache.push((b.name().to_string(), rhs_of(b)));
         }
         let rhs = &cache.iter().find(|(n, _)| n == b.name()).expect("cached").1;
-        let bc: Vec<f64> = rhs.iter().map(|r| m[c][0] * r[0] + m[c][1] * r[1] + m[c][2] * r[2]).collect();
+        let bc: Vec<f64> = rhs
+            .iter()
+            .map(|r| m[c][0] * r[0] + m[c][1] * r[1] + m[c][2] * r[2])
+            .collect();
         let (x, i) = solve_rhs(b, &bc);
         for (k, v) in x.into_iter().enumerate() {
             out[enc.offset(c, k)] = v;
@@ -43,7 +49,9 @@ fn solve_channels(enc: &Encoding, rhs_of: impl Fn(&crate::basis::Basis) -> Vec<[
 
 /// Least-squares coefficients (in `enc`'s layout) of the map's radiance.
 pub fn project_radiance(map: &EnvMap, enc: &Encoding) -> (Vec<f64>, SolveInfo) {
-    solve_channels(enc, |b| map.project_rhs(b.len(), TEXEL_ORDER, &|d, out| b.eval_dense(d, out)))
+    solve_channels(enc, |b| {
+        map.project_rhs(b.len(), TEXEL_ORDER, &|d, out| b.eval_dense(d, out))
+    })
 }
 
 /// Least-squares coefficients (in `enc`'s layout) of the map's exact irradiance.

@@ -32,17 +32,7 @@ fn sample_l(seed: f64) -> Vec<f32> {
 }
 
 fn canonical(l: Vec<f32>) -> ProbeSet {
-<<<<<<< HEAD
-    let n = l.len() / 27;
-    ProbeSet::new("sh3", Convention::canonical(), l, 27, None)
-        .map(|s| {
-            assert_eq!(s.probe_count(), n);
-            s
-        })
-        .unwrap()
-=======
     ProbeSet::new("sh3", Convention::canonical(), l, 27, None).unwrap()
->>>>>>> io
 }
 
 fn dirs() -> Vec<[f64; 3]> {
@@ -394,12 +384,8 @@ fn threejs_get_irradiance_at_matches() {
         br#"{"sh": [1, 2], "intensity": 1}"#,
         &ReadOptions::default(),
     )
-<<<<<<< HEAD
-    .unwrap_err();
-=======
     .err()
     .expect("accepted bad input");
->>>>>>> io
     assert!(e.to_string().contains("27"), "{e}");
 }
 
@@ -481,12 +467,8 @@ fn gltf_irradiance_intensity_and_rotation() {
         br#"{"asset": {"version": "2.0"}}"#,
         &opts,
     )
-<<<<<<< HEAD
-    .unwrap_err();
-=======
     .err()
     .expect("accepted bad input");
->>>>>>> io
     assert!(e.to_string().contains("EXT_lights_image_based"), "{e}");
     light_bad(&doc, &opts);
 }
@@ -497,13 +479,9 @@ fn light_bad(doc: &serde_json::Value, opts: &ReadOptions) {
         .as_array_mut()
         .unwrap()
         .pop();
-<<<<<<< HEAD
-    let e = io::gltf::read(Path::new("b.gltf"), d.to_string().as_bytes(), opts).unwrap_err();
-=======
     let e = io::gltf::read(Path::new("b.gltf"), d.to_string().as_bytes(), opts)
         .err()
         .expect("accepted bad input");
->>>>>>> io
     assert!(
         e.to_string().contains("lights[0].irradianceCoefficients"),
         "{e}"
@@ -588,14 +566,9 @@ fn babylon_header_and_env_round_trip() {
         close(*a as f64, *b as f64, F32_TOL, "babylon env");
     }
     // Bad input: no NUL, bad magic, missing term.
-<<<<<<< HEAD
-    let e =
-        io::babylon::read_env(Path::new("e.env"), &bytes[..bytes.len() - 1], &opts).unwrap_err();
-=======
     let e = io::babylon::read_env(Path::new("e.env"), &bytes[..bytes.len() - 1], &opts)
         .err()
         .expect("accepted bad input");
->>>>>>> io
     assert!(e.to_string().contains("NUL"), "{e}");
     assert!(io::babylon::read_env(Path::new("e.env"), &bytes[1..], &opts).is_err());
     assert!(io::babylon::read_env(Path::new("e.env"), &bytes[..4], &opts).is_err());
@@ -604,12 +577,8 @@ fn babylon_header_and_env_round_trip() {
         br#"{"irradiance": {"x": [1,2,3]}}"#,
         &opts,
     )
-<<<<<<< HEAD
-    .unwrap_err();
-=======
     .err()
     .expect("accepted bad input");
->>>>>>> io
     assert!(e.to_string().contains("irradiance.y"), "{e}");
 }
 
@@ -670,14 +639,9 @@ fn godot_tres_definition_and_round_trip() {
     )
     .is_ok());
     let bad = text.replacen("PackedColorArray(", "PackedColorArray(0.5, ", 1);
-<<<<<<< HEAD
-    let e =
-        io::godot::read(Path::new("l.tres"), bad.as_bytes(), &ReadOptions::default()).unwrap_err();
-=======
     let e = io::godot::read(Path::new("l.tres"), bad.as_bytes(), &ReadOptions::default())
         .err()
         .expect("accepted bad input");
->>>>>>> io
     assert!(e.to_string().contains("36"), "{e}");
 }
 

@@ -125,11 +125,7 @@ fn native_bin_every_truncation_fails_cleanly() {
             &bytes[..len],
             &ReadOptions::default(),
         );
-<<<<<<< HEAD
-        let e = r.expect_err("truncated file accepted");
-=======
         let e = r.err().expect("truncated file accepted");
->>>>>>> io
         let s = e.to_string();
         assert!(s.contains("cut.ppvol"), "{len}: {s}");
         assert!(s.contains("byte"), "{len}: {s}");
@@ -171,12 +167,8 @@ fn native_bin_bad_headers() {
     let mut b = good.clone();
     patch_u32(&mut b, 8, 2);
     assert!(io::native_bin::read(p, &b, &opts)
-<<<<<<< HEAD
-        .unwrap_err()
-=======
         .err()
         .expect("accepted bad input")
->>>>>>> io
         .to_string()
         .contains("version"));
     let mut b = good.clone();
@@ -245,34 +237,22 @@ fn native_json_round_trip_and_rejections() {
     // Unknown keys, at the top and inside the convention, are named.
     let bad = text.replacen("\"encoding\"", "\"colour\": 1, \"encoding\"", 1);
     let e = io::native_json::read(p, bad.as_bytes(), &opts)
-<<<<<<< HEAD
-        .unwrap_err()
-=======
         .err()
         .expect("accepted bad input")
->>>>>>> io
         .to_string();
     assert!(e.contains("colour") && e.contains("n.json"), "{e}");
     let bad = text.replacen("\"cs_phase\"", "\"gamma\": 2.2, \"cs_phase\"", 1);
     let e = io::native_json::read(p, bad.as_bytes(), &opts)
-<<<<<<< HEAD
-        .unwrap_err()
-=======
         .err()
         .expect("accepted bad input")
->>>>>>> io
         .to_string();
     assert!(e.contains("gamma"), "{e}");
     // Dims not matching the payload.
     let bad = text.replacen("\"dims\": [\n      3,", "\"dims\": [\n      5,", 1);
     assert_ne!(bad, text);
     let e = io::native_json::read(p, bad.as_bytes(), &opts)
-<<<<<<< HEAD
-        .unwrap_err()
-=======
         .err()
         .expect("accepted bad input")
->>>>>>> io
         .to_string();
     assert!(e.contains("dims"), "{e}");
     // A number that overflows f32 is a non-finite value.
@@ -288,12 +268,8 @@ fn native_json_round_trip_and_rejections() {
     let mut v3 = v.clone();
     v3["probes"][4].as_array_mut().unwrap().pop();
     let e = io::native_json::read(p, v3.to_string().as_bytes(), &opts)
-<<<<<<< HEAD
-        .unwrap_err()
-=======
         .err()
         .expect("accepted bad input")
->>>>>>> io
         .to_string();
     assert!(e.contains("probes[4]"), "{e}");
     // Truncated text.
@@ -369,12 +345,8 @@ fn raw_layout_round_trip_and_dims_mismatch() {
     j["dims"] = serde_json::json!([18, 10, 17]);
     std::fs::write(&p, j.to_string()).unwrap();
     let e = io::read(&p, None, &ReadOptions::default())
-<<<<<<< HEAD
-        .unwrap_err()
-=======
         .err()
         .expect("accepted bad input")
->>>>>>> io
         .to_string();
     assert!(e.contains("bytes"), "{e}");
     // A planar BGR layout decodes to the same interleaved RGB values.

@@ -502,11 +502,8 @@ pub fn read_layout_file(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result
         return Err(Error::Unsupported("layout without a grid".into()));
     };
     let vol = ProbeVolume::new(set, dims, origin, spacing, axis_order, valid, path)?;
-<<<<<<< HEAD
-=======
     check_stated_count(path, bytes, "probes", vol.probe_count())?;
     check_stated_count(path, bytes, "valid_probes", vol.valid_count())?;
->>>>>>> io
     let vol = vol
         .to_canonical_sh()
         .map_err(|e| super::relocate(e, path))?;
