@@ -71,17 +71,37 @@ pub(crate) fn centre(t: usize, n: usize) -> [f64; 3] {
     normalise(face_point(f, a, b))
 }
 
-/// ∫∫ da db / (1 + a² + b²)^{3/2} from the origin: atan(ab / √(1 + a² + b²)).
-fn area_corner(a: f64, b: f64) -> f64 {
-    (a * b).atan2((1.0 + a * a + b * b).sqrt())
+/// Solid angle of the spherical triangle with (unnormalised) vertices at face coordinates
+/// `p`, `q`, `r` of face `f`, by Van Oosterom–Strackee:
+/// tan(Ω/2) = |det(A, B, C)| / (|A||B||C| + (A·B)|C| + (B·C)|A| + (C·A)|B|),
+/// with det(A, B, C) = det(A, B − A, C − A) and the differences taken in face
+/// coordinates, so the result is accurate to rounding relative to Ω even for tiny texels.
+fn triangle_solid_angle(f: usize, p: (f64, f64), q: (f64, f64), r: (f64, f64)) -> f64 {
+    let [_, u, v] = FRAMES[f];
+    let a = face_point(f, p.0, p.1);
+    let b = face_point(f, q.0, q.1);
+    let c = face_point(f, r.0, r.1);
+    let diff = |x: (f64, f64)| {
+        let (da, db) = (x.0 - p.0, x.1 - p.1);
+        [
+            da * u[0] + db * v[0],
+            da * u[1] + db * v[1],
+            da * u[2] + db * v[2],
+        ]
+    };
+    let det = dot(a, cross(diff(q), diff(r))).abs();
+    let (la, lb, lc) = (dot(a, a).sqrt(), dot(b, b).sqrt(), dot(c, c).sqrt());
+    let den = la * lb * lc + dot(a, b) * lc + dot(b, c) * la + dot(c, a) * lb;
+    2.0 * det.atan2(den)
 }
 
-/// Closed-form solid angle of texel `t`.
+/// Closed-form solid angle of texel `t` (two Van Oosterom–Strackee triangles).
 pub(crate) fn solid_angle(t: usize, n: usize) -> f64 {
-    let (_, c, r) = split(t, n);
+    let (f, c, r) = split(t, n);
     let (a0, a1) = (edge(c, n), edge(c + 1, n));
     let (b0, b1) = (edge(r, n), edge(r + 1, n));
-    area_corner(a1, b1) - area_corner(a0, b1) - area_corner(a1, b0) + area_corner(a0, b0)
+    triangle_solid_angle(f, (a0, b0), (a1, b0), (a1, b1))
+        + triangle_solid_angle(f, (a0, b0), (a1, b1), (a0, b1))
 }
 
 /// ∫ ω dω over the spherical polygon with the given vertices (unit vectors, in order

@@ -98,11 +98,15 @@ pub(crate) fn cap_radius(j: usize, w: usize, h: usize) -> f64 {
     0.5 * (p1 - p0) + smax * 0.5 * dtheta
 }
 
-/// G(φ) = ∫_0^φ (a cos t + b sin t) sin t dt.
+/// ∫_{p0}^{p1} (a cos t + b sin t) sin t dt, written with Δ = p1 − p0 and Σ = p1 + p0 so
+/// that rounding is relative to the result near both poles:
+/// ½a sin Δ sin Σ + ½b [(Δ − sin Δ) + 2 sin Δ sin²(Σ/2)].
 #[inline]
-fn antideriv(a: f64, b: f64, p: f64) -> f64 {
-    let (s, c) = p.sin_cos();
-    0.5 * a * s * s + 0.5 * b * (p - s * c)
+fn moment_diff(a: f64, b: f64, p0: f64, p1: f64) -> f64 {
+    let d = p1 - p0;
+    let sg = p1 + p0;
+    let sd = d.sin();
+    0.5 * a * sd * sg.sin() + 0.5 * b * (x_minus_sin(d) + 2.0 * sd * (0.5 * sg).sin().powi(2))
 }
 
 /// ∫_{p0}^{p1} max(0, a cos φ + b sin φ) sin φ dφ, exactly (0 ≤ p0 < p1 ≤ π, p1 − p0 < π).
@@ -110,7 +114,7 @@ pub(crate) fn clamped_inner(a: f64, b: f64, p0: f64, p1: f64) -> f64 {
     let g0 = a * p0.cos() + b * p0.sin();
     let g1 = a * p1.cos() + b * p1.sin();
     if g0 >= 0.0 && g1 >= 0.0 {
-        return antideriv(a, b, p1) - antideriv(a, b, p0);
+        return moment_diff(a, b, p0, p1);
     }
     if g0 <= 0.0 && g1 <= 0.0 {
         return 0.0;
@@ -122,9 +126,9 @@ pub(crate) fn clamped_inner(a: f64, b: f64, p0: f64, p1: f64) -> f64 {
     }
     let z = z.clamp(p0, p1);
     if g0 > 0.0 {
-        antideriv(a, b, z) - antideriv(a, b, p0)
+        moment_diff(a, b, p0, z)
     } else {
-        antideriv(a, b, p1) - antideriv(a, b, z)
+        moment_diff(a, b, z, p1)
     }
 }
 
@@ -191,7 +195,7 @@ pub(crate) fn clipped_weight(gl: &Gl, n: [f64; 3], i: usize, j: usize, w: usize,
         let (lo, hi) = (cuts[k], cuts[k + 1]);
         if hi > lo {
             let frac = (hi - lo) / (t1 - t0);
-            total += adaptive(gl, lo, hi, tol * frac, 30, &mut f);
+            total += adaptive(gl, lo, hi, tol * frac, 24, &mut f);
         }
     }
     total

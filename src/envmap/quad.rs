@@ -102,8 +102,13 @@ impl Gl {
     }
 }
 
+/// Relative agreement at which a panel is accepted whatever `tol` asks: below this the
+/// difference is rounding, and insisting would bisect without end.
+const ROUNDING_FLOOR: f64 = 1e-14;
+
 /// ∫_a^b f by recursive bisection: a panel is accepted when the rule on it and on its
-/// two halves agree to `tol` (absolute, split evenly between halves), or at `depth` 0.
+/// two halves agree to `tol` (absolute, split evenly between halves) or to
+/// [`ROUNDING_FLOOR`] relative, or at `depth` 0.
 pub(crate) fn adaptive(
     gl: &Gl,
     a: f64,
@@ -129,7 +134,8 @@ fn adaptive_rec(
     let left = gl.integrate(a, m, f);
     let right = gl.integrate(m, b, f);
     let halves = left + right;
-    if depth == 0 || (halves - whole).abs() <= tol {
+    let diff = (halves - whole).abs();
+    if depth == 0 || diff <= tol || diff <= ROUNDING_FLOOR * halves.abs() {
         return halves;
     }
     adaptive_rec(gl, a, m, left, 0.5 * tol, depth - 1, f)
