@@ -2,6 +2,9 @@
 //! each checked against an oracle computed independently here (closed forms, a
 //! different order of integration, spec tables, round trips).
 
+// Index loops mirror the texel formulas; the reference integrator keeps its state explicit.
+#![allow(clippy::needless_range_loop, clippy::too_many_arguments)]
+
 use probepack::envmap::{
     heat_colour, latlong_directions, write_heatmap_png, write_latlong_png, EnvMap, Layout,
     NonFinitePolicy, FACE_NAMES, MAX_TEXELS,

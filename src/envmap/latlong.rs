@@ -109,27 +109,63 @@ fn moment_diff(a: f64, b: f64, p0: f64, p1: f64) -> f64 {
     0.5 * a * sd * sg.sin() + 0.5 * b * (x_minus_sin(d) + 2.0 * sd * (0.5 * sg).sin().powi(2))
 }
 
+/// A row [p0, p1] of polar angles with the trigonometry the clamped inner integral
+/// needs (0 ≤ p0 < p1 ≤ π, p1 − p0 < π).
+pub(crate) struct Row {
+    p0: f64,
+    p1: f64,
+    c0: f64,
+    s0: f64,
+    c1: f64,
+    s1: f64,
+    /// The full-row moment is a·ka + b·kb.
+    ka: f64,
+    kb: f64,
+}
+
+impl Row {
+    pub(crate) fn new(p0: f64, p1: f64) -> Self {
+        let (s0, c0) = p0.sin_cos();
+        let (s1, c1) = p1.sin_cos();
+        Row {
+            p0,
+            p1,
+            c0,
+            s0,
+            c1,
+            s1,
+            ka: moment_diff(1.0, 0.0, p0, p1),
+            kb: moment_diff(0.0, 1.0, p0, p1),
+        }
+    }
+
+    /// ∫_{p0}^{p1} max(0, a cos φ + b sin φ) sin φ dφ, exactly.
+    pub(crate) fn clamped(&self, a: f64, b: f64) -> f64 {
+        let g0 = a * self.c0 + b * self.s0;
+        let g1 = a * self.c1 + b * self.s1;
+        if g0 >= 0.0 && g1 >= 0.0 {
+            return a * self.ka + b * self.kb;
+        }
+        if g0 <= 0.0 && g1 <= 0.0 {
+            return 0.0;
+        }
+        // One sign change: a cos φ + b sin φ = 0 ⇔ tan φ = −a/b, taken in [0, π).
+        let mut z = a.atan2(-b);
+        if z < 0.0 {
+            z += PI;
+        }
+        let z = z.clamp(self.p0, self.p1);
+        if g0 > 0.0 {
+            moment_diff(a, b, self.p0, z)
+        } else {
+            moment_diff(a, b, z, self.p1)
+        }
+    }
+}
+
 /// ∫_{p0}^{p1} max(0, a cos φ + b sin φ) sin φ dφ, exactly (0 ≤ p0 < p1 ≤ π, p1 − p0 < π).
 pub(crate) fn clamped_inner(a: f64, b: f64, p0: f64, p1: f64) -> f64 {
-    let g0 = a * p0.cos() + b * p0.sin();
-    let g1 = a * p1.cos() + b * p1.sin();
-    if g0 >= 0.0 && g1 >= 0.0 {
-        return moment_diff(a, b, p0, p1);
-    }
-    if g0 <= 0.0 && g1 <= 0.0 {
-        return 0.0;
-    }
-    // One sign change: a cos φ + b sin φ = 0 ⇔ tan φ = −a/b, taken in [0, π).
-    let mut z = a.atan2(-b);
-    if z < 0.0 {
-        z += PI;
-    }
-    let z = z.clamp(p0, p1);
-    if g0 > 0.0 {
-        moment_diff(a, b, p0, z)
-    } else {
-        moment_diff(a, b, z, p1)
-    }
+    Row::new(p0, p1).clamped(a, b)
 }
 
 /// Adds to `out` the θ in (t0, t1) (shifted by multiples of 2π) with θ ≡ base.
@@ -189,7 +225,8 @@ pub(crate) fn clipped_weight(gl: &Gl, n: [f64; 3], i: usize, j: usize, w: usize,
     cuts.sort_by(f64::total_cmp);
     let omega = (t1 - t0) * (p0.cos() - p1.cos());
     let tol = CLIP_REL_TOL * omega;
-    let mut f = |t: f64| clamped_inner(a, bfun(t), p0, p1);
+    let row = Row::new(p0, p1);
+    let mut f = |t: f64| row.clamped(a, bfun(t));
     let mut total = 0.0;
     for k in 0..cuts.len() - 1 {
         let (lo, hi) = (cuts[k], cuts[k + 1]);

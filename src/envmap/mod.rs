@@ -123,7 +123,18 @@ pub struct EnvMap {
     layout: Layout,
     texels: Vec<[f32; 3]>,
     rules: Mutex<Vec<Arc<TexelRule>>>,
-    moments: OnceLock<Vec<[f64; 3]>>,
+    moments: OnceLock<Vec<TexelGeom>>,
+}
+
+/// Per-texel geometry for the irradiance classification, built once.
+#[derive(Debug, Clone, Copy)]
+struct TexelGeom {
+    /// ∫_t ω dω (closed form).
+    moment: [f64; 3],
+    /// Centre direction of the bounding cap.
+    centre: [f64; 3],
+    /// sin of the cap radius (+ margin); > 1 when the cap is a hemisphere or more.
+    sin_radius: f64,
 }
 
 impl Clone for EnvMap {
@@ -380,14 +391,28 @@ impl EnvMap {
             .collect()
     }
 
-    fn moments(&self) -> &[[f64; 3]] {
+    fn moments(&self) -> &[TexelGeom] {
         self.moments.get_or_init(|| {
             (0..self.texels.len())
-                .map(|t| match self.layout {
-                    Layout::LatLong { width, height } => {
-                        latlong::moment(t % width, t / width, width, height)
+                .into_par_iter()
+                .map(|t| {
+                    let (moment, r) = match self.layout {
+                        Layout::LatLong { width, height } => (
+                            latlong::moment(t % width, t / width, width, height),
+                            latlong::cap_radius(t / width, width, height),
+                        ),
+                        Layout::Cube { size } => (cube::moment(t, size), cube::cap_radius(t, size)),
+                    };
+                    let r = r + CAP_MARGIN;
+                    TexelGeom {
+                        moment,
+                        centre: self.texel_direction(t),
+                        sin_radius: if r < 0.5 * std::f64::consts::PI {
+                            r.sin()
+                        } else {
+                            2.0
+                        },
                     }
-                    Layout::Cube { size } => cube::moment(t, size),
                 })
                 .collect()
         })
@@ -404,22 +429,16 @@ impl EnvMap {
         self.cosine_weight(&gl, self.moments(), t, n)
     }
 
-    fn cosine_weight(&self, gl: &quad::Gl, moments: &[[f64; 3]], t: usize, n: [f64; 3]) -> f64 {
-        let c = self.texel_direction(t);
-        let r = match self.layout {
-            Layout::LatLong { width, height } => latlong::cap_radius(t / width, width, height),
-            Layout::Cube { size } => cube::cap_radius(t, size),
-        } + CAP_MARGIN;
+    fn cosine_weight(&self, gl: &quad::Gl, geom: &[TexelGeom], t: usize, n: [f64; 3]) -> f64 {
+        let g = &geom[t];
+        let c = g.centre;
         let nc = n[0] * c[0] + n[1] * c[1] + n[2] * c[2];
-        if r < 0.5 * std::f64::consts::PI {
-            let sr = r.sin();
-            if nc >= sr {
-                let m = moments[t];
-                return n[0] * m[0] + n[1] * m[1] + n[2] * m[2];
-            }
-            if nc <= -sr {
-                return 0.0;
-            }
+        if nc >= g.sin_radius {
+            let m = g.moment;
+            return n[0] * m[0] + n[1] * m[1] + n[2] * m[2];
+        }
+        if nc <= -g.sin_radius {
+            return 0.0;
         }
         match self.layout {
             Layout::LatLong { width, height } => {
