@@ -207,6 +207,7 @@ pub(crate) fn clipped_weight(gl: &Gl, n: [f64; 3], i: usize, j: usize, w: usize,
     let mut cuts: Vec<f64> = Vec::with_capacity(8);
     push_wrapped(&mut cuts, tb, t0, t1);
     push_wrapped(&mut cuts, tb + PI, t0, t1);
+    let n_pole = cuts.len();
     for pe in [p0, p1] {
         let s = pe.sin();
         if s <= 1e-300 || pe >= PI {
@@ -220,12 +221,33 @@ pub(crate) fn clipped_weight(gl: &Gl, n: [f64; 3], i: usize, j: usize, w: usize,
             push_wrapped(&mut cuts, tb + PI - asn, t0, t1);
         }
     }
+    let row = Row::new(p0, p1);
+    // The horizon meets the texel only through its edges (a great circle does not fit
+    // inside a texel narrower than a hemisphere): the parallels (the crossing θ found
+    // above) or the meridians (a sign change of n·ω between the meridian's two ends).
+    let crosses_parallel = cuts.len() > n_pole;
+    let meridian_sign_change = |t: f64| {
+        let b = bfun(t);
+        let g0 = a * row.c0 + b * row.s0;
+        let g1 = a * row.c1 + b * row.s1;
+        (g0 > 0.0 && g1 < 0.0) || (g0 < 0.0 && g1 > 0.0)
+    };
+    if !crosses_parallel && !meridian_sign_change(t0) && !meridian_sign_change(t1) {
+        // Wholly on one side: the sign at the centre decides; ∫ b dθ in closed form.
+        let tm = 0.5 * (t0 + t1);
+        let pm = 0.5 * (p0 + p1);
+        if a * pm.cos() + bfun(tm) * pm.sin() <= 0.0 {
+            return 0.0;
+        }
+        let (sh, (st, ct)) = ((0.5 * (t1 - t0)).sin(), tm.sin_cos());
+        let int_b = n[0] * 2.0 * st * sh - n[2] * 2.0 * ct * sh;
+        return a * row.ka * (t1 - t0) + row.kb * int_b;
+    }
     cuts.push(t0);
     cuts.push(t1);
     cuts.sort_by(f64::total_cmp);
     let omega = (t1 - t0) * (p0.cos() - p1.cos());
     let tol = CLIP_REL_TOL * omega;
-    let row = Row::new(p0, p1);
     let mut f = |t: f64| row.clamped(a, bfun(t));
     let mut total = 0.0;
     for k in 0..cuts.len() - 1 {
