@@ -642,6 +642,19 @@ fn irradiance_matches_a_slow_independent_reference() {
         [1., 1., 1.],
         [(PI / 7.0).cos(), 0.0, (PI / 7.0).sin()],
     ]);
+    // Horizons through two opposite corners of a 12×6 texel (also corners at 24×12).
+    let corner = |i: usize, j: usize| {
+        let (t, p) = (PI * (2.0 * i as f64 / 12.0 - 1.0), PI * j as f64 / 6.0);
+        [p.sin() * t.sin(), p.cos(), -p.sin() * t.cos()]
+    };
+    for (i, j) in [(3, 1), (7, 4), (0, 2)] {
+        let (p, q) = (corner(i, j), corner(i + 1, j + 1));
+        dirs.push([
+            p[1] * q[2] - p[2] * q[1],
+            p[2] * q[0] - p[0] * q[2],
+            p[0] * q[1] - p[1] * q[0],
+        ]);
+    }
     for (w, h) in [(12, 6), (24, 12), (5, 3)] {
         let map = EnvMap::latlong(w, h, rng.texels(w * h)).unwrap();
         let scale: f64 = (0..w * h)
@@ -899,6 +912,19 @@ fn damaged_files_give_errors_naming_the_file() {
             "{err}"
         );
     }
+    // An EXR whose dataWindow claims 2³⁰ × 2³⁰ texels.
+    let p = dir.join("hugewin.exr");
+    exr::prelude::write_rgb_file(&p, 8, 4, |_, _| (1f32, 1f32, 1f32)).unwrap();
+    let mut b = std::fs::read(&p).unwrap();
+    let key = b"dataWindow\0box2i\0";
+    let at = b.windows(key.len()).position(|w| w == key).unwrap() + key.len() + 4;
+    b[at + 8..at + 12].copy_from_slice(&(1i32 << 30).to_le_bytes());
+    b[at + 12..at + 16].copy_from_slice(&(1i32 << 30).to_le_bytes());
+    std::fs::write(&p, &b).unwrap();
+    let err = EnvMap::read(&p, NonFinitePolicy::Reject)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("hugewin.exr"), "{err}");
     // A missing file.
     assert!(
         EnvMap::read(&dir.join("missing.hdr"), NonFinitePolicy::Reject)

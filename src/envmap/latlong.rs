@@ -208,6 +208,7 @@ pub(crate) fn clipped_weight(gl: &Gl, n: [f64; 3], i: usize, j: usize, w: usize,
     push_wrapped(&mut cuts, tb, t0, t1);
     push_wrapped(&mut cuts, tb + PI, t0, t1);
     let n_pole = cuts.len();
+    let mut touches_corner = false;
     for pe in [p0, p1] {
         let s = pe.sin();
         if s <= 1e-300 || pe >= PI {
@@ -219,6 +220,11 @@ pub(crate) fn clipped_weight(gl: &Gl, n: [f64; 3], i: usize, j: usize, w: usize,
             let asn = c.asin();
             push_wrapped(&mut cuts, tb + asn, t0, t1);
             push_wrapped(&mut cuts, tb + PI - asn, t0, t1);
+            // A crossing exactly at a corner is no cut, but the texel is not one-sided.
+            let mut at_corner = Vec::new();
+            push_wrapped(&mut at_corner, tb + asn, t0 - 1e-12, t1 + 1e-12);
+            push_wrapped(&mut at_corner, tb + PI - asn, t0 - 1e-12, t1 + 1e-12);
+            touches_corner |= !at_corner.is_empty();
         }
     }
     let row = Row::new(p0, p1);
@@ -230,9 +236,14 @@ pub(crate) fn clipped_weight(gl: &Gl, n: [f64; 3], i: usize, j: usize, w: usize,
         let b = bfun(t);
         let g0 = a * row.c0 + b * row.s0;
         let g1 = a * row.c1 + b * row.s1;
-        (g0 > 0.0 && g1 < 0.0) || (g0 < 0.0 && g1 > 0.0)
+        // A zero at an end counts: the horizon may enter through that corner.
+        (g0 > 0.0) != (g1 > 0.0) || g0 == 0.0 || g1 == 0.0
     };
-    if !crosses_parallel && !meridian_sign_change(t0) && !meridian_sign_change(t1) {
+    let one_sided = !crosses_parallel
+        && !touches_corner
+        && !meridian_sign_change(t0)
+        && !meridian_sign_change(t1);
+    if one_sided {
         // Wholly on one side: the sign at the centre decides; ∫ b dθ in closed form.
         let tm = 0.5 * (t0 + t1);
         let pm = 0.5 * (p0 + p1);
