@@ -6,8 +6,9 @@
 //!
 //! Texel integrals use a tensor Gauss–Legendre rule in (θ, φ) with weight sin φ. The
 //! brief suggested (θ, y); we use φ because x and z carry a factor √(1 − y²), whose
-//! branch point at the poles makes a rule in y converge only algebraically on the rows
-//! next to the poles (≈1e-3 relative error on row 1 of a 256×128 map at order 4), while
+//! branch point at the poles makes a rule in y converge only algebraically near them (an
+//! order-4 rule in y misses ∫√(1 − y²) dy by 1.7e-3 relative on the pole rows of a
+//! 256×128 map, 2.5e-6 on the next rows, 5e-13 ten rows down), while
 //! every function that is smooth on the sphere is analytic in (θ, φ).
 
 use super::quad::{adaptive, Gl};
