@@ -6,8 +6,9 @@
 //!
 //! Texel integrals use a tensor Gauss–Legendre rule in (θ, φ) with weight sin φ. The
 //! brief suggested (θ, y); we use φ because x and z carry a factor √(1 − y²), whose
-//! branch point at the poles makes a rule in y converge only algebraically on the rows
-//! next to the poles (≈1e-3 relative error on row 1 of a 256×128 map at order 4), while
+//! branch point at the poles makes a rule in y converge only algebraically near them (an
+//! order-4 rule in y misses ∫√(1 − y²) dy by 1.7e-3 relative on the pole rows of a
+//! 256×128 map, 2.5e-6 on the next rows, 5e-13 ten rows down), while
 //! every function that is smooth on the sphere is analytic in (θ, φ).
 
 use super::quad::{adaptive, Gl};
@@ -98,34 +99,74 @@ pub(crate) fn cap_radius(j: usize, w: usize, h: usize) -> f64 {
     0.5 * (p1 - p0) + smax * 0.5 * dtheta
 }
 
-/// G(φ) = ∫_0^φ (a cos t + b sin t) sin t dt.
+/// ∫_{p0}^{p1} (a cos t + b sin t) sin t dt, written with Δ = p1 − p0 and Σ = p1 + p0 so
+/// that rounding is relative to the result near both poles:
+/// ½a sin Δ sin Σ + ½b [(Δ − sin Δ) + 2 sin Δ sin²(Σ/2)].
 #[inline]
-fn antideriv(a: f64, b: f64, p: f64) -> f64 {
-    let (s, c) = p.sin_cos();
-    0.5 * a * s * s + 0.5 * b * (p - s * c)
+fn moment_diff(a: f64, b: f64, p0: f64, p1: f64) -> f64 {
+    let d = p1 - p0;
+    let sg = p1 + p0;
+    let sd = d.sin();
+    0.5 * a * sd * sg.sin() + 0.5 * b * (x_minus_sin(d) + 2.0 * sd * (0.5 * sg).sin().powi(2))
+}
+
+/// A row [p0, p1] of polar angles with the trigonometry the clamped inner integral
+/// needs (0 ≤ p0 < p1 ≤ π, p1 − p0 < π).
+pub(crate) struct Row {
+    p0: f64,
+    p1: f64,
+    c0: f64,
+    s0: f64,
+    c1: f64,
+    s1: f64,
+    /// The full-row moment is a·ka + b·kb.
+    ka: f64,
+    kb: f64,
+}
+
+impl Row {
+    pub(crate) fn new(p0: f64, p1: f64) -> Self {
+        let (s0, c0) = p0.sin_cos();
+        let (s1, c1) = p1.sin_cos();
+        Row {
+            p0,
+            p1,
+            c0,
+            s0,
+            c1,
+            s1,
+            ka: moment_diff(1.0, 0.0, p0, p1),
+            kb: moment_diff(0.0, 1.0, p0, p1),
+        }
+    }
+
+    /// ∫_{p0}^{p1} max(0, a cos φ + b sin φ) sin φ dφ, exactly.
+    pub(crate) fn clamped(&self, a: f64, b: f64) -> f64 {
+        let g0 = a * self.c0 + b * self.s0;
+        let g1 = a * self.c1 + b * self.s1;
+        if g0 >= 0.0 && g1 >= 0.0 {
+            return a * self.ka + b * self.kb;
+        }
+        if g0 <= 0.0 && g1 <= 0.0 {
+            return 0.0;
+        }
+        // One sign change: a cos φ + b sin φ = 0 ⇔ tan φ = −a/b, taken in [0, π).
+        let mut z = a.atan2(-b);
+        if z < 0.0 {
+            z += PI;
+        }
+        let z = z.clamp(self.p0, self.p1);
+        if g0 > 0.0 {
+            moment_diff(a, b, self.p0, z)
+        } else {
+            moment_diff(a, b, z, self.p1)
+        }
+    }
 }
 
 /// ∫_{p0}^{p1} max(0, a cos φ + b sin φ) sin φ dφ, exactly (0 ≤ p0 < p1 ≤ π, p1 − p0 < π).
 pub(crate) fn clamped_inner(a: f64, b: f64, p0: f64, p1: f64) -> f64 {
-    let g0 = a * p0.cos() + b * p0.sin();
-    let g1 = a * p1.cos() + b * p1.sin();
-    if g0 >= 0.0 && g1 >= 0.0 {
-        return antideriv(a, b, p1) - antideriv(a, b, p0);
-    }
-    if g0 <= 0.0 && g1 <= 0.0 {
-        return 0.0;
-    }
-    // One sign change: a cos φ + b sin φ = 0 ⇔ tan φ = −a/b, taken in [0, π).
-    let mut z = a.atan2(-b);
-    if z < 0.0 {
-        z += PI;
-    }
-    let z = z.clamp(p0, p1);
-    if g0 > 0.0 {
-        antideriv(a, b, z) - antideriv(a, b, p0)
-    } else {
-        antideriv(a, b, p1) - antideriv(a, b, z)
-    }
+    Row::new(p0, p1).clamped(a, b)
 }
 
 /// Adds to `out` the θ in (t0, t1) (shifted by multiples of 2π) with θ ≡ base.
@@ -167,6 +208,8 @@ pub(crate) fn clipped_weight(gl: &Gl, n: [f64; 3], i: usize, j: usize, w: usize,
     let mut cuts: Vec<f64> = Vec::with_capacity(8);
     push_wrapped(&mut cuts, tb, t0, t1);
     push_wrapped(&mut cuts, tb + PI, t0, t1);
+    let n_pole = cuts.len();
+    let mut touches_corner = false;
     for pe in [p0, p1] {
         let s = pe.sin();
         if s <= 1e-300 || pe >= PI {
@@ -178,20 +221,52 @@ pub(crate) fn clipped_weight(gl: &Gl, n: [f64; 3], i: usize, j: usize, w: usize,
             let asn = c.asin();
             push_wrapped(&mut cuts, tb + asn, t0, t1);
             push_wrapped(&mut cuts, tb + PI - asn, t0, t1);
+            // A crossing exactly at a corner is no cut, but the texel is not one-sided.
+            let mut at_corner = Vec::new();
+            push_wrapped(&mut at_corner, tb + asn, t0 - 1e-12, t1 + 1e-12);
+            push_wrapped(&mut at_corner, tb + PI - asn, t0 - 1e-12, t1 + 1e-12);
+            touches_corner |= !at_corner.is_empty();
         }
+    }
+    let row = Row::new(p0, p1);
+    // The horizon meets the texel only through its edges (a great circle does not fit
+    // inside a texel narrower than a hemisphere): the parallels (the crossing θ found
+    // above) or the meridians (a sign change of n·ω between the meridian's two ends).
+    let crosses_parallel = cuts.len() > n_pole;
+    let meridian_sign_change = |t: f64| {
+        let b = bfun(t);
+        let g0 = a * row.c0 + b * row.s0;
+        let g1 = a * row.c1 + b * row.s1;
+        // A zero at an end counts: the horizon may enter through that corner.
+        (g0 > 0.0) != (g1 > 0.0) || g0 == 0.0 || g1 == 0.0
+    };
+    let one_sided = !crosses_parallel
+        && !touches_corner
+        && !meridian_sign_change(t0)
+        && !meridian_sign_change(t1);
+    if one_sided {
+        // Wholly on one side: the sign at the centre decides; ∫ b dθ in closed form.
+        let tm = 0.5 * (t0 + t1);
+        let pm = 0.5 * (p0 + p1);
+        if a * pm.cos() + bfun(tm) * pm.sin() <= 0.0 {
+            return 0.0;
+        }
+        let (sh, (st, ct)) = ((0.5 * (t1 - t0)).sin(), tm.sin_cos());
+        let int_b = n[0] * 2.0 * st * sh - n[2] * 2.0 * ct * sh;
+        return a * row.ka * (t1 - t0) + row.kb * int_b;
     }
     cuts.push(t0);
     cuts.push(t1);
     cuts.sort_by(f64::total_cmp);
     let omega = (t1 - t0) * (p0.cos() - p1.cos());
     let tol = CLIP_REL_TOL * omega;
-    let mut f = |t: f64| clamped_inner(a, bfun(t), p0, p1);
+    let mut f = |t: f64| row.clamped(a, bfun(t));
     let mut total = 0.0;
     for k in 0..cuts.len() - 1 {
         let (lo, hi) = (cuts[k], cuts[k + 1]);
         if hi > lo {
             let frac = (hi - lo) / (t1 - t0);
-            total += adaptive(gl, lo, hi, tol * frac, 30, &mut f);
+            total += adaptive(gl, lo, hi, tol * frac, 24, &mut f);
         }
     }
     total
