@@ -97,9 +97,10 @@ impl Enc {
             Enc::Intel(s) => format!("intel {s}"),
         }
     }
-    fn run(&self, img: &Image) -> Vec<u8> {
+    /// Encodes `img`; ours on the 1-thread `pool` (intel_tex_2 is single-threaded).
+    fn run(&self, img: &Image, pool: &rayon::ThreadPool) -> Vec<u8> {
         match *self {
-            Enc::Ours(p) => {
+            Enc::Ours(p) => pool.install(|| {
                 encode_surface(
                     img.w,
                     img.h,
@@ -111,7 +112,7 @@ impl Enc {
                 )
                 .unwrap()
                 .0
-            }
+            }),
             Enc::Intel(s) => {
                 let settings = match s {
                     "fast" => intel_tex_2::bc6h::fast_settings(),
@@ -139,12 +140,12 @@ const ENCODERS: [Enc; 6] = [
     Enc::Intel("slow"),
 ];
 
-fn mpix_per_s(enc: Enc, img: &Image) -> f64 {
-    // At least 0.5 s or 3 runs, whichever is longer.
+fn mpix_per_s(enc: Enc, img: &Image, pool: &rayon::ThreadPool) -> f64 {
+    // At least 0.5 s and at least one run.
     let start = Instant::now();
     let mut runs = 0;
-    while runs < 3 || start.elapsed().as_secs_f64() < 0.5 {
-        std::hint::black_box(enc.run(img));
+    while runs < 1 || start.elapsed().as_secs_f64() < 0.5 {
+        std::hint::black_box(enc.run(img, pool));
         runs += 1;
     }
     (img.w * img.h * runs) as f64 / start.elapsed().as_secs_f64() / 1e6
@@ -161,38 +162,45 @@ fn bench(c: &mut Criterion) {
         load("uffizi.hdr"),
         volume(),
     ];
-    pool.install(|| {
-        println!("| image | encoder | Mpix/s (1 thread) | ratio to intel fast | RMSLE | RMSE log2 | worst block RMSE log2 |");
-        println!("|---|---|---|---|---|---|---|");
-        for img in &images {
-            let intel_fast = mpix_per_s(Enc::Intel("fast"), img);
-            for enc in ENCODERS {
-                let speed = if matches!(enc, Enc::Intel("fast")) { intel_fast } else { mpix_per_s(enc, img) };
-                let blocks = enc.run(img);
-                let dec = decode_surface(img.w, img.h, &blocks, Bc6hVariant::Unsigned).unwrap();
-                let q = quality(img.w, img.h, &img.px, &dec).unwrap();
-                println!(
-                    "| {} | {} | {:.2} | {:.2} | {:.5} | {:.4} | {:.3} |",
-                    img.name,
-                    enc.name(),
-                    speed,
-                    speed / intel_fast,
-                    q.rmsle,
-                    q.rmse_log2,
-                    q.worst_block_rmse_log2
-                );
-            }
+    println!("| image | encoder | Mpix/s (1 thread) | ratio to intel fast | RMSLE | RMSE log2 | worst block RMSE log2 |");
+    println!("|---|---|---|---|---|---|---|");
+    for img in &images {
+        let intel_fast = mpix_per_s(Enc::Intel("fast"), img, &pool);
+        for enc in ENCODERS {
+            let speed = if matches!(enc, Enc::Intel("fast")) {
+                intel_fast
+            } else {
+                mpix_per_s(enc, img, &pool)
+            };
+            let blocks = enc.run(img, &pool);
+            let dec = decode_surface(img.w, img.h, &blocks, Bc6hVariant::Unsigned).unwrap();
+            let q = quality(img.w, img.h, &img.px, &dec).unwrap();
+            println!(
+                "| {} | {} | {:.2} | {:.3} | {:.5} | {:.4} | {:.3} |",
+                img.name,
+                enc.name(),
+                speed,
+                speed / intel_fast,
+                q.rmsle,
+                q.rmse_log2,
+                q.worst_block_rmse_log2
+            );
         }
-        for img in &images {
-            let mut g = c.benchmark_group(format!("bc6h/{}", img.name));
-            g.sample_size(10);
-            g.throughput(Throughput::Elements((img.w * img.h) as u64));
-            for enc in ENCODERS {
-                g.bench_function(enc.name(), |b| b.iter(|| enc.run(img)));
+    }
+    for img in &images {
+        let mut g = c.benchmark_group(format!("bc6h/{}", img.name));
+        g.sample_size(10);
+        g.throughput(Throughput::Elements((img.w * img.h) as u64));
+        for enc in ENCODERS {
+            // Best takes seconds per image: timed in the table above, and by criterion
+            // on grace only, to keep the run short.
+            if matches!(enc, Enc::Ours(Bc6hProfile::Best)) && img.name != "grace.hdr" {
+                continue;
             }
-            g.finish();
+            g.bench_function(enc.name(), |b| b.iter(|| enc.run(img, &pool)));
         }
-    });
+        g.finish();
+    }
 }
 
 criterion_group!(benches, bench);

@@ -22,9 +22,8 @@ use super::Bc6hProfile;
 
 /// A block prepared for encoding.
 pub(crate) struct Block {
-    /// Target half bits as signed integers (UF16: `0..=0x7BFF`; SF16: ±magnitude).
-    h: [[i32; 3]; 16],
-    /// `h` as `f32`.
+    /// Target half bits as signed integers (UF16: `0..=0x7BFF`; SF16: ±magnitude),
+    /// held exactly in `f32`.
     hf: [[f32; 3]; 16],
     /// Targets in the interpolation domain (the value whose finish-unquantisation
     /// lands in the middle of the target's half-float bin).
@@ -37,7 +36,6 @@ impl Block {
     /// bit, at most 0x7BFF; SF16: magnitude at most 0x7BFF).
     pub(crate) fn from_halfs(bits: &[[u16; 3]; 16], signed: bool) -> Block {
         let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
-        let mut h = [[0i32; 3]; 16];
         let mut u = [[0f32; 3]; 16];
         let mut hf = [[0f32; 3]; 16];
         for t in 0..16 {
@@ -45,7 +43,6 @@ impl Block {
                 let b = bits[t][c];
                 let mag = (b & 0x7FFF).min(0x7BFF) as i32;
                 let v = if signed && b & 0x8000 != 0 { -mag } else { mag };
-                h[t][c] = v;
                 hf[t][c] = v as f32;
                 u[t][c] = if v == 0 {
                     0.0
@@ -54,7 +51,7 @@ impl Block {
                 };
             }
         }
-        Block { h, hf, u, signed }
+        Block { hf, u, signed }
     }
 }
 
@@ -198,92 +195,65 @@ fn finish(v: i32, signed: bool) -> i32 {
     }
 }
 
-/// The palette of one region: decoded values for every index.
-fn palette(q: &[[i32; 3]; 2], bits: u32, signed: bool, weights: &[i32]) -> [[i32; 3]; 16] {
-    let mut pal = [[0i32; 3]; 16];
+/// The palette of one region: decoded values (half bits as signed integers, held
+/// exactly in `f32`) for every index.
+fn palette(q: &[[i32; 3]; 2], bits: u32, signed: bool, weights: &[i32]) -> [[f32; 3]; 16] {
+    let mut pal = [[0f32; 3]; 16];
     for c in 0..3 {
         let a = unquantize(q[0][c], bits, signed);
         let b = unquantize(q[1][c], bits, signed);
         for (k, &w) in weights.iter().enumerate() {
-            pal[k][c] = finish((a * (64 - w) + b * w + 32) >> 6, signed);
+            pal[k][c] = finish((a * (64 - w) + b * w + 32) >> 6, signed) as f32;
         }
     }
     pal
 }
 
-#[inline]
-fn dist(p: &[i32; 3], h: &[i32; 3]) -> i64 {
-    let mut d = 0i64;
-    for c in 0..3 {
-        let e = (p[c] - h[c]) as i64;
-        d += e * e;
-    }
-    d
-}
-
 /// Chooses every texel's index on the exact palettes; anchors limited to the lower
-/// half when `restrict`. Returns the indices and the block error.
-#[allow(clippy::too_many_arguments)]
+/// half when `restrict`. Returns the indices and the exact block error.
 fn select(
     blk: &Block,
     region: &[u8; 16],
     anchors: [usize; 2],
-    pals: &[[[i32; 3]; 16]; 2],
+    pals: &[[[f32; 3]; 16]; 2],
     n: usize,
     restrict: bool,
     exhaustive: bool,
 ) -> ([u8; 16], i64) {
     let mut idx = [0u8; 16];
     let mut err = 0i64;
-    let mut palf = [[[0f32; 3]; 16]; 2];
-    for r in 0..2 {
-        for k in 0..n {
-            for c in 0..3 {
-                palf[r][k][c] = pals[r][k][c] as f32;
-            }
-        }
-    }
-    // Line through each palette's ends, for the projection search.
-    let mut line = [([0f32; 3], [0f32; 3], 0f32); 2];
+    // Line through each palette's ends, scaled so the projection is an index.
+    let mut line = [([0f32; 3], [0f32; 3]); 2];
     if !exhaustive {
-        for r in 0..2 {
+        for (r, l) in line.iter_mut().enumerate() {
             let p0 = pals[r][0];
             let p1 = pals[r][n - 1];
-            let o = [p0[0] as f32, p0[1] as f32, p0[2] as f32];
-            let d = [
-                (p1[0] - p0[0]) as f32,
-                (p1[1] - p0[1]) as f32,
-                (p1[2] - p0[2]) as f32,
-            ];
+            let d = [p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]];
             let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            line[r] = (o, d, if l2 > 0.0 { (n - 1) as f32 / l2 } else { 0.0 });
+            let s = if l2 > 0.0 { (n - 1) as f32 / l2 } else { 0.0 };
+            *l = (p0, [d[0] * s, d[1] * s, d[2] * s]);
         }
     }
     for t in 0..16 {
-        let r = region[t] as usize;
+        let r = (region[t] & 1) as usize;
         let limit = if restrict && anchors[r] == t {
             n / 2
         } else {
             n
         };
-        let h = &blk.h[t];
+        let hf = &blk.hf[t];
         let pal = &pals[r];
         let (lo, hi) = if exhaustive {
             (0, limit)
         } else {
-            let (o, d, s) = line[r];
-            let proj = ((h[0] as f32 - o[0]) * d[0]
-                + (h[1] as f32 - o[1]) * d[1]
-                + (h[2] as f32 - o[2]) * d[2])
-                * s;
-            let k = ((proj + 0.5).max(0.0) as usize).min(limit - 1);
+            let (o, d) = &line[r];
+            let proj = (hf[0] - o[0]) * d[0] + (hf[1] - o[1]) * d[1] + (hf[2] - o[2]) * d[2];
+            let k = (proj + 0.5).clamp(0.0, (limit - 1) as f32) as usize;
             (k.saturating_sub(1), (k + 2).min(limit))
         };
         let mut bk = lo;
         let mut bd = f32::MAX;
-        let hf = &blk.hf[t];
-        for k in lo..hi {
-            let p = &palf[r][k];
+        for (k, p) in pal.iter().enumerate().take(hi).skip(lo) {
             let d = (p[0] - hf[0]) * (p[0] - hf[0])
                 + (p[1] - hf[1]) * (p[1] - hf[1])
                 + (p[2] - hf[2]) * (p[2] - hf[2]);
@@ -293,7 +263,12 @@ fn select(
             }
         }
         idx[t] = bk as u8;
-        err += dist(&pal[bk], h);
+        // Exact: palette and target are integers, so the differences are exact in f32.
+        let p = &pal[bk];
+        for c in 0..3 {
+            let e = (p[c] - hf[c]) as i64;
+            err += e * e;
+        }
     }
     (idx, err)
 }
@@ -361,7 +336,7 @@ fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends, exhaustive: 
     };
     let n = weights.len();
     let regions = if mi.two_region { 2 } else { 1 };
-    let mut pals = [[[0i32; 3]; 16]; 2];
+    let mut pals = [[[0f32; 3]; 16]; 2];
     for r in 0..regions {
         pals[r] = palette(&q[r], bits, blk.signed, weights);
     }
@@ -770,7 +745,7 @@ fn predicted_decode(f: &Bc6hFields, signed: bool) -> [[u16; 3]; 16] {
     let mut out = [[0u16; 3]; 16];
     for t in 0..16 {
         for c in 0..3 {
-            let v = pals[region[t] as usize][f.indices[t] as usize][c];
+            let v = pals[region[t] as usize][f.indices[t] as usize][c] as i32;
             out[t][c] = if v < 0 {
                 0x8000 | (-v) as u16
             } else {
@@ -881,7 +856,7 @@ mod tests {
                             } else {
                                 b as i64
                             };
-                            e += (v - blk.h[t][ch] as i64).pow(2);
+                            e += (v - blk.hf[t][ch] as i64).pow(2);
                         }
                     }
                     assert_eq!(e, c.err, "mode {m} signed {signed}");
