@@ -6,6 +6,10 @@
 //! A table (Mpix/s, ratio to intel_tex_2 fast, RMSLE, RMSE log2, worst block) is printed
 //! first from its own timing loop; criterion's groups follow.
 
+// Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
+// closer to the spec than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use half::f16;
 use probepack::bc6h::metrics::quality;

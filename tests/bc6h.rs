@@ -1,6 +1,10 @@
 //! BC6H: packing of every mode against bcdec_rs and our spec reference, encoder quality
 //! and range handling, determinism, and the comparison with intel_tex_2 on grace.hdr.
 
+// Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
+// closer to the spec than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 use half::f16;
 use probepack::bc6h::metrics::{quality, Quality};
 use probepack::bc6h::modes::{mode, MODES};
@@ -120,7 +124,7 @@ fn mode11_closed_form() {
     let d = bcdec_half(&pack(&f), false);
     let w = [0, 4, 9, 13, 17, 21, 26, 30, 34, 38, 43, 47, 51, 55, 60, 64];
     for t in 0..16 {
-        let v = ((0xFFFF * w[t] + 32) >> 6) * 31 >> 6;
+        let v = (((0xFFFF * w[t] + 32) >> 6) * 31) >> 6;
         assert_eq!(d[t], [v as u16; 3], "texel {t}");
     }
     assert_eq!(d[15][0], 0x7BFF, "full scale is 65504");
@@ -135,7 +139,7 @@ fn half_round(v: f32) -> f32 {
 #[test]
 fn constant_blocks_are_exact() {
     let base = vec![
-        0.0f32, 1e-30, 1e-40, 5.96e-8, 1.2e-7, 3.0e-5, 6.1e-5, 1e-3, 0.5, 1.0, 3.14159, 3504.0,
+        0.0f32, 1e-30, 1e-40, 5.96e-8, 1.2e-7, 3.0e-5, 6.1e-5, 1e-3, 0.5, 1.0, 2.71, 3504.0,
         65504.0, 12345.678,
     ];
     for &p in &PROFILES {

@@ -16,6 +16,10 @@
 //! endpoint and the indices re-selected, so every candidate is a valid block whose true
 //! error competes with the others.
 
+// Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
+// closer to the spec than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 use super::modes::{mode, ModeInfo, ANCHOR2, PARTITIONS, WEIGHTS3, WEIGHTS4};
 use super::pack::{pack, unquantize, Bc6hFields};
 use super::Bc6hProfile;
@@ -101,7 +105,7 @@ fn config(p: Bc6hProfile) -> Config {
             all_one_region: false,
             partitions: 2,
             all_two_region: false,
-            refine: 2,
+            refine: 1,
             exhaustive: false,
             // 2 half-ulp RMS (~0.003 stops): a second region could not be seen.
             good_enough: 48 * 4,
@@ -221,7 +225,7 @@ fn select(
     exhaustive: bool,
 ) -> ([u8; 16], i64) {
     let mut idx = [0u8; 16];
-    let mut err = 0i64;
+    let mut err = 0f64;
     // Line through each palette's ends, scaled so the projection is an index.
     let mut line = [([0f32; 3], [0f32; 3]); 2];
     if !exhaustive {
@@ -263,14 +267,15 @@ fn select(
             }
         }
         idx[t] = bk as u8;
-        // Exact: palette and target are integers, so the differences are exact in f32.
+        // Exact: palette and target are integers below 2^17, so the differences are
+        // exact in f32 and the squares and sums exact in f64 (< 2^53).
         let p = &pal[bk];
         for c in 0..3 {
-            let e = (p[c] - hf[c]) as i64;
+            let e = (p[c] - hf[c]) as f64;
             err += e * e;
         }
     }
-    (idx, err)
+    (idx, err as i64)
 }
 
 /// Reduces `diff` modulo `2^bits` into the signed range `[-2^(bits-1), 2^(bits-1))`.
@@ -594,7 +599,8 @@ fn region_score(s: &[f32; 9], n: f32) -> f32 {
     if n <= 0.0 {
         return 0.0;
     }
-    let inv = 1.0 / n;
+    let s: [f64; 9] = s.map(|v| v as f64);
+    let inv = 1.0 / n as f64;
     let c00 = s[3] - s[0] * s[0] * inv;
     let c01 = s[4] - s[0] * s[1] * inv;
     let c02 = s[5] - s[0] * s[2] * inv;
@@ -602,31 +608,34 @@ fn region_score(s: &[f32; 9], n: f32) -> f32 {
     let c12 = s[7] - s[1] * s[2] * inv;
     let c22 = s[8] - s[2] * s[2] * inv;
     let trace = c00 + c11 + c22;
-    // Power iteration from the row of the largest diagonal entry.
-    let mut v = if c00 >= c11 && c00 >= c22 {
+    if trace <= 0.0 {
+        return 0.0;
+    }
+    // Two power steps from the row of the largest diagonal entry, then the Rayleigh
+    // quotient: a lower bound on the largest eigenvalue, close for these 3×3 matrices.
+    let v0 = if c00 >= c11 && c00 >= c22 {
         [c00, c01, c02]
     } else if c11 >= c22 {
         [c01, c11, c12]
     } else {
         [c02, c12, c22]
     };
-    let mut lambda = 0f32;
-    for _ in 0..3 {
-        let w = [
+    let mul = |v: [f64; 3]| {
+        [
             c00 * v[0] + c01 * v[1] + c02 * v[2],
             c01 * v[0] + c11 * v[1] + c12 * v[2],
             c02 * v[0] + c12 * v[1] + c22 * v[2],
-        ];
-        let wn = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-        let vn = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        if wn <= 1e-20 || !wn.is_finite() || vn <= 1e-20 {
-            break;
-        }
-        lambda = wn / vn;
-        v = [w[0] / wn, w[1] / wn, w[2] / wn];
-    }
-    let lambda = lambda.clamp(0.0, trace.max(0.0));
-    (trace - lambda) + lambda / 49.0
+        ]
+    };
+    let v1 = mul(v0);
+    let v2 = mul(v1);
+    let vv = v1[0] * v1[0] + v1[1] * v1[1] + v1[2] * v1[2];
+    let lambda = if vv > 0.0 {
+        ((v1[0] * v2[0] + v1[1] * v2[1] + v1[2] * v2[2]) / vv).clamp(0.0, trace)
+    } else {
+        0.0
+    };
+    ((trace - lambda) + lambda / 49.0) as f32
 }
 
 /// Encodes one prepared block with `profile`.
@@ -664,8 +673,19 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
             for (p, o) in order.iter_mut().enumerate() {
                 *o = (partition_score(&mom, &total, p), p as u8);
             }
-            // Stable, total order: ties go to the lower partition number.
-            order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            // The best `partitions` first; ties go to the lower partition number.
+            for k in 0..cfg.partitions {
+                let mut m = k;
+                for j in k + 1..32 {
+                    if order[j].0 < order[m].0 {
+                        m = j;
+                    }
+                }
+                // Keep the rest in partition order so ties stay deterministic.
+                let chosen = order[m];
+                order.copy_within(k..m, k + 1);
+                order[k] = chosen;
+            }
         } else {
             for (p, o) in order.iter_mut().enumerate() {
                 o.1 = p as u8;

@@ -3,6 +3,10 @@
 //! knarkowicz/GPURealTimeBC6H metric), and RMSE of log2 with a floor
 //! ([`LOG2_FLOOR`]). Both are for non-negative data: negative values count as 0.
 
+// Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
+// closer to the spec than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 /// Values below this are taken as this in the log2 error: the smallest normal half
 /// float (2^-14); below it halves are denormal and their log is mostly rounding.
 pub const LOG2_FLOOR: f64 = 1.0 / 16384.0;

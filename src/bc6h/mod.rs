@@ -20,14 +20,19 @@
 //! Profiles (what [`Bc6hProfile`] searches):
 //! - `Fast`: one-region modes only: mode 11 and the most precise delta mode (14, 13, 12)
 //!   whose deltas fit; one least-squares refinement; projected index search.
-//! - `Default`: all four one-region modes, plus the two partitions a cheap principal-axis
-//!   estimate ranks best, each with mode 10 and the most precise two-region delta mode
-//!   that fits; two refinements; projected index search.
+//! - `Default`: the same one-region search, plus the two partitions a cheap
+//!   principal-axis estimate ranks best, each with the most precise two-region delta
+//!   mode whose deltas fit (else mode 10); one refinement; projected index search. The
+//!   two-region search is skipped when one region is already within ~2 half-ulps RMS.
 //! - `Best`: all 14 modes, all 32 partitions, up to four refinements, exhaustive index
 //!   search.
 //!
 //! Decoding uses `bcdec_rs`, which matches the spec bit for bit (tested against
 //! [`pack::reference_decode`]).
+
+// Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
+// closer to the spec than zipped iterators.
+#![allow(clippy::needless_range_loop)]
 
 pub mod encode;
 pub mod metrics;

@@ -6,6 +6,10 @@
 //! Specification's BC6H section). Modes are numbered 1..=14 as in the spec. The tests
 //! check every layout bit for bit against `bcdec_rs`.
 
+// Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
+// closer to the spec than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 /// Endpoint fields, in the spec's names: `w`, `x` are region 0's two endpoints,
 /// `y`, `z` region 1's; `r`, `g`, `b` the channel. Field index = endpoint * 3 + channel.
 pub const RW: u8 = 0;

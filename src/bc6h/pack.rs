@@ -7,6 +7,10 @@
 //! order, 3 bits per texel for two-region modes (46 bits) or 4 bits for one-region
 //! modes (63 bits); anchor texels drop their top bit.
 
+// Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
+// closer to the spec than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 use super::modes::{mode, ModeInfo, Seg, ANCHOR2, D, MODES, PARTITIONS, WEIGHTS3, WEIGHTS4};
 
 /// The fields of one BC6H block, as stored (before any sign extension or transform).
