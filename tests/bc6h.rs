@@ -664,3 +664,42 @@ fn quality_vs_intel_on_grace() {
         default.rmsle
     );
 }
+
+/// SF16 blocks that cross zero, as SH coefficients do. BC6H interpolates half-float bit
+/// patterns, so one line from −1 to +1 passes through tiny magnitudes, and delta modes
+/// cannot reach across the sign (the bit patterns are ~2·15360 apart): the only
+/// two-region mode left is mode 10, whose 6-bit signed endpoints step by ~1 stop. So
+/// the encoder must keep every sign (it splits the signs with partition 0 here) but can
+/// only promise half an endpoint step: RAMP_TEXEL = 0.5 stop per texel (measured
+/// worst 0.36 Default, see the report).
+#[test]
+fn signed_ramp_through_zero() {
+    const RAMP_TEXEL: f64 = 0.5;
+    let mut px = [[0f32; 3]; 16];
+    for t in 0..16 {
+        let (x, y) = ((t % 4) as f32, (t / 4) as f32);
+        let v = (2.0 * x / 3.0 - 1.0) * (1.0 + 0.1 * y);
+        px[t] = [v, -0.5 * v, 0.25];
+    }
+    for p in [Bc6hProfile::Default, Bc6hProfile::Best] {
+        let blk = encode_block(&px, Bc6hVariant::Signed, p);
+        let d = decode_block(&blk, Bc6hVariant::Signed);
+        let mut worst: f64 = 0.0;
+        for t in 0..16 {
+            for c in 0..3 {
+                let (a, b) = (px[t][c], d[t][c]);
+                assert!(
+                    a.signum() == b.signum(),
+                    "{p:?} texel {t} channel {c}: {a} vs {b}"
+                );
+                worst = worst.max(log2_err(a, b));
+            }
+        }
+        let f = unpack(&blk).unwrap();
+        eprintln!(
+            "{p:?}: mode {} partition {}, worst texel {worst:.3} stops",
+            f.mode, f.partition
+        );
+        assert!(worst < RAMP_TEXEL, "{p:?}: worst texel {worst}");
+    }
+}
