@@ -34,7 +34,7 @@
 // closer to the spec than zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
-pub mod encode;
+mod encode;
 pub mod metrics;
 pub mod modes;
 pub mod pack;
