@@ -1,6 +1,10 @@
 //! BC6H: packing of every mode against bcdec_rs and our spec reference, encoder quality
 //! and range handling, determinism, and the comparison with intel_tex_2 on grace.hdr.
 
+// Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
+// closer to the spec than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 use half::f16;
 use probepack::bc6h::metrics::{quality, Quality};
 use probepack::bc6h::modes::{mode, MODES};
@@ -120,7 +124,7 @@ fn mode11_closed_form() {
     let d = bcdec_half(&pack(&f), false);
     let w = [0, 4, 9, 13, 17, 21, 26, 30, 34, 38, 43, 47, 51, 55, 60, 64];
     for t in 0..16 {
-        let v = ((0xFFFF * w[t] + 32) >> 6) * 31 >> 6;
+        let v = (((0xFFFF * w[t] + 32) >> 6) * 31) >> 6;
         assert_eq!(d[t], [v as u16; 3], "texel {t}");
     }
     assert_eq!(d[15][0], 0x7BFF, "full scale is 65504");
@@ -135,7 +139,7 @@ fn half_round(v: f32) -> f32 {
 #[test]
 fn constant_blocks_are_exact() {
     let base = vec![
-        0.0f32, 1e-30, 1e-40, 5.96e-8, 1.2e-7, 3.0e-5, 6.1e-5, 1e-3, 0.5, 1.0, 3.14159, 3504.0,
+        0.0f32, 1e-30, 1e-40, 5.96e-8, 1.2e-7, 3.0e-5, 6.1e-5, 1e-3, 0.5, 1.0, 2.71, 3504.0,
         65504.0, 12345.678,
     ];
     for &p in &PROFILES {
@@ -659,4 +663,43 @@ fn quality_vs_intel_on_grace() {
         default_sf.rmsle,
         default.rmsle
     );
+}
+
+/// SF16 blocks that cross zero, as SH coefficients do. BC6H interpolates half-float bit
+/// patterns, so one line from −1 to +1 passes through tiny magnitudes, and delta modes
+/// cannot reach across the sign (the bit patterns are ~2·15360 apart): the only
+/// two-region mode left is mode 10, whose 6-bit signed endpoints step by ~1 stop. So
+/// the encoder must keep every sign (it splits the signs with partition 0 here) but can
+/// only promise half an endpoint step: RAMP_TEXEL = 0.5 stop per texel (measured
+/// worst 0.36 Default, see the report).
+#[test]
+fn signed_ramp_through_zero() {
+    const RAMP_TEXEL: f64 = 0.5;
+    let mut px = [[0f32; 3]; 16];
+    for t in 0..16 {
+        let (x, y) = ((t % 4) as f32, (t / 4) as f32);
+        let v = (2.0 * x / 3.0 - 1.0) * (1.0 + 0.1 * y);
+        px[t] = [v, -0.5 * v, 0.25];
+    }
+    for p in [Bc6hProfile::Default, Bc6hProfile::Best] {
+        let blk = encode_block(&px, Bc6hVariant::Signed, p);
+        let d = decode_block(&blk, Bc6hVariant::Signed);
+        let mut worst: f64 = 0.0;
+        for t in 0..16 {
+            for c in 0..3 {
+                let (a, b) = (px[t][c], d[t][c]);
+                assert!(
+                    a.signum() == b.signum(),
+                    "{p:?} texel {t} channel {c}: {a} vs {b}"
+                );
+                worst = worst.max(log2_err(a, b));
+            }
+        }
+        let f = unpack(&blk).unwrap();
+        eprintln!(
+            "{p:?}: mode {} partition {}, worst texel {worst:.3} stops",
+            f.mode, f.partition
+        );
+        assert!(worst < RAMP_TEXEL, "{p:?}: worst texel {worst}");
+    }
 }
