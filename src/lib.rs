@@ -20,6 +20,7 @@ pub mod lookup;
 pub mod projection;
 pub mod quadrature;
 pub mod sh;
+pub mod stability;
 pub mod table;
 
 pub use error::{Error, Result};
