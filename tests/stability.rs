@@ -10,8 +10,8 @@ use probepack::projection::{cross_projection, gram, project_fn, rule_for, Resolu
 use probepack::quadrature::{RuleSpec, SphereRule};
 use probepack::sh;
 use probepack::stability::{
-    self, cases, count_f16_overflow, dering, nnls, normalize_direction, render_text,
-    sanitize, CaseResult, NonFinitePolicy, Window, WindowKind,
+    cases, count_f16_overflow, dering, nnls, normalize_direction, render_text, sanitize,
+    CaseResult, NonFinitePolicy, Window, WindowKind,
 };
 use std::f64::consts::PI;
 
@@ -61,13 +61,32 @@ fn verdict_is_computed_and_failures_are_reported() {
     let over = CaseResult::new("t/value", 1.0, 0.5, 1.0, 1.5, 1.0, true, String::new());
     let amp = CaseResult::new("t/amp", 1.0, 2.0, 1.0, 0.0, 1.0, true, String::new());
     let side = CaseResult::new("t/side", 1.0, 0.5, 1.0, 0.0, 1.0, false, String::new());
-    let unb = CaseResult::new("t/unb", 1.0, 1e9, f64::INFINITY, 0.0, 1.0, true, String::new());
+    let unb = CaseResult::new(
+        "t/unb",
+        1.0,
+        1e9,
+        f64::INFINITY,
+        0.0,
+        1.0,
+        true,
+        String::new(),
+    );
     assert!(ok.pass && unb.pass);
     assert!(!over.pass && !amp.pass && !side.pass);
     let text = render_text(&[ok, over, amp, side, unb]);
     assert!(text.contains("3 failed") && text.contains("FAIL"), "{text}");
     // Infinite figures are null in JSON.
-    let j = serde_json::to_value(CaseResult::new("t", f64::INFINITY, 1.0, 1.0, 0.0, 1.0, true, String::new())).unwrap();
+    let j = serde_json::to_value(CaseResult::new(
+        "t",
+        f64::INFINITY,
+        1.0,
+        1.0,
+        0.0,
+        1.0,
+        true,
+        String::new(),
+    ))
+    .unwrap();
     assert!(j["condition"].is_null());
 }
 
@@ -159,8 +178,15 @@ fn qr_cross_projection(to: &Basis, from: &Basis, rule: &SphereRule) -> Mat {
 
 #[test]
 fn cross_projection_matches_independent_qr() {
-    for (to, from) in [("ad-rbf", "sh9"), ("ad-rgb", "sh5"), ("ambient-cube", "sh9")] {
-        let (tb, fb) = (Basis::from_name(to).unwrap(), Basis::from_name(from).unwrap());
+    for (to, from) in [
+        ("ad-rbf", "sh9"),
+        ("ad-rgb", "sh5"),
+        ("ambient-cube", "sh9"),
+    ] {
+        let (tb, fb) = (
+            Basis::from_name(to).unwrap(),
+            Basis::from_name(from).unwrap(),
+        );
         // A rule the library never uses: 18 points per cell direction, one subdivision.
         let rule = SphereRule::build(RuleSpec {
             kinks: tb.kinks().union(fb.kinks()).into(),
@@ -218,13 +244,19 @@ fn rgb_scaling_matches_spec_and_is_a_local_minimum() {
     // and strictly worse just outside it.
     for i in 0..=400 {
         let s = 10f64.powf(-2.0 + 0.01 * i as f64);
-        assert!(cases::scaled_rgb_condition(s) >= k * (1.0 - 1e-9), "below min at {s}");
+        assert!(
+            cases::scaled_rgb_condition(s) >= k * (1.0 - 1e-9),
+            "below min at {s}"
+        );
     }
     let mid = (opt.s_low * opt.s_high).sqrt();
     assert!((cases::scaled_rgb_condition(mid) - k).abs() <= 1e-9 * k);
     assert!(cases::scaled_rgb_condition(opt.s_low * 0.99) > k * (1.0 + 1e-9));
     assert!(cases::scaled_rgb_condition(opt.s_high * 1.01) > k * (1.0 + 1e-9));
-    println!("ad-rgb derivative scale: kappa {k:.4} for s in [{:.4}, {:.4}]", opt.s_low, opt.s_high);
+    println!(
+        "ad-rgb derivative scale: kappa {k:.4} for s in [{:.4}, {:.4}]",
+        opt.s_low, opt.s_high
+    );
 }
 
 #[test]
@@ -234,7 +266,10 @@ fn cap_rule_closed_forms() {
         let (d, w) = cases::cap_rule(axis, r, 24, 48);
         let area: f64 = w.iter().sum();
         let exact = 4.0 * PI * (0.5 * r).sin().powi(2);
-        assert!((area - exact).abs() <= 1e-13 * exact, "{r}: {area} vs {exact}");
+        assert!(
+            (area - exact).abs() <= 1e-13 * exact,
+            "{r}: {area} vs {exact}"
+        );
         // ∫_cap cos θ dω = π sin² r.
         let m: f64 = d
             .iter()
@@ -311,7 +346,7 @@ fn nnls_matches_brute_force() {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         assert!(err < 1e-12, "{name}: {c:?} vs {x:?}");
-        assert!(c.iter().any(|v| *v == 0.0), "{name}: constraint never active");
+        assert!(c.contains(&0.0), "{name}: constraint never active");
     }
 }
 
@@ -450,14 +485,23 @@ fn sanitize_error_names_file_and_index() {
     let mut v = vec![0.5f32, 1.0, f32::INFINITY];
     let e = sanitize(&mut v, NonFinitePolicy::Error, "probes.bin").unwrap_err();
     let s = e.to_string();
-    assert!(s.contains("probes.bin") && s.contains("value 2") && s.contains("inf"), "{s}");
+    assert!(
+        s.contains("probes.bin") && s.contains("value 2") && s.contains("inf"),
+        "{s}"
+    );
     assert_eq!(v[2], f32::INFINITY, "the error policy changes nothing");
 }
 
 #[test]
 fn normalize_direction_subnormal_and_huge() {
-    assert_eq!(normalize_direction([5e-324, 0.0, 0.0]), Some([1.0, 0.0, 0.0]));
-    assert_eq!(normalize_direction([0.0, -f64::MAX, 0.0]), Some([0.0, -1.0, 0.0]));
+    assert_eq!(
+        normalize_direction([5e-324, 0.0, 0.0]),
+        Some([1.0, 0.0, 0.0])
+    );
+    assert_eq!(
+        normalize_direction([0.0, -f64::MAX, 0.0]),
+        Some([0.0, -1.0, 0.0])
+    );
     let n = normalize_direction([f64::MAX, f64::MAX, f64::MAX]).unwrap();
     let e = 1.0 / 3f64.sqrt();
     assert!(n.iter().all(|x| (x - e).abs() < 2e-16));
@@ -474,5 +518,23 @@ fn gram_condition_numbers_match_spec() {
     ] {
         let (lo, hi) = cases::eigen_extremes(&gram(&Basis::from_name(name).unwrap()));
         assert!((hi / lo - k).abs() < tol, "{name}: {}", hi / lo);
+    }
+}
+
+#[test]
+fn normal_equation_check_detects_a_wrong_answer() {
+    // The battery's orthogonality measure is near 1e-15 for the least-squares answer and
+    // far above ORTHOGONALITY_TOL for an answer perturbed by 1e-6 (so the check can fail).
+    for name in ["sg32:50", "ad-rgb", "sh3"] {
+        let b = Basis::from_name(name).unwrap();
+        let (c, _) = project_fn(&b, cases::smooth_signal);
+        let (good, _) = cases::orthogonality_residual(&b, &c, cases::smooth_signal);
+        let mut bad = c.clone();
+        bad[1] += 1e-6 * c.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let (worse, _) = cases::orthogonality_residual(&b, &bad, cases::smooth_signal);
+        assert!(
+            good < cases::ORTHOGONALITY_TOL && worse > cases::ORTHOGONALITY_TOL,
+            "{name}: {good:e} {worse:e}"
+        );
     }
 }

@@ -13,8 +13,7 @@ use crate::encoding::{Converter, Encoding};
 use crate::ico::{self, cross, dot, normalize, FACES};
 use crate::linalg::{Mat, SymSolver, RANK_TOL};
 use crate::projection::{
-    cross_projection, gram, project_fn, project_samples, rule_for, solve_rhs, solver,
-    Resolution,
+    cross_projection, gram, project_fn, project_samples, rule_for, solve_rhs, solver, Resolution,
 };
 use crate::quadrature::{gauss_legendre, Neumaier, RuleSpec, SphereRule};
 use nalgebra::{DMatrix, SymmetricEigen};
@@ -22,7 +21,7 @@ use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// Normal-equation residual `∫ w_Q (f − Σ c w_Q)` relative to `‖w_Q‖‖f‖`, measured on
-/// an independent finer rule: both rules integrate to ~1e-15 and the solves have
+/// an independent rule ([`check_rule`]): both rules integrate to ~1e-15 and the solves have
 /// κ ≤ ~300, so a correct least-squares answer sits near 1e-13; garbage is O(1).
 pub const ORTHOGONALITY_TOL: f64 = 1e-10;
 /// Minimum-norm answers compared with an independent SVD pseudo-inverse on another
@@ -208,14 +207,47 @@ pub fn smooth_signal(d: [f64; 3]) -> f64 {
     1.0 + 0.5 * d[0] - 0.3 * d[1] + 0.25 * d[1] * d[2] + 0.2 * d[2] * d[2]
 }
 
-/// `max_i |∫ w_i (f − Σ c w)| / (‖w_i‖ ‖f‖)` on the Fine rule of `basis`, and the
+/// The rule the battery checks normal equations on: independent of the rules that built
+/// the matrices (3 more Gauss points per cell direction than `Resolution::Standard`,
+/// same subdivision and cuts), and cheaper than `Resolution::Fine` (which subdivides
+/// once more: 4× the points).
+pub fn check_rule(a: &Basis, b: &Basis) -> std::sync::Arc<SphereRule> {
+    use crate::basis::Kind;
+    let sh = [a, b]
+        .iter()
+        .filter_map(|x| match x.kind() {
+            Kind::Sh(o) => Some(*o),
+            _ => None,
+        })
+        .max()
+        .unwrap_or(0);
+    let lambda = [a, b]
+        .iter()
+        .filter_map(|x| match x.kind() {
+            Kind::Sg { lambda, .. } => Some(*lambda),
+            _ => None,
+        })
+        .fold(0.0f64, f64::max);
+    let extra_subdiv = if lambda > 0.0 {
+        (0.55 * lambda.sqrt()).log2().ceil().max(0.0) as usize
+    } else {
+        0
+    };
+    SphereRule::cached(RuleSpec {
+        kinks: a.kinks().union(b.kinks()).into(),
+        order: 15 + (2 * sh.saturating_sub(1)).saturating_sub(8),
+        subdiv: 1 + extra_subdiv,
+    })
+}
+
+/// `max_i |∫ w_i (f − Σ c w)| / (‖w_i‖ ‖f‖)` on the [`check_rule`] of `basis`, and the
 /// relative residual `‖f − Σ c w‖ / ‖f‖`.
-fn orthogonality_residual(
+pub fn orthogonality_residual(
     basis: &Basis,
     c: &[f64],
     f: impl Fn([f64; 3]) -> f64 + Sync,
 ) -> (f64, f64) {
-    let rule = rule_for(basis, basis, Resolution::Fine);
+    let rule = check_rule(basis, basis);
     let n = basis.len();
     let parts: Vec<(Vec<f64>, Vec<f64>, f64, f64)> = rule
         .points
@@ -275,7 +307,7 @@ pub fn sg_sharp() -> CaseResult {
         format!(
             "Gram condition {:.3e} (lobes ~0.14 rad wide, ~0.63 rad apart: nearly \
              orthogonal, so well conditioned but sparse); smooth-signal relative L2 \
-             residual {rel:.3} <= 1; normal-equation residual {orth:.2e} on the fine rule",
+             residual {rel:.3} <= 1; normal-equation residual {orth:.2e} on the check rule",
             info.condition
         ),
     )
@@ -283,10 +315,10 @@ pub fn sg_sharp() -> CaseResult {
 
 /// `C = P(to ← from)` is the least-squares answer: the residual of every source
 /// function, `w_P,j − Σᵢ C_ij w_Q,i`, is orthogonal to every target weight on the
-/// independent Fine rule. Returns (max normalised residual, condition).
+/// independent [`check_rule`]. Returns (max normalised residual, condition).
 pub fn cross_orthogonality(to: &Basis, from: &Basis) -> (f64, f64) {
     let cp = cross_projection(to, from);
-    let rule = rule_for(to, from, Resolution::Fine);
+    let rule = check_rule(to, from);
     let (nq, np) = (to.len(), from.len());
     let parts: Vec<Vec<f64>> = rule
         .points
@@ -359,7 +391,7 @@ pub fn cross_case(to: &str, from: &str) -> CaseResult {
         ORTHOGONALITY_TOL,
         finite,
         format!(
-            "normal equations of the {}x{} cross-projection hold to {orth:.2e} on the fine \
+            "normal equations of the {}x{} cross-projection hold to {orth:.2e} on the check \
              rule; L2 amplification {amp:.3} <= 1 (a projection is a contraction)",
             to_b.len(),
             from_b.len()
@@ -611,10 +643,17 @@ pub fn rgb_derivative_scaling() -> CaseResult {
 
 /// Bases the extreme-signal cases project onto.
 fn signal_bases() -> Vec<Basis> {
-    ["sh3", "ambient-cube", "ad-linear", "ad-rbf", "ad-rgb", "sg12"]
-        .iter()
-        .map(|n| b(n))
-        .collect()
+    [
+        "sh3",
+        "ambient-cube",
+        "ad-linear",
+        "ad-rbf",
+        "ad-rgb",
+        "sg12",
+    ]
+    .iter()
+    .map(|n| b(n))
+    .collect()
 }
 
 fn worst_amplification(bases: &[Basis]) -> (f64, f64, f64) {
@@ -677,8 +716,8 @@ pub fn sun_on_sky() -> CaseResult {
 /// `c ≈ v Ω G⁻¹ w(axis)` up to O(r²).
 pub fn bright_texel() -> CaseResult {
     let bases = signal_bases();
-    let (r, v) = (1e-3, 1e4);
-    let omega = 4.0 * PI * (0.5 * r as f64).sin().powi(2);
+    let (r, v): (f64, f64) = (1e-3, 1e4);
+    let omega = 4.0 * PI * (0.5 * r).sin().powi(2);
     let mut worst: f64 = 0.0;
     let mut w = Vec::new();
     for basis in &bases {
@@ -870,7 +909,10 @@ pub fn tiny_values() -> CaseResult {
         let (c, _) = project_fn(&basis, smooth_signal);
         let (c2, _) = project_fn(&basis, |d| p2 * smooth_signal(d));
         let (c3, _) = project_fn(&basis, |d| 1e-30 * smooth_signal(d));
-        bit_exact &= c.iter().zip(&c2).all(|(a, b)| (a * p2).to_bits() == b.to_bits());
+        bit_exact &= c
+            .iter()
+            .zip(&c2)
+            .all(|(a, b)| (a * p2).to_bits() == b.to_bits());
         let cmax = c.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         rel = rel.max(
             c.iter()
@@ -921,7 +963,10 @@ pub fn above_f16_max() -> CaseResult {
     // A 1e9 sun: its coefficients reach ~1e5, beyond f16's 65504.
     let mut values: Vec<f32> = Vec::new();
     for basis in signal_bases() {
-        let (c, _) = solve_rhs(&basis, &cap_rhs(&basis, sun_axis(), 0.5f64.to_radians(), 1e9));
+        let (c, _) = solve_rhs(
+            &basis,
+            &cap_rhs(&basis, sun_axis(), 0.5f64.to_radians(), 1e9),
+        );
         values.extend(c.iter().map(|x| *x as f32));
     }
     let counted = count_f16_overflow(&values);
@@ -1048,7 +1093,7 @@ pub fn special_directions() -> Vec<[f64; 3]> {
     let n = v.len();
     for i in 0..n {
         let d = v[i];
-        if d.iter().any(|x| *x == 0.0) {
+        if d.contains(&0.0) {
             v.push(d.map(|x| if x == 0.0 { -0.0 } else { x }));
         }
     }
@@ -1127,8 +1172,7 @@ pub fn unnormalised_directions() -> CaseResult {
             };
             // Reference: u itself, up to the rounding of u·m (relative 2⁻⁵³ per
             // component, or absolute 2⁻¹⁰⁷⁴/m for subnormal m).
-            let e = ((n[0] - u[0]).powi(2) + (n[1] - u[1]).powi(2) + (n[2] - u[2]).powi(2))
-                .sqrt();
+            let e = ((n[0] - u[0]).powi(2) + (n[1] - u[1]).powi(2) + (n[2] - u[2]).powi(2)).sqrt();
             if m >= 1e-300 {
                 worst = worst.max(e);
             }
@@ -1189,7 +1233,12 @@ pub fn unnormalised_directions() -> CaseResult {
 /// f32 bulk conversion vs f64: every output within the rounding bound
 /// `(terms + 2)·2⁻²⁴·Σ|M_ij x_j|`; the value is the worst error / bound ratio (≤ 1).
 pub fn f32_vs_f64() -> CaseResult {
-    let pairs = [("sh3", "ad-rbf"), ("ad-ycocg", "sh3"), ("sh9", "ad-rgb"), ("sh3", "ad-ycocg")];
+    let pairs = [
+        ("sh3", "ad-rbf"),
+        ("ad-ycocg", "sh3"),
+        ("sh9", "ad-rgb"),
+        ("sh3", "ad-ycocg"),
+    ];
     let mut worst: f64 = 0.0;
     let mut rel_mag: f64 = 0.0;
     let mut amp: f64 = 0.0;

@@ -109,11 +109,7 @@ fn band_signals(coeffs: &[f64], order: usize, dirs: &[[f64; 3]]) -> Vec<Vec<f64>
         .map(|d| {
             sh::eval(order, *d, &mut y);
             (0..order)
-                .map(|l| {
-                    (l * l..(l + 1) * (l + 1))
-                        .map(|k| coeffs[k] * y[k])
-                        .sum()
-                })
+                .map(|l| (l * l..(l + 1) * (l + 1)).map(|k| coeffs[k] * y[k]).sum())
                 .collect()
         })
         .collect()

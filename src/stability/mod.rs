@@ -158,11 +158,7 @@ pub struct SanitizeStats {
 
 /// Applies `policy` to `values`. `what` names the data (a file, `<argument>`); an error
 /// names it and the index of the first non-finite value (`value 17`).
-pub fn sanitize(
-    values: &mut [f32],
-    policy: NonFinitePolicy,
-    what: &str,
-) -> Result<SanitizeStats> {
+pub fn sanitize(values: &mut [f32], policy: NonFinitePolicy, what: &str) -> Result<SanitizeStats> {
     let mut stats = SanitizeStats::default();
     for (i, v) in values.iter_mut().enumerate() {
         if v.is_finite() {
@@ -280,7 +276,10 @@ mod tests {
         for m in [1e-320, 1e-300, 1e-10, 1.0, 1e10, 1e300, 1.7e308] {
             let n = normalize_direction([3.0 * m, -4.0 * m, 0.0]).unwrap();
             // 3-4-5 triangle: exact answer (0.6, -0.8, 0); a few ulps of rounding.
-            assert!((n[0] - 0.6).abs() < 4e-16 && (n[1] + 0.8).abs() < 4e-16, "{m}: {n:?}");
+            assert!(
+                (n[0] - 0.6).abs() < 4e-16 && (n[1] + 0.8).abs() < 4e-16,
+                "{m}: {n:?}"
+            );
         }
         assert_eq!(normalize_direction([0.0, -0.0, 0.0]), None);
         assert_eq!(normalize_direction([f64::NAN, 1.0, 0.0]), None);
