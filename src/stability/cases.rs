@@ -296,6 +296,11 @@ pub fn sg_sharp() -> CaseResult {
     let (c, info) = project_fn(&basis, smooth_signal);
     let (orth, rel) = orthogonality_residual(&basis, &c, smooth_signal);
     let (amp, amp_bound) = projection_amplification(&basis, 1);
+    // The sharpness sweep: wide lobes overlap and the Gram matrix degrades.
+    let sweep: Vec<String> = ["sg32:1", "sg32:4", "sg32:16", "sg32:50"]
+        .iter()
+        .map(|n| format!("{n} {:.3e}", solver(&b(n)).info().condition))
+        .collect();
     CaseResult::new(
         "ill-conditioned/sg32:50",
         info.condition,
@@ -305,10 +310,12 @@ pub fn sg_sharp() -> CaseResult {
         ORTHOGONALITY_TOL,
         rel <= 1.0 && c.iter().all(|x| x.is_finite()),
         format!(
-            "Gram condition {:.3e} (lobes ~0.14 rad wide, ~0.63 rad apart: nearly \
-             orthogonal, so well conditioned but sparse); smooth-signal relative L2 \
-             residual {rel:.3} <= 1; normal-equation residual {orth:.2e} on the check rule",
-            info.condition
+            "Gram condition {:.3e}: lobes ~0.14 rad wide and ~0.63 rad apart are nearly \
+             orthogonal, so sharp SG is well conditioned but sparse (condition by sharpness: \
+             {}); smooth-signal relative L2 residual {rel:.3} <= 1; normal-equation \
+             residual {orth:.2e} on the check rule",
+            info.condition,
+            sweep.join(", ")
         ),
     )
 }
