@@ -10,7 +10,7 @@ use probepack::projection::{cross_projection, gram, project_fn, rule_for, Resolu
 use probepack::quadrature::{RuleSpec, SphereRule};
 use probepack::sh;
 use probepack::stability::{
-    cases, count_f16_overflow, dering, nnls, normalize_direction, render_text, sanitize,
+    self, cases, count_f16_overflow, dering, nnls, normalize_direction, render_text, sanitize,
     CaseResult, NonFinitePolicy, Window, WindowKind,
 };
 use std::f64::consts::PI;
@@ -537,4 +537,12 @@ fn normal_equation_check_detects_a_wrong_answer() {
             "{name}: {good:e} {worse:e}"
         );
     }
+}
+
+#[test]
+fn battery_report_is_deterministic() {
+    // Same input, same bytes: two runs give identical JSON (fixed seeds, fixed chunking).
+    let a = serde_json::to_string(&stability::run_battery()).unwrap();
+    let b = serde_json::to_string(&stability::run_battery()).unwrap();
+    assert_eq!(a, b);
 }

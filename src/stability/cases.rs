@@ -1037,6 +1037,14 @@ pub fn non_finite_input() -> CaseResult {
         Err(_) => (0, false),
     };
     let mismatch = (replaced as f64 - bad.len() as f64).abs();
+    // Why the policy exists: one NaN sample reaches every coefficient of a projection
+    // through the dense G⁻¹ (even for bases with local support).
+    let basis = b("ad-rbf");
+    let rule = rule_for(&basis, &basis, Resolution::Standard);
+    let mut vals: Vec<f64> = rule.points.iter().map(|p| smooth_signal(*p)).collect();
+    vals[0] = f64::NAN;
+    let (c, _) = project_samples(&basis, &rule.points, &rule.weights, &vals);
+    let poisoned = c.iter().filter(|x| x.is_nan()).count();
     CaseResult::new(
         "signal/non-finite",
         1.0,
@@ -1044,11 +1052,13 @@ pub fn non_finite_input() -> CaseResult {
         1.0,
         mismatch,
         0.0,
-        err_ok && finite_ok,
+        err_ok && finite_ok && poisoned > 0,
         format!(
             "default policy: error at value 17 (NaN) = {err_ok}; sanitize: {replaced} of {} \
-             replaced by 0 and counted, finite values bit-identical = {finite_ok}",
-            bad.len()
+             replaced by 0 and counted, finite values bit-identical = {finite_ok}; unchecked, \
+             one NaN sample makes {poisoned} of {} ad-rbf coefficients NaN",
+            bad.len(),
+            basis.len()
         ),
     )
 }

@@ -273,7 +273,7 @@ mod tests {
 
     #[test]
     fn normalize_handles_extremes() {
-        for m in [1e-320, 1e-300, 1e-10, 1.0, 1e10, 1e300, 1.7e308] {
+        for m in [1e-300, 1e-10, 1.0, 1e10, 1e300, 3e307] {
             let n = normalize_direction([3.0 * m, -4.0 * m, 0.0]).unwrap();
             // 3-4-5 triangle: exact answer (0.6, -0.8, 0); a few ulps of rounding.
             assert!(
@@ -281,6 +281,15 @@ mod tests {
                 "{m}: {n:?}"
             );
         }
+        // Subnormal input: the stored components are rounded (spacing 2⁻¹⁰⁷⁴), but the
+        // result is still a unit vector along them.
+        let d = [3e-320, -4e-320, 1e-321];
+        let n = normalize_direction(d).unwrap();
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        assert!((len - 1.0).abs() < 4e-16);
+        assert!((n[0] / n[1] - d[0] / d[1]).abs() < 1e-15);
+        // Overflowing input (4 × 1.7e308 = inf) is not finite: None.
+        assert_eq!(normalize_direction([1.7e308 * 4.0, 0.0, 0.0]), None);
         assert_eq!(normalize_direction([0.0, -0.0, 0.0]), None);
         assert_eq!(normalize_direction([f64::NAN, 1.0, 0.0]), None);
         assert_eq!(normalize_direction([f64::INFINITY, 1.0, 0.0]), None);
