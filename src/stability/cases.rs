@@ -514,8 +514,9 @@ pub fn rank_deficient_duplicate() -> CaseResult {
     )
 }
 
-/// The Gram matrix of `ad-rgb` with both derivative coefficients of every vertex scaled
-/// by `s` (`S G S`, `S = diag(1, s, s, 1, s, s, …)`).
+/// The Gram matrix of `ad-rgb` with both derivative basis functions of every vertex
+/// multiplied by `s` (`S G S`, `S = diag(1, s, s, 1, s, s, …)`). The same signal then
+/// stores derivative coefficients divided by `s`: the stored value is `c_deriv / s`.
 pub fn scaled_rgb_gram(s: f64) -> Mat {
     let g = gram(&b("ad-rgb"));
     let f = |i: usize| if i % 3 == 0 { 1.0 } else { s };
@@ -637,7 +638,8 @@ pub fn rgb_derivative_scaling() -> CaseResult {
         SCALING_TOL,
         k_opt < info.condition && s_opt.is_finite(),
         format!(
-            "Gram condition {:.1} at s = 1, minimum {k_opt:.3} for s in [{:.3}, {:.3}] \
+            "derivative basis functions x s (stored derivative coefficients / s): Gram \
+             condition {:.1} at s = 1, minimum {k_opt:.3} for s in [{:.3}, {:.3}] \
              (kappa(0.1) = {:.0}, kappa(10) = {:.0}); fitted function unchanged to {worst:.1e}",
             info.condition,
             opt.s_low,
