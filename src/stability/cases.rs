@@ -115,21 +115,24 @@ fn norm2(x: &[f64]) -> f64 {
 }
 
 /// Projection amplification `|Δc|₂ / |δ|_L2` for a random in-span perturbation, computed
-/// through the real solve path, and its bound `1/√λ_min(G)`.
+/// through the real solve path, and its bound `1/√λ_min` over the eigenvalues the solve
+/// keeps (all of them for a full-rank Gram matrix; those above `RANK_TOL·λmax` for the
+/// pseudo-inverse, which discards the rest).
 pub fn projection_amplification(basis: &Basis, seed: u64) -> (f64, f64) {
     let g = gram(basis);
     let mut rng = SplitMix::new(seed);
     let r: Vec<f64> = (0..basis.len()).map(|_| rng.signed()).collect();
     let db = g.mul_vec(&r);
-    let (dc, info) = solve_rhs(basis, &db);
+    let (dc, _) = solve_rhs(basis, &db);
     let amp = norm2(&dc) / quad_form(&g, &r).sqrt();
-    let (lmin, _) = eigen_extremes(&g);
-    let bound = if info.rank < basis.len() || lmin <= 0.0 {
-        f64::INFINITY
-    } else {
-        1.0 / lmin.sqrt()
-    };
-    (amp, bound)
+    let m = DMatrix::from_row_slice(g.rows, g.cols, &g.data);
+    let e = SymmetricEigen::new(m).eigenvalues;
+    let lmax = e.iter().fold(0.0f64, |a, &x| a.max(x));
+    let kept = e
+        .iter()
+        .filter(|&&x| x > RANK_TOL * lmax)
+        .fold(f64::INFINITY, |a, &x| a.min(x));
+    (amp, 1.0 / kept.sqrt())
 }
 
 /// Cross-projection amplification `|Δf_Q|_L2 / |Δf_P|_L2` for a random source
@@ -461,18 +464,19 @@ pub fn rank_deficient_flat_sg() -> CaseResult {
     let rel = norm2(&c.iter().zip(&c_svd).map(|(a, b)| a - b).collect::<Vec<_>>()) / norm2(&c_svd);
     let (orth, resid) = orthogonality_residual(&basis, &c, smooth_signal);
     let pinv = info.method == crate::linalg::SolveMethod::PseudoInverse;
+    let (amp, amp_bound) = projection_amplification(&basis, 11);
     CaseResult::new(
         "rank-deficient/sg40:0.05",
         info.condition,
-        1.0,
-        f64::INFINITY,
+        amp,
+        amp_bound,
         rel,
         PSEUDO_INVERSE_TOL,
         pinv && info.rank < basis.len() && orth <= ORTHOGONALITY_TOL,
         format!(
             "pseudo-inverse: rank {} of {} (SVD oracle rank {svd_rank}); |c - c_svd|/|c_svd| \
              = {rel:.2e}; normal-equation residual {orth:.2e}, relative L2 residual \
-             {resid:.2e}; amplification unbounded in the dropped directions (rank deficient)",
+             {resid:.2e}; amplification bounded by 1/sqrt of the smallest kept eigenvalue",
             info.rank,
             basis.len()
         ),
@@ -498,11 +502,12 @@ pub fn rank_deficient_duplicate() -> CaseResult {
         .map(|(a, e)| (a - e).abs())
         .fold(0.0, f64::max)
         / c12.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (amp, amp_bound) = projection_amplification(&dup, 12);
     CaseResult::new(
         "rank-deficient/sg12+duplicate",
         info.condition,
-        1.0,
-        f64::INFINITY,
+        amp,
+        amp_bound,
         err,
         DUPLICATE_TOL,
         info.rank == 12 && info.method == crate::linalg::SolveMethod::PseudoInverse,
@@ -629,11 +634,12 @@ pub fn rgb_derivative_scaling() -> CaseResult {
             worst = worst.max((basis.eval(&unscaled, *d) - basis.eval(&c, *d)).abs() / fmax);
         }
     }
+    let (amp, amp_bound) = projection_amplification(&basis, 13);
     CaseResult::new(
         "ad-rgb/derivative-scaling",
         info.condition,
-        1.0,
-        f64::INFINITY,
+        amp,
+        amp_bound,
         worst,
         SCALING_TOL,
         k_opt < info.condition && s_opt.is_finite(),
@@ -950,11 +956,12 @@ pub fn tiny_values() -> CaseResult {
         nonzero += (y32[i] != 0.0) as usize;
     }
     let no_flush = nonzero > y64.len() / 2;
+    let (amp, amp_bound, cond) = worst_amplification(&every_basis());
     CaseResult::new(
         "signal/tiny-1e-30-and-subnormal",
-        1.0,
-        1.0,
-        f64::INFINITY,
+        cond,
+        amp,
+        amp_bound,
         rel,
         TINY_TOL,
         bit_exact && sub_ok && no_flush,
