@@ -30,6 +30,7 @@ pub mod probe;
 pub mod projection;
 pub mod quadrature;
 pub mod sh;
+pub mod stability;
 pub mod table;
 pub mod texture;
 pub mod validate;
