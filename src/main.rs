@@ -115,6 +115,12 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Run the numerical-stability battery (stiff and extreme cases); exit 1 if any fails.
+    Check {
+        /// Print JSON (schema: formats/check-json.md) instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the SH-reproduction metric ||P(SH<-B) P(B<-SH) - I||_F of every basis next to the published table.
     Table {
         /// SH orders (1..9), comma separated or ranges: 2..5, 2,3,9.
@@ -408,6 +414,19 @@ fn run() -> Result<()> {
                 );
             }
             if !v.pass {
+                std::process::exit(1);
+            }
+        }
+        Cmd::Check { json } => {
+            let results = probepack::stability::run_battery();
+            if json {
+                println!("{}", serde_json::to_string_pretty(&results)?);
+            } else {
+                print!("{}", probepack::stability::render_text(&results));
+            }
+            if results.iter().any(|r| !r.pass) {
+                use std::io::Write;
+                std::io::stdout().flush()?;
                 std::process::exit(1);
             }
         }
