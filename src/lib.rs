@@ -29,6 +29,7 @@ pub mod pack;
 pub mod probe;
 pub mod projection;
 pub mod quadrature;
+pub mod report;
 pub mod sh;
 pub mod stability;
 pub mod table;

@@ -115,6 +115,32 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Report error against run time for candidate encodings x storages; writes a table, JSON, CSV, Markdown, an SVG plot and PNG heat maps.
+    Report {
+        /// Input: probe data in any format `convert` reads, or an HDR environment map (.hdr, .exr lat-long or cross).
+        input: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Input format; `envmap` forces an HDR environment map.
+        #[arg(long)]
+        from: Option<String>,
+        /// Candidate encodings (default: ambient-cube, sh2, ad-rbf, sh3, ad-ycocg, sg12, ad-rgb, ad-linear).
+        #[arg(long, value_delimiter = ',')]
+        encodings: Vec<String>,
+        /// Candidate storages (default: rgba32f, rgba16f, bc6h, bc6h-signed, bc1).
+        #[arg(long, value_delimiter = ',')]
+        storages: Vec<String>,
+        /// Directions per probe.
+        #[arg(long, default_value_t = 512)]
+        directions: usize,
+        /// BC6H profile for the report: fast, default, best.
+        #[arg(long, default_value = "fast")]
+        profile: String,
+        /// Print the JSON report on stdout instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run the numerical-stability battery (stiff and extreme cases); exit 1 if any fails.
     Check {
         /// Print JSON (schema: formats/check-json.md) instead of the table.
@@ -189,6 +215,28 @@ impl Progress {
             b.finish_and_clear();
         }
     }
+}
+
+fn report_out(
+    data: &probepack::report::Input,
+    input: &std::path::Path,
+    output: &std::path::Path,
+    opts: &probepack::report::ReportOptions,
+    json: bool,
+) -> Result<()> {
+    let name = input
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let r = probepack::report::run(data, &name, opts)?;
+    let files = probepack::report::write_outputs(output, &r)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        print!("{}", probepack::report::render_text(&r));
+    }
+    eprintln!("wrote {} files into {}", files.len(), output.display());
+    Ok(())
 }
 
 fn main() {
@@ -416,6 +464,88 @@ fn run() -> Result<()> {
             if !v.pass {
                 std::process::exit(1);
             }
+        }
+        Cmd::Report {
+            input,
+            output,
+            from,
+            encodings,
+            storages,
+            directions,
+            profile,
+            json,
+        } => {
+            use probepack::report::{Input, ReportOptions};
+            let mut opts = ReportOptions {
+                directions,
+                ..Default::default()
+            };
+            if !encodings.is_empty() {
+                opts.encodings = encodings;
+            }
+            if !storages.is_empty() {
+                opts.storages = storages
+                    .iter()
+                    .map(|s| probepack::pack::Storage::from_name(s))
+                    .collect::<Result<_, _>>()?;
+            }
+            opts.pack.bc6h_profile = match profile.as_str() {
+                "fast" => probepack::bc6h::Bc6hProfile::Fast,
+                "default" => probepack::bc6h::Bc6hProfile::Default,
+                "best" => probepack::bc6h::Bc6hProfile::Best,
+                other => {
+                    anyhow::bail!("--profile: expected fast, default or best, found '{other}'")
+                }
+            };
+            let ext = input
+                .extension()
+                .map(|e| e.to_string_lossy().to_ascii_lowercase())
+                .unwrap_or_default();
+            let as_map = from.as_deref() == Some("envmap") || (from.is_none() && ext == "hdr");
+            let data = if as_map {
+                let (map, _) = probepack::envmap::EnvMap::read(
+                    &input,
+                    probepack::envmap::NonFinitePolicy::Reject,
+                )?;
+                Input::EnvMap(Box::new(map))
+            } else {
+                let kind = from
+                    .as_deref()
+                    .map(probepack::io::FormatKind::from_name)
+                    .transpose()?;
+                let loaded = match probepack::io::read(&input, kind, &Default::default()) {
+                    Ok(l) => l,
+                    Err(e) if ext == "exr" && kind.is_none() => {
+                        // Not a coefficient volume: try it as an environment map.
+                        match probepack::envmap::EnvMap::read(
+                            &input,
+                            probepack::envmap::NonFinitePolicy::Reject,
+                        ) {
+                            Ok((map, _)) => {
+                                return report_out(
+                                    &Input::EnvMap(Box::new(map)),
+                                    &input,
+                                    &output,
+                                    &opts,
+                                    json,
+                                );
+                            }
+                            Err(_) => return Err(e.into()),
+                        }
+                    }
+                    Err(e) => return Err(e.into()),
+                };
+                let data = probepack::convert::canonical(loaded.data)?;
+                let meta = probepack::pack::pipeline::volume_meta(&data);
+                let set = data.set();
+                Input::Probes {
+                    encoding: probepack::encoding::Encoding::from_name(&set.encoding)?,
+                    coeffs: set.coeffs.clone(),
+                    dims: meta.dims,
+                    valid: meta.valid,
+                }
+            };
+            report_out(&data, &input, &output, &opts, json)?;
         }
         Cmd::Check { json } => {
             let results = probepack::stability::run_battery();

@@ -1,0 +1,411 @@
+//! `probepack report`: for every candidate encoding × storage, the error of the
+//! conversion and of the compression (and against ground truth when the input has
+//! more than the target: an HDR map's exact irradiance), the run time of each step, the
+//! lookup cost, the bytes per probe, and the Pareto fronts of error against lookup cost
+//! and against bytes. Outputs: terminal table, JSON (`formats/report-json.md`), CSV,
+//! Markdown, an SVG plot and PNG heat maps.
+
+mod output;
+
+pub use output::write_outputs;
+
+use crate::encoding::{Converter, Encoding};
+use crate::envmap::EnvMap;
+use crate::error::Result;
+use crate::lookup::Lookup;
+use crate::metrics::{probe_error, DirectionSet, ProbeError, Sampler, Summary};
+use crate::pack::{self, PackOptions, Storage};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+
+/// What is being reported on.
+#[derive(Debug, Clone)]
+pub enum Input {
+    /// Probes in some encoding (a set is an N × 1 × 1 volume).
+    Probes {
+        /// Encoding of `coeffs`.
+        encoding: Encoding,
+        /// Probe-major coefficients.
+        coeffs: Vec<f32>,
+        /// Grid size.
+        dims: [u32; 3],
+        /// Validity per probe (`None` = all valid).
+        valid: Option<Vec<bool>>,
+    },
+    /// An HDR environment map: one probe whose ground truth is its exact irradiance.
+    EnvMap(Box<EnvMap>),
+}
+
+/// Report settings.
+#[derive(Debug, Clone)]
+pub struct ReportOptions {
+    /// Candidate encodings.
+    pub encodings: Vec<String>,
+    /// Candidate storages (float = RGBA32F is always included as the reference).
+    pub storages: Vec<Storage>,
+    /// Directions per probe.
+    pub directions: usize,
+    /// Encoder settings for the compressed storages.
+    pub pack: PackOptions,
+    /// Lookups timed per candidate.
+    pub lookup_samples: usize,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        ReportOptions {
+            encodings: crate::encoding::DEFAULT_CANDIDATES
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            storages: vec![
+                Storage::Rgba32f,
+                Storage::Rgba16f,
+                Storage::Bc6h,
+                Storage::Bc6hSigned,
+                Storage::Bc1,
+            ],
+            directions: 512,
+            pack: PackOptions {
+                bc6h_profile: crate::bc6h::Bc6hProfile::Fast,
+                ..Default::default()
+            },
+            lookup_samples: 200_000,
+        }
+    }
+}
+
+/// One encoding × storage.
+#[derive(Debug, Clone, Serialize)]
+pub struct Candidate {
+    /// Encoding name.
+    pub encoding: String,
+    /// Storage name (`rgba32f` is the float reference).
+    pub storage: String,
+    /// Bytes per probe in GPU memory.
+    pub bytes_per_probe: f64,
+    /// Values fetched per lookup.
+    pub fetches_per_lookup: usize,
+    /// Textures sampled per lookup (the worst case over directions).
+    pub textures: usize,
+    /// Measured CPU ns per RGB lookup (this machine, one thread, f32).
+    pub lookup_ns: f64,
+    /// Conversion (or fitting) time, ms, all probes.
+    pub convert_ms: f64,
+    /// Compression time (encode) plus decode, ms, all probes.
+    pub compress_ms: f64,
+    /// Float coefficients vs the input's own reconstruction (probe input), or vs the
+    /// ground truth (HDR map input).
+    pub conversion: Summary,
+    /// Stored (decoded) vs float coefficients.
+    pub compression: Summary,
+    /// Stored vs the input (or ground truth).
+    pub total: Summary,
+    /// On the Pareto front of total mean rel-RMSE against lookup ns.
+    pub pareto_lookup: bool,
+    /// On the Pareto front of total mean rel-RMSE against bytes per probe.
+    pub pareto_bytes: bool,
+}
+
+/// The report.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Input description.
+    pub input: String,
+    /// `probes` or `envmap`.
+    pub input_kind: String,
+    /// Probes measured (valid ones).
+    pub probes: usize,
+    /// Directions per probe.
+    pub directions: usize,
+    /// Candidates, encodings in the order given, storages in the order given.
+    pub candidates: Vec<Candidate>,
+    /// Wall time of the whole report, s.
+    pub seconds: f64,
+    /// The worst probe per encoding (by total rel-RMSE of the float storage), for the
+    /// heat maps.
+    #[serde(skip)]
+    pub heat: Vec<HeatProbe>,
+}
+
+/// Reference, reconstruction and error of one probe on a lat-long grid.
+#[derive(Debug, Clone)]
+pub struct HeatProbe {
+    /// Encoding.
+    pub encoding: String,
+    /// Probe index.
+    pub probe: usize,
+    /// Lat-long size.
+    pub size: (usize, usize),
+    /// Reference radiance/irradiance.
+    pub reference: Vec<[f32; 3]>,
+    /// Reconstruction (float storage).
+    pub reconstruction: Vec<[f32; 3]>,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Measured ns per lookup of `enc` (one probe, scattered directions, one thread).
+pub fn lookup_ns(enc: &Encoding, samples: usize) -> f64 {
+    let lk = Lookup::new(enc);
+    let probe: Vec<f32> = (0..enc.coeffs_per_probe())
+        .map(|i| (i as f32 * 0.37).sin())
+        .collect();
+    let dirs = DirectionSet::fibonacci(4096).dirs_f32();
+    let mut acc = [0.0f32; 3];
+    let t = Instant::now();
+    for i in 0..samples {
+        let v = lk.eval(
+            std::hint::black_box(&probe),
+            dirs[(i * 2654435761) % dirs.len()],
+        );
+        acc[0] += v[0];
+    }
+    std::hint::black_box(acc);
+    t.elapsed().as_secs_f64() * 1e9 / samples.max(1) as f64
+}
+
+/// Runs the report.
+pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
+    let start = Instant::now();
+    let set = DirectionSet::fibonacci(opts.directions);
+    // Reference signal per probe at the directions.
+    let (reference, valid, dims, kind): (Vec<Vec<[f64; 3]>>, Vec<bool>, [u32; 3], &str) =
+        match input {
+            Input::Probes {
+                encoding,
+                coeffs,
+                dims,
+                valid,
+            } => {
+                let s = Sampler::new(encoding, &set);
+                let cpp = encoding.coeffs_per_probe();
+                let n = coeffs.len() / cpp;
+                let v = valid.clone().unwrap_or_else(|| vec![true; n]);
+                let r = (0..n)
+                    .into_par_iter()
+                    .map(|p| {
+                        if v[p] {
+                            s.reconstruct(&coeffs[p * cpp..(p + 1) * cpp])
+                        } else {
+                            Vec::new()
+                        }
+                    })
+                    .collect();
+                (r, v, *dims, "probes")
+            }
+            Input::EnvMap(map) => (
+                vec![map.irradiance_many(&set.dirs)],
+                vec![true],
+                [1, 1, 1],
+                "envmap",
+            ),
+        };
+    let nvalid = valid.iter().filter(|&&v| v).count();
+    let mut candidates = Vec::new();
+    let mut heat = Vec::new();
+    for name_e in &opts.encodings {
+        let enc = Encoding::from_name(name_e)?;
+        let t = Instant::now();
+        let coeffs: Vec<f32> = match input {
+            Input::Probes {
+                encoding, coeffs, ..
+            } => {
+                let conv = Converter::new(encoding, &enc);
+                let mut out = vec![
+                    0.0f32;
+                    coeffs.len() / encoding.coeffs_per_probe()
+                        * enc.coeffs_per_probe()
+                ];
+                conv.apply_par(coeffs, &mut out, &|_| {});
+                out
+            }
+            Input::EnvMap(map) => crate::envproj::project_irradiance(map, &enc)
+                .0
+                .into_iter()
+                .map(|v| v as f32)
+                .collect(),
+        };
+        let convert_ms = ms(t);
+        let cpp = enc.coeffs_per_probe();
+        let sampler = Sampler::new(&enc, &set);
+        let lk_ns = lookup_ns(&enc, opts.lookup_samples);
+        let ntex = pack::layout(&enc).len();
+        // Decoded coefficients per storage.
+        let mut stored: Vec<(Storage, Vec<f32>, f64)> = Vec::new();
+        for &st in &opts.storages {
+            let t = Instant::now();
+            let o = PackOptions {
+                storage: st,
+                ..opts.pack
+            };
+            let (tex, _) = pack::pack(dims, &enc, &coeffs, &o)?;
+            let dec: Vec<_> = tex
+                .iter()
+                .map(|t| Ok((t.slot.clone(), pack::decode_texture(&t.texture, &t.map)?)))
+                .collect::<Result<_>>()?;
+            let c = pack::unpack(reference.len(), cpp, &dec)?;
+            stored.push((st, c, ms(t)));
+        }
+        // One pass over probes: float reconstruction once, each storage once.
+        let per_probe: Vec<Option<(ProbeError, Vec<(ProbeError, ProbeError)>)>> = (0..reference
+            .len())
+            .into_par_iter()
+            .map(|p| {
+                if !valid[p] {
+                    return None;
+                }
+                let f = sampler.reconstruct(&coeffs[p * cpp..(p + 1) * cpp]);
+                let conv = probe_error(&set, &reference[p], &f);
+                let st = stored
+                    .iter()
+                    .map(|(_, c, _)| {
+                        let s = sampler.reconstruct(&c[p * cpp..(p + 1) * cpp]);
+                        (
+                            probe_error(&set, &f, &s),
+                            probe_error(&set, &reference[p], &s),
+                        )
+                    })
+                    .collect();
+                Some((conv, st))
+            })
+            .collect();
+        let conv_errs: Vec<Option<ProbeError>> =
+            per_probe.iter().map(|x| x.as_ref().map(|x| x.0)).collect();
+        let conversion = crate::metrics::summarize(&conv_errs);
+        for (k, (st, _, cms)) in stored.iter().enumerate() {
+            let comp: Vec<Option<ProbeError>> = per_probe
+                .iter()
+                .map(|x| x.as_ref().map(|x| x.1[k].0))
+                .collect();
+            let tot: Vec<Option<ProbeError>> = per_probe
+                .iter()
+                .map(|x| x.as_ref().map(|x| x.1[k].1))
+                .collect();
+            candidates.push(Candidate {
+                encoding: enc.name().into(),
+                storage: st.name().into(),
+                bytes_per_probe: ntex as f64 * st.bytes_per_texel(),
+                fetches_per_lookup: enc.fetches_per_lookup(),
+                textures: ntex,
+                lookup_ns: lk_ns,
+                convert_ms,
+                compress_ms: *cms,
+                conversion,
+                compression: crate::metrics::summarize(&comp),
+                total: crate::metrics::summarize(&tot),
+                pareto_lookup: false,
+                pareto_bytes: false,
+            });
+        }
+        // Heat map of the worst probe (by conversion rel-RMSE).
+        let worst = conversion.rel_rmse.worst;
+        if valid.get(worst).copied().unwrap_or(false) {
+            heat.push(heat_probe(
+                input,
+                &enc,
+                &coeffs[worst * cpp..(worst + 1) * cpp],
+                worst,
+            ));
+        }
+    }
+    mark_pareto(&mut candidates);
+    Ok(Report {
+        input: name.into(),
+        input_kind: kind.into(),
+        probes: nvalid,
+        directions: opts.directions,
+        candidates,
+        seconds: start.elapsed().as_secs_f64(),
+        heat,
+    })
+}
+
+/// Lat-long size of the heat maps.
+pub const HEAT_SIZE: (usize, usize) = (64, 32);
+
+fn heat_probe(input: &Input, enc: &Encoding, probe: &[f32], index: usize) -> HeatProbe {
+    let (w, h) = HEAT_SIZE;
+    let dirs = crate::envmap::latlong_directions(w, h);
+    let reference: Vec<[f32; 3]> = match input {
+        Input::Probes {
+            encoding, coeffs, ..
+        } => {
+            let cpp = encoding.coeffs_per_probe();
+            let p = &coeffs[index * cpp..(index + 1) * cpp];
+            dirs.iter()
+                .map(|d| encoding.eval_rgb(p, *d).map(|v| v as f32))
+                .collect()
+        }
+        Input::EnvMap(map) => map
+            .irradiance_many(&dirs)
+            .into_iter()
+            .map(|v| v.map(|x| x as f32))
+            .collect(),
+    };
+    let reconstruction = dirs
+        .iter()
+        .map(|d| enc.eval_rgb(probe, *d).map(|v| v as f32))
+        .collect();
+    HeatProbe {
+        encoding: enc.name().into(),
+        probe: index,
+        size: (w, h),
+        reference,
+        reconstruction,
+    }
+}
+
+/// Marks the candidates that no other candidate beats on both error and cost.
+pub fn mark_pareto(c: &mut [Candidate]) {
+    let err: Vec<f64> = c.iter().map(|x| x.total.rel_rmse.mean).collect();
+    let look: Vec<f64> = c.iter().map(|x| x.lookup_ns).collect();
+    let bytes: Vec<f64> = c.iter().map(|x| x.bytes_per_probe).collect();
+    let n = c.len();
+    let front = |cost: &[f64], i: usize| {
+        !(0..n).any(|j| {
+            j != i
+                && err[j] <= err[i]
+                && cost[j] <= cost[i]
+                && (err[j] < err[i] || cost[j] < cost[i])
+        })
+    };
+    for i in 0..c.len() {
+        c[i].pareto_lookup = front(&look, i);
+        c[i].pareto_bytes = front(&bytes, i);
+    }
+}
+
+/// The terminal table.
+pub fn render_text(r: &Report) -> String {
+    let mut s = format!(
+        "{} ({}, {} probes, {} directions, {:.1} s)\n{:<13} {:<12} {:>7} {:>6} {:>8} {:>10} {:>10} {:>10} {:>10} {:>7} {:>6}\n",
+        r.input, r.input_kind, r.probes, r.directions, r.seconds, "encoding", "storage", "B/probe", "fetch", "ns/look", "conv rel", "comp rel", "total rel", "total p95", "neg %", "front"
+    );
+    for c in &r.candidates {
+        s.push_str(&format!(
+            "{:<13} {:<12} {:>7.1} {:>6} {:>8.1} {:>10.3e} {:>10.3e} {:>10.3e} {:>10.3e} {:>7.2} {:>6}\n",
+            c.encoding,
+            c.storage,
+            c.bytes_per_probe,
+            c.fetches_per_lookup,
+            c.lookup_ns,
+            c.conversion.rel_rmse.mean,
+            c.compression.rel_rmse.mean,
+            c.total.rel_rmse.mean,
+            c.total.rel_rmse.p95,
+            100.0 * c.total.negative_fraction.mean,
+            match (c.pareto_lookup, c.pareto_bytes) {
+                (true, true) => "L+B",
+                (true, false) => "L",
+                (false, true) => "B",
+                _ => "",
+            }
+        ));
+    }
+    s.push_str("rel = relative RMSE (mean over probes); front: on the Pareto front of error vs lookup ns (L) / bytes (B)\n");
+    s
+}
