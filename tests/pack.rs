@@ -33,7 +33,7 @@ fn round_trip(enc: &Encoding, dims: [u32; 3], coeffs: &[f32], storage: Storage) 
         .map(|t| {
             (
                 t.slot.clone(),
-                pack::decode_texture(&t.texture, &t.map).unwrap(),
+                t.decode((dims[0] * dims[1] * dims[2]) as usize).unwrap(),
             )
         })
         .collect();

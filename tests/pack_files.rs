@@ -91,12 +91,12 @@ fn bc6h_ktx2_packing_records_the_error_of_the_files() {
     .unwrap();
     assert_eq!(m.textures.len(), 24);
     for t in &m.textures {
-        assert!(dir.join(&t.file).exists(), "{}", t.file);
+        assert!(dir.join(t.file.as_ref().unwrap()).exists(), "{:?}", t.file);
     }
     let e = m.error.unwrap();
     assert!(e.compression.rmse.mean > 0.0, "BC6H is lossy");
     // Damage one texture: validate must fail with an error naming it, not panic.
-    let victim = dir.join(&m.textures[3].file);
+    let victim = dir.join(m.textures[3].file.as_ref().unwrap());
     let bytes = std::fs::read(&victim).unwrap();
     std::fs::write(&victim, &bytes[..bytes.len() / 2]).unwrap();
     let err = validate(
@@ -108,7 +108,11 @@ fn bc6h_ktx2_packing_records_the_error_of_the_files() {
         DIRS,
     )
     .unwrap_err();
-    assert!(err.to_string().contains(&m.textures[3].file), "{err}");
+    assert!(
+        err.to_string()
+            .contains(m.textures[3].file.as_ref().unwrap()),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

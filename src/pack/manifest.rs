@@ -15,8 +15,13 @@ pub const MANIFEST_VERSION: u32 = 1;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ManifestTexture {
-    /// File name, relative to the manifest.
-    pub file: String,
+    /// File name, relative to the manifest; `null` for a texture left out because it
+    /// is constant (see `constant`).
+    pub file: Option<String>,
+    /// The value every texel of a left-out texture holds (a shader uses it instead of
+    /// a fetch).
+    #[serde(default)]
+    pub constant: Option<[f32; 3]>,
     /// Which probe values its channels hold.
     #[serde(flatten)]
     pub slot: TextureSlot,
@@ -150,13 +155,17 @@ impl Manifest {
                     format!("{:?}", t.slot.channels),
                 ));
             }
-            if Path::new(&t.file).components().count() != 1 {
-                return Err(Error::input(
-                    path,
-                    format!("textures[{i}].file"),
-                    "a plain file name beside the manifest",
-                    t.file.clone(),
-                ));
+            match (&t.file, t.constant) {
+                (Some(f), None) if Path::new(f).components().count() == 1 => {}
+                (None, Some(c)) if c.iter().all(|v| v.is_finite()) => {}
+                _ => {
+                    return Err(Error::input(
+                        path,
+                        format!("textures[{i}]"),
+                        "either a plain file name beside the manifest or a finite constant",
+                        format!("file {:?}, constant {:?}", t.file, t.constant),
+                    ))
+                }
             }
         }
         Ok(m)
@@ -202,10 +211,17 @@ pub fn write_packed(
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut entries = Vec::new();
     for t in textures {
-        let file = format!("{stem}_{}.{container}", t.slot.name);
-        crate::container::write_texture(&dir.join(&file), &t.texture)?;
+        let file = match &t.texture {
+            Some(tex) => {
+                let file = format!("{stem}_{}.{container}", t.slot.name);
+                crate::container::write_texture(&dir.join(&file), tex)?;
+                Some(file)
+            }
+            None => None,
+        };
         entries.push(ManifestTexture {
             file,
+            constant: t.constant,
             slot: t.slot.clone(),
             format: storage.name().into(),
             size: meta.dims,
@@ -263,7 +279,14 @@ pub fn read_packed(path: &Path) -> Result<(Manifest, Vec<f32>, Option<Vec<bool>>
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut decoded = Vec::new();
     for (i, t) in m.textures.iter().enumerate() {
-        let tp = dir.join(&t.file);
+        let Some(file) = &t.file else {
+            decoded.push((
+                t.slot.clone(),
+                vec![t.constant.unwrap_or_default(); m.probes()],
+            ));
+            continue;
+        };
+        let tp = dir.join(file);
         let tex = crate::container::read_texture(&tp)?;
         let depth = tex.shape.slices();
         if [tex.width, tex.height, depth] != m.dims

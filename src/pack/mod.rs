@@ -182,8 +182,12 @@ impl Default for PackOptions {
 pub struct PackedTexture {
     /// Where the values come from.
     pub slot: TextureSlot,
-    /// The encoded texture.
-    pub texture: Texture,
+    /// The encoded texture; `None` when every texel holds the same value
+    /// ([`PackedTexture::constant`]): nothing references per-probe data there, so no
+    /// texture is written and the lookup uses the constant.
+    pub texture: Option<Texture>,
+    /// The value of a texture left out because it is constant.
+    pub constant: Option<[f32; 3]>,
     /// `decoded = T⁻¹(stored)·scale + bias`.
     pub map: RangeMap,
 }
@@ -199,6 +203,9 @@ pub struct PackStats {
     pub textures_scaled: u64,
     /// Textures with a bias ≠ 0.
     pub textures_biased: u64,
+    /// Textures left out because every texel holds the same value.
+    #[serde(default)]
+    pub constant_textures: u64,
 }
 
 /// Gathers one texture's texels (probe-major = x fastest, then y, then z) from the
@@ -226,7 +233,32 @@ pub fn pack(
     coeffs: &[f32],
     opts: &PackOptions,
 ) -> Result<(Vec<PackedTexture>, PackStats)> {
-    let cpp = enc.coeffs_per_probe();
+    pack_slots(dims, &layout(enc), enc.coeffs_per_probe(), coeffs, opts)
+}
+
+impl PackedTexture {
+    /// Decoded values (texel-major) of this texture, `probes` of them.
+    pub fn decode(&self, probes: usize) -> Result<Vec<[f32; 3]>> {
+        match (&self.texture, self.constant) {
+            (Some(t), _) => decode_texture(t, &self.map),
+            (None, Some(c)) => Ok(vec![c; probes]),
+            (None, None) => Err(Error::Numeric(format!(
+                "texture {} has neither data nor a constant",
+                self.slot.name
+            ))),
+        }
+    }
+}
+
+/// Packs `coeffs` (`cpp` values per probe) into the textures `slots` describe.
+/// Textures whose texels are all equal are left out (recorded as constants).
+pub fn pack_slots(
+    dims: [u32; 3],
+    slots: &[TextureSlot],
+    cpp: usize,
+    coeffs: &[f32],
+    opts: &PackOptions,
+) -> Result<(Vec<PackedTexture>, PackStats)> {
     let n = dims.iter().map(|&d| d as usize).product::<usize>();
     if coeffs.len() != n * cpp {
         return Err(Error::input(
@@ -249,8 +281,20 @@ pub fn pack(
     let shape = TextureShape::Volume { depth: d };
     let mut stats = PackStats::default();
     let mut out = Vec::new();
-    for slot in layout(enc) {
+    for slot in slots.iter().cloned() {
         let texels = gather(coeffs, cpp, &slot);
+        if let Some(first) = texels.first() {
+            if texels.iter().all(|t| t == first) {
+                stats.constant_textures += 1;
+                out.push(PackedTexture {
+                    slot,
+                    texture: None,
+                    constant: Some(*first),
+                    map: RangeMap::identity(Transfer::Linear),
+                });
+                continue;
+            }
+        }
         let (texture, map) = match opts.storage {
             Storage::Bc1 => {
                 let (t, map, _err) = bc1::encode_bc1_texture(
@@ -327,7 +371,12 @@ pub fn pack(
                 (t, map)
             }
         };
-        out.push(PackedTexture { slot, texture, map });
+        out.push(PackedTexture {
+            slot,
+            texture: Some(texture),
+            constant: None,
+            map,
+        });
     }
     Ok((out, stats))
 }

@@ -245,7 +245,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
             let (tex, _) = pack::pack(dims, &enc, &coeffs, &o)?;
             let dec: Vec<_> = tex
                 .iter()
-                .map(|t| Ok((t.slot.clone(), pack::decode_texture(&t.texture, &t.map)?)))
+                .map(|t| Ok((t.slot.clone(), t.decode(reference.len())?)))
                 .collect::<Result<_>>()?;
             let c = pack::unpack(reference.len(), cpp, &dec)?;
             stored.push((st, c, ms(t)));
