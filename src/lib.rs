@@ -13,6 +13,7 @@
 pub mod basis;
 pub mod bc1;
 pub mod bc6h;
+pub mod budget;
 pub mod container;
 pub mod convert;
 pub mod encoding;

@@ -83,6 +83,12 @@ enum Cmd {
         /// Replace NaN/Inf input values with 0 and count them (default: an error).
         #[arg(long)]
         sanitize: bool,
+        /// Error budget, e.g. rel-rmse-p95=0.02[,negative-fraction-max=0.01]: pack the cheapest candidate (bytes per probe, then lookup cost) whose decoded textures meet it; --encoding and --texture are then ignored.
+        #[arg(long)]
+        budget: Option<String>,
+        /// Budget candidates as ENCODING:TEXTURE pairs (default: every default encoding x bc1, bc6h, bc6h-signed, rgba16f, rgba32f).
+        #[arg(long, value_delimiter = ',')]
+        candidates: Vec<String>,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -330,6 +336,8 @@ fn run() -> Result<()> {
             name,
             directions,
             sanitize,
+            budget,
+            candidates,
             quiet,
         } => {
             use probepack::bc1::{Bc1Profile, Transfer};
@@ -370,6 +378,26 @@ fn run() -> Result<()> {
                 container,
                 profile_name: profile,
                 directions,
+                budget: budget
+                    .as_deref()
+                    .map(probepack::budget::Budget::parse)
+                    .transpose()?,
+                candidates: if candidates.is_empty() {
+                    probepack::encoding::DEFAULT_CANDIDATES
+                        .iter()
+                        .flat_map(|e| Storage::ALL.iter().map(move |s| (e.to_string(), *s)))
+                        .collect()
+                } else {
+                    candidates
+                        .iter()
+                        .map(|c| {
+                            let (e, t) = c.split_once(':').with_context(|| {
+                                format!("--candidates: '{c}' is not ENCODING:TEXTURE")
+                            })?;
+                            Ok((e.to_string(), Storage::from_name(t)?))
+                        })
+                        .collect::<Result<Vec<_>>>()?
+                },
             };
             let stem = name.unwrap_or_else(|| {
                 input

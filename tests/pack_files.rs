@@ -33,6 +33,8 @@ fn opts(encoding: &str, storage: Storage, container: &str) -> PackFileOptions {
         container: container.into(),
         profile_name: "fast".into(),
         directions: DIRS,
+        budget: None,
+        candidates: Vec::new(),
     }
 }
 

@@ -99,6 +99,17 @@ pub struct Manifest {
     pub stats: PackStats,
     /// Measured error (from the files).
     pub error: Option<PackError>,
+    /// A scene with one chroma is stored as one scalar field: the textures' channels
+    /// then index the scalar coefficients (`coeffs_per_probe / 3` of them, three per
+    /// texture) and `rgb = scalar · mono_chroma`.
+    #[serde(default)]
+    pub mono_chroma: Option<[f32; 3]>,
+    /// What was left out, with what it saved.
+    #[serde(default)]
+    pub left_out: Option<crate::pack::pipeline::LeftOut>,
+    /// The budget, the candidates tried and the choice.
+    #[serde(default)]
+    pub budget: Option<crate::pack::pipeline::BudgetRecord>,
 }
 
 impl Manifest {
@@ -190,6 +201,8 @@ pub struct VolumeMeta {
     pub convention: serde_json::Value,
     /// Validity flags, one per probe.
     pub valid: Option<Vec<bool>>,
+    /// Single chroma of a mono-packed scene.
+    pub mono_chroma: Option<[f32; 3]>,
 }
 
 /// Writes textures (`{stem}_{name}.{container}`), the validity file and the manifest
@@ -259,6 +272,9 @@ pub fn write_packed(
         validity,
         stats: stats.clone(),
         error,
+        mono_chroma: meta.mono_chroma,
+        left_out: None,
+        budget: None,
     };
     let path = dir.join(format!("{stem}.json"));
     write_manifest(&path, &m)?;
@@ -310,7 +326,17 @@ pub fn read_packed(path: &Path) -> Result<(Manifest, Vec<f32>, Option<Vec<bool>>
         }
         decoded.push((t.slot.clone(), super::decode_texture(&tex, &t.map()?)?));
     }
-    let coeffs = super::unpack(m.probes(), m.coeffs_per_probe, &decoded)?;
+    let coeffs = match m.mono_chroma {
+        Some(ch) => {
+            let n = m.coeffs_per_probe / 3;
+            let scalar = super::unpack(m.probes(), n, &decoded)?;
+            scalar
+                .iter()
+                .flat_map(|&v| [v * ch[0], v * ch[1], v * ch[2]])
+                .collect()
+        }
+        None => super::unpack(m.probes(), m.coeffs_per_probe, &decoded)?,
+    };
     let valid = match &m.validity {
         Some(f) => {
             let vp = dir.join(f);

@@ -2,11 +2,14 @@
 //! measure the error the packing added.
 
 use super::manifest::{read_packed, write_manifest, write_packed, Manifest, PackError, VolumeMeta};
-use super::{pack, PackOptions};
+use super::{PackOptions, PackedTexture, Storage, TextureSlot};
+use crate::budget::{dilate_invalid, single_chroma, Budget};
 use crate::encoding::Encoding;
+use crate::error::Error;
 use crate::error::Result;
 use crate::io::{self, FormatKind, ProbeData, ReadOptions};
 use crate::metrics::{compare_probes, summarize, DirectionSet};
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Options of [`pack_file`].
@@ -26,6 +29,10 @@ pub struct PackFileOptions {
     pub profile_name: String,
     /// Directions per probe for the error measurement.
     pub directions: usize,
+    /// Error budget: choose the cheapest of `candidates` that meets it.
+    pub budget: Option<Budget>,
+    /// Candidates for the budget search (encoding name, storage).
+    pub candidates: Vec<(String, Storage)>,
 }
 
 /// A probe set becomes an N × 1 × 1 volume; a volume keeps its grid.
@@ -41,6 +48,7 @@ pub fn volume_meta(data: &ProbeData) -> VolumeMeta {
             spacing: v.spacing,
             convention,
             valid: Some(v.valid.clone()),
+            mono_chroma: None,
         },
         ProbeData::Set(s) => VolumeMeta {
             dims: [s.probe_count() as u32, 1, 1],
@@ -48,6 +56,7 @@ pub fn volume_meta(data: &ProbeData) -> VolumeMeta {
             spacing: [1.0; 3],
             convention,
             valid: None,
+            mono_chroma: None,
         },
     }
 }
@@ -79,9 +88,170 @@ pub fn measure_packed(
     ))
 }
 
-/// Reads `input`, converts it to `opts.encoding`, packs it into `dir` (textures and
-/// `{stem}.json`), decodes the written files and records the measured error in the
-/// manifest. Returns the manifest path and the manifest.
+/// What a pack left out because the scene does not need it, with what it saved.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeftOut {
+    /// Invalid probes (inside geometry): not measured, filled by dilation from valid
+    /// neighbours so trilinear filtering does not bleed zeros into valid probes.
+    pub invalid_probes_filled: usize,
+    /// The scene has a single chroma (grey, or one tint): stored as one scalar field.
+    pub single_chroma: Option<[f32; 3]>,
+    /// Textures saved by storing one channel instead of three.
+    pub textures_saved_by_chroma: usize,
+    /// Textures left out because every texel holds the same value.
+    pub constant_textures: usize,
+    /// Bytes per probe of the full layout.
+    pub full_bytes_per_probe: f64,
+    /// Bytes per probe written.
+    pub bytes_per_probe: f64,
+}
+
+/// One candidate the budget search measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tried {
+    /// Encoding.
+    pub encoding: String,
+    /// Storage.
+    pub storage: String,
+    /// Bytes per probe (after leave-outs).
+    pub bytes_per_probe: f64,
+    /// Measured ns per lookup.
+    pub lookup_ns: f64,
+    /// Every limit held.
+    pub met: bool,
+    /// Measured value of each limit, in budget order.
+    pub measured: Vec<f64>,
+}
+
+/// The budget record of a manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BudgetRecord {
+    /// The limits.
+    pub budget: Budget,
+    /// Candidates measured, cheapest first, until one met the budget.
+    pub tried: Vec<Tried>,
+    /// Index into `tried` of the choice.
+    pub chosen: usize,
+}
+
+/// Coefficients ready to pack: converted, invalid probes filled, single chroma found.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// Encoding.
+    pub encoding: Encoding,
+    /// Values stored per probe (`cpp`, or `cpp/3` for a single-chroma scene).
+    pub stored_cpp: usize,
+    /// Stored values (probe-major).
+    pub stored: Vec<f32>,
+    /// The texture layout.
+    pub slots: Vec<TextureSlot>,
+    /// Single chroma, if found.
+    pub chroma: Option<[f32; 3]>,
+    /// Invalid probes filled.
+    pub filled: usize,
+}
+
+/// Relative tolerance for the single-chroma test: f32 rounding of the conversion.
+pub const CHROMA_TOL: f64 = 1e-6;
+
+/// Prepares `coeffs` (encoding `enc`, probe-major) of a volume for packing.
+pub fn prepare(enc: &Encoding, coeffs: &[f32], dims: [u32; 3], valid: Option<&[bool]>) -> Prepared {
+    let cpp = enc.coeffs_per_probe();
+    let mut c = coeffs.to_vec();
+    let filled = valid.map_or(0, |v| dilate_invalid(dims, cpp, &mut c, v));
+    let rgb = enc.space() == crate::encoding::ColorSpace::Rgb
+        && enc.layout() == crate::encoding::Layout::Interleaved;
+    let chroma = if rgb {
+        single_chroma(&c, cpp, valid, CHROMA_TOL)
+    } else {
+        None
+    };
+    match chroma {
+        Some(ch) => {
+            let n2: f32 = ch.iter().map(|x| x * x).sum();
+            let stored: Vec<f32> = c
+                .chunks_exact(3)
+                .map(|t| (t[0] * ch[0] + t[1] * ch[1] + t[2] * ch[2]) / n2)
+                .collect();
+            let n = cpp / 3;
+            let slots = (0..n.div_ceil(3))
+                .map(|j| {
+                    let ch = [0, 1, 2].map(|k| (3 * j + k < n).then_some(3 * j + k));
+                    TextureSlot {
+                        name: format!("m{j:02}"),
+                        channels: ch,
+                        meaning: ch.map(|x| x.map_or("unused".into(), |k| format!("c{k}"))),
+                    }
+                })
+                .collect();
+            Prepared {
+                encoding: enc.clone(),
+                stored_cpp: n,
+                stored,
+                slots,
+                chroma,
+                filled,
+            }
+        }
+        None => Prepared {
+            encoding: enc.clone(),
+            stored_cpp: cpp,
+            stored: c,
+            slots: super::layout(enc),
+            chroma: None,
+            filled,
+        },
+    }
+}
+
+impl Prepared {
+    /// Packs with `opts`.
+    pub fn pack(
+        &self,
+        dims: [u32; 3],
+        opts: &PackOptions,
+    ) -> Result<(Vec<PackedTexture>, super::PackStats)> {
+        super::pack_slots(dims, &self.slots, self.stored_cpp, &self.stored, opts)
+    }
+
+    /// Decodes packed textures back to full coefficients (`encoding.coeffs_per_probe()`).
+    pub fn decode(&self, textures: &[PackedTexture], probes: usize) -> Result<Vec<f32>> {
+        let dec = textures
+            .iter()
+            .map(|t| Ok((t.slot.clone(), t.decode(probes)?)))
+            .collect::<Result<Vec<_>>>()?;
+        let v = super::unpack(probes, self.stored_cpp, &dec)?;
+        Ok(match self.chroma {
+            Some(ch) => v
+                .iter()
+                .flat_map(|&s| [s * ch[0], s * ch[1], s * ch[2]])
+                .collect(),
+            None => v,
+        })
+    }
+
+    /// The leave-out record for `textures` written in `storage`.
+    pub fn left_out(&self, textures: &[PackedTexture], storage: Storage) -> LeftOut {
+        let full = super::layout(&self.encoding).len();
+        let written = textures.iter().filter(|t| t.texture.is_some()).count();
+        LeftOut {
+            invalid_probes_filled: self.filled,
+            single_chroma: self.chroma,
+            textures_saved_by_chroma: full - self.slots.len(),
+            constant_textures: textures.len() - written,
+            full_bytes_per_probe: full as f64 * storage.bytes_per_texel(),
+            bytes_per_probe: written as f64 * storage.bytes_per_texel(),
+        }
+    }
+}
+
+/// Reads `input`, converts it to `opts.encoding` (or, with a budget, to the cheapest
+/// candidate that meets it), leaves out what the scene does not need, packs it into
+/// `dir` (textures and `{stem}.json`), decodes the written files and records the
+/// measured error in the manifest. Returns the manifest path and the manifest.
 pub fn pack_file(
     input: &Path,
     dir: &Path,
@@ -93,17 +263,45 @@ pub fn pack_file(
     let data = crate::convert::canonical(loaded.data)?;
     let input_enc = Encoding::from_name(&data.set().encoding)?;
     let input_coeffs = data.set().coeffs.clone();
-    let to = Encoding::from_name(&opts.encoding)?;
+    let meta0 = volume_meta(&data);
+    let probes = data.set().probe_count();
+    let (enc_name, storage, record) = match &opts.budget {
+        None => (opts.encoding.clone(), opts.pack.storage, None),
+        Some(b) => {
+            let rec = search_budget(
+                &input_enc,
+                &input_coeffs,
+                &meta0,
+                b,
+                &opts.candidates,
+                &opts.pack,
+                opts.directions,
+            )?;
+            let t = &rec.tried[rec.chosen];
+            (
+                t.encoding.clone(),
+                Storage::from_name(&t.storage)?,
+                Some(rec),
+            )
+        }
+    };
+    let to = Encoding::from_name(&enc_name)?;
     let (data, _conv) = crate::convert::convert_data(data, &to, progress)?;
     let converted = &data.set().coeffs;
-    let meta = volume_meta(&data);
-    let (textures, stats) = pack(meta.dims, &to, converted, &opts.pack)?;
+    let prep = prepare(&to, converted, meta0.dims, meta0.valid.as_deref());
+    let pack_opts = PackOptions {
+        storage,
+        ..opts.pack
+    };
+    let (textures, stats) = prep.pack(meta0.dims, &pack_opts)?;
+    let mut meta = volume_meta(&data);
+    meta.mono_chroma = prep.chroma;
     let (path, _) = write_packed(
         dir,
         stem,
         &to,
         &meta,
-        opts.pack.storage,
+        storage,
         &opts.container,
         &opts.profile_name,
         &textures,
@@ -112,7 +310,105 @@ pub fn pack_file(
     )?;
     let (mut m, err) =
         measure_packed(&path, &input_enc, &input_coeffs, converted, opts.directions)?;
+    debug_assert_eq!(m.probes(), probes);
     m.error = Some(err);
+    m.left_out = Some(prep.left_out(&textures, storage));
+    m.budget = record;
     write_manifest(&path, &m)?;
     Ok((path, m))
+}
+
+/// Measures candidates cheapest first (bytes per probe after leave-outs, then lookup
+/// cost) and stops at the first whose decoded textures meet `budget`. An error when
+/// none does.
+pub fn search_budget(
+    input_enc: &Encoding,
+    input: &[f32],
+    meta: &super::manifest::VolumeMeta,
+    budget: &Budget,
+    candidates: &[(String, Storage)],
+    pack_opts: &PackOptions,
+    directions: usize,
+) -> Result<BudgetRecord> {
+    let set = DirectionSet::fibonacci(directions);
+    let valid = meta.valid.as_deref();
+    let probes = input.len() / input_enc.coeffs_per_probe();
+    // Convert and prepare each encoding once; order candidates by cost.
+    let mut preps: Vec<(Prepared, Vec<f32>, f64)> = Vec::new();
+    let mut order: Vec<(f64, f64, usize, Storage)> = Vec::new();
+    for (name, st) in candidates {
+        let k = match preps.iter().position(|(p, _, _)| p.encoding.name() == name) {
+            Some(k) => k,
+            None => {
+                let enc = Encoding::from_name(name)?;
+                let conv = crate::encoding::Converter::new(input_enc, &enc);
+                let mut c = vec![0.0f32; probes * enc.coeffs_per_probe()];
+                conv.apply_par(input, &mut c, &|_| {});
+                let ns = crate::report::lookup_ns(&enc, 50_000);
+                preps.push((prepare(&enc, &c, meta.dims, valid), c, ns));
+                preps.len() - 1
+            }
+        };
+        let bytes = preps[k].0.slots.len() as f64 * st.bytes_per_texel();
+        order.push((bytes, preps[k].2, k, *st));
+    }
+    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let mut tried = Vec::new();
+    for (bytes, ns, k, st) in order {
+        let (prep, _, _) = &preps[k];
+        let (tex, _) = prep.pack(
+            meta.dims,
+            &PackOptions {
+                storage: st,
+                ..*pack_opts
+            },
+        )?;
+        let dec = prep.decode(&tex, probes)?;
+        let s = summarize(&compare_probes(
+            &set,
+            input_enc,
+            input,
+            &prep.encoding,
+            &dec,
+            valid,
+        ));
+        let measured: Vec<f64> = budget
+            .limits
+            .iter()
+            .map(|l| Budget::measured(l, &s))
+            .collect();
+        let met = budget.met(&s);
+        let written =
+            tex.iter().filter(|t| t.texture.is_some()).count() as f64 * st.bytes_per_texel();
+        tried.push(Tried {
+            encoding: prep.encoding.name().into(),
+            storage: st.name().into(),
+            bytes_per_probe: written.min(bytes),
+            lookup_ns: ns,
+            met,
+            measured,
+        });
+        if met {
+            let chosen = tried.len() - 1;
+            return Ok(BudgetRecord {
+                budget: budget.clone(),
+                tried,
+                chosen,
+            });
+        }
+    }
+    let best = tried
+        .iter()
+        .map(|t| t.measured.clone())
+        .next()
+        .unwrap_or_default();
+    Err(Error::input(
+        "<argument --budget>",
+        "",
+        format!(
+            "a budget some candidate meets ({} candidates tried)",
+            tried.len()
+        ),
+        format!("every candidate over it (cheapest measured {best:?})"),
+    ))
 }
