@@ -222,6 +222,19 @@ impl Converter {
                 }
             }
         }
+        if from == to {
+            // The same encoding: exactly the identity (not the quadrature's 1e-16
+            // rounding of it), so a no-op conversion changes no bit.
+            dense = Mat::identity(from.coeffs_per_probe());
+        }
+        // Entries below SNAP are the integration's rounding residue of exact zeros
+        // (matrix entries are O(1)); keep them out so structural zeros stay zero.
+        const SNAP: f64 = 1e-14;
+        for v in dense.data.iter_mut() {
+            if v.abs() < SNAP {
+                *v = 0.0;
+            }
+        }
         let rows: Vec<Vec<(u32, f64)>> = (0..dense.rows)
             .map(|i| {
                 dense
