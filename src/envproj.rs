@@ -11,7 +11,13 @@
 use crate::encoding::Encoding;
 use crate::envmap::EnvMap;
 use crate::linalg::SolveInfo;
-use crate::projection::{rule_for, solve_rhs};
+use crate::projection::solve_rhs;
+
+/// Gauss points per cell side for the irradiance fit. Each point costs a full exact
+/// irradiance evaluation (every texel), and the irradiance is smooth (C1), so a
+/// 6 × 6 rule on the basis's cells suffices: the SH3 fit agrees with the Funk–Hecke
+/// route to 1e-4 of E0 on the sunlit probes (tested).
+pub const IRRADIANCE_RULE_ORDER: usize = 6;
 
 /// Gauss–Legendre points per texel side for radiance projection (4² per texel: exact
 /// to ~1e-13 for smooth bases on 256×128 maps, see `envmap`).
@@ -57,7 +63,11 @@ pub fn project_radiance(map: &EnvMap, enc: &Encoding) -> (Vec<f64>, SolveInfo) {
 /// Least-squares coefficients (in `enc`'s layout) of the map's exact irradiance.
 pub fn project_irradiance(map: &EnvMap, enc: &Encoding) -> (Vec<f64>, SolveInfo) {
     solve_channels(enc, |b| {
-        let rule = rule_for(b, b, crate::projection::Resolution::Standard);
+        let rule = crate::quadrature::SphereRule::cached(crate::quadrature::RuleSpec {
+            kinks: b.kinks().into(),
+            order: IRRADIANCE_RULE_ORDER,
+            subdiv: 1,
+        });
         let e = map.irradiance_many(&rule.points);
         let n = b.len();
         let mut rhs = vec![[0.0f64; 3]; n];
