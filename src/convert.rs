@@ -106,6 +106,30 @@ pub struct ConvertOptions {
     pub write: WriteOptions,
 }
 
+/// An HDR environment map as one probe: the least-squares radiance projection onto the
+/// target encoding (or SH3), every texel integrated exactly over its solid angle.
+fn envmap_probe(input: &Path, opts: &ConvertOptions) -> Result<io::Loaded> {
+    let policy = match opts.read.non_finite {
+        crate::probe::NonFinitePolicy::Reject => crate::envmap::NonFinitePolicy::Reject,
+        crate::probe::NonFinitePolicy::Zero => crate::envmap::NonFinitePolicy::Sanitize,
+    };
+    let (map, stats) = crate::envmap::EnvMap::read(input, policy)?;
+    let enc = Encoding::from_name(opts.to.as_deref().unwrap_or("sh3"))?;
+    let (c, _) = crate::envproj::project_radiance(&map, &enc);
+    let set = ProbeSet::new(
+        enc.name(),
+        crate::probe::Convention::canonical(),
+        c.iter().map(|&v| v as f32).collect(),
+        enc.coeffs_per_probe(),
+        None,
+    )?;
+    Ok(io::Loaded {
+        data: ProbeData::Set(set),
+        source: crate::probe::Convention::canonical(),
+        replaced_non_finite: stats.non_finite,
+    })
+}
+
 /// Reads `input`, converts, writes `output` (atomically).
 pub fn convert_file(
     input: &Path,
@@ -124,7 +148,15 @@ pub fn convert_file(
             ))
         }
     };
-    let loaded = io::read(input, opts.from, &opts.read)?;
+    let ext = input
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let loaded = if ext == "hdr" && opts.from.is_none() {
+        envmap_probe(input, opts)?
+    } else {
+        io::read(input, opts.from, &opts.read)?
+    };
     let from_format = match opts.from {
         Some(k) => k.name().to_string(),
         None => crate::fsio::read_file(input)

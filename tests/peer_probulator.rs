@@ -35,15 +35,23 @@ const PROBULATOR: [(&str, &str, f64); 12] = [
 ];
 
 fn map(name: &str) -> EnvMap {
-    let p = format!("{}/../shared/data/probes/{name}.hdr", env!("CARGO_MANIFEST_DIR"));
-    EnvMap::read(std::path::Path::new(&p), NonFinitePolicy::Reject).unwrap().0
+    let p = format!(
+        "{}/../shared/data/probes/{name}.hdr",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    EnvMap::read(std::path::Path::new(&p), NonFinitePolicy::Reject)
+        .unwrap()
+        .0
 }
 
 #[test]
 fn fitted_irradiance_against_probulator() {
     // 128 × 64 texel centres: Probulator's 256 × 128 image statistics to ~1%.
     let dirs = latlong_directions(128, 64);
-    let grid = DirectionSet { weights: vec![1.0; dirs.len()], dirs: dirs.clone() };
+    let grid = DirectionSet {
+        weights: vec![1.0; dirs.len()],
+        dirs: dirs.clone(),
+    };
     let mut rows = Vec::new();
     for name in ["grace", "pisa", "uffizi"] {
         let m = map(name);
@@ -64,14 +72,24 @@ fn fitted_irradiance_against_probulator() {
             let a = probepack::sh::irradiance_factor(probepack::sh::band_of(k).0);
             for c in 0..3 {
                 // quadrature of the irradiance (C1 across the sun's horizon): 1e-4 of E0
-                assert!((irr[3 * k + c] - a * rad[3 * k + c]).abs() < 1e-4 * irr[c].abs(), "{name} k={k}");
+                assert!(
+                    (irr[3 * k + c] - a * rad[3 * k + c]).abs() < 1e-4 * irr[c].abs(),
+                    "{name} k={k}"
+                );
             }
         }
         // The paper's ordering on real probes: Bézier beats SH3.
         assert!(ours["ad-rgb"] < ours["sh3"], "{name}: {ours:?}");
         for (n, enc, p) in PROBULATOR.iter().filter(|r| r.0 == name) {
-            rows.push(format!("{n:<7} {enc:<9} ours {:.4}  probulator {p:.4}", ours[enc]));
-            assert!(ours[enc] <= p * (1.0 + PEER_TOL), "{n} {enc}: {} vs {p}", ours[enc]);
+            rows.push(format!(
+                "{n:<7} {enc:<9} ours {:.4}  probulator {p:.4}",
+                ours[enc]
+            ));
+            assert!(
+                ours[enc] <= p * (1.0 + PEER_TOL),
+                "{n} {enc}: {} vs {p}",
+                ours[enc]
+            );
         }
     }
     eprintln!("{}", rows.join("\n"));
