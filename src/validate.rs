@@ -109,7 +109,8 @@ pub fn validate(
     };
     let mut checks = Vec::new();
     let pick = |s: &Stat| if t.per_probe { s.max } else { s.mean };
-    let specs: [(&str, Option<f64>, fn(&ProbeError) -> f64, Stat); 3] = [
+    type Spec = (&'static str, Option<f64>, fn(&ProbeError) -> f64, Stat);
+    let specs: [Spec; 3] = [
         (
             "rel_rmse",
             t.max_rel_rmse,

@@ -21,6 +21,8 @@ use std::time::Instant;
 
 /// What is being reported on.
 #[derive(Debug, Clone)]
+// One value per report: the size difference of the variants does not matter.
+#[allow(clippy::large_enum_variant)]
 pub enum Input {
     /// Probes in some encoding (a set is an N × 1 × 1 volume).
     Probes {
@@ -36,6 +38,11 @@ pub enum Input {
     /// An HDR environment map: one probe whose ground truth is its exact irradiance.
     EnvMap(Box<EnvMap>),
 }
+
+/// Per probe: the conversion error and, per storage, (compression, total) errors.
+type ProbeErrors = Option<(ProbeError, Vec<(ProbeError, ProbeError)>)>;
+/// Reference signal per probe, validity, grid size, input kind.
+type Reference = (Vec<Vec<[f64; 3]>>, Vec<bool>, [u32; 3], &'static str);
 
 /// Report settings.
 #[derive(Debug, Clone)]
@@ -173,7 +180,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
     let start = Instant::now();
     let set = DirectionSet::fibonacci(opts.directions);
     // Reference signal per probe at the directions.
-    let (reference, valid, dims, kind): (Vec<Vec<[f64; 3]>>, Vec<bool>, [u32; 3], &str) =
+    let (reference, valid, dims, kind): Reference =
         match input {
             Input::Probes {
                 encoding,
@@ -251,7 +258,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
             stored.push((st, c, ms(t)));
         }
         // One pass over probes: float reconstruction once, each storage once.
-        let per_probe: Vec<Option<(ProbeError, Vec<(ProbeError, ProbeError)>)>> = (0..reference
+        let per_probe: Vec<ProbeErrors> = (0..reference
             .len())
             .into_par_iter()
             .map(|p| {
