@@ -17,7 +17,11 @@ fn sh3_volume(dims: [u32; 3]) -> Vec<f32> {
                 let t = (x as f32 * 0.11).sin() + (y as f32 * 0.07).cos() + z as f32 * 0.03;
                 for k in 0..9 {
                     for c in 0..3 {
-                        let base = if k == 0 { 2.0 + 0.5 * t } else { 0.3 * (t + k as f32 * 0.7 + c as f32 * 0.2).sin() };
+                        let base = if k == 0 {
+                            2.0 + 0.5 * t
+                        } else {
+                            0.3 * (t + k as f32 * 0.7 + c as f32 * 0.2).sin()
+                        };
                         v.push(base * (1.0 + 0.1 * c as f32));
                     }
                 }
@@ -37,16 +41,32 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("pack-128x128x32-ad-rbf");
     g.sample_size(10);
     g.throughput(Throughput::Elements((128 * 128 * 32 * 12) as u64));
-    for (name, profile) in [("bc6h-fast", probepack::bc6h::Bc6hProfile::Fast), ("bc6h-default", probepack::bc6h::Bc6hProfile::Default)] {
-        let o = PackOptions { storage: Storage::Bc6h, bc6h_profile: profile, ..Default::default() };
-        g.bench_function(name, |b| b.iter(|| black_box(pack(dims, &rbf, &coeffs, &o).unwrap())));
+    for (name, profile) in [
+        ("bc6h-fast", probepack::bc6h::Bc6hProfile::Fast),
+        ("bc6h-default", probepack::bc6h::Bc6hProfile::Default),
+    ] {
+        let o = PackOptions {
+            storage: Storage::Bc6h,
+            bc6h_profile: profile,
+            ..Default::default()
+        };
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(pack(dims, &rbf, &coeffs, &o).unwrap()))
+        });
     }
     g.finish();
     let rdims = [32, 32, 8];
-    let input = Input::Probes { encoding: sh3.clone(), coeffs: sh3_volume(rdims), dims: rdims, valid: None };
+    let input = Input::Probes {
+        encoding: sh3.clone(),
+        coeffs: sh3_volume(rdims),
+        dims: rdims,
+        valid: None,
+    };
     let mut g = c.benchmark_group("report-32x32x8");
     g.sample_size(10);
-    g.bench_function("all-encodings-all-storages", |b| b.iter(|| black_box(run(&input, "bench", &ReportOptions::default()).unwrap())));
+    g.bench_function("all-encodings-all-storages", |b| {
+        b.iter(|| black_box(run(&input, "bench", &ReportOptions::default()).unwrap()))
+    });
     g.finish();
 }
 

@@ -180,37 +180,36 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
     let start = Instant::now();
     let set = DirectionSet::fibonacci(opts.directions);
     // Reference signal per probe at the directions.
-    let (reference, valid, dims, kind): Reference =
-        match input {
-            Input::Probes {
-                encoding,
-                coeffs,
-                dims,
-                valid,
-            } => {
-                let s = Sampler::new(encoding, &set);
-                let cpp = encoding.coeffs_per_probe();
-                let n = coeffs.len() / cpp;
-                let v = valid.clone().unwrap_or_else(|| vec![true; n]);
-                let r = (0..n)
-                    .into_par_iter()
-                    .map(|p| {
-                        if v[p] {
-                            s.reconstruct(&coeffs[p * cpp..(p + 1) * cpp])
-                        } else {
-                            Vec::new()
-                        }
-                    })
-                    .collect();
-                (r, v, *dims, "probes")
-            }
-            Input::EnvMap(map) => (
-                vec![map.irradiance_many(&set.dirs)],
-                vec![true],
-                [1, 1, 1],
-                "envmap",
-            ),
-        };
+    let (reference, valid, dims, kind): Reference = match input {
+        Input::Probes {
+            encoding,
+            coeffs,
+            dims,
+            valid,
+        } => {
+            let s = Sampler::new(encoding, &set);
+            let cpp = encoding.coeffs_per_probe();
+            let n = coeffs.len() / cpp;
+            let v = valid.clone().unwrap_or_else(|| vec![true; n]);
+            let r = (0..n)
+                .into_par_iter()
+                .map(|p| {
+                    if v[p] {
+                        s.reconstruct(&coeffs[p * cpp..(p + 1) * cpp])
+                    } else {
+                        Vec::new()
+                    }
+                })
+                .collect();
+            (r, v, *dims, "probes")
+        }
+        Input::EnvMap(map) => (
+            vec![map.irradiance_many(&set.dirs)],
+            vec![true],
+            [1, 1, 1],
+            "envmap",
+        ),
+    };
     let nvalid = valid.iter().filter(|&&v| v).count();
     let mut candidates = Vec::new();
     let mut heat = Vec::new();
@@ -258,8 +257,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
             stored.push((st, c, ms(t)));
         }
         // One pass over probes: float reconstruction once, each storage once.
-        let per_probe: Vec<ProbeErrors> = (0..reference
-            .len())
+        let per_probe: Vec<ProbeErrors> = (0..reference.len())
             .into_par_iter()
             .map(|p| {
                 if !valid[p] {
