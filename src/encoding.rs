@@ -191,7 +191,7 @@ pub struct Converter {
     rows: Vec<Vec<(u32, f64)>>,
     rows32: Vec<Vec<(u32, f32)>>,
     /// RGB → RGB maps are one `n_to × n_from` matrix applied to every channel: kept dense
-    /// in f32 for the bulk kernel.
+    /// in f32, column-major (`[k * n_to + i]`), for the bulk kernel.
     rgb_block: Option<Vec<f32>>,
     /// Largest condition number among the target channels' Gram solves.
     pub condition: f64,
@@ -263,7 +263,7 @@ impl Converter {
             let mut m = vec![0.0f32; nt * nf];
             for i in 0..nt {
                 for j in 0..nf {
-                    m[i * nf + j] = dense.get(3 * i, 3 * j) as f32;
+                    m[j * nt + i] = dense.get(3 * i, 3 * j) as f32;
                 }
             }
             m
@@ -311,20 +311,39 @@ impl Converter {
     /// `src` holds whole source probes back to back; `dst` receives whole target probes.
     pub fn apply_many_f32(&self, src: &[f32], dst: &mut [f32]) {
         let (ns, nt) = (self.from.coeffs_per_probe(), self.to.coeffs_per_probe());
-        if let Some(m) = &self.rgb_block {
+        if let Some(mt) = &self.rgb_block {
             let (bt, bf) = (nt / 3, ns / 3);
-            for (s, d) in src.chunks_exact(ns).zip(dst.chunks_exact_mut(nt)) {
-                for i in 0..bt {
-                    let row = &m[i * bf..(i + 1) * bf];
-                    let (mut r, mut g, mut b) = (0.0f32, 0.0f32, 0.0f32);
-                    for (k, &w) in row.iter().enumerate() {
-                        r += w * s[3 * k];
-                        g += w * s[3 * k + 1];
-                        b += w * s[3 * k + 2];
+            macro_rules! fixed {
+                ($($t:literal x $f:literal),*) => {
+                    match (bt, bf) {
+                        $(($t, $f) => return rgb_kernel_fixed::<$t, $f>(mt, src, dst),)*
+                        _ => {}
                     }
-                    d[3 * i] = r;
-                    d[3 * i + 1] = g;
-                    d[3 * i + 2] = b;
+                };
+            }
+            fixed!(4 x 9, 6 x 9, 9 x 9, 12 x 9, 16 x 9, 36 x 9, 9 x 4, 12 x 4, 36 x 4, 9 x 16, 12 x 16, 36 x 16, 9 x 12, 9 x 36, 12 x 12, 36 x 36, 4 x 4, 6 x 6);
+            // Column-major (k-major) matrix: for each source coefficient k, the column
+            // of weights of all target coefficients is contiguous, so the inner loop over
+            // targets vectorises. Accumulation order is fixed per probe.
+            let (bt, bf) = (nt / 3, ns / 3);
+            let mut acc_c = [vec![0.0f32; bt], vec![0.0f32; bt], vec![0.0f32; bt]];
+            for (s, d) in src.chunks_exact(ns).zip(dst.chunks_exact_mut(nt)) {
+                for a in acc_c.iter_mut() {
+                    a.fill(0.0);
+                }
+                for k in 0..bf {
+                    let col = &mt[k * bt..(k + 1) * bt];
+                    for (c, a) in acc_c.iter_mut().enumerate() {
+                        let v = s[3 * k + c];
+                        for (o, &w) in a.iter_mut().zip(col) {
+                            *o += w * v;
+                        }
+                    }
+                }
+                for i in 0..bt {
+                    d[3 * i] = acc_c[0][i];
+                    d[3 * i + 1] = acc_c[1][i];
+                    d[3 * i + 2] = acc_c[2][i];
                 }
             }
             return;
@@ -337,6 +356,30 @@ impl Converter {
                 }
                 *o = acc;
             }
+        }
+    }
+}
+
+/// The RGB → RGB kernel for fixed sizes (`NT` target, `NF` source coefficients per
+/// channel), so the compiler unrolls and vectorises it; same arithmetic order as the
+/// general path.
+fn rgb_kernel_fixed<const NT: usize, const NF: usize>(mt: &[f32], src: &[f32], dst: &mut [f32]) {
+    let mt: &[f32] = &mt[..NT * NF];
+    for (s, d) in src.chunks_exact(3 * NF).zip(dst.chunks_exact_mut(3 * NT)) {
+        let mut acc = [[0.0f32; NT]; 3];
+        for k in 0..NF {
+            let col = &mt[k * NT..(k + 1) * NT];
+            for c in 0..3 {
+                let v = s[3 * k + c];
+                for i in 0..NT {
+                    acc[c][i] += col[i] * v;
+                }
+            }
+        }
+        for i in 0..NT {
+            d[3 * i] = acc[0][i];
+            d[3 * i + 1] = acc[1][i];
+            d[3 * i + 2] = acc[2][i];
         }
     }
 }
