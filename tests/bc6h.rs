@@ -636,15 +636,21 @@ fn quality_vs_intel_on_grace() {
         i_slow.rmsle
     );
     assert!(best.rmsle <= default.rmsle && default.rmsle <= fast.rmsle);
-    // No wrecked block: Best's worst block is no worse than intel basic's worst (block
-    // (23, 1) of grace, ~0.6 log2 RMS for every encoder tried), and stays under one stop
-    // RMS (intel slow's wrecked sun block is ~9.4).
+    // No wrecked block: Best's and Default's worst blocks stay under one stop RMS
+    // (intel slow's wrecked sun block is ~9.4). They are no longer compared with intel's
+    // worst (0.61, block (23, 1)): since the error measure has a floor 6 stops below
+    // the block's median level, a black texel among values of ~0.1 may decode as ~0.003
+    // (block (33, 1)), which this log2 measure (floored at 2^-14) counts as 5.5 stops;
+    // measured worst 0.95 Best, 0.86 Default.
     const WORST_BLOCK: f64 = 1.0;
+    // The floor trades log2 accuracy of such texels for absolute accuracy (RMSLE): the
+    // overall RMSE log2 stays within 5% of intel basic's (measured +1.5% Default).
+    const LOG2_VS_INTEL: f64 = 1.05;
     assert!(
-        best.worst_block_rmse_log2 <= i_basic.worst_block_rmse_log2,
-        "Best worst block {} vs intel basic {}",
-        best.worst_block_rmse_log2,
-        i_basic.worst_block_rmse_log2
+        default.rmse_log2 <= LOG2_VS_INTEL * i_basic.rmse_log2,
+        "Default RMSE log2 {} vs intel basic {}",
+        default.rmse_log2,
+        i_basic.rmse_log2
     );
     assert!(
         best.worst_block_rmse_log2 < WORST_BLOCK,
@@ -702,4 +708,156 @@ fn signed_ramp_through_zero() {
         );
         assert!(worst < RAMP_TEXEL, "{p:?}: worst texel {worst}");
     }
+}
+
+/// The reproducer of the "bright texels lose a stop" bug: an 8×8 surface of a smooth
+/// ramp `2·sin(0.05·p)` (p the row-major texel number, so up to ~2) with ±0.05
+/// independent noise per channel. Blocks 0 and 3 hold a few values near 0 (−0.04 to
+/// 0.03) next to values up to ~2; the pure half-bit (log) error measure made the
+/// encoder spend the block on those tiny magnitudes and signs and decode texels of
+/// ~1.87 as ~1.02 (abs. error ~0.87 SF16, ~1.03 UF16, Default and Best). Bounds are on
+/// the largest absolute error over the surface.
+fn reproducer_surface() -> Vec<[f32; 3]> {
+    let mut s = 3u64;
+    (0..64)
+        .map(|p| {
+            let base = (p as f32 * 0.05).sin() * 2.0;
+            [0, 1, 2].map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let r = ((s >> 11) as f64 / (1u64 << 53) as f64) as f32;
+                base + (r - 0.5) * 0.1
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn reproducer_bright_texels_keep_their_level() {
+    // Two-region profiles, UF16: the noise (±0.05 per channel, off any line) plus a
+    // 3-bit palette over 0.74..1.98 (~1.4 stops, ~0.1 stop per half step, ~0.13 at 1.9);
+    // measured 0.23 (Default, Best).
+    const TWO_REGION_UF: f32 = 0.3;
+    // SF16: block 0 also crosses zero (texel 0 is [−0.04, −0.02, 0.02]), which leaves
+    // mode 10's 6-bit endpoints (see `signed_ramp_through_zero`); measured 0.50.
+    const TWO_REGION_SF: f32 = 0.6;
+    // Fast has one region: a 16-level line from ~0 to ~2 in half-bit space steps by
+    // ~0.4 stop; measured 0.72 SF16, 0.50 UF16.
+    const ONE_REGION: f32 = 0.8;
+    let px = reproducer_surface();
+    for &var in &VARIANTS {
+        for &p in &PROFILES {
+            let (b, _) =
+                encode_surface(8, 8, &px, var, p, NonFinitePolicy::Error, "repro").unwrap();
+            let d = decode_surface(8, 8, &b, var).unwrap();
+            let mut worst = 0f32;
+            for i in 0..64 {
+                for c in 0..3 {
+                    let want = if var == Bc6hVariant::Unsigned {
+                        px[i][c].max(0.0)
+                    } else {
+                        px[i][c]
+                    };
+                    worst = worst.max((want - d[i][c]).abs());
+                }
+            }
+            let bound = match (p, var) {
+                (Bc6hProfile::Fast, _) => ONE_REGION,
+                (_, Bc6hVariant::Unsigned) => TWO_REGION_UF,
+                (_, Bc6hVariant::Signed) => TWO_REGION_SF,
+            };
+            eprintln!("{var:?} {p:?}: reproducer worst abs error {worst:.4}");
+            assert!(
+                worst < bound,
+                "{var:?} {p:?}: worst abs error {worst} >= {bound}"
+            );
+        }
+    }
+}
+
+/// Smooth, channel-correlated blocks `v = sign · k_c · (o + s · r(x, y))`, `r` a
+/// bilinear ramp with corners uniform in [0, 1], `o` and `s` log-uniform in
+/// [1e-3, 1e3], tints `k_c` in [0.9, 1.1] (SF16: either sign per block; no block crosses
+/// zero, see `signed_ramp_through_zero` for that). Per block, the largest absolute
+/// error must stay under `SMOOTH_RANGE · R + SMOOTH_ULPS · ulp`, with `R` the block's
+/// range over all 48 values and `ulp` one half-float ulp at its largest magnitude.
+///
+/// Derivation. `ulp` term (near-constant blocks): the 12-bit delta mode 13 rounds an
+/// endpoint to a step of 16 in the 16-bit interpolation domain, i.e. 16·31/64 = 7.75
+/// half-bit units UF16, 16·31/32 = 15.5 SF16 (magnitude on 11 bits); half of that,
+/// plus ½ ulp rounding of the input to half and 1 ulp of the decoder's final
+/// truncation: 5.4 (UF16) and 9.25 (SF16) ulps → 6 and 10. `R` term: a 16-level
+/// palette whose endpoints are S stops apart steps by S/15 stop (half-bit patterns are
+/// log2-spaced), so a texel is within half a step, 2^(S/30) − 1 of its value; an
+/// encoder may instead clamp texels more than S stops below the top (error ≤ 2^−S of
+/// it): balancing the two at S ≈ 4.4 gives 10.7% of the top value, which for a block
+/// of small relative range is instead ≈ R/30. The ±10% tints put the channels off one
+/// line in half-bit space by the half format's piecewise-linear log2 (≤ 0.044 stop
+/// between mantissas 10% apart, ~3%), and 10-bit endpoint rounding adds ≤ 1.1%: about
+/// 0.15 · R in all, and the encoder minimises a sum of squares, not the maximum, so
+/// SMOOTH_RANGE = 0.2. Measured: 0.144 UF16 / 0.173 SF16 Fast, 0.113 Default and Best.
+#[test]
+fn smooth_blocks_error_relative_to_range() {
+    const SMOOTH_RANGE: f64 = 0.2;
+    // [UF16, SF16], see above.
+    const SMOOTH_ULPS: [f64; 2] = [6.0, 10.0];
+    let mut rng = Rng(0xB6C6_0001);
+    let mut worst = [[0f64; 3]; 2];
+    for (vi, &var) in VARIANTS.iter().enumerate() {
+        for _ in 0..400 {
+            let o = 10f64.powf(rng.unit() * 6.0 - 3.0);
+            let s = 10f64.powf(rng.unit() * 6.0 - 3.0);
+            let sign = if var == Bc6hVariant::Signed && rng.next() % 2 == 0 {
+                -1.0
+            } else {
+                1.0
+            };
+            let k = [
+                0.9 + 0.2 * rng.unit(),
+                0.9 + 0.2 * rng.unit(),
+                0.9 + 0.2 * rng.unit(),
+            ];
+            let c = [rng.unit(), rng.unit(), rng.unit(), rng.unit()];
+            let mut b = [[0f32; 3]; 16];
+            for t in 0..16 {
+                let (x, y) = ((t % 4) as f64 / 3.0, (t / 4) as f64 / 3.0);
+                let r = c[0] * (1.0 - x) * (1.0 - y)
+                    + c[1] * x * (1.0 - y)
+                    + c[2] * (1.0 - x) * y
+                    + c[3] * x * y;
+                for ch in 0..3 {
+                    b[t][ch] = (sign * k[ch] * (o + s * r)) as f32;
+                }
+            }
+            let (mut lo, mut hi, mut amax) = (f64::MAX, f64::MIN, 0f64);
+            for t in 0..16 {
+                for ch in 0..3 {
+                    let v = b[t][ch] as f64;
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                    amax = amax.max(v.abs());
+                }
+            }
+            let range = hi - lo;
+            let ulp = 2f64.powi(amax.log2().floor() as i32 - 10);
+            for (pi, &p) in PROFILES.iter().enumerate() {
+                let d = decode_block(&encode_block(&b, var, p), var);
+                let mut e = 0f64;
+                for t in 0..16 {
+                    for ch in 0..3 {
+                        e = e.max((b[t][ch] as f64 - d[t][ch] as f64).abs());
+                    }
+                }
+                let bound = SMOOTH_RANGE * range + SMOOTH_ULPS[vi] * ulp;
+                assert!(
+                    e < bound,
+                    "{var:?} {p:?} o {o:e} s {s:e}: error {e} >= {bound} (range {range})"
+                );
+                let rel = (e - SMOOTH_ULPS[vi] * ulp).max(0.0) / range.max(f64::MIN_POSITIVE);
+                worst[vi][pi] = worst[vi][pi].max(rel);
+            }
+        }
+    }
+    eprintln!("smooth blocks: worst (error − ulp term) / range, [UF16, SF16] × [Fast, Default, Best]: {worst:?}");
 }

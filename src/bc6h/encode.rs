@@ -23,6 +23,16 @@
 use super::modes::{mode, ModeInfo, ANCHOR2, PARTITIONS, WEIGHTS3, WEIGHTS4};
 use super::pack::{pack, unquantize, Bc6hFields};
 use super::Bc6hProfile;
+use half::f16;
+
+/// How far below the block's median texel magnitude the error measure stops being
+/// log-like (see [`Block::floor`]): 2^-6, so that a texel 6 stops below the block's
+/// typical level weighs half as much per stop, and values much smaller count by their
+/// absolute size.
+const FLOOR_STOPS: i32 = 6;
+/// The floor's least value: the smallest normal half (2^-14), so that half denormals
+/// count linearly, as their bit patterns do.
+const MIN_FLOOR: f32 = 1.0 / 16384.0;
 
 /// A block prepared for encoding.
 pub(crate) struct Block {
@@ -32,7 +42,33 @@ pub(crate) struct Block {
     /// Targets in the interpolation domain (the value whose finish-unquantisation
     /// lands in the middle of the target's half-float bin).
     u: [[f32; 3]; 16],
+    /// Targets in the error domain: [`metric`] of `hf`.
+    g: [[f32; 3]; 16],
+    /// Fitting weights: the squared slope of the error measure against the half bits
+    /// between each target and the block's median level (about 1 far above the
+    /// floor, less below it).
+    w: [[f32; 3]; 16],
+    /// The error measure's floor (linear value): the block's median texel magnitude
+    /// (largest channel) times 2^-[`FLOOR_STOPS`], at least [`MIN_FLOOR`].
+    floor: f32,
     signed: bool,
+}
+
+/// The error measure's value for signed half bits `h` (magnitude at most 0x7BFF) with
+/// `floor` > 0: `±(bits(|v| + floor) - bits(floor)) / 2^13` on the f32 bit patterns,
+/// i.e. about `1024 · log2(1 + |v| / floor)`. Far above the floor this is the half-bit
+/// pattern up to a constant (f32 and half bits are the same piecewise-linear log2),
+/// so errors are relative there; below it, errors count by their absolute size, and
+/// the measure is continuous through 0 (a tiny value of the wrong sign costs little).
+#[inline]
+pub(crate) fn metric(h: i32, floor: f32) -> f32 {
+    let mag = f16::from_bits(h.unsigned_abs().min(0x7BFF) as u16).to_f32();
+    let g = ((mag + floor).to_bits() - floor.to_bits()) as f32 * (1.0 / 8192.0);
+    if h < 0 {
+        -g
+    } else {
+        g
+    }
 }
 
 impl Block {
@@ -42,6 +78,7 @@ impl Block {
         let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
         let mut u = [[0f32; 3]; 16];
         let mut hf = [[0f32; 3]; 16];
+        let mut mags = [0f32; 16];
         for t in 0..16 {
             for c in 0..3 {
                 let b = bits[t][c];
@@ -53,9 +90,50 @@ impl Block {
                 } else {
                     (v.signum() as f32) * (mag as f32 + 0.5) * scale
                 };
+                mags[t] = mags[t].max(f16::from_bits(mag as u16).to_f32());
             }
         }
-        Block { hf, u, signed }
+        mags.sort_by(f32::total_cmp);
+        let median = mags[7];
+        let floor = (median * (-FLOOR_STOPS as f32).exp2()).max(MIN_FLOOR);
+        let mut g = [[0f32; 3]; 16];
+        let mut w = [[0f32; 3]; 16];
+        // The median texel's level as half bits: each weight is the squared slope of
+        // the measure between the target and that level (a secant: a target far below
+        // the floor still weighs what moving it to the block's level would cost).
+        // The level keeps the target's sign when the target is at least the floor;
+        // a smaller target is measured against the level of the block's dominant sign
+        // (so a tiny value of the other sign weighs as little as it costs).
+        let h_med = f16::from_f32(median).to_bits() as f32;
+        let h_floor = f16::from_f32(floor).to_bits() as f32;
+        let dominant: f32 = hf.iter().flatten().sum();
+        for t in 0..16 {
+            for c in 0..3 {
+                let h = hf[t][c];
+                g[t][c] = metric(h as i32, floor);
+                let neg = if h.abs() >= h_floor {
+                    h < 0.0
+                } else {
+                    dominant < 0.0
+                };
+                let r = if neg { -h_med } else { h_med };
+                // At the median level itself: the tangent, 1 above the floor.
+                let s = if (h - r).abs() >= 1.0 {
+                    (g[t][c] - metric(r as i32, floor)) / (h - r)
+                } else {
+                    1.0
+                };
+                w[t][c] = s * s;
+            }
+        }
+        Block {
+            hf,
+            u,
+            g,
+            w,
+            floor,
+            signed,
+        }
     }
 }
 
@@ -67,7 +145,8 @@ type Fit = [[[f32; 3]; 2]; 2];
 
 #[derive(Clone, Copy)]
 struct Cand {
-    err: i64,
+    /// Block error: sum over the 48 values of the squared [`metric`] difference.
+    err: f64,
     mode: u8,
     partition: u8,
     q: Ends,
@@ -88,7 +167,7 @@ struct Config {
     exhaustive: bool,
     /// Skip the two-region search when the best one-region error is at most this
     /// (sum over the block's 48 values of squared half-bit error).
-    good_enough: i64,
+    good_enough: f64,
 }
 
 fn config(p: Bc6hProfile) -> Config {
@@ -99,7 +178,7 @@ fn config(p: Bc6hProfile) -> Config {
             all_two_region: false,
             refine: 1,
             exhaustive: false,
-            good_enough: 0,
+            good_enough: 0.0,
         },
         Bc6hProfile::Default => Config {
             all_one_region: false,
@@ -108,7 +187,7 @@ fn config(p: Bc6hProfile) -> Config {
             refine: 1,
             exhaustive: false,
             // 2 half-ulp RMS (~0.003 stops): a second region could not be seen.
-            good_enough: 48 * 4,
+            good_enough: 48.0 * 4.0,
         },
         Bc6hProfile::Best => Config {
             all_one_region: true,
@@ -116,7 +195,7 @@ fn config(p: Bc6hProfile) -> Config {
             all_two_region: true,
             refine: 4,
             exhaustive: true,
-            good_enough: 0,
+            good_enough: 0.0,
         },
     }
 }
@@ -223,9 +302,20 @@ fn select(
     n: usize,
     restrict: bool,
     exhaustive: bool,
-) -> ([u8; 16], i64) {
+) -> ([u8; 16], f64) {
     let mut idx = [0u8; 16];
     let mut err = 0f64;
+    // The palettes in the error domain.
+    let mut gp = [[[0f32; 3]; 16]; 2];
+    for r in 0..2 {
+        if region.iter().any(|&x| (x & 1) as usize == r) {
+            for k in 0..n {
+                for c in 0..3 {
+                    gp[r][k][c] = metric(pals[r][k][c] as i32, blk.floor);
+                }
+            }
+        }
+    }
     // Line through each palette's ends, scaled so the projection is an index.
     let mut line = [([0f32; 3], [0f32; 3]); 2];
     if !exhaustive {
@@ -246,7 +336,8 @@ fn select(
             n
         };
         let hf = &blk.hf[t];
-        let pal = &pals[r];
+        let g = &blk.g[t];
+        let pal = &gp[r];
         let (lo, hi) = if exhaustive {
             (0, limit)
         } else {
@@ -258,24 +349,22 @@ fn select(
         let mut bk = lo;
         let mut bd = f32::MAX;
         for (k, p) in pal.iter().enumerate().take(hi).skip(lo) {
-            let d = (p[0] - hf[0]) * (p[0] - hf[0])
-                + (p[1] - hf[1]) * (p[1] - hf[1])
-                + (p[2] - hf[2]) * (p[2] - hf[2]);
+            let d = (p[0] - g[0]) * (p[0] - g[0])
+                + (p[1] - g[1]) * (p[1] - g[1])
+                + (p[2] - g[2]) * (p[2] - g[2]);
             if d < bd {
                 bd = d;
                 bk = k;
             }
         }
         idx[t] = bk as u8;
-        // Exact: palette and target are integers below 2^17, so the differences are
-        // exact in f32 and the squares and sums exact in f64 (< 2^53).
         let p = &pal[bk];
         for c in 0..3 {
-            let e = (p[c] - hf[c]) as f64;
+            let e = (p[c] - g[c]) as f64;
             err += e * e;
         }
     }
-    (idx, err as i64)
+    (idx, err)
 }
 
 /// Reduces `diff` modulo `2^bits` into the signed range `[-2^(bits-1), 2^(bits-1))`.
@@ -372,27 +461,62 @@ fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends, exhaustive: 
     }
 }
 
-/// Principal-axis endpoints of the texels of region `r`.
+/// A texel's fitting weight: the mean of its channels' [`Block::w`].
+#[inline]
+fn texel_weight(blk: &Block, t: usize) -> f32 {
+    (blk.w[t][0] + blk.w[t][1] + blk.w[t][2]) * (1.0 / 3.0)
+}
+
+/// Texels lighter than this (about a third of the floor and below) do not set the
+/// principal-axis fit's extreme endpoints (they still count in every error).
+const EXTREME_WEIGHT: f32 = 1.0 / 16.0;
+
+/// Principal-axis endpoints of the texels of region `r` (weighted by
+/// [`texel_weight`]; the extremes over the texels of weight at least
+/// [`EXTREME_WEIGHT`], or over all when none is).
 fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
     let mut n = 0f32;
     let mut mean = [0f32; 3];
+    let mut any = false;
+    let mut heavy = false;
     for t in 0..16 {
         if region[t] == r {
-            n += 1.0;
+            any = true;
+            let wt = texel_weight(blk, t);
+            heavy |= wt >= EXTREME_WEIGHT;
+            n += wt;
             for c in 0..3 {
-                mean[c] += blk.u[t][c];
+                mean[c] += wt * blk.u[t][c];
             }
         }
     }
-    if n == 0.0 {
+    if !any {
         return [[0.0; 3]; 2];
     }
-    for m in &mut mean {
-        *m /= n;
+    if n > 0.0 {
+        for m in &mut mean {
+            *m /= n;
+        }
+    } else {
+        // All weights 0 (every texel of the region is 0): the plain mean.
+        let mut k = 0f32;
+        mean = [0.0; 3];
+        for t in 0..16 {
+            if region[t] == r {
+                k += 1.0;
+                for c in 0..3 {
+                    mean[c] += blk.u[t][c];
+                }
+            }
+        }
+        for m in &mut mean {
+            *m /= k;
+        }
     }
     let mut cov = [[0f32; 3]; 3];
     for t in 0..16 {
         if region[t] == r {
+            let wt = texel_weight(blk, t);
             let d = [
                 blk.u[t][0] - mean[0],
                 blk.u[t][1] - mean[1],
@@ -400,7 +524,7 @@ fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
             ];
             for i in 0..3 {
                 for j in 0..3 {
-                    cov[i][j] += d[i] * d[j];
+                    cov[i][j] += wt * d[i] * d[j];
                 }
             }
         }
@@ -428,7 +552,7 @@ fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
     let v = [v[0] / norm, v[1] / norm, v[2] / norm];
     let (mut lo, mut hi) = (f32::MAX, f32::MIN);
     for t in 0..16 {
-        if region[t] == r {
+        if region[t] == r && (!heavy || texel_weight(blk, t) >= EXTREME_WEIGHT) {
             let p = (blk.u[t][0] - mean[0]) * v[0]
                 + (blk.u[t][1] - mean[1]) * v[1]
                 + (blk.u[t][2] - mean[2]) * v[2];
@@ -440,8 +564,9 @@ fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
     [at(lo), at(hi)]
 }
 
-/// Least-squares endpoints of every region given the indices of `c` (f64 solve);
-/// a region whose indices are all equal keeps its endpoints.
+/// Least-squares endpoints of every region given the indices of `c` (f64 solve, per
+/// channel, weighted by [`Block::w`]); a region and channel whose system is singular
+/// (all indices equal, or no weight) keeps its endpoints.
 fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
     let (region, weights): (&[u8; 16], &[i32]) = if mi.two_region {
         (&PARTITIONS[c.partition as usize], &WEIGHTS3)
@@ -459,7 +584,7 @@ fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
     }
     let regions = if mi.two_region { 2 } else { 1 };
     for (r, fr) in fit.iter_mut().enumerate().take(regions) {
-        let (mut aa, mut ab, mut bb) = (0f64, 0f64, 0f64);
+        let (mut aa, mut ab, mut bb) = ([0f64; 3], [0f64; 3], [0f64; 3]);
         let mut ax = [0f64; 3];
         let mut bx = [0f64; 3];
         for t in 0..16 {
@@ -468,22 +593,23 @@ fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
             }
             let b = weights[c.idx[t] as usize] as f64 / 64.0;
             let a = 1.0 - b;
-            aa += a * a;
-            ab += a * b;
-            bb += b * b;
             for ch in 0..3 {
+                let wt = blk.w[t][ch] as f64;
                 let x = blk.u[t][ch] as f64;
-                ax[ch] += a * x;
-                bx[ch] += b * x;
+                aa[ch] += wt * a * a;
+                ab[ch] += wt * a * b;
+                bb[ch] += wt * b * b;
+                ax[ch] += wt * a * x;
+                bx[ch] += wt * b * x;
             }
         }
-        let det = aa * bb - ab * ab;
-        if det.abs() < 1e-9 * (aa * bb).max(1e-30) {
-            continue;
-        }
         for ch in 0..3 {
-            fr[0][ch] = ((bb * ax[ch] - ab * bx[ch]) / det) as f32;
-            fr[1][ch] = ((aa * bx[ch] - ab * ax[ch]) / det) as f32;
+            let det = aa[ch] * bb[ch] - ab[ch] * ab[ch];
+            if det.is_nan() || det <= 1e-9 * (aa[ch] * bb[ch]).max(1e-30) {
+                continue;
+            }
+            fr[0][ch] = ((bb[ch] * ax[ch] - ab[ch] * bx[ch]) / det) as f32;
+            fr[1][ch] = ((aa[ch] * bx[ch] - ab[ch] * ax[ch]) / det) as f32;
         }
     }
     fit
@@ -531,7 +657,7 @@ fn try_mode(blk: &Block, m: u8, partition: u8, fit: &Fit, cfg: &Config) -> Cand 
         cfg.exhaustive,
     );
     for _ in 0..cfg.refine {
-        if best.err == 0 {
+        if best.err == 0.0 {
             break;
         }
         let f = ls_fit(blk, &best, mi);
@@ -551,23 +677,26 @@ fn try_mode(blk: &Block, m: u8, partition: u8, fit: &Fit, cfg: &Config) -> Cand 
     best
 }
 
-/// Per-texel moments for [`partition_score`]: `u` and the 6 distinct products.
-type Moments = [[f32; 9]; 16];
+/// Per-texel moments for [`partition_score`], weighted by [`texel_weight`]: `u`, the
+/// 6 distinct products, and the weight itself.
+type Moments = [[f32; 10]; 16];
 
 fn moments(blk: &Block) -> Moments {
-    let mut m = [[0f32; 9]; 16];
+    let mut m = [[0f32; 10]; 16];
     for t in 0..16 {
         let u = &blk.u[t];
+        let w = texel_weight(blk, t);
         m[t] = [
-            u[0],
-            u[1],
-            u[2],
-            u[0] * u[0],
-            u[0] * u[1],
-            u[0] * u[2],
-            u[1] * u[1],
-            u[1] * u[2],
-            u[2] * u[2],
+            w * u[0],
+            w * u[1],
+            w * u[2],
+            w * u[0] * u[0],
+            w * u[0] * u[1],
+            w * u[0] * u[2],
+            w * u[1] * u[1],
+            w * u[1] * u[2],
+            w * u[2] * u[2],
+            w,
         ];
     }
     m
@@ -576,30 +705,30 @@ fn moments(blk: &Block) -> Moments {
 /// Cheap estimate of how well `partition` splits the block: per region, the squared
 /// spread off the principal axis plus 1/49 of the spread along it (the error of
 /// 8 evenly spaced levels over a uniform spread).
-fn partition_score(mom: &Moments, total: &[f32; 9], partition: usize) -> f32 {
+fn partition_score(mom: &Moments, total: &[f32; 10], partition: usize) -> f32 {
     let region = &PARTITIONS[partition];
-    let mut s0 = [0f32; 9];
-    let mut n0 = 0f32;
+    let mut s0 = [0f32; 10];
     for t in 0..16 {
         if region[t] == 0 {
-            n0 += 1.0;
-            for k in 0..9 {
+            for k in 0..10 {
                 s0[k] += mom[t][k];
             }
         }
     }
-    let mut s1 = [0f32; 9];
-    for k in 0..9 {
+    let mut s1 = [0f32; 10];
+    for k in 0..10 {
         s1[k] = total[k] - s0[k];
     }
-    region_score(&s0, n0) + region_score(&s1, 16.0 - n0)
+    region_score(&s0) + region_score(&s1)
 }
 
-fn region_score(s: &[f32; 9], n: f32) -> f32 {
-    if n <= 0.0 {
+/// Weighted moments `s` (sums, the weight sum last) → residual estimate.
+fn region_score(s: &[f32; 10]) -> f32 {
+    let n = s[9];
+    if n.is_nan() || n <= 1e-12 {
         return 0.0;
     }
-    let s: [f64; 9] = s.map(|v| v as f64);
+    let s: [f64; 10] = s.map(|v| v as f64);
     let inv = 1.0 / n as f64;
     let c00 = s[3] - s[0] * s[0] * inv;
     let c01 = s[4] - s[0] * s[1] * inv;
@@ -645,8 +774,12 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
     let e1 = pca_fit(blk, &one, 0);
     let fit1: Fit = [e1, [[0.0; 3]; 2]];
     let mut best = try_mode(blk, 11, 0, &fit1, &cfg);
+    // Mode 11's refined endpoints: the principal-axis extremes can span much more than
+    // the fit the error measure wants (texels near the floor weigh little), so a delta
+    // mode may fit these where it does not fit `fit1`.
+    let fit11 = ls_fit(blk, &best, mode(11));
     for &m in &ONE_REGION_DELTA {
-        if best.err == 0 {
+        if best.err == 0.0 {
             break;
         }
         let mi = mode(m);
@@ -658,15 +791,21 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
             if !cfg.all_one_region {
                 break;
             }
+        } else if deltas_fit(mi, &quantize_fit_rough(&fit11, mi, blk.signed)) {
+            // An extra candidate; the search goes on to the next mode.
+            let c = try_mode(blk, m, 0, &fit11, &cfg);
+            if c.err < best.err {
+                best = c;
+            }
         }
     }
     if cfg.partitions > 0 && best.err > cfg.good_enough {
         let mut order = [(0f32, 0u8); 32];
         if cfg.partitions < 32 {
             let mom = moments(blk);
-            let mut total = [0f32; 9];
+            let mut total = [0f32; 10];
             for m in &mom {
-                for k in 0..9 {
+                for k in 0..10 {
                     total[k] += m[k];
                 }
             }
@@ -710,9 +849,24 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
                 }
             }
             if direct {
-                let c = try_mode(blk, 10, p, &fit, &cfg);
-                if c.err < best.err {
-                    best = c;
+                let c10 = try_mode(blk, 10, p, &fit, &cfg);
+                // As for one region: the most precise delta mode that fits mode 10's
+                // refined endpoints.
+                let fit10 = ls_fit(blk, &c10, mode(10));
+                if c10.err < best.err {
+                    best = c10;
+                }
+                if !cfg.all_two_region {
+                    for &m in &TWO_REGION_DELTA {
+                        let mi = mode(m);
+                        if deltas_fit(mi, &quantize_fit_rough(&fit10, mi, blk.signed)) {
+                            let c = try_mode(blk, m, p, &fit10, &cfg);
+                            if c.err < best.err {
+                                best = c;
+                            }
+                            break;
+                        }
+                    }
                 }
             }
         }
@@ -800,6 +954,31 @@ mod tests {
         }
     }
 
+    /// `metric` against its closed form `±1024 · log2(1 + |v| / floor)` (f64): the f32
+    /// bit pattern is a piecewise-linear log2, off the true one by at most
+    /// `log2(1 + m) - m` ≤ 0.0861 (at m = 1/ln 2 - 1) per term, so the difference of two
+    /// such terms is within 1024 · 0.0861; also odd, monotone, and 0 at 0.
+    #[test]
+    fn metric_matches_log_closed_form() {
+        const PL_LOG_ERR: f64 = 1024.0 * 0.0861;
+        for floor in [MIN_FLOOR, 1e-3, 0.37, 12.5, 900.0] {
+            let mut prev = f32::MIN;
+            for h in (-0x7BFF..=0x7BFF).step_by(3) {
+                let g = metric(h, floor);
+                let v = f16::from_bits(h.unsigned_abs() as u16).to_f64();
+                let want = (1024.0 * (1.0 + v / floor as f64).log2()).copysign(h as f64);
+                assert!(
+                    (g as f64 - want).abs() <= PL_LOG_ERR,
+                    "h {h} floor {floor}: {g} vs {want}"
+                );
+                assert!(g >= prev, "not monotone at h {h}");
+                assert_eq!(metric(-h, floor), -g);
+                prev = g;
+            }
+            assert_eq!(metric(0, floor), 0.0);
+        }
+    }
+
     /// `quantize` returns the endpoint whose unquantised value is nearest (brute force).
     #[test]
     fn quantize_is_nearest() {
@@ -866,17 +1045,19 @@ mod tests {
                     assert_eq!(unpack(&packed), Some(f));
                     let refd = reference_decode(&f, signed);
                     assert_eq!(predicted_decode(&f, signed), refd, "mode {m}");
-                    // The candidate's error is the true error of the decode.
-                    let mut e = 0i64;
+                    // The candidate's error is the measure of the spec decode (same
+                    // summation order, so equal to the bit).
+                    let mut e = 0f64;
                     for t in 0..16 {
                         for ch in 0..3 {
                             let b = refd[t][ch];
                             let v = if b & 0x8000 != 0 {
-                                -((b & 0x7FFF) as i64)
+                                -((b & 0x7FFF) as i32)
                             } else {
-                                b as i64
+                                b as i32
                             };
-                            e += (v - blk.hf[t][ch] as i64).pow(2);
+                            let d = (metric(v, blk.floor) - blk.g[t][ch]) as f64;
+                            e += d * d;
                         }
                     }
                     assert_eq!(e, c.err, "mode {m} signed {signed}");
