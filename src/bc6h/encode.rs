@@ -2,16 +2,21 @@
 //!
 //! Works where the hardware works: a texel's target is its half-float bit pattern read
 //! as an integer (the magnitude with the sign applied, for SF16), which is close to
-//! `1024 · log2(value)` above the denormal range, so squared error on it is a log-like,
-//! perceptual error. Candidate endpoints are quantised to a mode's precision,
+//! `1024 · log2(value)` above the denormal range. Errors are measured by [`metric`],
+//! `≈ ±1024 · log2(1 + |v| / floor)` with a per-block floor 2^-[`FLOOR_STOPS`] below the
+//! median texel magnitude: the half-bit (log-like) error above the floor, an absolute
+//! error below it, continuous through 0. (Squared half-bit error alone has no floor: it
+//! charged 0 vs 0.001 like five stops, so blocks with a few near-zero values sacrificed
+//! their bright texels.) Candidate endpoints are quantised to a mode's precision,
 //! unquantised, interpolated with the 3- or 4-bit weights and finish-unquantised exactly
 //! as the spec decoder does; indices and the block error are chosen on those exact
 //! decoded values, so the error the encoder minimises is the error the decoder gives.
 //!
 //! Fitting, per region: principal axis of the targets (mapped to the 16-bit
-//! interpolation domain) → endpoints at the extreme projections → quantise → exact
-//! index selection → least-squares endpoints for those indices → re-quantise, iterated
-//! while the error drops. Delta (transformed) modes check every delta against its field
+//! interpolation domain, weighted by the measure's slope there) → endpoints at the
+//! extreme projections of the texels that weigh → quantise → exact index selection →
+//! weighted least-squares endpoints for those indices → re-quantise, iterated while the
+//! error drops. Delta (transformed) modes check every delta against its field
 //! width after the anchor swaps; deltas that do not fit are clamped toward the base
 //! endpoint and the indices re-selected, so every candidate is a valid block whose true
 //! error competes with the others.
@@ -1014,18 +1019,38 @@ mod tests {
             s ^= s << 17;
             s
         };
+        // The 8×8 surface of examples/bc6dbg.rs (tests/bc6h.rs, `reproducer_surface`):
+        // its four blocks come first.
+        let mut ls = 3u64;
+        let surface: Vec<[f32; 3]> = (0..64)
+            .map(|p| {
+                let base = (p as f32 * 0.05).sin() * 2.0;
+                [0, 1, 2].map(|_| {
+                    ls = ls
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    base + (((ls >> 11) as f64 / (1u64 << 53) as f64) as f32 - 0.5) * 0.1
+                })
+            })
+            .collect();
         for &signed in &[false, true] {
-            for _ in 0..200 {
+            for i in 0..200 {
                 let mut bits = [[0u16; 3]; 16];
-                for t in bits.iter_mut() {
-                    for v in t.iter_mut() {
+                for (t, tb) in bits.iter_mut().enumerate() {
+                    for (c, v) in tb.iter_mut().enumerate() {
                         let r = rnd();
-                        *v = (r % 0x7BFF) as u16
-                            | if signed && r & (1 << 40) != 0 {
-                                0x8000
-                            } else {
-                                0
-                            };
+                        *v = if i < 4 {
+                            let (bx, by) = (i % 2, i / 2);
+                            let x = surface[(by * 4 + t / 4) * 8 + bx * 4 + t % 4][c];
+                            f16::from_f32(if signed { x } else { x.max(0.0) }).to_bits()
+                        } else {
+                            (r % 0x7BFF) as u16
+                                | if signed && r & (1 << 40) != 0 {
+                                    0x8000
+                                } else {
+                                    0
+                                }
+                        };
                     }
                 }
                 let blk = Block::from_halfs(&bits, signed);

@@ -14,15 +14,23 @@
 //! f32 denormals) round to the nearest half (0 or a half denormal), which constant blocks
 //! reproduce exactly.
 //!
-//! Error measure: squared difference of half-float bit patterns (signed for SF16), which
-//! approximates `1024 · log2` for normal halves: a relative, log-like error.
+//! Error measure: squared difference of `±1024 · log2(1 + |v| / floor)` (computed on f32
+//! bit patterns), with `floor` the block's median texel magnitude times 2^-6 (at least
+//! 2^-14). Well above the floor this is the squared difference of half-float bit
+//! patterns, a relative, log-like error; below it errors count by their absolute size,
+//! so a few near-zero (or, SF16, tiny negative) values cannot take the block's
+//! precision from its bright texels. Values far below a block's median level therefore
+//! keep their absolute, not their relative, accuracy (a 0 among values of ~0.1 may
+//! decode as ~0.003).
 //!
 //! Profiles (what [`Bc6hProfile`] searches):
 //! - `Fast`: one-region modes only: mode 11 and the most precise delta mode (14, 13, 12)
-//!   whose deltas fit; one least-squares refinement; projected index search.
+//!   whose deltas fit (the principal-axis fit, or mode 11's refined endpoints); one
+//!   least-squares refinement; projected index search.
 //! - `Default`: the same one-region search, plus the two partitions a cheap
 //!   principal-axis estimate ranks best, each with the most precise two-region delta
-//!   mode whose deltas fit (else mode 10); one refinement; projected index search. The
+//!   mode whose deltas fit (else mode 10, then the most precise delta mode that fits
+//!   mode 10's refined endpoints); one refinement; projected index search. The
 //!   two-region search is skipped when one region is already within ~2 half-ulps RMS.
 //! - `Best`: all 14 modes, all 32 partitions, up to four refinements, exhaustive index
 //!   search.
