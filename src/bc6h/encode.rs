@@ -67,12 +67,23 @@ pub(crate) struct Block {
 /// the measure is continuous through 0 (a tiny value of the wrong sign costs little).
 #[inline]
 pub(crate) fn metric(h: i32, floor: f32) -> f32 {
-    let mag = f16::from_bits(h.unsigned_abs().min(0x7BFF) as u16).to_f32();
+    let mag = half_mag(h.unsigned_abs().min(0x7BFF));
     let g = ((mag + floor).to_bits() - floor.to_bits()) as f32 * (1.0 / 8192.0);
     if h < 0 {
         -g
     } else {
         g
+    }
+}
+
+/// The value of half-float magnitude bits `m` (at most 0x7BFF), exactly: normal halves
+/// by moving the exponent and mantissa into f32 position, denormals as `m · 2^-24`.
+#[inline(always)]
+fn half_mag(m: u32) -> f32 {
+    if m >= 0x400 {
+        f32::from_bits((m << 13) + (112 << 23))
+    } else {
+        m as f32 * (1.0 / 16_777_216.0)
     }
 }
 
@@ -779,10 +790,7 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
     let e1 = pca_fit(blk, &one, 0);
     let fit1: Fit = [e1, [[0.0; 3]; 2]];
     let mut best = try_mode(blk, 11, 0, &fit1, &cfg);
-    // Mode 11's refined endpoints: the principal-axis extremes can span much more than
-    // the fit the error measure wants (texels near the floor weigh little), so a delta
-    // mode may fit these where it does not fit `fit1`.
-    let fit11 = ls_fit(blk, &best, mode(11));
+    let mut tried = false;
     for &m in &ONE_REGION_DELTA {
         if best.err == 0.0 {
             break;
@@ -790,14 +798,23 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
         let mi = mode(m);
         if cfg.all_one_region || deltas_fit(mi, &quantize_fit_rough(&fit1, mi, blk.signed)) {
             let c = try_mode(blk, m, 0, &fit1, &cfg);
+            tried = true;
             if c.err < best.err {
                 best = c;
             }
             if !cfg.all_one_region {
                 break;
             }
-        } else if deltas_fit(mi, &quantize_fit_rough(&fit11, mi, blk.signed)) {
-            // An extra candidate; the search goes on to the next mode.
+        }
+    }
+    if !tried && best.err > 0.0 {
+        // No delta mode fits the principal-axis fit, whose extremes can span much more
+        // than the fit the error measure wants (texels below the floor weigh little):
+        // the most precise one that fits mode 11's refined endpoints, if any.
+        let fit11 = ls_fit(blk, &best, mode(11));
+        let fits =
+            |&&m: &&u8| deltas_fit(mode(m), &quantize_fit_rough(&fit11, mode(m), blk.signed));
+        if let Some(&m) = ONE_REGION_DELTA.iter().find(fits) {
             let c = try_mode(blk, m, 0, &fit11, &cfg);
             if c.err < best.err {
                 best = c;
@@ -981,6 +998,14 @@ mod tests {
                 prev = g;
             }
             assert_eq!(metric(0, floor), 0.0);
+        }
+    }
+
+    /// `half_mag` equals the `half` crate's conversion for every magnitude.
+    #[test]
+    fn half_mag_matches_half_crate() {
+        for m in 0..=0x7BFFu16 {
+            assert_eq!(half_mag(m as u32), f16::from_bits(m).to_f32(), "m {m:#x}");
         }
     }
 
