@@ -638,13 +638,13 @@ fn quality_vs_intel_on_grace() {
     assert!(best.rmsle <= default.rmsle && default.rmsle <= fast.rmsle);
     // No wrecked block: Best's and Default's worst blocks stay under one stop RMS
     // (intel slow's wrecked sun block is ~9.4). They are no longer compared with intel's
-    // worst (0.61, block (23, 1)): since the error measure has a floor 6 stops below
+    // worst (0.61, block (23, 1)): since the error measure has a floor 5 stops below
     // the block's median level, a black texel among values of ~0.1 may decode as ~0.003
     // (block (33, 1)), which this log2 measure (floored at 2^-14) counts as 5.5 stops;
     // measured worst 0.95 Best, 0.86 Default.
     const WORST_BLOCK: f64 = 1.0;
     // The floor trades log2 accuracy of such texels for absolute accuracy (RMSLE): the
-    // overall RMSE log2 stays within 5% of intel basic's (measured +1.5% Default).
+    // overall RMSE log2 stays within 5% of intel basic's (measured +0.7% Default).
     const LOG2_VS_INTEL: f64 = 1.05;
     assert!(
         default.rmse_log2 <= LOG2_VS_INTEL * i_basic.rmse_log2,
@@ -740,10 +740,12 @@ fn reproducer_bright_texels_keep_their_level() {
     // measured 0.23 (Default, Best).
     const TWO_REGION_UF: f32 = 0.3;
     // SF16: block 0 also crosses zero (texel 0 is [−0.04, −0.02, 0.02]), which leaves
-    // mode 10's 6-bit endpoints (see `signed_ramp_through_zero`); measured 0.50.
-    const TWO_REGION_SF: f32 = 0.6;
+    // mode 10's 6-bit endpoints (see `signed_ramp_through_zero`); measured 0.35
+    // Default, 0.29 Best.
+    const TWO_REGION_SF: f32 = 0.45;
     // Fast has one region: a 16-level line from ~0 to ~2 in half-bit space steps by
-    // ~0.4 stop; measured 0.72 SF16, 0.50 UF16.
+    // ~0.4 stop; measured 0.66 SF16, 0.53 UF16. (Before the floor: 1.03 UF16 and 0.87
+    // SF16 for Default and Best, 0.55 UF16 Fast.)
     const ONE_REGION: f32 = 0.8;
     let px = reproducer_surface();
     for &var in &VARIANTS {
@@ -796,7 +798,7 @@ fn reproducer_bright_texels_keep_their_level() {
 /// line in half-bit space by the half format's piecewise-linear log2 (≤ 0.044 stop
 /// between mantissas 10% apart, ~3%), and 10-bit endpoint rounding adds ≤ 1.1%: about
 /// 0.15 · R in all, and the encoder minimises a sum of squares, not the maximum, so
-/// SMOOTH_RANGE = 0.2. Measured: 0.144 UF16 / 0.173 SF16 Fast, 0.113 Default and Best.
+/// SMOOTH_RANGE = 0.2. Measured: 0.135 UF16 / 0.158 SF16 Fast, 0.113–0.115 Default and Best.
 #[test]
 fn smooth_blocks_error_relative_to_range() {
     const SMOOTH_RANGE: f64 = 0.2;

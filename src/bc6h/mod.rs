@@ -15,7 +15,7 @@
 //! reproduce exactly.
 //!
 //! Error measure: squared difference of `±1024 · log2(1 + |v| / floor)` (computed on f32
-//! bit patterns), with `floor` the block's median texel magnitude times 2^-6 (at least
+//! bit patterns), with `floor` the block's median texel magnitude times 2^-5 (at least
 //! 2^-14). Well above the floor this is the squared difference of half-float bit
 //! patterns, a relative, log-like error; below it errors count by their absolute size,
 //! so a few near-zero (or, SF16, tiny negative) values cannot take the block's
