@@ -105,7 +105,7 @@ fn bc6h_unsigned_and_signed_reproduce_signed_coefficients() {
     let enc = Encoding::from_name("ad-rbf").unwrap();
     let c = volume(&enc, dims, 3);
     let range = 4.2f32; // the data span about [-2.05, 2.05]
-    for storage in [Storage::Bc6hSigned, Storage::Bc6h] {
+    for storage in [Storage::Bc6h, Storage::Bc6hSigned] {
         let r = round_trip(&enc, dims, &c, storage);
         let max = c
             .iter()
@@ -113,7 +113,9 @@ fn bc6h_unsigned_and_signed_reproduce_signed_coefficients() {
             .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
         // BC6H interpolates 3- or 4-bit weights between ~10-bit endpoints: a few
         // percent of a block's range at worst.
-        eprintln!("{}: max error {max}", storage.name());
+        let mean = c.iter().zip(&r).map(|(a, b)| (a - b).abs()).sum::<f32>() / c.len() as f32;
+        let worst = c.iter().zip(&r).enumerate().max_by(|a, b| (a.1 .0 - a.1 .1).abs().total_cmp(&(b.1 .0 - b.1 .1).abs())).unwrap();
+        eprintln!("{}: max error {max} mean {mean} worst {:?}", storage.name(), worst);
         assert!(max < 0.05 * range, "{}: max error {max}", storage.name());
     }
 }
