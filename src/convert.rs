@@ -47,6 +47,10 @@ pub struct ConvertReport {
     pub rank_deficient: bool,
     /// NaN/Inf values replaced (with `--sanitize`).
     pub replaced_non_finite: usize,
+    /// What deringing cost, if applied.
+    pub dering: Option<PolicyCost>,
+    /// What the non-negative refit cost, if applied.
+    pub nonnegative: Option<PolicyCost>,
 }
 
 /// Brings SH data to canonical SH; other encodings pass through.
@@ -91,9 +95,207 @@ pub fn convert_data(
     Ok((data, conv))
 }
 
+/// SH deringing before conversion (`--dering`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Dering {
+    /// A fixed window.
+    Window(crate::stability::dering::Window),
+    /// Per probe and channel, the mildest window of this family that makes the SH
+    /// reconstruction non-negative.
+    Auto(crate::stability::dering::WindowKind),
+}
+
+impl Dering {
+    /// `hanning:W`, `lanczos:W`, `auto` (= `auto-hanning`), `auto-lanczos`.
+    pub fn parse(s: &str) -> Result<Dering> {
+        use crate::stability::dering::{Window, WindowKind};
+        let bad = || {
+            Error::input(
+                "<argument --dering>",
+                "",
+                "hanning:W, lanczos:W, auto or auto-lanczos",
+                s,
+            )
+        };
+        Ok(match s {
+            "auto" | "auto-hanning" => Dering::Auto(WindowKind::Hanning),
+            "auto-lanczos" => Dering::Auto(WindowKind::Lanczos),
+            _ => {
+                let (k, w) = s.split_once(':').ok_or_else(bad)?;
+                let w: f64 = w.parse().ok().filter(|w: &f64| *w > 0.0).ok_or_else(bad)?;
+                match k {
+                    "hanning" => Dering::Window(Window::Hanning(w)),
+                    "lanczos" => Dering::Window(Window::Lanczos(w)),
+                    _ => return Err(bad()),
+                }
+            }
+        })
+    }
+}
+
+/// What a policy cost, aggregated over probes and channels.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct PolicyCost {
+    /// Probe-channels (dering) or probes (non-negative refit) changed.
+    pub changed: usize,
+    /// Mean RMS change of the signal it caused (same units as the signal).
+    pub mean_rms_change: f64,
+    /// Largest RMS change.
+    pub max_rms_change: f64,
+    /// Smallest reconstructed value before (over a 512-direction set).
+    pub min_before: f64,
+    /// Smallest reconstructed value after.
+    pub min_after: f64,
+}
+
+/// Directions for the policies' non-negativity checks and NNLS fits.
+const POLICY_DIRECTIONS: usize = 512;
+
+/// Applies SH deringing to every probe (SH input only).
+pub fn dering(data: &mut ProbeData, how: Dering) -> Result<PolicyCost> {
+    use crate::stability::dering::{
+        dering_sh, min_reconstruction, nonnegative_window, window_rms_change,
+    };
+    let set = match data {
+        ProbeData::Set(s) => s,
+        ProbeData::Volume(v) => &mut v.set,
+    };
+    let order = set.sh_order().ok_or_else(|| {
+        Error::Unsupported(format!("--dering of non-SH input ({})", set.encoding))
+    })?;
+    let dirs = crate::metrics::DirectionSet::fibonacci(POLICY_DIRECTIONS).dirs;
+    let n = order * order;
+    let mut cost = PolicyCost {
+        min_before: f64::INFINITY,
+        min_after: f64::INFINITY,
+        ..Default::default()
+    };
+    let mut sum = 0.0;
+    let cpp = set.coeffs_per_probe;
+    for p in set.coeffs.chunks_exact_mut(cpp) {
+        for c in 0..3 {
+            let mut ch: Vec<f64> = (0..n).map(|k| p[3 * k + c] as f64).collect();
+            if ch.iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            let before = min_reconstruction(&ch, order, &dirs);
+            let w = match how {
+                Dering::Window(w) => Some(w),
+                Dering::Auto(kind) => nonnegative_window(&ch, order, kind, &dirs)
+                    .map(|(w, _)| w)
+                    .filter(|w| w.width().is_finite()),
+            };
+            if let Some(w) = w {
+                let change = window_rms_change(&ch, order, w);
+                dering_sh(&mut ch, order, w);
+                for k in 0..n {
+                    p[3 * k + c] = ch[k] as f32;
+                }
+                cost.changed += 1;
+                sum += change;
+                cost.max_rms_change = cost.max_rms_change.max(change);
+            }
+            cost.min_before = cost.min_before.min(before);
+            cost.min_after = cost.min_after.min(min_reconstruction(&ch, order, &dirs));
+        }
+    }
+    cost.mean_rms_change = if cost.changed > 0 {
+        sum / cost.changed as f64
+    } else {
+        0.0
+    };
+    Ok(cost)
+}
+
+/// Refits every probe of converted data with non-negative least squares (targets whose
+/// weights are all non-negative: ambient-cube, ad-linear, ad-cos2, ad-rbf, sgN) against
+/// the source signal sampled at a 512-direction set; reports what it cost.
+pub fn refit_nonnegative(source: &ProbeData, target: &mut ProbeData) -> Result<PolicyCost> {
+    let src = source.set();
+    let from = Encoding::from_name(&src.encoding)?;
+    let tset = match target {
+        ProbeData::Set(s) => s,
+        ProbeData::Volume(v) => &mut v.set,
+    };
+    let to = Encoding::from_name(&tset.encoding)?;
+    let b = to.channel(0).clone();
+    let ok = to.space() == crate::encoding::ColorSpace::Rgb
+        && matches!(
+            b.kind(),
+            crate::basis::Kind::AmbientCube
+                | crate::basis::Kind::AdLinear
+                | crate::basis::Kind::AdCos2
+                | crate::basis::Kind::AdRbf { .. }
+                | crate::basis::Kind::Sg { .. }
+        );
+    if !ok {
+        return Err(Error::Unsupported(format!(
+            "--nonnegative needs a basis with non-negative weights, not {}",
+            to.name()
+        )));
+    }
+    let set = crate::metrics::DirectionSet::fibonacci(POLICY_DIRECTIONS);
+    let sampler = crate::metrics::Sampler::new(&from, &set);
+    let tsampler = crate::metrics::Sampler::new(&to, &set);
+    let n = b.len();
+    let mut cost = PolicyCost {
+        min_before: f64::INFINITY,
+        min_after: f64::INFINITY,
+        ..Default::default()
+    };
+    let mut sum = 0.0;
+    let (scpp, tcpp) = (src.coeffs_per_probe, tset.coeffs_per_probe);
+    for (sp, tp) in src
+        .coeffs
+        .chunks_exact(scpp)
+        .zip(tset.coeffs.chunks_exact_mut(tcpp))
+    {
+        let signal = sampler.reconstruct(sp);
+        let before = tsampler.reconstruct(&*tp);
+        let mut changed = false;
+        for c in 0..3 {
+            let mb = before.iter().fold(f64::INFINITY, |m, v| m.min(v[c]));
+            cost.min_before = cost.min_before.min(mb);
+            if mb >= 0.0 {
+                cost.min_after = cost.min_after.min(mb);
+                continue;
+            }
+            let values: Vec<f64> = signal.iter().map(|v| v[c]).collect();
+            let (x, info) = crate::stability::fit_nonnegative(&b, &set.dirs, &set.weights, &values);
+            for k in 0..n {
+                tp[3 * k + c] = x[k] as f32;
+            }
+            changed = true;
+            cost.min_after = cost.min_after.min(info.min_value);
+        }
+        if changed {
+            let after = tsampler.reconstruct(&*tp);
+            let d: f64 = before
+                .iter()
+                .zip(&after)
+                .map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f64>() / 3.0)
+                .sum::<f64>()
+                / before.len() as f64;
+            cost.changed += 1;
+            sum += d.sqrt();
+            cost.max_rms_change = cost.max_rms_change.max(d.sqrt());
+        }
+    }
+    cost.mean_rms_change = if cost.changed > 0 {
+        sum / cost.changed as f64
+    } else {
+        0.0
+    };
+    Ok(cost)
+}
+
 /// Options of [`convert_file`].
 #[derive(Debug, Clone, Default)]
 pub struct ConvertOptions {
+    /// SH deringing of the input before conversion.
+    pub dering: Option<Dering>,
+    /// Refit the output with non-negative least squares.
+    pub nonnegative: bool,
     /// Input format (detected when `None`).
     pub from: Option<FormatKind>,
     /// Target encoding (the input's when `None`).
@@ -167,7 +369,17 @@ pub fn convert_file(
     let from_encoding = loaded.data.set().encoding.clone();
     let to = Encoding::from_name(opts.to.as_deref().unwrap_or(&from_encoding))?;
     let probes = loaded.data.set().probe_count();
-    let (data, conv) = convert_data(loaded.data, &to, progress)?;
+    let mut input_data = canonical(loaded.data)?;
+    let dering_cost = match opts.dering {
+        Some(d) => Some(dering(&mut input_data, d)?),
+        None => None,
+    };
+    let source = opts.nonnegative.then(|| input_data.clone());
+    let (mut data, conv) = convert_data(input_data, &to, progress)?;
+    let nn_cost = match &source {
+        Some(src) => Some(refit_nonnegative(src, &mut data)?),
+        None => None,
+    };
     if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
@@ -180,5 +392,7 @@ pub fn convert_file(
         condition: conv.condition,
         rank_deficient: conv.rank_deficient,
         replaced_non_finite: loaded.replaced_non_finite,
+        dering: dering_cost,
+        nonnegative: nn_cost,
     })
 }

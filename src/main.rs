@@ -42,6 +42,12 @@ enum Cmd {
         /// Store native binary payloads as f16.
         #[arg(long)]
         half: bool,
+        /// Dering SH input before converting: hanning:W, lanczos:W (W in bands), or auto / auto-lanczos (per probe, the mildest window that makes it non-negative); the cost is reported.
+        #[arg(long)]
+        dering: Option<String>,
+        /// Refit the output with non-negative least squares where it goes negative (bases with non-negative weights); the cost is reported.
+        #[arg(long)]
+        nonnegative: bool,
         /// Replace NaN/Inf input values with 0 and count them (default: an error).
         #[arg(long)]
         sanitize: bool,
@@ -274,6 +280,8 @@ fn run() -> Result<()> {
             to_format,
             filament_no_mirror,
             half,
+            dering,
+            nonnegative,
             sanitize,
             quiet,
         } => {
@@ -297,10 +305,26 @@ fn run() -> Result<()> {
                     filament_mirrored: !filament_no_mirror,
                     half,
                 },
+                dering: dering
+                    .as_deref()
+                    .map(probepack::convert::Dering::parse)
+                    .transpose()?,
+                nonnegative,
             };
             let bar = Progress::new(quiet, "converting");
             let report = probepack::convert::convert_file(&input, &output, &opts, &|n| bar.inc(n))?;
             bar.finish();
+            for (what, c) in [
+                ("dering", report.dering),
+                ("non-negative refit", report.nonnegative),
+            ] {
+                if let Some(c) = c {
+                    eprintln!(
+                        "{what}: {} changed, RMS change mean {:.3e} max {:.3e}; minimum {:.3e} -> {:.3e}",
+                        c.changed, c.mean_rms_change, c.max_rms_change, c.min_before, c.min_after
+                    );
+                }
+            }
             eprintln!(
                 "{}: {} probes {} -> {} (condition {:.3}{}){}; wrote {}",
                 input.display(),

@@ -114,8 +114,17 @@ fn bc6h_unsigned_and_signed_reproduce_signed_coefficients() {
         // BC6H interpolates 3- or 4-bit weights between ~10-bit endpoints: a few
         // percent of a block's range at worst.
         let mean = c.iter().zip(&r).map(|(a, b)| (a - b).abs()).sum::<f32>() / c.len() as f32;
-        let worst = c.iter().zip(&r).enumerate().max_by(|a, b| (a.1 .0 - a.1 .1).abs().total_cmp(&(b.1 .0 - b.1 .1).abs())).unwrap();
-        eprintln!("{}: max error {max} mean {mean} worst {:?}", storage.name(), worst);
+        let worst = c
+            .iter()
+            .zip(&r)
+            .enumerate()
+            .max_by(|a, b| (a.1 .0 - a.1 .1).abs().total_cmp(&(b.1 .0 - b.1 .1).abs()))
+            .unwrap();
+        eprintln!(
+            "{}: max error {max} mean {mean} worst {:?}",
+            storage.name(),
+            worst
+        );
         assert!(max < 0.05 * range, "{}: max error {max}", storage.name());
     }
 }
