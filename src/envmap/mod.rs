@@ -29,7 +29,7 @@ pub use cube::FACE_NAMES;
 pub use read::MAX_TEXELS;
 
 use crate::error::{Error, Result};
-use quad::Neumaier;
+use crate::quadrature::Neumaier;
 use rayon::prelude::*;
 use std::path::Path;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -381,13 +381,13 @@ impl EnvMap {
         for part in &partials {
             for (tk, pk) in total.iter_mut().zip(part) {
                 for ch in 0..3 {
-                    tk[ch].add(pk[ch].value());
+                    tk[ch].add(pk[ch].sum());
                 }
             }
         }
         total
             .iter()
-            .map(|t| [t[0].value(), t[1].value(), t[2].value()])
+            .map(|t| [t[0].sum(), t[1].sum(), t[2].sum()])
             .collect()
     }
 
@@ -473,7 +473,7 @@ impl EnvMap {
                 }
             }
         }
-        [acc[0].value(), acc[1].value(), acc[2].value()]
+        [acc[0].sum(), acc[1].sum(), acc[2].sum()]
     }
 
     /// [`EnvMap::irradiance`] for many normals, in parallel (each value is computed by

@@ -1,5 +1,5 @@
 //! Small numeric helpers private to the environment-map module: Gauss–Legendre nodes,
-//! Neumaier (compensated) summation and an adaptive 1-D Gauss–Legendre integrator.
+//! An adaptive 1-D Gauss–Legendre integrator (compensated sums: `crate::quadrature::Neumaier`).
 
 /// Gauss–Legendre nodes and weights on [−1, 1] for `n` ≥ 1 points, by Newton iteration
 /// on the Legendre polynomial P_n (converged to machine precision).
@@ -50,32 +50,6 @@ fn legendre_and_derivative(n: usize, z: f64) -> (f64, f64) {
     }
     let d = n as f64 * (z * p1 - p0) / (z * z - 1.0);
     (p1, d)
-}
-
-/// Neumaier's compensated sum: the error of adding `m` terms is ~ε·Σ|x| instead of
-/// ~m·ε·Σ|x|, independent of the order of magnitude of the partial sums.
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct Neumaier {
-    sum: f64,
-    comp: f64,
-}
-
-impl Neumaier {
-    #[inline]
-    pub(crate) fn add(&mut self, x: f64) {
-        let t = self.sum + x;
-        if self.sum.abs() >= x.abs() {
-            self.comp += (self.sum - t) + x;
-        } else {
-            self.comp += (x - t) + self.sum;
-        }
-        self.sum = t;
-    }
-
-    #[inline]
-    pub(crate) fn value(&self) -> f64 {
-        self.sum + self.comp
-    }
 }
 
 /// A fixed Gauss–Legendre rule used by [`adaptive`].
@@ -170,11 +144,11 @@ mod tests {
 
     #[test]
     fn neumaier_recovers_cancelled_terms() {
-        let mut s = Neumaier::default();
+        let mut s = crate::quadrature::Neumaier::default();
         for x in [1.0, 1e100, 1.0, -1e100] {
             s.add(x);
         }
-        assert_eq!(s.value(), 2.0);
+        assert_eq!(s.sum(), 2.0);
     }
 
     #[test]
