@@ -10,8 +10,8 @@ use probepack::bc6h::metrics::{quality, Quality};
 use probepack::bc6h::modes::{mode, MODES};
 use probepack::bc6h::pack::{is_anchor, pack, reference_decode, unpack, Bc6hFields};
 use probepack::bc6h::{
-    decode_block, decode_surface, encode_block, encode_surface, Bc6hProfile, Bc6hStats,
-    Bc6hVariant, NonFinitePolicy,
+    decode_block, decode_surface, encode_block, encode_block_with, encode_surface, Bc6hMeasure,
+    Bc6hProfile, Bc6hStats, Bc6hVariant, NonFinitePolicy,
 };
 use probepack::Error;
 
@@ -862,4 +862,221 @@ fn smooth_blocks_error_relative_to_range() {
         }
     }
     eprintln!("smooth blocks: worst (error − ulp term) / range, [UF16, SF16] × [Fast, Default, Best]: {worst:?}");
+}
+
+/// Signed half bits of `v` as an integer (magnitude with the sign applied).
+fn signed_half_bits(v: f32) -> f64 {
+    let b = f16::from_f32(v).to_bits();
+    let m = (b & 0x7FFF) as f64;
+    if b & 0x8000 != 0 {
+        -m
+    } else {
+        m
+    }
+}
+
+/// One half ulp (linear) at half-bit magnitude `m`: 2^(e − 25) for biased exponent e ≥ 1.
+fn ulp_at_bits(m: f64) -> f64 {
+    let e = ((m.min(f64::from(0x7BFF)) as i32) >> 10).max(1);
+    2f64.powi(e - 25)
+}
+
+/// Bound on the largest absolute error of a block `px` encoded as `enc` (its mode read
+/// back), if the palette's endpoints sat at each channel's extremes: per channel `c`,
+///
+/// `b_c = ½ · gap · (H_c + 2 e) · ulp + e · ulp + 1.5 · ulp`.
+///
+/// Derivation. A channel's palette is evenly spaced in half bits (the weights are
+/// k/7 or k/15 in 64ths), so entries are at most `gap · (H_c + 2e)` half-bit units
+/// apart, `gap` the largest weight step (10/64 for 3-bit indices, 5/64 for 4-bit, the
+/// R/14 and R/30 of a linear palette, widened by the 64ths' rounding), `H_c` the
+/// channel's half-bit span and `e` the endpoint rounding: half a quantisation step of
+/// the mode's endpoint precision, `2^(16 − bits)` in the interpolation domain, times
+/// 31/64 (UF16) or 31/32 (SF16) into half bits. A half-bit unit is worth at most `ulp`,
+/// the half ulp at the block's top magnitude (+ e), so the nearest entry is within half
+/// a gap; each endpoint is off by at most `e`; ½ ulp for the input's half rounding and
+/// 1 ulp for the decoder's truncation. The chosen index minimises the sum over the
+/// three channels, so each channel is within `√(Σ b_c²)`; `off_line` adds the texels'
+/// distance from one line through the block (their independent per-channel noise).
+/// In one binade the half bits are affine in the value, so `H_c · ulp` is the
+/// channel's linear range and the palette term is the R/30 (R/14) of a linear
+/// palette; across binades (or through zero, SF16) it is looser.
+fn linear_bound(px: &[[f32; 3]; 16], m: u8, var: Bc6hVariant, off_line: f64) -> f64 {
+    let mi = mode(m);
+    let signed = var == Bc6hVariant::Signed;
+    let (gap, bits) = (
+        if mi.two_region {
+            10.0 / 64.0
+        } else {
+            5.0 / 64.0
+        },
+        mi.ep_bits as i32,
+    );
+    let e = if bits >= 15 {
+        0.5
+    } else {
+        0.5 * 2f64.powi(16 - bits) * if signed { 31.0 / 32.0 } else { 31.0 / 64.0 }
+    };
+    let mut sum = 0f64;
+    let mut top = 0f64;
+    for t in 0..16 {
+        for c in 0..3 {
+            top = top.max(signed_half_bits(px[t][c]).abs());
+        }
+    }
+    let ulp = ulp_at_bits(top + e);
+    for c in 0..3 {
+        let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+        for t in 0..16 {
+            let h = signed_half_bits(px[t][c]);
+            lo = lo.min(h);
+            hi = hi.max(h);
+        }
+        let b = 0.5 * gap * (hi - lo + 2.0 * e) * ulp + e * ulp + 1.5 * ulp;
+        sum += b * b;
+    }
+    sum.sqrt() + off_line
+}
+
+fn max_abs_err(a: &[[f32; 3]; 16], b: &[[f32; 3]; 16]) -> f64 {
+    let mut e = 0f64;
+    for t in 0..16 {
+        for c in 0..3 {
+            e = e.max((a[t][c] as f64 - b[t][c] as f64).abs());
+        }
+    }
+    e
+}
+
+/// [`linear_bound`] for a noiseless block: of the mode `enc` uses, or, if larger, of
+/// the most precise one-region mode whose deltas span the block. The encoder minimises
+/// the sum of squares, not the largest error, and may prefer a delta mode whose deltas
+/// are clamped short of the block's span when that sum is lower (seen: SF16, `Best`,
+/// mode 14 at 1.6× its own bound, well within mode 13's).
+fn smooth_bound(px: &[[f32; 3]; 16], enc: &[u8; 16], var: Bc6hVariant) -> f64 {
+    let chosen = unpack(enc).expect("a valid block").mode;
+    let per_unit = if var == Bc6hVariant::Signed {
+        31.0 / 32.0
+    } else {
+        31.0 / 64.0
+    };
+    let span = (0..3)
+        .map(|c| {
+            let h = px.map(|t| signed_half_bits(t[c]));
+            h.iter().fold(f64::MIN, |a, &b| a.max(b)) - h.iter().fold(f64::MAX, |a, &b| a.min(b))
+        })
+        .fold(0f64, f64::max);
+    // 14, 13, 12 (most precise first), else 11 (no deltas).
+    let fitting = [14u8, 13, 12]
+        .into_iter()
+        .find(|&m| {
+            let mi = mode(m);
+            let step = 2f64.powi(16 - mi.ep_bits as i32) * per_unit;
+            let reach = (1u32 << (mi.delta_bits[0] - 1)) as f64 - 1.0;
+            span / step + 1.0 <= reach
+        })
+        .unwrap_or(11);
+    linear_bound(px, chosen, var, 0.0).max(linear_bound(px, fitting, var, 0.0))
+}
+
+/// Linear measure on smooth, channel-correlated blocks inside one binade
+/// (`v = sign · k_c · (o + s · r(x, y))`, `r` a bilinear ramp, all 48 magnitudes in
+/// `[2^j, 2^(j+1))`): every profile stays within [`linear_bound`] of the mode it
+/// chose (no noise: the texels lie on one line in half-bit space), see [`smooth_bound`].
+#[test]
+fn linear_measure_smooth_blocks_within_quantisation_step() {
+    let mut rng = Rng(0xB6C6_11AE);
+    for &var in &VARIANTS {
+        for _ in 0..300 {
+            let j = (rng.unit() * 20.0) as i32 - 8; // 2^-8 ..= 2^11
+            let lo = 2f64.powi(j);
+            let sign = if var == Bc6hVariant::Signed && rng.next() % 2 == 0 {
+                -1.0
+            } else {
+                1.0
+            };
+            // Spread up to the whole binade, tints keeping it inside [lo, 2 lo).
+            let spread = 0.9 * rng.unit();
+            let o = 1.0 + 0.05 * (0.9 - spread) * rng.unit();
+            let k = [0, 1, 2].map(|_| 1.0 + 0.04 * rng.unit());
+            let c = [rng.unit(), rng.unit(), rng.unit(), rng.unit()];
+            let mut b = [[0f32; 3]; 16];
+            for t in 0..16 {
+                let (x, y) = ((t % 4) as f64 / 3.0, (t / 4) as f64 / 3.0);
+                let r = c[0] * (1.0 - x) * (1.0 - y)
+                    + c[1] * x * (1.0 - y)
+                    + c[2] * (1.0 - x) * y
+                    + c[3] * x * y;
+                for ch in 0..3 {
+                    let v = lo * k[ch] * (o + spread * r);
+                    assert!(v >= lo && v < 2.0 * lo);
+                    b[t][ch] = (sign * v) as f32;
+                }
+            }
+            for &p in &PROFILES {
+                let enc = encode_block_with(&b, var, p, Bc6hMeasure::Linear);
+                let e = max_abs_err(&b, &decode_block(&enc, var));
+                let bound = smooth_bound(&b, &enc, var);
+                assert!(
+                    e <= bound,
+                    "{var:?} {p:?} lo {lo} spread {spread}: error {e} > {bound}"
+                );
+            }
+        }
+    }
+}
+
+/// The 4×4 blocks of [`reproducer_surface`] (the data of tests/pack.rs), UF16 biased by
+/// the surface's minimum as the packer does, and SF16.
+fn reproducer_blocks(var: Bc6hVariant) -> Vec<[[f32; 3]; 16]> {
+    let px = reproducer_surface();
+    let bias = px.iter().flatten().fold(0f32, |m, &v| m.min(v));
+    (0..4)
+        .map(|i| {
+            let (bx, by) = (i % 2, i / 2);
+            let mut b = [[0f32; 3]; 16];
+            for t in 0..16 {
+                let p = px[(by * 4 + t / 4) * 8 + bx * 4 + t % 4];
+                b[t] = p.map(|v| {
+                    if var == Bc6hVariant::Unsigned {
+                        v - bias
+                    } else {
+                        v
+                    }
+                });
+            }
+            b
+        })
+        .collect()
+}
+
+/// Linear measure on the reproducer's blocks: within [`linear_bound`] (off the line by
+/// the noise, at most ±0.05 per channel, so √3 · 0.05), and a smaller largest error
+/// than the log measure, for every profile.
+#[test]
+fn linear_measure_on_reproducer_blocks() {
+    // The reproducer's noise: (r − 0.5) · 0.1 per channel, independently.
+    const OFF_LINE: f64 = 0.05 * 1.732_050_9;
+    for &var in &VARIANTS {
+        for &p in &PROFILES {
+            let (mut lin_max, mut log_max) = (0f64, 0f64);
+            for b in reproducer_blocks(var) {
+                let enc = encode_block_with(&b, var, p, Bc6hMeasure::Linear);
+                let e = max_abs_err(&b, &decode_block(&enc, var));
+                let m = unpack(&enc).expect("a valid block").mode;
+                let bound = linear_bound(&b, m, var, OFF_LINE);
+                assert!(e <= bound, "{var:?} {p:?}: error {e} > {bound}");
+                lin_max = lin_max.max(e);
+                let el = max_abs_err(&b, &decode_block(&encode_block(&b, var, p), var));
+                log_max = log_max.max(el);
+            }
+            eprintln!(
+                "{var:?} {p:?}: reproducer max abs error linear {lin_max:.4}, log {log_max:.4}"
+            );
+            assert!(
+                lin_max < log_max,
+                "{var:?} {p:?}: linear {lin_max} !< log {log_max}"
+            );
+        }
+    }
 }

@@ -12,6 +12,13 @@
 //! as the spec decoder does; indices and the block error are chosen on those exact
 //! decoded values, so the error the encoder minimises is the error the decoder gives.
 //!
+//! With [`Bc6hMeasure::Linear`] the error domain is instead the decoded linear value
+//! (scaled by a power of two, see [`Block::linear`]); every texel sets the
+//! principal-axis extremes, the fitting weights are the steeper of the tangent at the
+//! target and the secant to the median level, and each least-squares refinement
+//! reweights by the secant between each target and its current decode (iteratively
+//! reweighted least squares). The search itself is the same for both measures.
+//!
 //! Fitting, per region: principal axis of the targets (mapped to the 16-bit
 //! interpolation domain, weighted by the measure's slope there) → endpoints at the
 //! extreme projections of the texels that weigh → quantise → exact index selection →
@@ -27,7 +34,7 @@
 
 use super::modes::{mode, ModeInfo, ANCHOR2, PARTITIONS, WEIGHTS3, WEIGHTS4};
 use super::pack::{pack, unquantize, Bc6hFields};
-use super::Bc6hProfile;
+use super::{Bc6hMeasure, Bc6hProfile};
 use half::f16;
 
 /// How far below the block's median texel magnitude the error measure stops being
@@ -58,6 +65,11 @@ pub(crate) struct Block {
     /// The error measure's floor (linear value): the block's median texel magnitude
     /// (largest channel) times 2^-[`FLOOR_STOPS`], at least [`MIN_FLOOR`].
     floor: f32,
+    /// [`Bc6hMeasure::Linear`]: `Some(s)`, the error domain is the linear value times
+    /// `s`, a power of two (exact): one over the half ulp at the block's largest
+    /// magnitude, so that one half-bit step there weighs about 1, as in the log measure
+    /// (the profiles' thresholds keep their meaning). `None`: [`metric`].
+    linear: Option<f32>,
     signed: bool,
 }
 
@@ -89,18 +101,55 @@ fn half_mag(m: u32) -> f32 {
     }
 }
 
+/// Linear error domain: the value of signed half bits `h` (magnitude at most 0x7BFF)
+/// times `scale`.
+#[inline]
+fn linear_value(h: i32, scale: f32) -> f32 {
+    let g = half_mag(h.unsigned_abs().min(0x7BFF)) * scale;
+    if h < 0 {
+        -g
+    } else {
+        g
+    }
+}
+
 impl Block {
+    /// The error domain's value of signed half bits `h`: [`metric`] (log measure) or
+    /// the scaled linear value (linear measure).
+    #[inline]
+    pub(crate) fn gm(&self, h: i32) -> f32 {
+        match self.linear {
+            Some(s) => linear_value(h, s),
+            None => metric(h, self.floor),
+        }
+    }
+
+    /// Texels lighter than this do not set the principal-axis fit's extremes:
+    /// [`EXTREME_WEIGHT`] for the log measure; none for the linear one, where every
+    /// texel's absolute error counts alike, so a texel left outside the palette costs
+    /// its full distance to it.
+    #[inline]
+    fn extreme_weight(&self) -> f32 {
+        if self.linear.is_some() {
+            0.0
+        } else {
+            EXTREME_WEIGHT
+        }
+    }
+
     /// From half-float bit patterns already sanitised for the variant (UF16: no sign
     /// bit, at most 0x7BFF; SF16: magnitude at most 0x7BFF).
-    pub(crate) fn from_halfs(bits: &[[u16; 3]; 16], signed: bool) -> Block {
+    pub(crate) fn from_halfs(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
         let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
         let mut u = [[0f32; 3]; 16];
         let mut hf = [[0f32; 3]; 16];
         let mut mags = [0f32; 16];
+        let mut max_bits = 0u16;
         for t in 0..16 {
             for c in 0..3 {
                 let b = bits[t][c];
                 let mag = (b & 0x7FFF).min(0x7BFF) as i32;
+                max_bits = max_bits.max(mag as u16);
                 let v = if signed && b & 0x8000 != 0 { -mag } else { mag };
                 hf[t][c] = v as f32;
                 u[t][c] = if v == 0 {
@@ -114,6 +163,19 @@ impl Block {
         mags.sort_by(f32::total_cmp);
         let median = mags[7];
         let floor = (median * (-FLOOR_STOPS as f32).exp2()).max(MIN_FLOOR);
+        let linear = match measure {
+            Bc6hMeasure::Log => None,
+            Bc6hMeasure::Linear => {
+                // Half ulp at the largest magnitude: 2^(e - 25) for biased exponent
+                // e ≥ 1, 2^-24 for denormals (and 0).
+                let e = ((max_bits >> 10) as i32).max(1);
+                Some(f32::from_bits(((127 + 25 - e) as u32) << 23))
+            }
+        };
+        let gm = |h: i32| match linear {
+            Some(s) => linear_value(h, s),
+            None => metric(h, floor),
+        };
         let mut g = [[0f32; 3]; 16];
         let mut w = [[0f32; 3]; 16];
         // The median texel's level as half bits: each weight is the squared slope of
@@ -128,18 +190,30 @@ impl Block {
         for t in 0..16 {
             for c in 0..3 {
                 let h = hf[t][c];
-                g[t][c] = metric(h as i32, floor);
+                g[t][c] = gm(h as i32);
                 let neg = if h.abs() >= h_floor {
                     h < 0.0
                 } else {
                     dominant < 0.0
                 };
                 let r = if neg { -h_med } else { h_med };
-                // At the median level itself: the tangent, 1 above the floor.
+                // At the median level itself: the tangent, 1 above the floor (the
+                // linear measure takes its tangent below).
                 let s = if (h - r).abs() >= 1.0 {
-                    (g[t][c] - metric(r as i32, floor)) / (h - r)
+                    (g[t][c] - gm(r as i32)) / (h - r)
+                } else if linear.is_some() {
+                    0.0
                 } else {
                     1.0
+                };
+                // Linear measure: the tangent at the target when steeper (targets above
+                // the median level, where one half step costs the most).
+                let s = match linear {
+                    Some(_) => {
+                        let m = h.abs() as i32;
+                        s.abs().max(gm(m + 1) - gm(m))
+                    }
+                    None => s,
                 };
                 w[t][c] = s * s;
             }
@@ -150,6 +224,7 @@ impl Block {
             g,
             w,
             floor,
+            linear,
             signed,
         }
     }
@@ -163,7 +238,8 @@ type Fit = [[[f32; 3]; 2]; 2];
 
 #[derive(Clone, Copy)]
 struct Cand {
-    /// Block error: sum over the 48 values of the squared [`metric`] difference.
+    /// Block error: sum over the 48 values of the squared difference in the error
+    /// domain ([`Block::gm`]).
     err: f64,
     mode: u8,
     partition: u8,
@@ -329,7 +405,7 @@ fn select(
         if region.iter().any(|&x| (x & 1) as usize == r) {
             for k in 0..n {
                 for c in 0..3 {
-                    gp[r][k][c] = metric(pals[r][k][c] as i32, blk.floor);
+                    gp[r][k][c] = blk.gm(pals[r][k][c] as i32);
                 }
             }
         }
@@ -501,7 +577,7 @@ fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
         if region[t] == r {
             any = true;
             let wt = texel_weight(blk, t);
-            heavy |= wt >= EXTREME_WEIGHT;
+            heavy |= wt >= blk.extreme_weight();
             n += wt;
             for c in 0..3 {
                 mean[c] += wt * blk.u[t][c];
@@ -570,7 +646,7 @@ fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
     let v = [v[0] / norm, v[1] / norm, v[2] / norm];
     let (mut lo, mut hi) = (f32::MAX, f32::MIN);
     for t in 0..16 {
-        if region[t] == r && (!heavy || texel_weight(blk, t) >= EXTREME_WEIGHT) {
+        if region[t] == r && (!heavy || texel_weight(blk, t) >= blk.extreme_weight()) {
             let p = (blk.u[t][0] - mean[0]) * v[0]
                 + (blk.u[t][1] - mean[1]) * v[1]
                 + (blk.u[t][2] - mean[2]) * v[2];
@@ -601,6 +677,26 @@ fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
         }
     }
     let regions = if mi.two_region { 2 } else { 1 };
+    // Linear measure: reweight by the candidate's own decode (iteratively reweighted
+    // least squares): the squared secant of the measure between each target and its
+    // decoded value, so the fit weighs each error by what it costs at that distance.
+    let mut wts = blk.w;
+    if blk.linear.is_some() {
+        let mut pals = [[[0f32; 3]; 16]; 2];
+        for r in 0..regions {
+            pals[r] = palette(&c.q[r], bits, blk.signed, weights);
+        }
+        for t in 0..16 {
+            let p = &pals[(region[t] & 1) as usize][c.idx[t] as usize];
+            for ch in 0..3 {
+                let (d, h) = (p[ch], blk.hf[t][ch]);
+                if (d - h).abs() >= 1.0 {
+                    let s = (blk.gm(d as i32) - blk.g[t][ch]) / (d - h);
+                    wts[t][ch] = s * s;
+                }
+            }
+        }
+    }
     for (r, fr) in fit.iter_mut().enumerate().take(regions) {
         let (mut aa, mut ab, mut bb) = ([0f64; 3], [0f64; 3], [0f64; 3]);
         let mut ax = [0f64; 3];
@@ -612,7 +708,7 @@ fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
             let b = weights[c.idx[t] as usize] as f64 / 64.0;
             let a = 1.0 - b;
             for ch in 0..3 {
-                let wt = blk.w[t][ch] as f64;
+                let wt = wts[t][ch] as f64;
                 let x = blk.u[t][ch] as f64;
                 aa[ch] += wt * a * a;
                 ab[ch] += wt * a * b;
@@ -1011,6 +1107,38 @@ mod tests {
         }
     }
 
+    /// The linear error domain is the `half` crate's value times the scale, exactly
+    /// (the scale is a power of two), odd, for every magnitude.
+    #[test]
+    fn linear_value_matches_half_crate() {
+        for scale in [1.0f32, 1024.0, 16_777_216.0, 1.0 / 32.0] {
+            for m in 0..=0x7BFFi32 {
+                let want = f16::from_bits(m as u16).to_f32() * scale;
+                assert_eq!(linear_value(m, scale), want, "m {m:#x}");
+                assert_eq!(linear_value(-m, scale), -want, "m {m:#x}");
+            }
+        }
+    }
+
+    /// The linear scale is one over the half ulp at the block's largest magnitude.
+    #[test]
+    fn linear_scale_is_inverse_ulp_of_max() {
+        for top in [0u16, 0x0123, 0x03FF, 0x0400, 0x3C00, 0x3FFF, 0x4400, 0x7BFF] {
+            let mut bits = [[0u16; 3]; 16];
+            bits[5][1] = top;
+            let blk = Block::from_halfs(&bits, false, Bc6hMeasure::Linear);
+            // The step between consecutive halves of `top`'s binade (the denormal
+            // step below 0x0400).
+            let ulp = if top < 0x0400 {
+                f16::from_bits(1).to_f32()
+            } else {
+                let e = top & 0x7C00;
+                f16::from_bits(e + 1).to_f32() - f16::from_bits(e).to_f32()
+            };
+            assert_eq!(blk.linear, Some(1.0 / ulp), "top {top:#x}");
+        }
+    }
+
     /// `quantize` returns the endpoint whose unquantised value is nearest (brute force).
     #[test]
     fn quantize_is_nearest() {
@@ -1080,7 +1208,12 @@ mod tests {
                         };
                     }
                 }
-                let blk = Block::from_halfs(&bits, signed);
+                let measure = if i % 2 == 0 {
+                    Bc6hMeasure::Log
+                } else {
+                    Bc6hMeasure::Linear
+                };
+                let blk = Block::from_halfs(&bits, signed, measure);
                 let cfg = config(Bc6hProfile::Default);
                 for m in 1..=14u8 {
                     let mi = mode(m);
@@ -1108,11 +1241,11 @@ mod tests {
                             } else {
                                 b as i32
                             };
-                            let d = (metric(v, blk.floor) - blk.g[t][ch]) as f64;
+                            let d = (blk.gm(v) - blk.g[t][ch]) as f64;
                             e += d * d;
                         }
                     }
-                    assert_eq!(e, c.err, "mode {m} signed {signed}");
+                    assert_eq!(e, c.err, "mode {m} signed {signed} {measure:?}");
                 }
             }
         }

@@ -14,7 +14,7 @@
 //! f32 denormals) round to the nearest half (0 or a half denormal), which constant blocks
 //! reproduce exactly.
 //!
-//! Error measure: squared difference of `±1024 · log2(1 + |v| / floor)` (computed on f32
+//! Error measure (the default, [`Bc6hMeasure::Log`]): squared difference of `±1024 · log2(1 + |v| / floor)` (computed on f32
 //! bit patterns), with `floor` the block's median texel magnitude times 2^-5 (at least
 //! 2^-14). Well above the floor this is the squared difference of half-float bit
 //! patterns, a relative, log-like error; below it errors count by their absolute size,
@@ -22,6 +22,15 @@
 //! precision from its bright texels. Values far below a block's median level therefore
 //! keep their absolute, not their relative, accuracy (a 0 among values of ~0.1 may
 //! decode as ~0.003).
+//!
+//! Linear measure ([`Bc6hMeasure::Linear`], [`encode_surface_with`]): the squared
+//! difference of the decoded linear values, for data whose absolute error matters
+//! (probe coefficients, which a shader weights and sums). Every texel then counts by
+//! its absolute error: the principal-axis fit spans all of them, and the fitting
+//! weights are the squared slope of the linear value against the half bits (the
+//! tangent at the target, or the secant to the block's median level where steeper),
+//! re-weighted at each refinement by the secant to the candidate's decode. The default
+//! ([`encode_surface`], [`encode_block`]) is unchanged, byte for byte.
 //!
 //! Profiles (what [`Bc6hProfile`] searches):
 //! - `Fast`: one-region modes only: mode 11 and the most precise delta mode (14, 13, 12)
@@ -69,6 +78,17 @@ pub enum Bc6hProfile {
     Default,
     /// Every mode and partition.
     Best,
+}
+
+/// Which error the encoder minimises (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Bc6hMeasure {
+    /// Log-like, with a floor below the block's median level: for images.
+    #[default]
+    Log,
+    /// Squared difference of the decoded linear values: for data whose absolute error
+    /// matters (probe coefficients that a shader weights and sums).
+    Linear,
 }
 
 /// What [`encode_surface`] does with NaN and ±Inf.
@@ -120,6 +140,16 @@ fn to_half_bits(v: f32, variant: Bc6hVariant) -> u16 {
 /// Encodes one 4×4 block (texels row-major). `px` must be finite and in range for the
 /// variant (see the module docs).
 pub fn encode_block(px: &[[f32; 3]; 16], variant: Bc6hVariant, profile: Bc6hProfile) -> [u8; 16] {
+    encode_block_with(px, variant, profile, Bc6hMeasure::Log)
+}
+
+/// [`encode_block`] minimising `measure`.
+pub fn encode_block_with(
+    px: &[[f32; 3]; 16],
+    variant: Bc6hVariant,
+    profile: Bc6hProfile,
+    measure: Bc6hMeasure,
+) -> [u8; 16] {
     let mut bits = [[0u16; 3]; 16];
     for t in 0..16 {
         for c in 0..3 {
@@ -127,7 +157,7 @@ pub fn encode_block(px: &[[f32; 3]; 16], variant: Bc6hVariant, profile: Bc6hProf
         }
     }
     encode::encode(
-        &encode::Block::from_halfs(&bits, is_signed(variant)),
+        &encode::Block::from_halfs(&bits, is_signed(variant), measure),
         profile,
     )
 }
@@ -191,7 +221,8 @@ fn sanitize(
 /// blocks in row-major block order. Any size works: edge blocks repeat the last row
 /// and column. Out-of-range values are clamped and counted (see [`Bc6hStats`]);
 /// NaN/Inf follow `policy`. `what` names the texture in errors. Parallel over block
-/// rows; the output does not depend on the thread count.
+/// rows; the output does not depend on the thread count. Minimises the log measure
+/// ([`Bc6hMeasure::Log`]); see [`encode_surface_with`].
 pub fn encode_surface(
     width: usize,
     height: usize,
@@ -200,6 +231,30 @@ pub fn encode_surface(
     profile: Bc6hProfile,
     policy: NonFinitePolicy,
     what: &str,
+) -> Result<(Vec<u8>, Bc6hStats)> {
+    encode_surface_with(
+        width,
+        height,
+        rgb,
+        variant,
+        profile,
+        policy,
+        what,
+        Bc6hMeasure::Log,
+    )
+}
+
+/// [`encode_surface`] minimising `measure`.
+#[allow(clippy::too_many_arguments)]
+pub fn encode_surface_with(
+    width: usize,
+    height: usize,
+    rgb: &[[f32; 3]],
+    variant: Bc6hVariant,
+    profile: Bc6hProfile,
+    policy: NonFinitePolicy,
+    what: &str,
+    measure: Bc6hMeasure,
 ) -> Result<(Vec<u8>, Bc6hStats)> {
     let (bw, bh, n) = block_count(width, height).ok_or_else(|| {
         Error::input(
@@ -251,7 +306,7 @@ pub fn encode_surface(
                     let dy = (t / 4).min(rows_here - 1);
                     bits[t] = halfs[dy * width + x];
                 }
-                let blk = encode::Block::from_halfs(&bits, signed);
+                let blk = encode::Block::from_halfs(&bits, signed, measure);
                 out.extend_from_slice(&encode::encode(&blk, profile));
             }
             st.blocks = bw as u64;

@@ -21,7 +21,7 @@
 //! their minimum; BC1 maps each channel's range onto [0, 1] (see `bc1::RangeMap`).
 
 use crate::bc1::{self, Bc1Profile, RangeMap, Transfer};
-use crate::bc6h::{self, Bc6hProfile, Bc6hVariant, NonFinitePolicy};
+use crate::bc6h::{self, Bc6hMeasure, Bc6hProfile, Bc6hVariant, NonFinitePolicy};
 use crate::encoding::{ColorSpace, Encoding};
 use crate::error::{Error, Result};
 use crate::texture::{Texture, TextureFormat, TextureShape};
@@ -352,7 +352,9 @@ pub fn pack_slots(
                         let per = (w as usize) * (h as usize);
                         let mut data = Vec::new();
                         for z in 0..d as usize {
-                            let (blocks, s) = bc6h::encode_surface(
+                            // Coefficients are weighted and summed by the shader: their
+                            // absolute error matters, not a log-like one.
+                            let (blocks, s) = bc6h::encode_surface_with(
                                 w as usize,
                                 h as usize,
                                 &mapped[z * per..(z + 1) * per],
@@ -360,6 +362,7 @@ pub fn pack_slots(
                                 opts.bc6h_profile,
                                 NonFinitePolicy::Error,
                                 &slot.name,
+                                Bc6hMeasure::Linear,
                             )?;
                             stats.negatives_clamped += s.negatives_clamped;
                             stats.above_max_clamped += s.above_max_clamped;
