@@ -225,13 +225,10 @@ impl Lookup {
                     (8, P * x + S * z),
                     (9, -P * x + S * z),
                 ];
-                // Branch-free: both lobes of each antipodal pair, one of them weighted 0
-                // (scattered directions make the sign unpredictable).
                 for (i, c) in dots {
-                    let (cp, cn) = (c.max(0.0), (-c).max(0.0));
-                    let (p2, n2) = (cp * cp, cn * cn);
-                    rgb(&mut acc, p2 * (a + b * p2), i);
-                    rgb(&mut acc, n2 * (a + b * n2), i ^ 3);
+                    let (k, c) = if c >= 0.0 { (i, c) } else { (i ^ 3, -c) };
+                    let c2 = c * c;
+                    rgb(&mut acc, c2 * (a + b * c2), k);
                 }
             }
             Fast::Linear { normalise } => {
