@@ -335,7 +335,7 @@ impl EnvMap {
         rule
     }
 
-    /// b[k] = Σ_texels L_t ∫_texel w_k(ω) dω for each colour channel: the right-hand side
+    /// `b[k]` = Σ_texels L_t ∫_texel w_k(ω) dω for each colour channel: the right-hand side
     /// of a least-squares projection onto a basis of `n` functions evaluated by
     /// `eval(d, out)` (`out.len() == n`, `d` unit).
     ///

@@ -117,7 +117,7 @@ pub fn write(path: &Path, vol: &ProbeVolume) -> Result<()> {
 /// a header promising more is damage, checked before the pixels are allocated.
 const MAX_EXPANSION: u64 = 1100;
 
-/// Reads an EXR volume written by [`write`]. The probes keep their stored convention.
+/// Reads an EXR volume written by [`write()`]. The probes keep their stored convention.
 pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
     use crate::error::{Error, Result};
     use exr::prelude::*;
