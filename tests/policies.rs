@@ -43,3 +43,44 @@ fn dering_and_nonnegative_refit_remove_negatives_and_report_their_cost() {
     assert!(Dering::parse("hanning").is_err() && Dering::parse("lanczos:2.5").is_ok());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_grace_probe_rings_negative_in_sh3_and_deringing_fixes_it() {
+    // spec: "SH3 that rings negative (the grace probe)".
+    let dir = std::env::temp_dir().join(format!("probepack-policies-grace-{}", std::process::id()));
+    let grace = format!(
+        "{}/../shared/data/probes/grace.hdr",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let o = ConvertOptions {
+        to: Some("sh3".into()),
+        dering: None,
+        ..Default::default()
+    };
+    let plain = convert_file(Path::new(&grace), &dir.join("g.json"), &o, &|_| {}).unwrap();
+    assert!(plain.dering.is_none());
+    let loaded = probepack::io::read(&dir.join("g.json"), None, &Default::default()).unwrap();
+    let c: Vec<f64> = loaded.data.set().coeffs.iter().map(|&v| v as f64).collect();
+    let dirs = probepack::metrics::DirectionSet::fibonacci(2048).dirs;
+    let mut min = f64::INFINITY;
+    for ch in 0..3 {
+        let chan: Vec<f64> = (0..9).map(|k| c[3 * k + ch]).collect();
+        min = min.min(probepack::stability::dering::min_reconstruction(
+            &chan, 3, &dirs,
+        ));
+    }
+    assert!(min < 0.0, "grace SH3 radiance rings negative: min {min}");
+    // Deringing the SH3 (re-read, now canonical SH3) removes it, at a reported cost.
+    let o = ConvertOptions {
+        to: Some("sh3".into()),
+        dering: Some(Dering::parse("auto").unwrap()),
+        ..Default::default()
+    };
+    let r = convert_file(&dir.join("g.json"), &dir.join("g2.json"), &o, &|_| {}).unwrap();
+    let d = r.dering.unwrap();
+    assert!(
+        d.min_before < 0.0 && d.min_after > -1e-9 && d.mean_rms_change > 0.0,
+        "{d:?}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
