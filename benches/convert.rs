@@ -42,6 +42,66 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.finish();
+
+    // File to file, 128×128×64 (1M probes) in our binary format, against reading and
+    // writing the same files without converting.
+    let dims = [128u32, 128, 64];
+    let n = (dims[0] * dims[1] * dims[2]) as usize;
+    let set = probepack::probe::ProbeSet::new(
+        "sh3",
+        probepack::probe::Convention::canonical(),
+        src[..n * 27].to_vec(),
+        27,
+        None,
+    )
+    .unwrap();
+    let vol = probepack::probe::ProbeVolume::new(
+        set,
+        dims,
+        [0.0; 3],
+        [1.0; 3],
+        probepack::probe::AxisOrder::Xyz,
+        vec![true; n],
+        std::path::Path::new("<bench>"),
+    )
+    .unwrap();
+    let dir = std::env::temp_dir().join(format!("probepack-bench-convert-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = dir.join("in.ppvol");
+    let data = probepack::io::ProbeData::Volume(vol);
+    probepack::io::write(
+        &input,
+        probepack::io::FormatKind::NativeBin,
+        &data,
+        &Default::default(),
+    )
+    .unwrap();
+    let mut g = c.benchmark_group("file-128x128x64");
+    g.sample_size(10);
+    g.bench_function("read-write-sh3", |b| {
+        b.iter(|| {
+            let l = probepack::io::read(&input, None, &Default::default()).unwrap();
+            probepack::io::write(
+                &dir.join("copy.ppvol"),
+                probepack::io::FormatKind::NativeBin,
+                &l.data,
+                &Default::default(),
+            )
+            .unwrap();
+        })
+    });
+    let opts = probepack::convert::ConvertOptions {
+        to: Some("ad-rbf".into()),
+        ..Default::default()
+    };
+    g.bench_function("convert-sh3-to-ad-rbf", |b| {
+        b.iter(|| {
+            probepack::convert::convert_file(&input, &dir.join("out.ppvol"), &opts, &|_| {})
+                .unwrap()
+        })
+    });
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 criterion_group!(benches, bench);
