@@ -88,6 +88,45 @@ fn volume() -> Image {
     }
 }
 
+/// The 12 `ad-rbf` lobe textures of the room volume (18×10×18 probes each), each
+/// channel shifted by its minimum so it is non-negative (as `pack` biases UF16 data),
+/// slices stacked vertically and padded to a width of 20 by repeating the last column.
+fn room_lobes() -> Image {
+    let room = format!("{}/fixtures/room/room.json", env!("CARGO_MANIFEST_DIR"));
+    let l = probepack::io::read(std::path::Path::new(&room), None, &Default::default()).unwrap();
+    let sh3 = probepack::encoding::Encoding::from_name("sh3").unwrap();
+    let rbf = probepack::encoding::Encoding::from_name("ad-rbf").unwrap();
+    let src = &l.data.set().coeffs;
+    let n = src.len() / 27;
+    let mut c = vec![0.0f32; n * 36];
+    probepack::encoding::Converter::new(&sh3, &rbf).apply_many_f32(src, &mut c);
+    let (w, pw) = (18usize, 20usize);
+    let mut px = Vec::new();
+    for k in 0..12 {
+        let lobe: Vec<[f32; 3]> = (0..n)
+            .map(|p| [0, 1, 2].map(|ch| c[p * 36 + 3 * k + ch]))
+            .collect();
+        let min = [0, 1, 2].map(|ch| {
+            lobe.iter()
+                .fold(f32::INFINITY, |m, t| m.min(t[ch]))
+                .min(0.0)
+        });
+        for row in lobe.chunks(w) {
+            for x in 0..pw {
+                let t = row[x.min(w - 1)];
+                px.push([0, 1, 2].map(|ch| t[ch] - min[ch]));
+            }
+        }
+    }
+    Image {
+        name: "room ad-rbf lobes",
+        w: pw,
+        h: px.len() / pw,
+        rgba16: rgba16(&px),
+        px,
+    }
+}
+
 #[derive(Clone, Copy)]
 enum Enc {
     Ours(Bc6hProfile),
@@ -165,6 +204,7 @@ fn bench(c: &mut Criterion) {
         load("pisa.hdr"),
         load("uffizi.hdr"),
         volume(),
+        room_lobes(),
     ];
     println!("| image | encoder | Mpix/s (1 thread) | ratio to intel fast | RMSLE | RMSE log2 | worst block RMSE log2 |");
     println!("|---|---|---|---|---|---|---|");
