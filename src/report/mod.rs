@@ -115,6 +115,18 @@ pub struct Candidate {
     pub pareto_bytes: bool,
 }
 
+impl Candidate {
+    /// `L+B`, `L`, `B` or empty: which Pareto fronts this candidate is on.
+    pub fn front_label(&self) -> &'static str {
+        match (self.pareto_lookup, self.pareto_bytes) {
+            (true, true) => "L+B",
+            (true, false) => "L",
+            (false, true) => "B",
+            _ => "",
+        }
+    }
+}
+
 /// The report.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
@@ -403,12 +415,7 @@ pub fn render_text(r: &Report) -> String {
             c.total.rel_rmse.mean,
             c.total.rel_rmse.p95,
             100.0 * c.total.negative_fraction.mean,
-            match (c.pareto_lookup, c.pareto_bytes) {
-                (true, true) => "L+B",
-                (true, false) => "L",
-                (false, true) => "B",
-                _ => "",
-            }
+            c.front_label()
         ));
     }
     s.push_str("rel = relative RMSE (mean over probes); front: on the Pareto front of error vs lookup ns (L) / bytes (B)\n");

@@ -1,6 +1,6 @@
 //! Report outputs: JSON, CSV, Markdown, SVG plot (plotters), PNG heat maps.
 
-use super::{Candidate, Report};
+use super::Report;
 use crate::error::{Error, Result};
 use crate::fsio::write_atomic;
 use std::fmt::Write as _;
@@ -110,7 +110,7 @@ fn markdown(r: &Report) -> String {
             c.total.rel_rmse.worst,
             c.total.rmsle.mean,
             100.0 * c.total.negative_fraction.mean,
-            front(c)
+            c.front_label()
         );
     }
     s.push_str(
@@ -123,15 +123,6 @@ fn markdown(r: &Report) -> String {
         let _ = writeln!(s, "{} worst probe {}: ![reference]({stem}_reference.png) ![reconstruction]({stem}_reconstruction.png) ![error]({stem}_error.png)\n", h.encoding, h.probe);
     }
     s
-}
-
-fn front(c: &Candidate) -> &'static str {
-    match (c.pareto_lookup, c.pareto_bytes) {
-        (true, true) => "L+B",
-        (true, false) => "L",
-        (false, true) => "B",
-        _ => "",
-    }
 }
 
 fn svg(r: &Report) -> Result<String> {
