@@ -251,7 +251,8 @@ impl PackedTexture {
 }
 
 /// Packs `coeffs` (`cpp` values per probe) into the textures `slots` describe.
-/// Textures whose texels are all equal are left out (recorded as constants).
+/// Textures whose texels are all equal are left out (recorded as constants), except
+/// for a single probe.
 pub fn pack_slots(
     dims: [u32; 3],
     slots: &[TextureSlot],
@@ -283,7 +284,9 @@ pub fn pack_slots(
     let mut out = Vec::new();
     for slot in slots.iter().cloned() {
         let texels = gather(coeffs, cpp, &slot);
-        if let Some(first) = texels.first() {
+        // A single probe is trivially constant: it is stored as a texture so its
+        // compression is real (and measured), not skipped.
+        if let Some(first) = texels.first().filter(|_| texels.len() > 1) {
             if texels.iter().all(|t| t == first) {
                 stats.constant_textures += 1;
                 out.push(PackedTexture {
