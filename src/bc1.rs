@@ -476,6 +476,20 @@ pub fn encode_bc1_mapped(
     Ok((blocks, map, err))
 }
 
+/// Compresses already-mapped values (every one in [0, 1], e.g. from
+/// [`RangeMap::encode`]) of one or more `width × height` slices to BC1 blocks, slice
+/// after slice. Each 4×4 block is encoded on its own.
+pub fn encode_bc1_stored(
+    width: u32,
+    height: u32,
+    stored: &[[f32; 3]],
+    profile: Bc1Profile,
+) -> Result<Vec<u8>> {
+    slices_of(width, height, stored.len(), "<bc1 input>")?;
+    let q = to_u8(stored)?;
+    Ok(encode_u8(width, height, &q, profile))
+}
+
 /// `10 log10(255² / mse)`; `inf` for `mse == 0`.
 pub fn psnr_8bit(mse: f64) -> f64 {
     if mse == 0.0 {

@@ -6,8 +6,8 @@
 //! `rel-rmse-p95=0.02,negative-fraction-max=0.01`; METRIC ∈ `rel-rmse`, `rmse`,
 //! `max-abs`, `smape`, `rmsle`, `negative-fraction`; STAT ∈ `mean`, `p95`, `max` (over
 //! probes). Errors are the total error (decoded textures against the input), measured
-//! as in [`crate::metrics`]. "Cheapest" means fewest bytes per probe, then the lowest
-//! measured lookup cost.
+//! as in [`crate::metrics`]. "Cheapest" means fewest bytes per probe, then the fewest values fetched per
+//! lookup (deterministic; the measured lookup time is recorded beside it).
 
 use crate::error::{Error, Result};
 use crate::metrics::{Stat, Summary};

@@ -95,6 +95,9 @@ enum Cmd {
         /// Budget candidates as ENCODING:TEXTURE pairs (default: every default encoding x bc1, bc6h, bc6h-signed, rgba16f, rgba32f).
         #[arg(long, value_delimiter = ',')]
         candidates: Vec<String>,
+        /// With --budget: choose per brick of N×N×N probes (N a multiple of 4; default 4, bricks share boundary probes) instead of per volume; constant bricks are stored as one value.
+        #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "4")]
+        per_brick: Option<u32>,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -362,6 +365,7 @@ fn run() -> Result<()> {
             sanitize,
             budget,
             candidates,
+            per_brick,
             quiet,
         } => {
             use probepack::bc1::{Bc1Profile, Transfer};
@@ -422,6 +426,7 @@ fn run() -> Result<()> {
                         })
                         .collect::<Result<Vec<_>>>()?
                 },
+                per_brick,
             };
             let stem = name.unwrap_or_else(|| {
                 input
@@ -445,6 +450,25 @@ fn run() -> Result<()> {
                 m.dims,
                 path.display()
             );
+            if let Some(b) = &m.bricks {
+                eprintln!(
+                    "  {} bricks of {}³ probes: {} constant ({} without a valid probe), {} upgraded for the volume-wide budget; {:.2} bytes/probe{}",
+                    b.bricks.len(),
+                    b.size,
+                    b.constant_bricks,
+                    b.empty_bricks,
+                    b.upgrades,
+                    b.bytes_per_probe,
+                    b.per_volume_bytes_per_probe
+                        .map_or(String::new(), |v| format!(" (one choice for the volume: {v:.2})"))
+                );
+                for c in &b.choices {
+                    eprintln!(
+                        "    {:<14} {:<12} {:>6} bricks {:>10} bytes",
+                        c.encoding, c.storage, c.bricks, c.bytes
+                    );
+                }
+            }
             for (what, s) in [
                 ("conversion", &e.conversion),
                 ("compression", &e.compression),

@@ -73,7 +73,7 @@ pub fn validate(
     let loaded = io::read(input, from, read)?;
     let data = crate::convert::canonical(loaded.data)?;
     let input_enc = Encoding::from_name(&data.set().encoding)?;
-    let (m, decoded, valid) = read_packed(manifest)?;
+    let m = crate::pack::manifest::Manifest::read(manifest)?;
     if m.probes() != data.set().probe_count() {
         return Err(Error::input(
             manifest,
@@ -86,26 +86,40 @@ pub fn validate(
             format!("{:?} = {} probes", m.dims, m.probes()),
         ));
     }
-    let enc = Encoding::from_name(&m.encoding)?;
     let input_coeffs = data.set().coeffs.clone();
-    let (conv, _) = crate::convert::convert_data(data, &enc, &|_| {})?;
-    let converted = &conv.set().coeffs;
-    let set = DirectionSet::fibonacci(directions);
-    let v = valid.as_deref();
-    let total_per: Vec<Option<ProbeError>> =
-        compare_probes(&set, &input_enc, &input_coeffs, &enc, &decoded, v);
-    let error = PackError {
-        directions,
-        conversion: summarize(&compare_probes(
-            &set,
+    let (error, total_per) = if m.bricks.is_some() {
+        // Every brick names its own encoding: compare each probe through its owner brick.
+        let (_, parts, valid) = crate::pack::pipeline::read_packed_bricks(manifest)?;
+        crate::pack::bricks::parts_error(
+            directions,
             &input_enc,
             &input_coeffs,
-            &enc,
-            converted,
-            v,
-        )),
-        compression: summarize(&compare_probes(&set, &enc, converted, &enc, &decoded, v)),
-        total: summarize(&total_per),
+            &parts,
+            valid.as_deref(),
+        )
+    } else {
+        let (_, decoded, valid) = read_packed(manifest)?;
+        let enc = Encoding::from_name(&m.encoding)?;
+        let (conv, _) = crate::convert::convert_data(data, &enc, &|_| {})?;
+        let converted = &conv.set().coeffs;
+        let set = DirectionSet::fibonacci(directions);
+        let v = valid.as_deref();
+        let total_per: Vec<Option<ProbeError>> =
+            compare_probes(&set, &input_enc, &input_coeffs, &enc, &decoded, v);
+        let error = PackError {
+            directions,
+            conversion: summarize(&compare_probes(
+                &set,
+                &input_enc,
+                &input_coeffs,
+                &enc,
+                converted,
+                v,
+            )),
+            compression: summarize(&compare_probes(&set, &enc, converted, &enc, &decoded, v)),
+            total: summarize(&total_per),
+        };
+        (error, total_per)
     };
     let mut checks = Vec::new();
     let pick = |s: &Stat| if t.per_probe { s.max } else { s.mean };

@@ -84,6 +84,7 @@ fn opts(budget: Option<&str>, encoding: &str, storage: Storage) -> PackFileOptio
         directions: DIRS,
         budget: budget.map(|b| Budget::parse(b).unwrap()),
         candidates,
+        per_brick: None,
     }
 }
 
@@ -291,4 +292,275 @@ fn the_room_volume_under_a_budget() {
         "saved against float SH3"
     );
     let _ = Encoding::from_name(&m.encoding).unwrap();
+}
+
+/// `opts` for a per-brick search of side `size` among `cands`.
+fn brick_opts(budget: &str, size: u32, cands: &[(&str, Storage)]) -> PackFileOptions {
+    PackFileOptions {
+        per_brick: Some(size),
+        candidates: cands.iter().map(|(e, s)| (e.to_string(), *s)).collect(),
+        ..opts(Some(budget), "sh3", Storage::Bc6h)
+    }
+}
+
+/// Re-measures a packed volume from its files with `validate` (an independent reader
+/// of the same files) and returns its total error.
+fn validated(input: &Path, manifest: &Path) -> probepack::metrics::Summary {
+    let v = probepack::validate::validate(
+        input,
+        None,
+        &Default::default(),
+        manifest,
+        &Default::default(),
+        DIRS,
+    )
+    .unwrap();
+    v.error.total
+}
+
+/// A scene black (nothing lit there) for x ≤ 12 and lit beyond.
+fn dark_half(x: u32, y: u32, z: u32, k: usize, c: usize) -> f32 {
+    if x <= 12 {
+        0.0
+    } else {
+        smooth(x, y, z, k) * [1.0, 0.8, 0.5][c]
+    }
+}
+
+#[test]
+fn per_brick_dark_regions_are_constant_bricks_and_the_budget_holds() {
+    let dir = tmp("bricks-dark");
+    let input = scene(&dir, [16, 4, 4], |_, _, _| true, dark_half);
+    let budget = "rel-rmse-p95=0.02";
+    let cands = [
+        ("ambient-cube", Storage::Rgba16f),
+        ("sh3", Storage::Bc6h),
+        ("sh3", Storage::Rgba16f),
+        ("sh3", Storage::Rgba32f),
+    ];
+    let (path, m) = pack_file(
+        &input,
+        &dir.join("out"),
+        "dark",
+        &brick_opts(budget, 4, &cands),
+        &|_| {},
+    )
+    .unwrap();
+    let b = m.bricks.clone().unwrap();
+    // x: 15 cells / 3 = 5 bricks (starting at x = 0, 3, 6, 9, 12); y, z: 1 each. The
+    // bricks from x = 0, 3, 6 and 9 lie in the dark (x ≤ 12): constant, exactly zero.
+    assert_eq!(b.grid, [5, 1, 1]);
+    assert_eq!(b.constant_bricks, 4, "{:?}", b.choices);
+    for e in &b.bricks[..4] {
+        assert!(e.constant.as_ref().unwrap().iter().all(|&v| v == 0.0));
+    }
+    assert_eq!(m.left_out.as_ref().unwrap().constant_bricks, 4);
+    let textured: usize = b
+        .choices
+        .iter()
+        .filter(|c| c.storage != "constant")
+        .map(|c| c.bricks)
+        .sum();
+    assert_eq!(textured, 1);
+    // The saving: fewer bytes than the one choice for the whole volume.
+    let per_volume = b.per_volume_bytes_per_probe.unwrap();
+    assert!(
+        b.bytes_per_probe < per_volume,
+        "{} vs {per_volume}",
+        b.bytes_per_probe
+    );
+    // The budget holds on the files, measured by validate.
+    let total = validated(&input, &path);
+    assert!(Budget::parse(budget).unwrap().met(&total), "{total:?}");
+    assert_eq!(total, m.error.unwrap().total);
+}
+
+#[test]
+fn per_brick_stores_every_probe_copy_where_the_manifest_says() {
+    // Float storage only: every stored copy of a probe (its owner's and the shared
+    // boundary copies of neighbouring bricks) must hold the probe's own coefficients.
+    let dir = tmp("bricks-layout");
+    let dims = [11, 7, 5];
+    let input = scene(
+        &dir,
+        dims,
+        |_, _, _| true,
+        |x, y, z, k, c| smooth(x, y, z, k) + 0.01 * (x * 7 + y * 3 + z + c as u32) as f32,
+    );
+    let (path, m) = pack_file(
+        &input,
+        &dir.join("out"),
+        "layout",
+        &brick_opts("rmse-max=1e-6", 4, &[("sh3", Storage::Rgba32f)]),
+        &|_| {},
+    )
+    .unwrap();
+    let b = m.bricks.unwrap();
+    let grid = probepack::pack::bricks::BrickGrid::new(dims, 4).unwrap();
+    assert_eq!(b.grid, grid.bricks);
+    let data = io::read(&input, None, &Default::default()).unwrap().data;
+    let coeffs = &data.set().coeffs;
+    let g = &b.groups[0];
+    let texs: Vec<_> = g
+        .textures
+        .iter()
+        .map(|t| {
+            let tex = probepack::container::read_texture(
+                &path.parent().unwrap().join(t.file.as_ref().unwrap()),
+            )
+            .unwrap();
+            assert_eq!([tex.width, tex.height, tex.shape.slices()], t.size);
+            (t.slot.clone(), tex.to_f32().unwrap(), t.size)
+        })
+        .collect();
+    let mut copies = 0;
+    for (bi, e) in b.bricks.iter().enumerate() {
+        let a = e.atlas.unwrap();
+        for (t, p) in grid.extent(bi) {
+            let l = [t % 4, (t / 4) % 4, t / 16].map(|v| v as u32);
+            for (slot, texels, size) in &texs {
+                let [x, y, z] = [0, 1, 2].map(|k| a[k] + l[k]);
+                let i = (x + size[0] * (y + size[1] * z)) as usize;
+                for (c, ch) in slot.channels.iter().enumerate() {
+                    if let Some(k) = ch {
+                        assert_eq!(
+                            texels[4 * i + c],
+                            coeffs[p * 27 + k],
+                            "brick {bi} probe {p}"
+                        );
+                    }
+                }
+            }
+            copies += 1;
+        }
+    }
+    // ⌈10/3⌉ × ⌈6/3⌉ × ⌈4/3⌉ = 4 × 2 × 2 bricks; shared boundaries make more copies
+    // than probes.
+    assert_eq!(b.bricks.len(), 16);
+    assert!(copies > 11 * 7 * 5);
+    assert_eq!(m.error.unwrap().total.rmse.max, 0.0);
+}
+
+#[test]
+fn per_brick_mixed_scene_uses_several_encodings_and_saves_bytes() {
+    // Dark on the left, a smooth sky in the middle that a cheap basis holds, and a
+    // strongly directional (high-order) region on the right that needs SH3.
+    let dir = tmp("bricks-mixed");
+    let input = scene(
+        &dir,
+        [22, 4, 4],
+        |x, y, _| !(x == 20 && y == 1),
+        |x, y, z, k, c| {
+            if x < 7 {
+                0.0
+            } else if x < 13 {
+                if k == 0 {
+                    1.0 + 0.01 * c as f32
+                } else {
+                    0.0
+                }
+            } else {
+                smooth(x, y, z, k) * (1.0 + 2.0 * (k >= 4) as u32 as f32)
+            }
+        },
+    );
+    let budget = "rel-rmse-max=0.01";
+    let cands = [
+        ("ambient-cube", Storage::Rgba16f),
+        ("sh2", Storage::Rgba16f),
+        ("sh3", Storage::Rgba16f),
+    ];
+    let o = brick_opts(budget, 4, &cands);
+    let (path, m) = pack_file(&input, &dir.join("out"), "mixed", &o, &|_| {}).unwrap();
+    let b = m.bricks.clone().unwrap();
+    let encs: std::collections::BTreeSet<_> = b
+        .choices
+        .iter()
+        .map(|c| (c.encoding.as_str(), c.storage.as_str()))
+        .collect();
+    assert!(encs.len() >= 3, "{:?}", b.choices);
+    assert!(b.constant_bricks >= 2);
+    // One choice for the whole volume must be SH3 (the right region needs it).
+    let per_volume = b.per_volume_bytes_per_probe.unwrap();
+    assert_eq!(per_volume, 9.0 * 8.0);
+    assert!(
+        b.bytes_per_probe < per_volume,
+        "{} vs {per_volume}",
+        b.bytes_per_probe
+    );
+    let total = validated(&input, &path);
+    assert!(Budget::parse(budget).unwrap().met(&total), "{total:?}");
+    // Same bytes with one thread.
+    let dir1 = dir.join("one-thread");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let (p1, _) = pool
+        .install(|| pack_file(&input, &dir1, "mixed", &o, &|_| {}))
+        .unwrap();
+    let mut names: Vec<_> = std::fs::read_dir(path.parent().unwrap())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    names.sort();
+    for n in names {
+        let a = std::fs::read(path.parent().unwrap().join(&n)).unwrap();
+        let b = std::fs::read(p1.parent().unwrap().join(&n)).unwrap();
+        if n.to_string_lossy().ends_with(".json") {
+            // the per-volume comparison record holds measured lookup times
+            let strip = |v: &[u8]| {
+                let mut j: serde_json::Value = serde_json::from_slice(v).unwrap();
+                j["bricks"]["per_volume_bytes_per_probe"].take();
+                j
+            };
+            assert_eq!(strip(&a), strip(&b), "{n:?}");
+        } else {
+            assert_eq!(a, b, "{n:?}");
+        }
+    }
+}
+
+#[test]
+fn per_brick_needs_a_budget_and_a_block_aligned_side() {
+    let dir = tmp("bricks-bad");
+    let input = scene(
+        &dir,
+        [8, 4, 4],
+        |_, _, _| true,
+        |x, y, z, k, _| smooth(x, y, z, k),
+    );
+    let mut o = brick_opts("rel-rmse-p95=0.1", 4, &[("sh3", Storage::Rgba16f)]);
+    o.budget = None;
+    assert!(pack_file(&input, &dir.join("a"), "a", &o, &|_| {}).is_err());
+    let o = brick_opts("rel-rmse-p95=0.1", 6, &[("sh3", Storage::Rgba16f)]);
+    let e = pack_file(&input, &dir.join("b"), "b", &o, &|_| {}).unwrap_err();
+    assert!(e.to_string().contains("multiple of 4"), "{e}");
+    assert!(!dir.join("b").join("b.json").exists());
+}
+
+#[test]
+fn the_room_volume_per_brick() {
+    let dir = tmp("room-bricks");
+    let room = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/fixtures/room/room.json"
+    ));
+    let budget = "rel-rmse-p95=0.1";
+    let cands = [
+        ("ambient-cube", Storage::Bc6h),
+        ("sh2", Storage::Bc6h),
+        ("sh3", Storage::Bc6h),
+        ("ad-rbf", Storage::Bc6h),
+        ("sh3", Storage::Rgba16f),
+    ];
+    let (path, m) = pack_file(room, &dir, "room", &brick_opts(budget, 4, &cands), &|_| {}).unwrap();
+    let b = m.bricks.clone().unwrap();
+    // 18 × 10 × 18 probes: ⌈17/3⌉ × ⌈9/3⌉ × ⌈17/3⌉ bricks.
+    assert_eq!(b.grid, [6, 3, 6]);
+    assert_eq!(m.left_out.unwrap().invalid_probes_filled, 3240 - 2016);
+    assert_eq!(b.choices.iter().map(|c| c.bricks).sum::<usize>(), 108);
+    let total = validated(room, &path);
+    assert!(Budget::parse(budget).unwrap().met(&total), "{total:?}");
+    assert!(b.per_volume_bytes_per_probe.is_some());
 }

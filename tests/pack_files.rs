@@ -35,6 +35,7 @@ fn opts(encoding: &str, storage: Storage, container: &str) -> PackFileOptions {
         directions: DIRS,
         budget: None,
         candidates: Vec::new(),
+        per_brick: None,
     }
 }
 

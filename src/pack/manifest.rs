@@ -110,6 +110,11 @@ pub struct Manifest {
     /// The budget, the candidates tried and the choice.
     #[serde(default)]
     pub budget: Option<crate::pack::pipeline::BudgetRecord>,
+    /// A per-brick volume (`--per-brick`): the bricks, their atlases and constants.
+    /// `encoding` and `storage` are then `per-brick`, `textures` is empty and every
+    /// brick names its own encoding.
+    #[serde(default)]
+    pub bricks: Option<super::bricks::BrickManifest>,
 }
 
 impl Manifest {
@@ -143,6 +148,9 @@ impl Manifest {
                 "1 to 2^28 probes",
                 format!("{:?}", m.dims),
             ));
+        }
+        if let Some(b) = &m.bricks {
+            super::bricks::check(path, m.dims, b)?;
         }
         for (i, t) in m.textures.iter().enumerate() {
             if t.size != m.dims {
@@ -275,6 +283,7 @@ pub fn write_packed(
         mono_chroma: meta.mono_chroma,
         left_out: None,
         budget: None,
+        bricks: None,
     };
     let path = dir.join(format!("{stem}.json"));
     write_manifest(&path, &m)?;
@@ -292,6 +301,12 @@ pub fn write_manifest(path: &Path, m: &Manifest) -> Result<()> {
 /// manifest and returns the coefficients (probe-major) and the validity flags.
 pub fn read_packed(path: &Path) -> Result<(Manifest, Vec<f32>, Option<Vec<bool>>)> {
     let m = Manifest::read(path)?;
+    if m.bricks.is_some() {
+        return Err(Error::Unsupported(format!(
+            "{}: a per-brick volume has no single encoding (read it with pack::bricks::read_bricks)",
+            path.display()
+        )));
+    }
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut decoded = Vec::new();
     for (i, t) in m.textures.iter().enumerate() {
@@ -337,7 +352,14 @@ pub fn read_packed(path: &Path) -> Result<(Manifest, Vec<f32>, Option<Vec<bool>>
         }
         None => super::unpack(m.probes(), m.coeffs_per_probe, &decoded)?,
     };
-    let valid = match &m.validity {
+    let valid = read_validity(path, &m)?;
+    Ok((m, coeffs, valid))
+}
+
+/// The validity flags named by the manifest at `path`, if any.
+pub fn read_validity(path: &Path, m: &Manifest) -> Result<Option<Vec<bool>>> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    Ok(match &m.validity {
         Some(f) => {
             let vp = dir.join(f);
             let b = crate::fsio::read_file(&vp)?;
@@ -352,6 +374,5 @@ pub fn read_packed(path: &Path) -> Result<(Manifest, Vec<f32>, Option<Vec<bool>>
             Some(b.into_iter().map(|x| x != 0).collect())
         }
         None => None,
-    };
-    Ok((m, coeffs, valid))
+    })
 }

@@ -27,6 +27,7 @@ use crate::error::{Error, Result};
 use crate::texture::{Texture, TextureFormat, TextureShape};
 use serde::{Deserialize, Serialize};
 
+pub mod bricks;
 pub mod manifest;
 pub mod pipeline;
 
@@ -279,7 +280,6 @@ pub fn pack_slots(
         });
     }
     let [w, h, d] = dims;
-    let shape = TextureShape::Volume { depth: d };
     let mut stats = PackStats::default();
     let mut out = Vec::new();
     for slot in slots.iter().cloned() {
@@ -298,85 +298,10 @@ pub fn pack_slots(
                 continue;
             }
         }
-        let (texture, map) = match opts.storage {
-            Storage::Bc1 => {
-                let (t, map, _err) = bc1::encode_bc1_texture(
-                    w,
-                    h,
-                    shape,
-                    &texels,
-                    opts.bc1_transfer,
-                    opts.bc1_profile,
-                )?;
-                (t, map)
-            }
-            Storage::Rgba16f | Storage::Rgba32f | Storage::Bc6hSigned | Storage::Bc6h => {
-                let mut map = RangeMap::identity(Transfer::Linear);
-                for c in 0..3 {
-                    let (lo, hi) = texels
-                        .iter()
-                        .fold((0.0f32, 0.0f32), |(a, b), t| (a.min(t[c]), b.max(t[c])));
-                    if opts.storage == Storage::Bc6h && lo < 0.0 {
-                        map.bias[c] = lo;
-                    }
-                    if opts.storage != Storage::Rgba32f {
-                        map.scale[c] = pow2_scale((hi - map.bias[c]).max(-(lo - map.bias[c])));
-                    }
-                }
-                stats.textures_scaled += map.scale.iter().any(|&s| s != 1.0) as u64;
-                stats.textures_biased += map.bias.iter().any(|&b| b != 0.0) as u64;
-                let mapped: Vec<[f32; 3]> = texels
-                    .iter()
-                    .map(|t| [0, 1, 2].map(|c| map.encode_value(t[c], c)))
-                    .collect();
-                let t = match opts.storage {
-                    Storage::Rgba16f | Storage::Rgba32f => {
-                        let mut v = Vec::with_capacity(mapped.len() * 4);
-                        for m in &mapped {
-                            v.extend_from_slice(&[m[0], m[1], m[2], 0.0]);
-                        }
-                        // A value that rounds just past the half range after mapping.
-                        if opts.storage == Storage::Rgba16f {
-                            for x in v.iter_mut() {
-                                if x.abs() > HALF_MAX {
-                                    *x = x.clamp(-HALF_MAX, HALF_MAX);
-                                    stats.above_max_clamped += 1;
-                                }
-                            }
-                        }
-                        Texture::from_f32(opts.storage.format(), w, h, shape, &v)?
-                    }
-                    _ => {
-                        let variant = if opts.storage == Storage::Bc6h {
-                            Bc6hVariant::Unsigned
-                        } else {
-                            Bc6hVariant::Signed
-                        };
-                        let per = (w as usize) * (h as usize);
-                        let mut data = Vec::new();
-                        for z in 0..d as usize {
-                            // Coefficients are weighted and summed by the shader: their
-                            // absolute error matters, not a log-like one.
-                            let (blocks, s) = bc6h::encode_surface_with(
-                                w as usize,
-                                h as usize,
-                                &mapped[z * per..(z + 1) * per],
-                                variant,
-                                opts.bc6h_profile,
-                                NonFinitePolicy::Error,
-                                &slot.name,
-                                Bc6hMeasure::Linear,
-                            )?;
-                            stats.negatives_clamped += s.negatives_clamped;
-                            stats.above_max_clamped += s.above_max_clamped;
-                            data.extend_from_slice(&blocks);
-                        }
-                        Texture::new(opts.storage.format(), w, h, shape, data)?
-                    }
-                };
-                (t, map)
-            }
-        };
+        let map = slot_map(opts.storage, opts.bc1_transfer, &texels)?;
+        stats.textures_scaled += map.scale.iter().any(|&s| s != 1.0) as u64;
+        stats.textures_biased += map.bias.iter().any(|&b| b != 0.0) as u64;
+        let texture = encode_mapped([w, h, d], &texels, &map, opts, &slot.name, &mut stats)?;
         out.push(PackedTexture {
             slot,
             texture: Some(texture),
@@ -385,6 +310,99 @@ pub fn pack_slots(
         });
     }
     Ok((out, stats))
+}
+
+/// The value mapping of one texture holding `texels` in `storage` (see the module
+/// docs): BC1 maps each channel's range onto [0, 1] through `transfer`; unsigned BC6H
+/// biases channels with negative values by their minimum; the half formats scale by a
+/// power of two when the data exceed the half range; RGBA32F is the identity.
+pub fn slot_map(storage: Storage, transfer: Transfer, texels: &[[f32; 3]]) -> Result<RangeMap> {
+    if storage == Storage::Bc1 {
+        return RangeMap::fit(texels, transfer);
+    }
+    let mut map = RangeMap::identity(Transfer::Linear);
+    for c in 0..3 {
+        let (lo, hi) = texels
+            .iter()
+            .fold((0.0f32, 0.0f32), |(a, b), t| (a.min(t[c]), b.max(t[c])));
+        if storage == Storage::Bc6h && lo < 0.0 {
+            map.bias[c] = lo;
+        }
+        if storage != Storage::Rgba32f {
+            map.scale[c] = pow2_scale((hi - map.bias[c]).max(-(lo - map.bias[c])));
+        }
+    }
+    Ok(map)
+}
+
+/// Encodes `texels` (x fastest, then y, then z; `dims` = width, height, depth) of one
+/// volume texture in `opts.storage` with a given value mapping `map` (which must cover
+/// the texels' range, e.g. from [`slot_map`] over these or more texels). Block formats
+/// encode every 4×4 block of every slice on its own, so a region aligned to blocks
+/// encodes to the same bytes wherever it sits. Clamps are counted in `stats`.
+pub fn encode_mapped(
+    dims: [u32; 3],
+    texels: &[[f32; 3]],
+    map: &RangeMap,
+    opts: &PackOptions,
+    name: &str,
+    stats: &mut PackStats,
+) -> Result<Texture> {
+    let [w, h, d] = dims;
+    let shape = TextureShape::Volume { depth: d };
+    let mapped: Vec<[f32; 3]> = texels
+        .iter()
+        .map(|t| [0, 1, 2].map(|c| map.encode_value(t[c], c)))
+        .collect();
+    match opts.storage {
+        Storage::Bc1 => {
+            let blocks = bc1::encode_bc1_stored(w, h, &mapped, opts.bc1_profile)?;
+            Texture::new(opts.storage.format(), w, h, shape, blocks)
+        }
+        Storage::Rgba16f | Storage::Rgba32f => {
+            let mut v = Vec::with_capacity(mapped.len() * 4);
+            for m in &mapped {
+                v.extend_from_slice(&[m[0], m[1], m[2], 0.0]);
+            }
+            // A value that rounds just past the half range after mapping.
+            if opts.storage == Storage::Rgba16f {
+                for x in v.iter_mut() {
+                    if x.abs() > HALF_MAX {
+                        *x = x.clamp(-HALF_MAX, HALF_MAX);
+                        stats.above_max_clamped += 1;
+                    }
+                }
+            }
+            Texture::from_f32(opts.storage.format(), w, h, shape, &v)
+        }
+        Storage::Bc6h | Storage::Bc6hSigned => {
+            let variant = if opts.storage == Storage::Bc6h {
+                Bc6hVariant::Unsigned
+            } else {
+                Bc6hVariant::Signed
+            };
+            let per = (w as usize) * (h as usize);
+            let mut data = Vec::new();
+            for z in 0..d as usize {
+                // Coefficients are weighted and summed by the shader: their absolute
+                // error matters, not a log-like one.
+                let (blocks, s) = bc6h::encode_surface_with(
+                    w as usize,
+                    h as usize,
+                    &mapped[z * per..(z + 1) * per],
+                    variant,
+                    opts.bc6h_profile,
+                    NonFinitePolicy::Error,
+                    name,
+                    Bc6hMeasure::Linear,
+                )?;
+                stats.negatives_clamped += s.negatives_clamped;
+                stats.above_max_clamped += s.above_max_clamped;
+                data.extend_from_slice(&blocks);
+            }
+            Texture::new(opts.storage.format(), w, h, shape, data)
+        }
+    }
 }
 
 /// Decodes one texture to mapped-back values, texel-major (x fastest, y, z).

@@ -33,6 +33,9 @@ pub struct PackFileOptions {
     pub budget: Option<Budget>,
     /// Candidates for the budget search (encoding name, storage).
     pub candidates: Vec<(String, Storage)>,
+    /// Choose per brick of this many probes per side instead of per volume
+    /// (`pack::bricks`); needs `budget`.
+    pub per_brick: Option<u32>,
 }
 
 /// A probe set becomes an N × 1 × 1 volume; a volume keeps its grid.
@@ -101,6 +104,9 @@ pub struct LeftOut {
     pub textures_saved_by_chroma: usize,
     /// Textures left out because every texel holds the same value.
     pub constant_textures: usize,
+    /// Bricks stored as one value (`--per-brick`).
+    #[serde(default)]
+    pub constant_bricks: usize,
     /// Bytes per probe of the full layout.
     pub full_bytes_per_probe: f64,
     /// Bytes per probe written.
@@ -242,6 +248,7 @@ impl Prepared {
             single_chroma: self.chroma,
             textures_saved_by_chroma: full - self.slots.len(),
             constant_textures: textures.len() - written,
+            constant_bricks: 0,
             full_bytes_per_probe: full as f64 * storage.bytes_per_texel(),
             bytes_per_probe: written as f64 * storage.bytes_per_texel(),
         }
@@ -265,6 +272,26 @@ pub fn pack_file(
     let input_coeffs = data.set().coeffs.clone();
     let meta0 = volume_meta(&data);
     let probes = data.set().probe_count();
+    if let Some(size) = opts.per_brick {
+        let budget = opts.budget.as_ref().ok_or_else(|| {
+            Error::input(
+                "<argument --per-brick>",
+                "",
+                "--budget (bricks are chosen against a budget)",
+                "no budget",
+            )
+        })?;
+        return pack_file_bricks(
+            dir,
+            stem,
+            opts,
+            &input_enc,
+            &input_coeffs,
+            &meta0,
+            budget,
+            size,
+        );
+    }
     let (enc_name, storage, record) = match &opts.budget {
         None => (opts.encoding.clone(), opts.pack.storage, None),
         Some(b) => {
@@ -318,8 +345,8 @@ pub fn pack_file(
     Ok((path, m))
 }
 
-/// Measures candidates cheapest first (bytes per probe after leave-outs, then lookup
-/// cost) and stops at the first whose decoded textures meet `budget`. An error when
+/// Measures candidates cheapest first (bytes per probe after leave-outs, then values
+/// fetched per lookup, then candidate order) and stops at the first whose decoded textures meet `budget`. An error when
 /// none does.
 pub fn search_budget(
     input_enc: &Encoding,
@@ -352,7 +379,18 @@ pub fn search_budget(
         let bytes = preps[k].0.slots.len() as f64 * st.bytes_per_texel();
         order.push((bytes, preps[k].2, k, *st));
     }
-    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    // Ties in bytes go to fewer values fetched per lookup, then to candidate order: a
+    // deterministic lookup cost, so the same input packs to the same bytes (the measured
+    // time is recorded, not used to choose).
+    order.sort_by(|a, b| {
+        a.0.total_cmp(&b.0).then(
+            preps[a.2]
+                .0
+                .encoding
+                .fetches_per_lookup()
+                .cmp(&preps[b.2].0.encoding.fetches_per_lookup()),
+        )
+    });
     let mut tried = Vec::new();
     for (bytes, ns, k, st) in order {
         let (prep, _, _) = &preps[k];
@@ -411,4 +449,130 @@ pub fn search_budget(
         ),
         format!("every candidate over it (cheapest measured {best:?})"),
     ))
+}
+
+/// The `--per-brick` branch of [`pack_file`].
+#[allow(clippy::too_many_arguments)]
+fn pack_file_bricks(
+    dir: &Path,
+    stem: &str,
+    opts: &PackFileOptions,
+    input_enc: &Encoding,
+    input: &[f32],
+    meta: &VolumeMeta,
+    budget: &Budget,
+    size: u32,
+) -> Result<(PathBuf, Manifest)> {
+    // The per-volume choice, for comparison (none may meet the budget).
+    let per_volume = search_budget(
+        input_enc,
+        input,
+        meta,
+        budget,
+        &opts.candidates,
+        &opts.pack,
+        opts.directions,
+    )
+    .ok()
+    .map(|r| r.tried[r.chosen].bytes_per_probe);
+    let bp = super::bricks::pack_bricks(
+        input_enc,
+        input,
+        meta.dims,
+        meta.valid.as_deref(),
+        size,
+        budget,
+        &opts.candidates,
+        &opts.pack,
+        opts.directions,
+        per_volume,
+    )?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut bm = bp.manifest;
+    for (g, texs) in bm.groups.iter_mut().zip(bp.textures) {
+        for (mut mt, tex) in texs {
+            let file = format!(
+                "{stem}_{}_{}_{}.{}",
+                g.encoding, g.storage, mt.slot.name, opts.container
+            );
+            crate::container::write_texture(&dir.join(&file), &tex)?;
+            mt.file = Some(file);
+            g.textures.push(mt);
+        }
+    }
+    let validity = match &meta.valid {
+        Some(v) => {
+            let file = format!("{stem}_validity.u8");
+            let bytes: Vec<u8> = v.iter().map(|&b| b as u8).collect();
+            crate::fsio::write_atomic(&dir.join(&file), &bytes)?;
+            Some(file)
+        }
+        None => None,
+    };
+    let probes = meta.dims.iter().map(|&d| d as usize).product::<usize>();
+    let full = opts
+        .candidates
+        .iter()
+        .filter_map(|(e, st)| {
+            Encoding::from_name(e)
+                .ok()
+                .map(|e| super::layout(&e).len() as f64 * st.bytes_per_texel())
+        })
+        .fold(0.0f64, f64::max);
+    let left_out = LeftOut {
+        invalid_probes_filled: bp.filled,
+        single_chroma: None,
+        textures_saved_by_chroma: 0,
+        constant_textures: 0,
+        constant_bricks: bm.constant_bricks,
+        full_bytes_per_probe: full,
+        bytes_per_probe: bm.bytes_per_probe,
+    };
+    let mut m = Manifest {
+        probepack_manifest: super::manifest::MANIFEST_VERSION,
+        encoding: "per-brick".into(),
+        coeffs_per_probe: 0,
+        color_space: "per-brick".into(),
+        dims: meta.dims,
+        origin: meta.origin,
+        spacing: meta.spacing,
+        probe_order: "x fastest, then y, then z".into(),
+        convention: meta.convention.clone(),
+        storage: "per-brick".into(),
+        container: opts.container.clone(),
+        profile: opts.profile_name.clone(),
+        textures: Vec::new(),
+        validity,
+        stats: bp.stats,
+        error: None,
+        mono_chroma: None,
+        left_out: Some(left_out),
+        budget: None,
+        bricks: Some(bm),
+    };
+    let path = dir.join(format!("{stem}.json"));
+    write_manifest(&path, &m)?;
+    // Measure from the files.
+    let (m2, parts, valid) = read_packed_bricks(&path)?;
+    let (err, _) =
+        super::bricks::parts_error(opts.directions, input_enc, input, &parts, valid.as_deref());
+    debug_assert_eq!(m2.probes(), probes);
+    m.error = Some(err);
+    write_manifest(&path, &m)?;
+    Ok((path, m))
+}
+
+/// Reads a per-brick packed volume: the manifest, the probes grouped by encoding (each
+/// from its owner brick) and the validity flags.
+pub fn read_packed_bricks(
+    path: &Path,
+) -> Result<(Manifest, Vec<super::bricks::Part>, Option<Vec<bool>>)> {
+    let m = Manifest::read(path)?;
+    let b = m
+        .bricks
+        .as_ref()
+        .ok_or_else(|| Error::input(path, "bricks", "a per-brick manifest", "no bricks section"))?;
+    let parts = super::bricks::read_bricks(path, m.dims, b)?;
+    let valid = super::manifest::read_validity(path, &m)?;
+    Ok((m, parts, valid))
 }

@@ -1,0 +1,1099 @@
+//! Per-brick budgeted packing (`probepack pack --budget … --per-brick [S]`,
+//! `formats/manifest.md`, "Bricks").
+//!
+//! The volume is cut into bricks of S × S × S probes covering S − 1 cells per axis;
+//! neighbouring bricks share their boundary probes (each stores its own copy), as
+//! Unity's Adaptive Probe Volumes do. A lookup then reads one brick, in one encoding,
+//! and hardware trilinear filtering inside the brick's atlas slot is exactly the
+//! trilinear blend of its probes. Each brick gets the cheapest candidate (encoding ×
+//! storage; bytes per probe, then values fetched per lookup, then candidate order) that meets the budget on every probe it
+//! stores; the cheapest candidates are *constant*: a brick whose probes are one
+//! function to within the budget is stored as one coefficient vector in the manifest,
+//! with no texture at all. Bricks without a valid probe are constant.
+//!
+//! Bricks of one (encoding, storage) share one 3D atlas per texture of the encoding's
+//! layout (`pack::layout`). S is a multiple of 4, so a brick's slot covers whole 4 × 4
+//! blocks of every slice; block encoders code every block on its own, and the value
+//! mapping of an atlas texture is fixed from the whole volume before the search: a
+//! brick encodes to the same bytes alone (during the search) and in its atlas, so the
+//! error the search measured is the error of the written files. `validate` measures it
+//! again from the files.
+//!
+//! Budget over the volume: each brick meets it on its own probes; the volume-wide
+//! statistics (over each probe's owner copy, see [`BrickGrid::owner`]) are then checked,
+//! and while they fail the brick with the worst value of a failing metric moves to its
+//! next costlier candidate that lowers that value.
+
+use super::manifest::{ManifestTexture, PackError};
+use super::pipeline::{prepare, Prepared};
+use super::{decode_texture, encode_mapped, slot_map, PackOptions, PackStats, Storage};
+use crate::bc1::RangeMap;
+use crate::budget::{dilate_invalid, Budget};
+use crate::encoding::{ColorSpace, Converter, Encoding};
+use crate::error::{Error, Result};
+use crate::metrics::{compare_probes, summarize, DirectionSet, ProbeError, Summary};
+use crate::texture::Texture;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Probes per brick side when `--per-brick` is given without a value (4 × 4 × 4 probes,
+/// 3 cells per axis, as Unity APV).
+pub const DEFAULT_BRICK: u32 = 4;
+
+/// Largest accepted brick side.
+pub const MAX_BRICK: u32 = 64;
+
+/// The bricks of a volume.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BrickGrid {
+    /// Probes along x, y, z.
+    pub dims: [u32; 3],
+    /// Probes per brick side (S).
+    pub size: u32,
+    /// Bricks along x, y, z: `max(1, ⌈(dims − 1)/(S − 1)⌉)`.
+    pub bricks: [u32; 3],
+}
+
+impl BrickGrid {
+    /// The bricks of `dims` with side `size`. Errors unless `size` is a multiple of 4 in
+    /// `4..=MAX_BRICK` (whole texture blocks per brick).
+    pub fn new(dims: [u32; 3], size: u32) -> Result<BrickGrid> {
+        if size < 4 || size % 4 != 0 || size > MAX_BRICK {
+            return Err(Error::input(
+                "<argument --per-brick>",
+                "",
+                format!("a brick side that is a multiple of 4 in 4..={MAX_BRICK}"),
+                size.to_string(),
+            ));
+        }
+        if dims.contains(&0) {
+            return Err(Error::input(
+                "<volume>",
+                "dims",
+                "at least one probe per axis",
+                format!("{dims:?}"),
+            ));
+        }
+        let bricks = dims.map(|d| (d.saturating_sub(1)).div_ceil(size - 1).max(1));
+        Ok(BrickGrid { dims, size, bricks })
+    }
+
+    /// Number of bricks.
+    pub fn count(&self) -> usize {
+        self.bricks.iter().map(|&b| b as usize).product()
+    }
+
+    /// Brick coordinates of brick `b` (x fastest).
+    pub fn coords(&self, b: usize) -> [u32; 3] {
+        let [bx, by, _] = self.bricks.map(|v| v as usize);
+        [b % bx, (b / bx) % by, b / (bx * by)].map(|v| v as u32)
+    }
+
+    /// First probe (x, y, z) of brick `b`: `coords · (S − 1)`.
+    pub fn origin(&self, b: usize) -> [u32; 3] {
+        self.coords(b).map(|c| c * (self.size - 1))
+    }
+
+    /// The probe at local position `l` (each in `0..S`) of brick `b`; positions past the
+    /// volume's last probe repeat it (a shader never samples them).
+    pub fn probe_at(&self, b: usize, l: [u32; 3]) -> usize {
+        let o = self.origin(b);
+        let c: [usize; 3] = [0, 1, 2].map(|a| (o[a] + l[a]).min(self.dims[a] - 1) as usize);
+        let [nx, ny, _] = self.dims.map(|v| v as usize);
+        c[0] + nx * (c[1] + ny * c[2])
+    }
+
+    /// The probes brick `b` stores that lie in the volume, as (local texel index
+    /// `lx + S(ly + S lz)`, probe index), in texel order.
+    pub fn extent(&self, b: usize) -> Vec<(usize, usize)> {
+        let o = self.origin(b);
+        let s = self.size;
+        let mut v = Vec::new();
+        for lz in 0..s {
+            for ly in 0..s {
+                for lx in 0..s {
+                    let l = [lx, ly, lz];
+                    if (0..3).all(|a| o[a] + l[a] < self.dims[a]) {
+                        let t = (lx + s * (ly + s * lz)) as usize;
+                        v.push((t, self.probe_at(b, l)));
+                    }
+                }
+            }
+        }
+        v
+    }
+
+    /// Index of probe `p` in [`BrickGrid::extent`] of brick `b`, if `b` stores it.
+    pub fn extent_pos(&self, b: usize, p: usize) -> Option<usize> {
+        let [nx, ny, _] = self.dims.map(|v| v as usize);
+        let c = [p % nx, (p / nx) % ny, p / (nx * ny)];
+        let o = self.origin(b).map(|v| v as usize);
+        let s = self.size as usize;
+        let ex: [usize; 3] = [0, 1, 2].map(|a| s.min(self.dims[a] as usize - o[a]));
+        let l: [usize; 3] = [0, 1, 2].map(|a| c[a].wrapping_sub(o[a]));
+        (0..3)
+            .all(|a| l[a] < ex[a])
+            .then(|| l[0] + ex[0] * (l[1] + ex[1] * l[2]))
+    }
+
+    /// The brick a lookup at probe `p`'s position reads: per axis
+    /// `min(⌊c/(S − 1)⌋, bricks − 1)`, the brick whose cells start at or before it.
+    pub fn owner(&self, p: usize) -> usize {
+        let [nx, ny, _] = self.dims.map(|v| v as usize);
+        let c = [p % nx, (p / nx) % ny, p / (nx * ny)];
+        let b: [usize; 3] =
+            [0, 1, 2].map(|a| (c[a] / (self.size as usize - 1)).min(self.bricks[a] as usize - 1));
+        let [bx, by, _] = self.bricks.map(|v| v as usize);
+        b[0] + bx * (b[1] + by * b[2])
+    }
+}
+
+/// One atlas: the bricks of one encoding × storage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BrickGroup {
+    /// Encoding name.
+    pub encoding: String,
+    /// Values per probe in the encoding's layout.
+    pub coeffs_per_probe: usize,
+    /// `rgb` or `ycocg`.
+    pub color_space: String,
+    /// Texture format.
+    pub storage: String,
+    /// One chroma for the whole volume: texture channels index the scalar field,
+    /// `rgb = scalar · mono_chroma` (as the top-level `mono_chroma`).
+    #[serde(default)]
+    pub mono_chroma: Option<[f32; 3]>,
+    /// Brick slots along x, y, z of the atlas (slot j at `(j mod ax, ⌊j/ax⌋ mod ay,
+    /// ⌊j/(ax·ay)⌋)`).
+    pub atlas_bricks: [u32; 3],
+    /// The atlas textures (`size` = `atlas_bricks · S` texels).
+    pub textures: Vec<ManifestTexture>,
+}
+
+/// How one brick is stored.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BrickEntry {
+    /// Encoding of the brick.
+    pub encoding: String,
+    /// Index into `groups`, for a brick stored in an atlas.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group: Option<usize>,
+    /// Texel offset of the brick's slot in its atlas.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub atlas: Option<[u32; 3]>,
+    /// The one coefficient vector of a constant brick (encoding layout, f32).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub constant: Option<Vec<f32>>,
+}
+
+/// How many bricks took one candidate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BrickChoice {
+    /// Encoding.
+    pub encoding: String,
+    /// Storage name, or `constant`.
+    pub storage: String,
+    /// Bricks.
+    pub bricks: usize,
+    /// Bytes written for them (atlas textures including unused slots, or the constants).
+    pub bytes: u64,
+}
+
+/// The per-brick section of a manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BrickManifest {
+    /// Probes per brick side (S); bricks cover S − 1 cells and share boundary probes.
+    pub size: u32,
+    /// Bricks along x, y, z (brick (i, j, k) starts at probe `(i, j, k)·(S − 1)`).
+    pub grid: [u32; 3],
+    /// The atlases.
+    pub groups: Vec<BrickGroup>,
+    /// Every brick, x fastest.
+    pub bricks: Vec<BrickEntry>,
+    /// The budget.
+    pub budget: Budget,
+    /// Bricks per candidate, in cost order.
+    pub choices: Vec<BrickChoice>,
+    /// Bricks stored as one value.
+    pub constant_bricks: usize,
+    /// Bricks without a valid probe (stored as one value).
+    pub empty_bricks: usize,
+    /// Bricks moved to a costlier candidate to meet the budget over the whole volume.
+    pub upgrades: usize,
+    /// Bytes written (textures and constants) per probe of the volume.
+    pub bytes_per_probe: f64,
+    /// Bytes per probe of the cheapest single choice for the whole volume that meets
+    /// the budget (for comparison), if one does.
+    pub per_volume_bytes_per_probe: Option<f64>,
+}
+
+/// One candidate of the per-brick search.
+#[derive(Debug, Clone, Copy)]
+struct Cand {
+    enc: usize,
+    /// `None` = constant.
+    storage: Option<Storage>,
+    bytes: f64,
+    /// Lookup cost: values fetched per lookup (deterministic, unlike a timing).
+    ns: f64,
+}
+
+/// An encoding of the search: converter from the input and the prepared volume.
+struct EncData {
+    conv: Converter,
+    prep: Prepared,
+    /// Values fetched per lookup.
+    ns: f64,
+    /// Per storage, the value mapping of each texture slot over the whole volume.
+    maps: Vec<(Storage, Vec<RangeMap>)>,
+}
+
+/// The texel values of one slot of an atlas holding `bricks` (slot j at
+/// [`slot_origin`]), taken from the prepared stored values.
+fn atlas_texels(
+    grid: &BrickGrid,
+    prep: &Prepared,
+    slot: &super::TextureSlot,
+    bricks: &[usize],
+    arr: [u32; 3],
+) -> Vec<[f32; 3]> {
+    let s = grid.size as usize;
+    let [ax, ay, az] = arr.map(|v| v as usize);
+    let (w, h, d) = (ax * s, ay * s, az * s);
+    let cpp = prep.stored_cpp;
+    let mut out = Vec::with_capacity(w * h * d);
+    for z in 0..d {
+        for y in 0..h {
+            for x in 0..w {
+                let j = x / s + ax * (y / s + ay * (z / s));
+                // unused slots repeat the first brick (any in-range value would do)
+                let b = bricks[if j < bricks.len() { j } else { 0 }];
+                let l = [x % s, y % s, z % s].map(|v| v as u32);
+                let p = grid.probe_at(b, l);
+                out.push(
+                    slot.channels
+                        .map(|c| c.map_or(0.0, |i| prep.stored[p * cpp + i])),
+                );
+            }
+        }
+    }
+    out
+}
+
+/// Texel offset of atlas slot `j` in an atlas of `arr` bricks.
+fn slot_origin(j: usize, arr: [u32; 3], size: u32) -> [u32; 3] {
+    let [ax, ay, _] = arr.map(|v| v as usize);
+    [j % ax, (j / ax) % ay, j / (ax * ay)].map(|v| v as u32 * size)
+}
+
+/// A roughly cubic arrangement for `n` brick slots.
+fn arrangement(n: usize) -> [u32; 3] {
+    let ax = ((n as f64).cbrt().ceil() as usize).max(1);
+    let ay = (((n.div_ceil(ax)) as f64).sqrt().ceil() as usize).max(1);
+    let az = n.div_ceil(ax * ay).max(1);
+    [ax as u32, ay as u32, az as u32]
+}
+
+/// Full coefficients (encoding layout) of the probe at texel `(x, y, z)` of decoded
+/// atlas slots.
+fn texel_coeffs(
+    prep_cpp: usize,
+    cpp: usize,
+    chroma: Option<[f32; 3]>,
+    slots: &[(super::TextureSlot, Vec<[f32; 3]>)],
+    texel: usize,
+) -> Vec<f32> {
+    let mut stored = vec![0.0f32; prep_cpp];
+    for (slot, v) in slots {
+        for (c, ch) in slot.channels.iter().enumerate() {
+            if let Some(i) = *ch {
+                stored[i] = v[texel][c];
+            }
+        }
+    }
+    match chroma {
+        Some(ch) => stored
+            .iter()
+            .flat_map(|&s| [s * ch[0], s * ch[1], s * ch[2]])
+            .collect(),
+        None => {
+            debug_assert_eq!(prep_cpp, cpp);
+            stored
+        }
+    }
+}
+
+struct Search<'a> {
+    grid: BrickGrid,
+    input_enc: &'a Encoding,
+    input: &'a [f32],
+    dilated: Vec<f32>,
+    valid: Option<&'a [bool]>,
+    set: DirectionSet,
+    encs: Vec<EncData>,
+    cands: Vec<Cand>,
+    opts: PackOptions,
+}
+
+/// What one candidate gives for one brick: the errors of its extent's probes.
+struct Trial {
+    errors: Vec<Option<ProbeError>>,
+}
+
+impl Search<'_> {
+    fn maps(&self, e: usize, st: Storage) -> &[RangeMap] {
+        &self.encs[e]
+            .maps
+            .iter()
+            .find(|(s, _)| *s == st)
+            .expect("maps are built for every candidate storage")
+            .1
+    }
+
+    /// The constant of brick `b` in encoding `e`: the mean of the brick's valid probes
+    /// (all of them if none is valid), converted.
+    fn constant(&self, e: usize, b: usize) -> Vec<f32> {
+        let icpp = self.input_enc.coeffs_per_probe();
+        let ext = self.grid.extent(b);
+        let ok: Vec<usize> = ext
+            .iter()
+            .map(|&(_, p)| p)
+            .filter(|&p| self.valid.is_none_or(|v| v[p]))
+            .collect();
+        let use_: Vec<usize> = if ok.is_empty() {
+            ext.iter().map(|&(_, p)| p).collect()
+        } else {
+            ok
+        };
+        let mut mean = vec![0.0f64; icpp];
+        for &p in &use_ {
+            for (m, v) in mean.iter_mut().zip(&self.dilated[p * icpp..(p + 1) * icpp]) {
+                *m += f64::from(*v);
+            }
+        }
+        mean.iter_mut().for_each(|m| *m /= use_.len() as f64);
+        let enc = &self.encs[e].prep.encoding;
+        let mut out = vec![0.0f64; enc.coeffs_per_probe()];
+        self.encs[e].conv.apply(&mean, &mut out);
+        out.iter().map(|&v| v as f32).collect()
+    }
+
+    /// Decodes candidate `c` for `bricks`: per brick, the coefficients of each probe of
+    /// its extent (texel order).
+    fn decode(&self, c: Cand, bricks: &[usize]) -> Result<Vec<Vec<Vec<f32>>>> {
+        let ed = &self.encs[c.enc];
+        let Some(st) = c.storage else {
+            return Ok(bricks
+                .iter()
+                .map(|&b| {
+                    let k = self.constant(c.enc, b);
+                    vec![k; self.grid.extent(b).len()]
+                })
+                .collect());
+        };
+        let arr = [bricks.len() as u32, 1, 1];
+        let s = self.grid.size;
+        let dims = arr.map(|a| a * s);
+        let opts = PackOptions {
+            storage: st,
+            ..self.opts
+        };
+        let maps = self.maps(c.enc, st);
+        let mut stats = PackStats::default();
+        let mut slots = Vec::new();
+        for (slot, map) in ed.prep.slots.iter().zip(maps) {
+            let texels = atlas_texels(&self.grid, &ed.prep, slot, bricks, arr);
+            let tex = encode_mapped(dims, &texels, map, &opts, &slot.name, &mut stats)?;
+            slots.push((slot.clone(), decode_texture(&tex, map)?));
+        }
+        let cpp = ed.prep.encoding.coeffs_per_probe();
+        Ok(bricks
+            .iter()
+            .enumerate()
+            .map(|(j, &b)| {
+                let o = slot_origin(j, arr, s);
+                self.grid
+                    .extent(b)
+                    .iter()
+                    .map(|&(t, _)| {
+                        let t = t as u32;
+                        let (lx, ly, lz) = (t % s, (t / s) % s, t / (s * s));
+                        let (x, y, z) = (o[0] + lx, o[1] + ly, o[2] + lz);
+                        let texel = (x + dims[0] * (y + dims[1] * z)) as usize;
+                        texel_coeffs(ed.prep.stored_cpp, cpp, ed.prep.chroma, &slots, texel)
+                    })
+                    .collect()
+            })
+            .collect())
+    }
+
+    /// Decodes and measures candidate `c` for `bricks`.
+    fn trial(&self, c: Cand, bricks: &[usize]) -> Result<Vec<Trial>> {
+        let decoded = self.decode(c, bricks)?;
+        let enc = &self.encs[c.enc].prep.encoding;
+        let icpp = self.input_enc.coeffs_per_probe();
+        let mut reference = Vec::new();
+        let mut test = Vec::new();
+        let mut valid = Vec::new();
+        for (&b, dec) in bricks.iter().zip(&decoded) {
+            for (&(_, p), d) in self.grid.extent(b).iter().zip(dec) {
+                reference.extend_from_slice(&self.input[p * icpp..(p + 1) * icpp]);
+                test.extend_from_slice(d);
+                valid.push(self.valid.is_none_or(|v| v[p]));
+            }
+        }
+        let errs = compare_probes(
+            &self.set,
+            self.input_enc,
+            &reference,
+            enc,
+            &test,
+            Some(&valid),
+        );
+        let mut at = 0;
+        Ok(decoded
+            .into_iter()
+            .map(|coeffs| {
+                let n = coeffs.len();
+                at += n;
+                Trial {
+                    errors: errs[at - n..at].to_vec(),
+                }
+            })
+            .collect())
+    }
+}
+
+fn brick_summary(errors: &[Option<ProbeError>]) -> Option<Summary> {
+    errors
+        .iter()
+        .any(Option::is_some)
+        .then(|| summarize(errors))
+}
+
+/// The result of [`pack_bricks`]: what to write.
+pub struct BrickPack {
+    /// The manifest section (without texture file names filled in until written).
+    pub manifest: BrickManifest,
+    /// Per group, its textures in slot order.
+    pub textures: Vec<Vec<(ManifestTexture, Texture)>>,
+    /// What packing clamped.
+    pub stats: PackStats,
+    /// Invalid probes filled before fitting.
+    pub filled: usize,
+}
+
+/// Chooses, per brick of side `size`, the cheapest of `candidates` that meets `budget`
+/// (constant bricks first), and encodes the atlases. `input` is probe-major in
+/// `input_enc`; `valid` flags probes to measure (invalid ones are filled by dilation
+/// and not measured). `per_volume_bytes` is recorded for comparison.
+#[allow(clippy::too_many_arguments)]
+pub fn pack_bricks(
+    input_enc: &Encoding,
+    input: &[f32],
+    dims: [u32; 3],
+    valid: Option<&[bool]>,
+    size: u32,
+    budget: &Budget,
+    candidates: &[(String, Storage)],
+    opts: &PackOptions,
+    directions: usize,
+    per_volume_bytes: Option<f64>,
+) -> Result<BrickPack> {
+    let grid = BrickGrid::new(dims, size)?;
+    let icpp = input_enc.coeffs_per_probe();
+    let probes = input.len() / icpp;
+    let mut dilated = input.to_vec();
+    let filled = valid.map_or(0, |v| dilate_invalid(dims, icpp, &mut dilated, v));
+    let mut encs: Vec<EncData> = Vec::new();
+    let mut cands = Vec::new();
+    for (name, st) in candidates {
+        let e = match encs.iter().position(|d| d.prep.encoding.name() == name) {
+            Some(e) => e,
+            None => {
+                let enc = Encoding::from_name(name)?;
+                let conv = Converter::new(input_enc, &enc);
+                let mut c = vec![0.0f32; probes * enc.coeffs_per_probe()];
+                conv.apply_par(&dilated, &mut c, &|_| {});
+                let prep = prepare(&enc, &c, dims, None);
+                let ns = enc.fetches_per_lookup() as f64;
+                let cpp = enc.coeffs_per_probe() as f64;
+                encs.push(EncData {
+                    conv,
+                    prep,
+                    ns,
+                    maps: Vec::new(),
+                });
+                let e = encs.len() - 1;
+                // A constant brick stores its coefficients once.
+                cands.push(Cand {
+                    enc: e,
+                    storage: None,
+                    bytes: 4.0 * cpp / f64::from(size).powi(3),
+                    ns,
+                });
+                e
+            }
+        };
+        if !encs[e].maps.iter().any(|(s, _)| s == st) {
+            let prep = &encs[e].prep;
+            let maps = prep
+                .slots
+                .iter()
+                .map(|slot| {
+                    let texels: Vec<[f32; 3]> = prep
+                        .stored
+                        .chunks_exact(prep.stored_cpp)
+                        .map(|p| slot.channels.map(|c| c.map_or(0.0, |i| p[i])))
+                        .collect();
+                    slot_map(*st, opts.bc1_transfer, &texels)
+                })
+                .collect::<Result<Vec<_>>>()?;
+            encs[e].maps.push((*st, maps));
+            cands.push(Cand {
+                enc: e,
+                storage: Some(*st),
+                bytes: encs[e].prep.slots.len() as f64 * st.bytes_per_texel(),
+                ns: encs[e].ns,
+            });
+        }
+    }
+    cands.sort_by(|a, b| a.bytes.total_cmp(&b.bytes).then(a.ns.total_cmp(&b.ns)));
+    let search = Search {
+        grid,
+        input_enc,
+        input,
+        dilated,
+        valid,
+        set: DirectionSet::fibonacci(directions),
+        encs,
+        cands,
+        opts: *opts,
+    };
+    let nb = grid.count();
+    let mut choice: Vec<Option<usize>> = vec![None; nb];
+    let mut trials: Vec<Option<Trial>> = (0..nb).map(|_| None).collect();
+    let mut empty = 0;
+    for b in 0..nb {
+        let has_valid = grid
+            .extent(b)
+            .iter()
+            .any(|&(_, p)| valid.is_none_or(|v| v[p]));
+        if !has_valid {
+            empty += 1;
+            let c = search.cands[0];
+            let t = search.trial(c, &[b])?.pop();
+            choice[b] = Some(0);
+            trials[b] = t;
+        }
+    }
+    for (ci, &c) in search.cands.iter().enumerate() {
+        let todo: Vec<usize> = (0..nb).filter(|&b| choice[b].is_none()).collect();
+        if todo.is_empty() {
+            break;
+        }
+        for (&b, t) in todo.iter().zip(search.trial(c, &todo)?) {
+            if brick_summary(&t.errors).is_none_or(|s| budget.met(&s)) {
+                choice[b] = Some(ci);
+                trials[b] = Some(t);
+            }
+        }
+    }
+    if let Some(b) = choice.iter().position(Option::is_none) {
+        return Err(Error::input(
+            "<argument --budget>",
+            format!(
+                "brick {:?} (probes from {:?})",
+                grid.coords(b),
+                grid.origin(b)
+            ),
+            format!(
+                "a budget some candidate meets on this brick ({} candidates tried)",
+                search.cands.len()
+            ),
+            "every candidate over it",
+        ));
+    }
+    let mut choice: Vec<usize> = choice.into_iter().map(|c| c.unwrap_or(0)).collect();
+    let mut trials: Vec<Trial> = trials
+        .into_iter()
+        .map(|t| t.unwrap_or(Trial { errors: Vec::new() }))
+        .collect();
+    // The whole volume, each probe read from its owner brick.
+    let owned = |trials: &[Trial]| -> Vec<Option<ProbeError>> {
+        (0..probes)
+            .map(|p| {
+                let b = grid.owner(p);
+                trials[b].errors[grid.extent_pos(b, p)?]
+            })
+            .collect()
+    };
+    let mut upgrades = 0;
+    loop {
+        let per = owned(&trials);
+        let s = summarize(&per);
+        let Some(l) = budget
+            .limits
+            .iter()
+            .find(|l| Budget::measured(l, &s) > l.value)
+        else {
+            break;
+        };
+        // Bricks by the worst owned value of the failing metric, worst first.
+        let mut bmax = vec![f64::NEG_INFINITY; nb];
+        for (p, e) in per.iter().enumerate() {
+            if let Some(e) = e {
+                let v = Budget::measured(l, &Summary::of(std::slice::from_ref(e)));
+                let b = grid.owner(p);
+                bmax[b] = bmax[b].max(v);
+            }
+        }
+        let mut worst: Vec<(f64, usize)> = bmax
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| m.is_finite())
+            .map(|(b, &m)| (m, b))
+            .collect();
+        worst.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        let mut moved = false;
+        'bricks: for &(_, b) in &worst {
+            let now = brick_summary(&trials[b].errors).map_or(0.0, |s| Budget::measured(l, &s));
+            for ci in choice[b] + 1..search.cands.len() {
+                let t = search
+                    .trial(search.cands[ci], &[b])?
+                    .pop()
+                    .expect("one brick");
+                if let Some(s) = brick_summary(&t.errors) {
+                    if budget.met(&s) && Budget::measured(l, &s) < now {
+                        choice[b] = ci;
+                        trials[b] = t;
+                        upgrades += 1;
+                        moved = true;
+                        break 'bricks;
+                    }
+                }
+            }
+        }
+        if !moved {
+            return Err(Error::input(
+                "<argument --budget>",
+                format!("{}-{}", l.metric, l.stat),
+                "a budget the bricks can meet over the whole volume",
+                format!("{} after {upgrades} upgrades", Budget::measured(l, &s)),
+            ));
+        }
+    }
+    // Assemble: atlases per textured candidate, constants inline.
+    let mut entries: Vec<Option<BrickEntry>> = vec![None; nb];
+    let mut groups = Vec::new();
+    let mut textures = Vec::new();
+    let mut stats = PackStats::default();
+    let mut choices = Vec::new();
+    let mut total_bytes = 0u64;
+    let mut constant_bricks = 0;
+    for (ci, c) in search.cands.iter().enumerate() {
+        let bricks: Vec<usize> = (0..nb).filter(|&b| choice[b] == ci).collect();
+        if bricks.is_empty() {
+            continue;
+        }
+        let ed = &search.encs[c.enc];
+        let enc = &ed.prep.encoding;
+        let Some(st) = c.storage else {
+            let mut bytes = 0u64;
+            for &b in &bricks {
+                let k = search.constant(c.enc, b);
+                bytes += 4 * k.len() as u64;
+                entries[b] = Some(BrickEntry {
+                    encoding: enc.name().into(),
+                    group: None,
+                    atlas: None,
+                    constant: Some(k),
+                });
+            }
+            constant_bricks += bricks.len();
+            total_bytes += bytes;
+            choices.push(BrickChoice {
+                encoding: enc.name().into(),
+                storage: "constant".into(),
+                bricks: bricks.len(),
+                bytes,
+            });
+            continue;
+        };
+        let arr = arrangement(bricks.len());
+        let dims_t = arr.map(|a| a * size);
+        let popts = PackOptions {
+            storage: st,
+            ..*opts
+        };
+        let mut texs = Vec::new();
+        let mut bytes = 0u64;
+        for (slot, map) in ed.prep.slots.iter().zip(search.maps(c.enc, st)) {
+            let texels = atlas_texels(&grid, &ed.prep, slot, &bricks, arr);
+            let tex = encode_mapped(dims_t, &texels, map, &popts, &slot.name, &mut stats)?;
+            stats.textures_scaled += map.scale.iter().any(|&s| s != 1.0) as u64;
+            stats.textures_biased += map.bias.iter().any(|&b| b != 0.0) as u64;
+            bytes += tex.data.len() as u64;
+            texs.push((
+                ManifestTexture {
+                    file: None,
+                    constant: None,
+                    slot: slot.clone(),
+                    format: st.name().into(),
+                    size: dims_t,
+                    scale: map.scale,
+                    bias: map.bias,
+                    transfer: map.transfer.name().into(),
+                },
+                tex,
+            ));
+        }
+        let g = groups.len();
+        for (j, &b) in bricks.iter().enumerate() {
+            entries[b] = Some(BrickEntry {
+                encoding: enc.name().into(),
+                group: Some(g),
+                atlas: Some(slot_origin(j, arr, size)),
+                constant: None,
+            });
+        }
+        groups.push(BrickGroup {
+            encoding: enc.name().into(),
+            coeffs_per_probe: enc.coeffs_per_probe(),
+            color_space: color_space_name(enc).into(),
+            storage: st.name().into(),
+            mono_chroma: ed.prep.chroma,
+            atlas_bricks: arr,
+            textures: Vec::new(),
+        });
+        textures.push(texs);
+        total_bytes += bytes;
+        choices.push(BrickChoice {
+            encoding: enc.name().into(),
+            storage: st.name().into(),
+            bricks: bricks.len(),
+            bytes,
+        });
+    }
+    Ok(BrickPack {
+        manifest: BrickManifest {
+            size,
+            grid: grid.bricks,
+            groups,
+            bricks: entries.into_iter().flatten().collect(),
+            budget: budget.clone(),
+            choices,
+            constant_bricks,
+            empty_bricks: empty,
+            upgrades,
+            bytes_per_probe: total_bytes as f64 / probes as f64,
+            per_volume_bytes_per_probe: per_volume_bytes,
+        },
+        textures,
+        stats,
+        filled,
+    })
+}
+
+fn color_space_name(enc: &Encoding) -> &'static str {
+    match enc.space() {
+        ColorSpace::Rgb => "rgb",
+        ColorSpace::YCoCg => "ycocg",
+    }
+}
+
+/// Probes of one encoding read back from a per-brick volume.
+#[derive(Debug, Clone)]
+pub struct Part {
+    /// The encoding.
+    pub encoding: Encoding,
+    /// Probe indices (ascending).
+    pub probes: Vec<usize>,
+    /// Their coefficients, probe after probe.
+    pub coeffs: Vec<f32>,
+}
+
+/// Checks the per-brick section of the manifest at `path` against `dims`.
+pub fn check(path: &Path, dims: [u32; 3], b: &BrickManifest) -> Result<()> {
+    let grid = BrickGrid::new(dims, b.size).map_err(|_| {
+        Error::input(
+            path,
+            "bricks.size",
+            format!("a multiple of 4 in 4..={MAX_BRICK}"),
+            b.size.to_string(),
+        )
+    })?;
+    if grid.bricks != b.grid || b.bricks.len() != grid.count() {
+        return Err(Error::input(
+            path,
+            "bricks.grid",
+            format!("{:?} bricks ({} entries)", grid.bricks, grid.count()),
+            format!("{:?} ({} entries)", b.grid, b.bricks.len()),
+        ));
+    }
+    for (gi, g) in b.groups.iter().enumerate() {
+        let enc = Encoding::from_name(&g.encoding)?;
+        let scpp = if g.mono_chroma.is_some() {
+            enc.coeffs_per_probe() / 3
+        } else {
+            enc.coeffs_per_probe()
+        };
+        let size = g.atlas_bricks.map(|a| a.saturating_mul(b.size));
+        if g.coeffs_per_probe != enc.coeffs_per_probe() || g.atlas_bricks.contains(&0) {
+            return Err(Error::input(
+                path,
+                format!("bricks.groups[{gi}]"),
+                format!(
+                    "{} values per probe, a non-empty atlas",
+                    enc.coeffs_per_probe()
+                ),
+                format!("{} values, atlas {:?}", g.coeffs_per_probe, g.atlas_bricks),
+            ));
+        }
+        for (ti, t) in g.textures.iter().enumerate() {
+            let at = format!("bricks.groups[{gi}].textures[{ti}]");
+            if t.size != size
+                || t.slot.channels.iter().flatten().any(|&c| c >= scpp)
+                || t
+                    .file
+                    .as_deref()
+                    .is_none_or(|f| Path::new(f).components().count() != 1)
+            {
+                return Err(Error::input(
+                    path,
+                    at,
+                    format!("a plain file name, size {size:?}, channels below {scpp}"),
+                    format!("{:?}, {:?}, {:?}", t.file, t.size, t.slot.channels),
+                ));
+            }
+        }
+    }
+    let slots_of =
+        |g: &BrickGroup| -> u64 { g.atlas_bricks.iter().map(|&a| u64::from(a)).product() };
+    for (i, e) in b.bricks.iter().enumerate() {
+        let at = format!("bricks.bricks[{i}]");
+        let enc = Encoding::from_name(&e.encoding)?;
+        let ok = match (e.group, e.atlas, &e.constant) {
+            (Some(g), Some(a), None) => b.groups.get(g).is_some_and(|g| {
+                g.encoding == e.encoding
+                    && (0..3).all(|k| a[k] % b.size == 0 && a[k] / b.size < g.atlas_bricks[k])
+                    && slots_of(g) > 0
+            }),
+            (None, None, Some(k)) => {
+                k.len() == enc.coeffs_per_probe() && k.iter().all(|v| v.is_finite())
+            }
+            _ => false,
+        };
+        if !ok {
+            return Err(Error::input(
+                path,
+                at,
+                "an atlas slot of a group of its encoding, or a finite constant of its encoding",
+                format!("{e:?}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Reads the probes of a per-brick volume from its files, each from its owner brick,
+/// grouped by encoding (in order of first use).
+pub fn read_bricks(path: &Path, dims: [u32; 3], b: &BrickManifest) -> Result<Vec<Part>> {
+    check(path, dims, b)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let grid = BrickGrid::new(dims, b.size)?;
+    // Decode every atlas.
+    let mut decoded: Vec<Vec<(super::TextureSlot, Vec<[f32; 3]>)>> = Vec::new();
+    for g in &b.groups {
+        let mut v = Vec::new();
+        for t in &g.textures {
+            let tp = dir.join(t.file.as_deref().unwrap_or_default());
+            let tex = crate::container::read_texture(&tp)?;
+            if [tex.width, tex.height, tex.shape.slices()] != t.size
+                || tex.format.name() != Storage::from_name(&t.format)?.format().name()
+            {
+                return Err(Error::input(
+                    &tp,
+                    "header",
+                    format!("a {} texture of {:?}", t.format, t.size),
+                    format!(
+                        "{} of {}×{}×{}",
+                        tex.format.name(),
+                        tex.width,
+                        tex.height,
+                        tex.shape.slices()
+                    ),
+                ));
+            }
+            v.push((t.slot.clone(), decode_texture(&tex, &t.map()?)?));
+        }
+        decoded.push(v);
+    }
+    let mut parts: Vec<Part> = Vec::new();
+    let [nx, ny, _] = dims.map(|v| v as usize);
+    let probes: usize = dims.iter().map(|&d| d as usize).product();
+    for p in 0..probes {
+        let bi = grid.owner(p);
+        let e = &b.bricks[bi];
+        let coeffs = match (e.group, e.atlas, &e.constant) {
+            (_, _, Some(k)) => k.clone(),
+            (Some(g), Some(a), None) => {
+                let grp = &b.groups[g];
+                let enc = Encoding::from_name(&grp.encoding)?;
+                let o = grid.origin(bi);
+                let c = [p % nx, (p / nx) % ny, p / (nx * ny)].map(|v| v as u32);
+                let size = grp.atlas_bricks.map(|a| a * b.size);
+                let t = [0, 1, 2].map(|k| a[k] + c[k] - o[k]);
+                let texel = (t[0] + size[0] * (t[1] + size[1] * t[2])) as usize;
+                let scpp = if grp.mono_chroma.is_some() {
+                    enc.coeffs_per_probe() / 3
+                } else {
+                    enc.coeffs_per_probe()
+                };
+                texel_coeffs(
+                    scpp,
+                    enc.coeffs_per_probe(),
+                    grp.mono_chroma,
+                    &decoded[g],
+                    texel,
+                )
+            }
+            _ => unreachable!("checked above"),
+        };
+        match parts.iter_mut().find(|q| q.encoding.name() == e.encoding) {
+            Some(q) => {
+                q.probes.push(p);
+                q.coeffs.extend_from_slice(&coeffs);
+            }
+            None => parts.push(Part {
+                encoding: Encoding::from_name(&e.encoding)?,
+                probes: vec![p],
+                coeffs,
+            }),
+        }
+    }
+    Ok(parts)
+}
+
+/// Errors of a per-brick volume read back as `parts`, per probe of the volume (`None`
+/// for invalid probes): (conversion, compression, total).
+pub fn compare_parts(
+    set: &DirectionSet,
+    input_enc: &Encoding,
+    input: &[f32],
+    parts: &[Part],
+    valid: Option<&[bool]>,
+) -> [Vec<Option<ProbeError>>; 3] {
+    let icpp = input_enc.coeffs_per_probe();
+    let probes = input.len() / icpp;
+    let mut out = [vec![None; probes], vec![None; probes], vec![None; probes]];
+    for part in parts {
+        let reference: Vec<f32> = part
+            .probes
+            .iter()
+            .flat_map(|&p| input[p * icpp..(p + 1) * icpp].iter().copied())
+            .collect();
+        let v: Option<Vec<bool>> = valid.map(|v| part.probes.iter().map(|&p| v[p]).collect());
+        let conv = Converter::new(input_enc, &part.encoding);
+        let mut converted = vec![0.0f32; part.probes.len() * part.encoding.coeffs_per_probe()];
+        conv.apply_par(&reference, &mut converted, &|_| {});
+        let e = &part.encoding;
+        let errs = [
+            compare_probes(set, input_enc, &reference, e, &converted, v.as_deref()),
+            compare_probes(set, e, &converted, e, &part.coeffs, v.as_deref()),
+            compare_probes(set, input_enc, &reference, e, &part.coeffs, v.as_deref()),
+        ];
+        for (k, errs) in errs.into_iter().enumerate() {
+            for (&p, err) in part.probes.iter().zip(errs) {
+                out[k][p] = err;
+            }
+        }
+    }
+    out
+}
+
+/// [`PackError`] of a per-brick volume read back as `parts`; also the per-probe total.
+pub fn parts_error(
+    directions: usize,
+    input_enc: &Encoding,
+    input: &[f32],
+    parts: &[Part],
+    valid: Option<&[bool]>,
+) -> (PackError, Vec<Option<ProbeError>>) {
+    let set = DirectionSet::fibonacci(directions);
+    let [conversion, compression, total] = compare_parts(&set, input_enc, input, parts, valid);
+    (
+        PackError {
+            directions,
+            conversion: summarize(&conversion),
+            compression: summarize(&compression),
+            total: summarize(&total),
+        },
+        total,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_shares_boundaries_and_owns_every_probe_once() {
+        let g = BrickGrid::new([10, 4, 1], 4).unwrap();
+        // x: 9 cells / 3 = 3 bricks; y: 3 cells = 1 brick; z: one probe → 1 brick.
+        assert_eq!(g.bricks, [3, 1, 1]);
+        assert_eq!(g.origin(1), [3, 0, 0]);
+        // probe 3 is stored by bricks 0 (as its last x) and 1 (its first), owned by 1.
+        assert_eq!(g.probe_at(0, [3, 0, 0]), 3);
+        assert_eq!(g.probe_at(1, [0, 0, 0]), 3);
+        assert_eq!(g.owner(3), 1);
+        // the last probe (x = 9) is brick 2's last x; past it, positions repeat it.
+        assert_eq!(g.owner(9), 2);
+        assert_eq!(g.probe_at(2, [3, 0, 0]), 9);
+        assert_eq!(g.probe_at(0, [0, 0, 3]), 0);
+        // every probe's owner stores it
+        for g in [g, BrickGrid::new([11, 6, 5], 4).unwrap()] {
+            let n: usize = g.dims.iter().map(|&d| d as usize).product();
+            for p in 0..n {
+                let b = g.owner(p);
+                let ext = g.extent(b);
+                let pos = g.extent_pos(b, p).expect("owner stores it");
+                assert_eq!(ext[pos].1, p);
+                // and every brick storing p finds it at its position
+                for b in 0..g.count() {
+                    let want = ext_pos_slow(&g.extent(b), p);
+                    assert_eq!(g.extent_pos(b, p), want, "{p} in {b}");
+                }
+            }
+        }
+        // a brick sticking out: 11 probes → bricks start 0, 3, 6, 9 (last holds 9, 10)
+        let g = BrickGrid::new([11, 1, 1], 4).unwrap();
+        assert_eq!(g.bricks, [4, 1, 1]);
+        assert_eq!(g.extent(3).len(), 2);
+        for bad in [0, 2, 3, 5, 68] {
+            assert!(BrickGrid::new([8, 8, 8], bad).is_err(), "{bad}");
+        }
+    }
+
+    fn ext_pos_slow(ext: &[(usize, usize)], p: usize) -> Option<usize> {
+        ext.iter().position(|&(_, q)| q == p)
+    }
+
+    #[test]
+    fn arrangement_holds_every_slot() {
+        for n in 1..200 {
+            let a = arrangement(n);
+            let cap: u32 = a.iter().product();
+            assert!(cap as usize >= n, "{n}");
+            // no more than one spare layer
+            assert!(
+                ((a[0] * a[1]) as usize) * (a[2] as usize - 1) < n,
+                "{n} {a:?}"
+            );
+        }
+    }
+}
