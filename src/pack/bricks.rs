@@ -858,8 +858,7 @@ pub fn check(path: &Path, dims: [u32; 3], b: &BrickManifest) -> Result<()> {
             let at = format!("bricks.groups[{gi}].textures[{ti}]");
             if t.size != size
                 || t.slot.channels.iter().flatten().any(|&c| c >= scpp)
-                || t
-                    .file
+                || t.file
                     .as_deref()
                     .is_none_or(|f| Path::new(f).components().count() != 1)
             {

@@ -251,15 +251,7 @@ pub fn write_packed(
             transfer: t.map.transfer.name().into(),
         });
     }
-    let validity = match &meta.valid {
-        Some(v) => {
-            let file = format!("{stem}_validity.u8");
-            let bytes: Vec<u8> = v.iter().map(|&b| b as u8).collect();
-            crate::fsio::write_atomic(&dir.join(&file), &bytes)?;
-            Some(file)
-        }
-        None => None,
-    };
+    let validity = write_validity(dir, stem, meta.valid.as_deref())?;
     let m = Manifest {
         probepack_manifest: MANIFEST_VERSION,
         encoding: encoding.name().into(),
@@ -288,6 +280,16 @@ pub fn write_packed(
     let path = dir.join(format!("{stem}.json"));
     write_manifest(&path, &m)?;
     Ok((path, m))
+}
+
+/// Writes the validity file `{stem}_validity.u8` (one byte per probe, 1 = valid) into
+/// `dir`, atomically, when there are flags; returns its name for the manifest.
+pub fn write_validity(dir: &Path, stem: &str, valid: Option<&[bool]>) -> Result<Option<String>> {
+    let Some(v) = valid else { return Ok(None) };
+    let file = format!("{stem}_validity.u8");
+    let bytes: Vec<u8> = v.iter().map(|&b| b as u8).collect();
+    crate::fsio::write_atomic(&dir.join(&file), &bytes)?;
+    Ok(Some(file))
 }
 
 /// Writes a manifest atomically.

@@ -500,15 +500,7 @@ fn pack_file_bricks(
             g.textures.push(mt);
         }
     }
-    let validity = match &meta.valid {
-        Some(v) => {
-            let file = format!("{stem}_validity.u8");
-            let bytes: Vec<u8> = v.iter().map(|&b| b as u8).collect();
-            crate::fsio::write_atomic(&dir.join(&file), &bytes)?;
-            Some(file)
-        }
-        None => None,
-    };
+    let validity = super::manifest::write_validity(dir, stem, meta.valid.as_deref())?;
     let probes = meta.dims.iter().map(|&d| d as usize).product::<usize>();
     let full = opts
         .candidates

@@ -396,28 +396,64 @@ pub fn mark_pareto(c: &mut [Candidate]) {
     }
 }
 
+/// One column of the report tables: header, terminal width (negative = left
+/// aligned) and the formatted cell.
+type Column = (&'static str, i32, fn(&Candidate) -> String);
+
+/// The columns of the terminal table and the Markdown report (the CSV holds every
+/// number unformatted).
+pub(crate) const COLUMNS: [Column; 13] = [
+    ("encoding", -13, |c| c.encoding.clone()),
+    ("storage", -12, |c| c.storage.clone()),
+    ("B/probe", 7, |c| format!("{:.1}", c.bytes_per_probe)),
+    ("fetch", 5, |c| c.fetches_per_lookup.to_string()),
+    ("ns/look", 7, |c| format!("{:.1}", c.lookup_ns)),
+    ("conv rel", 9, |c| {
+        format!("{:.3e}", c.conversion.rel_rmse.mean)
+    }),
+    ("comp rel", 9, |c| {
+        format!("{:.3e}", c.compression.rel_rmse.mean)
+    }),
+    ("total rel", 9, |c| format!("{:.3e}", c.total.rel_rmse.mean)),
+    ("p95", 9, |c| format!("{:.3e}", c.total.rel_rmse.p95)),
+    ("max @probe", 15, |c| {
+        format!("{:.3e} @{}", c.total.rel_rmse.max, c.total.rel_rmse.worst)
+    }),
+    ("RMSLE", 9, |c| format!("{:.3e}", c.total.rmsle.mean)),
+    ("neg %", 6, |c| {
+        format!("{:.2}", 100.0 * c.total.negative_fraction.mean)
+    }),
+    ("front", 5, |c| c.front_label().to_string()),
+];
+
+/// `cells` padded to the [`COLUMNS`] widths, space separated.
+fn text_row(cells: impl Iterator<Item = String>) -> String {
+    let mut line = String::new();
+    for (&(_, w, _), cell) in COLUMNS.iter().zip(cells) {
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        let n = w.unsigned_abs() as usize;
+        if w < 0 {
+            line.push_str(&format!("{cell:<n$}"));
+        } else {
+            line.push_str(&format!("{cell:>n$}"));
+        }
+    }
+    line.push('\n');
+    line
+}
+
 /// The terminal table.
 pub fn render_text(r: &Report) -> String {
     let mut s = format!(
-        "{} ({}, {} probes, {} directions, {:.1} s)\n{:<13} {:<12} {:>7} {:>6} {:>8} {:>10} {:>10} {:>10} {:>10} {:>7} {:>6}\n",
-        r.input, r.input_kind, r.probes, r.directions, r.seconds, "encoding", "storage", "B/probe", "fetch", "ns/look", "conv rel", "comp rel", "total rel", "total p95", "neg %", "front"
+        "{} ({}, {} probes, {} directions, {:.1} s)\n",
+        r.input, r.input_kind, r.probes, r.directions, r.seconds
     );
+    s.push_str(&text_row(COLUMNS.iter().map(|c| c.0.to_string())));
     for c in &r.candidates {
-        s.push_str(&format!(
-            "{:<13} {:<12} {:>7.1} {:>6} {:>8.1} {:>10.3e} {:>10.3e} {:>10.3e} {:>10.3e} {:>7.2} {:>6}\n",
-            c.encoding,
-            c.storage,
-            c.bytes_per_probe,
-            c.fetches_per_lookup,
-            c.lookup_ns,
-            c.conversion.rel_rmse.mean,
-            c.compression.rel_rmse.mean,
-            c.total.rel_rmse.mean,
-            c.total.rel_rmse.p95,
-            100.0 * c.total.negative_fraction.mean,
-            c.front_label()
-        ));
+        s.push_str(&text_row(COLUMNS.iter().map(|col| (col.2)(c))));
     }
-    s.push_str("rel = relative RMSE (mean over probes); front: on the Pareto front of error vs lookup ns (L) / bytes (B)\n");
+    s.push_str("rel = relative RMSE (mean over probes; p95 and max over probes of the total); front: on the Pareto front of error vs lookup ns (L) / bytes (B)\n");
     s
 }

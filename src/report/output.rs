@@ -89,32 +89,21 @@ fn csv(r: &Report) -> String {
 
 fn markdown(r: &Report) -> String {
     let mut s = format!(
-        "# probepack report: {}\n\n{} input, {} probes measured over {} directions each; {:.1} s.\n\n\
-| encoding | storage | bytes/probe | fetches | ns/lookup | conversion rel-RMSE | compression rel-RMSE | total rel-RMSE (mean / p95 / max @probe) | RMSLE | negative | front |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
-        r.input, r.input_kind, r.probes, r.directions, r.seconds
+        "# probepack report: {}\n\n{} input, {} probes measured over {} directions each; {:.1} s.\n\n| {} |\n|{}\n",
+        r.input,
+        r.input_kind,
+        r.probes,
+        r.directions,
+        r.seconds,
+        super::COLUMNS.map(|c| c.0).join(" | "),
+        "---|".repeat(super::COLUMNS.len())
     );
     for c in &r.candidates {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {:.1} | {} | {:.1} | {:.3e} | {:.3e} | {:.3e} / {:.3e} / {:.3e} @{} | {:.3e} | {:.2}% | {} |",
-            c.encoding,
-            c.storage,
-            c.bytes_per_probe,
-            c.fetches_per_lookup,
-            c.lookup_ns,
-            c.conversion.rel_rmse.mean,
-            c.compression.rel_rmse.mean,
-            c.total.rel_rmse.mean,
-            c.total.rel_rmse.p95,
-            c.total.rel_rmse.max,
-            c.total.rel_rmse.worst,
-            c.total.rmsle.mean,
-            100.0 * c.total.negative_fraction.mean,
-            c.front_label()
-        );
+        let cells: Vec<String> = super::COLUMNS.iter().map(|col| (col.2)(c)).collect();
+        let _ = writeln!(s, "| {} |", cells.join(" | "));
     }
     s.push_str(
-        "\nrel-RMSE: solid-angle weighted RMSE over the mean reference (see `src/metrics.rs`). ",
+        "\nconv / comp / total rel: relative RMSE (solid-angle weighted RMSE over the mean reference, `src/metrics.rs`) of the conversion, the compression and both, mean over probes; p95 and max @probe: of the total, over probes. ",
     );
     s.push_str("front: on the Pareto front of total rel-RMSE against lookup cost (L) or bytes per probe (B). ");
     s.push_str("Lookup ns are measured on this machine, one thread, f32.\n\n![error against lookup cost](pareto.svg)\n\n");
