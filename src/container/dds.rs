@@ -22,7 +22,7 @@
 //! (fourCC 84), dwCaps 108, dwCaps2 112, dxgiFormat 128, resourceDimension 132,
 //! miscFlag 136, arraySize 140, miscFlags2 144, data 148.
 
-use super::le_u32;
+use super::{bad, le_u32};
 use crate::error::{Error, Result};
 use crate::fsio;
 use crate::texture::{Texture, TextureFormat, TextureShape, MAX_DIMENSION};
@@ -125,16 +125,6 @@ pub fn write_dds(path: &Path, tex: &Texture) -> Result<()> {
 pub fn read_dds(path: &Path) -> Result<Texture> {
     let bytes = fsio::read_file(path)?;
     decode_dds(&bytes, path)
-}
-
-fn bad(
-    file: &Path,
-    off: usize,
-    field: &str,
-    expected: impl Into<String>,
-    found: impl Into<String>,
-) -> Error {
-    Error::input(file, format!("byte {off} ({field})"), expected, found)
 }
 
 /// Parses the bytes of a DDS file; `file` names it in errors. Accepts one mip level

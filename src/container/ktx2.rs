@@ -28,7 +28,7 @@
 //! signed ones SIGNED (0x40); sampleLower/Upper are −1.0f/1.0f for signed floats,
 //! 0.0f/1.0f for BC6H UFLOAT, 0/0xFFFFFFFF for BC1.
 
-use super::{le_u32, le_u64, truncated};
+use super::{bad, le_u32, le_u64, truncated};
 use crate::error::{Error, Result};
 use crate::fsio;
 use crate::texture::{Texture, TextureFormat, TextureShape, MAX_DIMENSION};
@@ -288,16 +288,6 @@ pub fn read_ktx2(path: &Path) -> Result<Texture> {
 /// Parses the bytes of a KTX2 file; `file` names it in errors.
 pub fn decode_ktx2(bytes: &[u8], file: &Path) -> Result<Texture> {
     decode_ktx2_with_key_values(bytes, file).map(|(t, _)| t)
-}
-
-fn bad(
-    file: &Path,
-    off: usize,
-    field: &str,
-    expected: impl Into<String>,
-    found: impl Into<String>,
-) -> Error {
-    Error::input(file, format!("byte {off} ({field})"), expected, found)
 }
 
 /// Parses a KTX2 file and returns its texture and key/value pairs (in file order).

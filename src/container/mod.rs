@@ -75,6 +75,17 @@ pub fn read_texture(path: &Path) -> Result<Texture> {
 }
 
 /// Reads a little-endian u32 at `off`, or an error naming `field` if the file ends.
+/// The error for a bad field at byte `off` of a container file.
+pub(crate) fn bad(
+    file: &Path,
+    off: usize,
+    field: &str,
+    expected: impl Into<String>,
+    found: impl Into<String>,
+) -> Error {
+    Error::input(file, format!("byte {off} ({field})"), expected, found)
+}
+
 pub(crate) fn le_u32(bytes: &[u8], off: usize, file: &Path, field: &str) -> Result<u32> {
     bytes
         .get(off..off.saturating_add(4))
