@@ -79,6 +79,13 @@ pub fn convert_data(
     let n = set.probe_count();
     let mut out = vec![0.0f32; n * to.coeffs_per_probe()];
     conv.apply_par(&set.coeffs, &mut out, progress);
+    Ok((with_coeffs(data, to, out)?, conv))
+}
+
+/// `data` (canonical) with its coefficients replaced by `coeffs`, already converted
+/// to `to` (probe-major), and its convention's basis scale set to orthonormal.
+pub fn with_coeffs(data: ProbeData, to: &Encoding, out: Vec<f32>) -> Result<ProbeData> {
+    let set = data.set();
     let mut convention = set.convention;
     convention.basis = crate::probe::BasisScale::Orthonormal;
     let new_set = ProbeSet::new(
@@ -88,11 +95,10 @@ pub fn convert_data(
         to.coeffs_per_probe(),
         set.positions.clone(),
     )?;
-    let data = match data {
+    Ok(match data {
         ProbeData::Set(_) => ProbeData::Set(new_set),
         ProbeData::Volume(v) => ProbeData::Volume(crate::probe::ProbeVolume { set: new_set, ..v }),
-    };
-    Ok((data, conv))
+    })
 }
 
 /// SH deringing before conversion (`--dering`).

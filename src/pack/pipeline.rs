@@ -292,10 +292,16 @@ pub fn pack_file(
             size,
         );
     }
-    let (enc_name, storage, record) = match &opts.budget {
-        None => (opts.encoding.clone(), opts.pack.storage, None),
+    let (to, storage, record, data, prep, textures, stats) = match &opts.budget {
+        None => {
+            let to = Encoding::from_name(&opts.encoding)?;
+            let (data, _conv) = crate::convert::convert_data(data, &to, progress)?;
+            let prep = prepare(&to, &data.set().coeffs, meta0.dims, meta0.valid.as_deref());
+            let (textures, stats) = prep.pack(meta0.dims, &opts.pack)?;
+            (to, opts.pack.storage, None, data, prep, textures, stats)
+        }
         Some(b) => {
-            let rec = search_budget(
+            let (rec, chosen) = search_budget_packed(
                 &input_enc,
                 &input_coeffs,
                 &meta0,
@@ -305,22 +311,21 @@ pub fn pack_file(
                 opts.directions,
             )?;
             let t = &rec.tried[rec.chosen];
+            let storage = Storage::from_name(&t.storage)?;
+            let to = chosen.prep.encoding.clone();
+            let data = crate::convert::with_coeffs(data, &to, chosen.converted)?;
             (
-                t.encoding.clone(),
-                Storage::from_name(&t.storage)?,
+                to,
+                storage,
                 Some(rec),
+                data,
+                chosen.prep,
+                chosen.textures,
+                chosen.stats,
             )
         }
     };
-    let to = Encoding::from_name(&enc_name)?;
-    let (data, _conv) = crate::convert::convert_data(data, &to, progress)?;
     let converted = &data.set().coeffs;
-    let prep = prepare(&to, converted, meta0.dims, meta0.valid.as_deref());
-    let pack_opts = PackOptions {
-        storage,
-        ..opts.pack
-    };
-    let (textures, stats) = prep.pack(meta0.dims, &pack_opts)?;
     let mut meta = volume_meta(&data);
     meta.mono_chroma = prep.chroma;
     let (path, _) = write_packed(
@@ -357,6 +362,31 @@ pub fn search_budget(
     pack_opts: &PackOptions,
     directions: usize,
 ) -> Result<BudgetRecord> {
+    search_budget_packed(
+        input_enc, input, meta, budget, candidates, pack_opts, directions,
+    )
+    .map(|(r, _)| r)
+}
+
+/// The chosen candidate of a budget search, as packed during the search.
+struct Chosen {
+    prep: Prepared,
+    converted: Vec<f32>,
+    textures: Vec<PackedTexture>,
+    stats: super::PackStats,
+}
+
+/// [`search_budget`], also returning the chosen candidate's packing (so it is not
+/// packed again).
+fn search_budget_packed(
+    input_enc: &Encoding,
+    input: &[f32],
+    meta: &super::manifest::VolumeMeta,
+    budget: &Budget,
+    candidates: &[(String, Storage)],
+    pack_opts: &PackOptions,
+    directions: usize,
+) -> Result<(BudgetRecord, Chosen)> {
     let set = DirectionSet::fibonacci(directions);
     let valid = meta.valid.as_deref();
     let probes = input.len() / input_enc.coeffs_per_probe();
@@ -394,7 +424,7 @@ pub fn search_budget(
     let mut tried = Vec::new();
     for (bytes, ns, k, st) in order {
         let (prep, _, _) = &preps[k];
-        let (tex, _) = prep.pack(
+        let (tex, stats) = prep.pack(
             meta.dims,
             &PackOptions {
                 storage: st,
@@ -428,11 +458,20 @@ pub fn search_budget(
         });
         if met {
             let chosen = tried.len() - 1;
-            return Ok(BudgetRecord {
-                budget: budget.clone(),
-                tried,
-                chosen,
-            });
+            let (prep, converted, _) = preps.swap_remove(k);
+            return Ok((
+                BudgetRecord {
+                    budget: budget.clone(),
+                    tried,
+                    chosen,
+                },
+                Chosen {
+                    prep,
+                    converted,
+                    textures: tex,
+                    stats,
+                },
+            ));
         }
     }
     let best = tried
