@@ -464,8 +464,18 @@ fn run() -> Result<()> {
                 );
                 for c in &b.choices {
                     eprintln!(
-                        "    {:<14} {:<12} {:>6} bricks {:>10} bytes",
-                        c.encoding, c.storage, c.bricks, c.bytes
+                        "    {:<14} {:<12} {:>6} bricks {:>10} bytes  worst {}",
+                        c.encoding,
+                        c.storage,
+                        c.bricks,
+                        c.bytes,
+                        b.budget
+                            .limits
+                            .iter()
+                            .zip(&c.worst)
+                            .map(|(l, w)| format!("{}-{} {w:.3e}", l.metric, l.stat))
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     );
                 }
             }

@@ -479,6 +479,11 @@ fn per_brick_mixed_scene_uses_several_encodings_and_saves_bytes() {
         .map(|c| (c.encoding.as_str(), c.storage.as_str()))
         .collect();
     assert!(encs.len() >= 3, "{:?}", b.choices);
+    // What each choice cost, recorded: within the budget on every brick.
+    let limit = Budget::parse(budget).unwrap().limits[0].value;
+    for c in &b.choices {
+        assert!(c.worst[0] <= limit, "{c:?}");
+    }
     assert!(b.constant_bricks >= 2);
     // One choice for the whole volume must be SH3 (the right region needs it).
     let per_volume = b.per_volume_bytes_per_probe.unwrap();

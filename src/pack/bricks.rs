@@ -200,6 +200,9 @@ pub struct BrickChoice {
     pub bricks: usize,
     /// Bytes written for them (atlas textures including unused slots, or the constants).
     pub bytes: u64,
+    /// What it cost: per budget limit (in budget order), the worst value among these
+    /// bricks of the limit's statistic over each brick's valid probes.
+    pub worst: Vec<f64>,
 }
 
 /// The per-brick section of a manifest.
@@ -687,6 +690,20 @@ pub fn pack_bricks(
             ));
         }
     }
+    // The worst measured value of every limit over `bricks`.
+    let worst_of = |bricks: &[usize]| -> Vec<f64> {
+        budget
+            .limits
+            .iter()
+            .map(|l| {
+                bricks
+                    .iter()
+                    .filter_map(|&b| brick_summary(&trials[b].errors))
+                    .map(|s| Budget::measured(l, &s))
+                    .fold(0.0f64, f64::max)
+            })
+            .collect()
+    };
     // Assemble: atlases per textured candidate, constants inline.
     let mut entries: Vec<Option<BrickEntry>> = vec![None; nb];
     let mut groups = Vec::new();
@@ -721,6 +738,7 @@ pub fn pack_bricks(
                 storage: "constant".into(),
                 bricks: bricks.len(),
                 bytes,
+                worst: worst_of(&bricks),
             });
             continue;
         };
@@ -777,6 +795,7 @@ pub fn pack_bricks(
             storage: st.name().into(),
             bricks: bricks.len(),
             bytes,
+            worst: worst_of(&bricks),
         });
     }
     Ok(BrickPack {
