@@ -4,8 +4,10 @@
 //! All per-probe metrics are solid-angle weighted over [`DirectionSet`] and averaged
 //! over the R, G, B channels:
 //! - `rmse` = √(Σ w |t − r|² / Σ w);
-//! - `rel_rmse` = rmse / (Σ w r / Σ w) (Probulator's "relative RMS": RMS over the mean
-//!   reference), 0 when both are 0; the mean is floored at [`MEAN_FLOOR`];
+//! - `rel_rmse` = rmse / (Σ w r / Σ w), RMS over the weighted mean reference (the figures
+//!   quoted from Probulator divide by the unweighted lat-long mean instead:
+//!   `formats/peer-probulator.md`), 0 when both are 0; the mean is floored at
+//!   [`MEAN_FLOOR`];
 //! - `max_abs` = max |t − r|;
 //! - `smape` = Σ w·2|t − r|/(|t| + |r|) / Σ w over samples where |t| + |r| > 0;
 //! - `rmsle` = √(Σ w (ln(1 + max(t, 0)) − ln(1 + max(r, 0)))² / Σ w);
