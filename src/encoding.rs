@@ -17,6 +17,9 @@ use crate::error::Result;
 use crate::linalg::Mat;
 use crate::projection::cross_projection;
 
+#[cfg(target_arch = "x86_64")]
+mod avx;
+
 /// The colour space of the stored channels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ColorSpace {
@@ -310,17 +313,24 @@ impl Converter {
     /// Converts many probes in f32 (f32 storage, f32 arithmetic: the bulk path).
     /// `src` holds whole source probes back to back; `dst` receives whole target probes.
     pub fn apply_many_f32(&self, src: &[f32], dst: &mut [f32]) {
+        self.apply_many_f32_with(src, dst, simd_available());
+    }
+
+    /// [`Converter::apply_many_f32`], with the SIMD kernel allowed or not (the same bytes
+    /// either way; the tests compare the two).
+    fn apply_many_f32_with(&self, src: &[f32], dst: &mut [f32], simd: bool) {
         let (ns, nt) = (self.from.coeffs_per_probe(), self.to.coeffs_per_probe());
         if let Some(mt) = &self.rgb_block {
             let (bt, bf) = (nt / 3, ns / 3);
             macro_rules! fixed {
                 ($($t:literal x $f:literal),*) => {
                     match (bt, bf) {
-                        $(($t, $f) => return rgb_kernel_fixed::<$t, $f>(mt, src, dst),)*
+                        $(($t, $f) => return rgb_fixed::<$t, $f>(mt, src, dst, simd),)*
                         _ => {}
                     }
                 };
             }
+            // Keep `tests::simd_and_scalar_kernels_give_the_same_bytes` on the same list.
             fixed!(4 x 9, 6 x 9, 9 x 9, 12 x 9, 16 x 9, 36 x 9, 9 x 4, 12 x 4, 36 x 4, 9 x 16, 12 x 16, 36 x 16, 9 x 12, 9 x 36, 12 x 12, 36 x 36, 4 x 4, 6 x 6);
             // Column-major (k-major) matrix: for each source coefficient k, the column
             // of weights of all target coefficients is contiguous, so the inner loop over
@@ -358,6 +368,38 @@ impl Converter {
             }
         }
     }
+}
+
+/// Whether the SIMD bulk kernel can run on this CPU.
+fn simd_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        avx::available()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`rgb_kernel_fixed`], with whole blocks of 8 probes done by the AVX kernel when `simd`
+/// (the same bytes).
+fn rgb_fixed<const NT: usize, const NF: usize>(
+    mt: &[f32],
+    src: &[f32],
+    dst: &mut [f32],
+    simd: bool,
+) {
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if simd && avx::available() && 3 * NF >= 8 && 3 * NT >= 8 && NF <= avx::MAX && NT <= avx::MAX {
+        // SAFETY: AVX was found on this CPU just above (a cached flag); the sizes are
+        // checked there too.
+        done = unsafe { avx::rgb_kernel::<NT, NF>(mt, src, dst) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = simd;
+    rgb_kernel_fixed::<NT, NF>(mt, &src[done * 3 * NF..], &mut dst[done * 3 * NT..]);
 }
 
 /// The RGB → RGB kernel for fixed sizes (`NT` target, `NF` source coefficients per
@@ -418,6 +460,65 @@ mod tests {
                 assert_eq!(p[i][j], if i == j { 1.0 } else { 0.0 });
             }
         }
+    }
+
+    /// Small deterministic generator (xorshift64*) of values in [-2, 2).
+    fn values(seed: u64, n: usize) -> Vec<f32> {
+        let mut x = seed | 1;
+        (0..n)
+            .map(|_| {
+                x ^= x >> 12;
+                x ^= x << 25;
+                x ^= x >> 27;
+                let u = x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40;
+                u as f32 / (1u64 << 24) as f32 * 4.0 - 2.0
+            })
+            .collect()
+    }
+
+    #[test]
+    fn simd_and_scalar_kernels_give_the_same_bytes() {
+        // On a CPU without AVX both sides are the scalar kernel (still the same bytes).
+        eprintln!("SIMD kernel available: {}", simd_available());
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        // Probe counts that are not multiples of the 8 lanes, and a few that are.
+        let counts = [0usize, 1, 3, 7, 8, 9, 15, 16, 17, 31, 100, 1003];
+        macro_rules! each {
+            ($($t:literal x $f:literal),*) => {$({
+                let m = values(($t * 100 + $f) as u64, $t * $f);
+                for &n in &counts {
+                    let src = values(n as u64 + 7, 3 * $f * n);
+                    // Prefilled with garbage: every output value must be written.
+                    let mut simd = values(1, 3 * $t * n);
+                    let mut scalar = vec![0.0f32; 3 * $t * n];
+                    rgb_fixed::<$t, $f>(&m, &src, &mut simd, true);
+                    rgb_kernel_fixed::<$t, $f>(&m, &src, &mut scalar);
+                    assert_eq!(bits(&simd), bits(&scalar), "{}x{} n={n}", $t, $f);
+                }
+            })*};
+        }
+        each!(4 x 9, 6 x 9, 9 x 9, 12 x 9, 16 x 9, 36 x 9, 9 x 4, 12 x 4, 36 x 4, 9 x 16, 12 x 16, 36 x 16, 9 x 12, 9 x 36, 12 x 12, 36 x 36, 4 x 4, 6 x 6);
+        // Through the converter, sh3 -> ad-rbf (the bulk benchmark's pair), with signed
+        // zeros and large and tiny magnitudes in the input.
+        let conv = Converter::new(
+            &Encoding::from_name("sh3").unwrap(),
+            &Encoding::from_name("ad-rbf").unwrap(),
+        );
+        let n = 4099;
+        let mut src = values(42, 27 * n);
+        for (i, v) in src.iter_mut().enumerate() {
+            match i % 11 {
+                0 => *v = -0.0,
+                1 => *v *= 1e30,
+                2 => *v *= 1e-30,
+                _ => {}
+            }
+        }
+        let mut a = vec![0.0f32; 36 * n];
+        let mut b = vec![0.0f32; 36 * n];
+        conv.apply_many_f32_with(&src, &mut a, true);
+        conv.apply_many_f32_with(&src, &mut b, false);
+        assert_eq!(bits(&a), bits(&b));
     }
 
     #[test]
