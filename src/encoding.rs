@@ -313,19 +313,20 @@ impl Converter {
     /// Converts many probes in f32 (f32 storage, f32 arithmetic: the bulk path).
     /// `src` holds whole source probes back to back; `dst` receives whole target probes.
     pub fn apply_many_f32(&self, src: &[f32], dst: &mut [f32]) {
-        self.apply_many_f32_with(src, dst, simd_available());
+        let kernel = Kernel::for_output(dst.len());
+        self.apply_many_f32_with(src, dst, kernel);
     }
 
-    /// [`Converter::apply_many_f32`], with the SIMD kernel allowed or not (the same bytes
-    /// either way; the tests compare the two).
-    fn apply_many_f32_with(&self, src: &[f32], dst: &mut [f32], simd: bool) {
+    /// [`Converter::apply_many_f32`] with the kernel chosen (the same bytes whichever;
+    /// the tests compare them).
+    fn apply_many_f32_with(&self, src: &[f32], dst: &mut [f32], kernel: Kernel) {
         let (ns, nt) = (self.from.coeffs_per_probe(), self.to.coeffs_per_probe());
         if let Some(mt) = &self.rgb_block {
             let (bt, bf) = (nt / 3, ns / 3);
             macro_rules! fixed {
                 ($($t:literal x $f:literal),*) => {
                     match (bt, bf) {
-                        $(($t, $f) => return rgb_fixed::<$t, $f>(mt, src, dst, simd),)*
+                        $(($t, $f) => return rgb_fixed::<$t, $f>(mt, src, dst, kernel),)*
                         _ => {}
                     }
                 };
@@ -370,6 +371,31 @@ impl Converter {
     }
 }
 
+/// Which bulk kernel [`Converter::apply_many_f32`] runs (the same bytes whichever).
+#[derive(Debug, Clone, Copy)]
+struct Kernel {
+    /// The SIMD kernel where the CPU has it (else the scalar one).
+    simd: bool,
+    /// Non-temporal stores for the output (SIMD kernel only).
+    stream: bool,
+}
+
+/// Output size (bytes) from which the bulk kernel writes with non-temporal stores: well
+/// beyond the caches, where reading each destination line in before writing it (as
+/// ordinary stores do) is wasted memory traffic, and the data would not stay cached for
+/// its next user anyway.
+const STREAM_BYTES: usize = 64 << 20;
+
+impl Kernel {
+    /// The fastest kernel for `len` output values in total.
+    fn for_output(len: usize) -> Kernel {
+        Kernel {
+            simd: simd_available(),
+            stream: len * 4 >= STREAM_BYTES,
+        }
+    }
+}
+
 /// Whether the SIMD bulk kernel can run on this CPU.
 fn simd_available() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -382,23 +408,29 @@ fn simd_available() -> bool {
     }
 }
 
-/// [`rgb_kernel_fixed`], with whole blocks of 8 probes done by the AVX kernel when `simd`
-/// (the same bytes).
+/// [`rgb_kernel_fixed`], with whole blocks of 8 probes done by the AVX kernel when
+/// `kernel.simd` (the same bytes).
 fn rgb_fixed<const NT: usize, const NF: usize>(
     mt: &[f32],
     src: &[f32],
     dst: &mut [f32],
-    simd: bool,
+    kernel: Kernel,
 ) {
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
-    if simd && avx::available() && 3 * NF >= 8 && 3 * NT >= 8 && NF <= avx::MAX && NT <= avx::MAX {
+    if kernel.simd
+        && avx::available()
+        && 3 * NF >= 4
+        && 3 * NT >= 4
+        && NF <= avx::MAX
+        && NT <= avx::MAX
+    {
         // SAFETY: AVX was found on this CPU just above (a cached flag); the sizes are
         // checked there too.
-        done = unsafe { avx::rgb_kernel::<NT, NF>(mt, src, dst) };
+        done = unsafe { avx::rgb_kernel::<NT, NF>(mt, src, dst, kernel.stream) };
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = simd;
+    let _ = kernel;
     rgb_kernel_fixed::<NT, NF>(mt, &src[done * 3 * NF..], &mut dst[done * 3 * NT..]);
 }
 
@@ -435,12 +467,22 @@ impl Converter {
     /// same bytes for any thread count. `progress` is called with the number of probes
     /// finished in each chunk (from worker threads).
     pub fn apply_par(&self, src: &[f32], dst: &mut [f32], progress: &(dyn Fn(usize) + Sync)) {
+        self.apply_par_with(src, dst, progress, Kernel::for_output(dst.len()));
+    }
+
+    fn apply_par_with(
+        &self,
+        src: &[f32],
+        dst: &mut [f32],
+        progress: &(dyn Fn(usize) + Sync),
+        kernel: Kernel,
+    ) {
         use rayon::prelude::*;
         let (ns, nt) = (self.from.coeffs_per_probe(), self.to.coeffs_per_probe());
         src.par_chunks(ns * PAR_CHUNK_PROBES)
             .zip(dst.par_chunks_mut(nt * PAR_CHUNK_PROBES))
             .for_each(|(s, d)| {
-                self.apply_many_f32(s, d);
+                self.apply_many_f32_with(s, d, kernel);
                 progress(s.len() / ns);
             });
     }
@@ -476,6 +518,23 @@ mod tests {
             .collect()
     }
 
+    const SCALAR: Kernel = Kernel {
+        simd: false,
+        stream: false,
+    };
+    /// Every kernel variant (all the scalar kernel where the CPU has no SIMD).
+    const KERNELS: [Kernel; 3] = [
+        SCALAR,
+        Kernel {
+            simd: true,
+            stream: false,
+        },
+        Kernel {
+            simd: true,
+            stream: true,
+        },
+    ];
+
     #[test]
     fn simd_and_scalar_kernels_give_the_same_bytes() {
         // On a CPU without AVX both sides are the scalar kernel (still the same bytes).
@@ -488,37 +547,66 @@ mod tests {
                 let m = values(($t * 100 + $f) as u64, $t * $f);
                 for &n in &counts {
                     let src = values(n as u64 + 7, 3 * $f * n);
-                    // Prefilled with garbage: every output value must be written.
-                    let mut simd = values(1, 3 * $t * n);
                     let mut scalar = vec![0.0f32; 3 * $t * n];
-                    rgb_fixed::<$t, $f>(&m, &src, &mut simd, true);
                     rgb_kernel_fixed::<$t, $f>(&m, &src, &mut scalar);
-                    assert_eq!(bits(&simd), bits(&scalar), "{}x{} n={n}", $t, $f);
+                    for kernel in KERNELS {
+                        // Output at an aligned and a misaligned start (streaming needs
+                        // 16 bytes), prefilled with garbage: every value must be written.
+                        for skew in [0, 1] {
+                            let mut out = values(1, 3 * $t * n + 4);
+                            let start = skew + (4 - out.as_ptr() as usize / 4 % 4) % 4;
+                            let out = &mut out[start..start + 3 * $t * n];
+                            rgb_fixed::<$t, $f>(&m, &src, out, kernel);
+                            assert_eq!(bits(out), bits(&scalar), "{}x{} n={n} {kernel:?} skew {skew}", $t, $f);
+                        }
+                    }
                 }
             })*};
         }
         each!(4 x 9, 6 x 9, 9 x 9, 12 x 9, 16 x 9, 36 x 9, 9 x 4, 12 x 4, 36 x 4, 9 x 16, 12 x 16, 36 x 16, 9 x 12, 9 x 36, 12 x 12, 36 x 36, 4 x 4, 6 x 6);
-        // Through the converter, sh3 -> ad-rbf (the bulk benchmark's pair), with signed
-        // zeros and large and tiny magnitudes in the input.
-        let conv = Converter::new(
-            &Encoding::from_name("sh3").unwrap(),
-            &Encoding::from_name("ad-rbf").unwrap(),
-        );
-        let n = 4099;
-        let mut src = values(42, 27 * n);
-        for (i, v) in src.iter_mut().enumerate() {
-            match i % 11 {
-                0 => *v = -0.0,
-                1 => *v *= 1e30,
-                2 => *v *= 1e-30,
-                _ => {}
+    }
+
+    #[test]
+    fn bulk_conversion_is_the_same_bytes_for_every_kernel_and_thread_count() {
+        // sh3 -> ad-rbf (the bulk benchmark's pair) and a pair on the general path, with
+        // signed zeros and large and tiny magnitudes in the input; probe counts spanning
+        // several parallel chunks with a ragged end.
+        let pool1 = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let pool3 = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (a, b) in [("sh3", "ad-rbf"), ("sh3", "ad-ycocg")] {
+            let from = Encoding::from_name(a).unwrap();
+            let to = Encoding::from_name(b).unwrap();
+            let conv = Converter::new(&from, &to);
+            let n = 2 * PAR_CHUNK_PROBES + 13;
+            let mut src = values(42, from.coeffs_per_probe() * n);
+            for (i, v) in src.iter_mut().enumerate() {
+                match i % 11 {
+                    0 => *v = -0.0,
+                    1 => *v *= 1e30,
+                    2 => *v *= 1e-30,
+                    _ => {}
+                }
+            }
+            let mut want = vec![0.0f32; to.coeffs_per_probe() * n];
+            conv.apply_many_f32_with(&src, &mut want, SCALAR);
+            for kernel in KERNELS {
+                let mut got = vec![0.0f32; want.len()];
+                conv.apply_many_f32_with(&src, &mut got, kernel);
+                assert_eq!(bits(&got), bits(&want), "{a}->{b} {kernel:?}");
+                for pool in [&pool1, &pool3] {
+                    let mut got = vec![0.0f32; want.len()];
+                    pool.install(|| conv.apply_par_with(&src, &mut got, &|_| {}, kernel));
+                    assert_eq!(bits(&got), bits(&want), "{a}->{b} {kernel:?} par");
+                }
             }
         }
-        let mut a = vec![0.0f32; 36 * n];
-        let mut b = vec![0.0f32; 36 * n];
-        conv.apply_many_f32_with(&src, &mut a, true);
-        conv.apply_many_f32_with(&src, &mut b, false);
-        assert_eq!(bits(&a), bits(&b));
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //! so each lane does exactly the scalar kernel's IEEE operations.
 //!
 //! `unsafe`: the only precondition is AVX, checked by the caller; every load and store is
-//! of an 8-value subslice, bounds-checked before its pointer is taken.
+//! of a 4-value subslice, bounds-checked before its pointer is taken.
 
 use std::arch::x86_64::*;
 
@@ -27,68 +27,105 @@ pub(super) fn available() -> bool {
     is_x86_feature_detected!("avx")
 }
 
+/// `lo[..4]` in the low half, `hi[..4]` in the high half.
 #[inline]
 #[target_feature(enable = "avx")]
-unsafe fn load8(s: &[f32]) -> __m256 {
-    let s = &s[..8];
-    _mm256_loadu_ps(s.as_ptr())
+unsafe fn halves(lo: &[f32], hi: &[f32]) -> __m256 {
+    let (lo, hi) = (&lo[..4], &hi[..4]);
+    // SAFETY: `lo` and `hi` are 4-value slices (bounds-checked); AVX is enabled here.
+    unsafe {
+        _mm256_insertf128_ps::<1>(
+            _mm256_castps128_ps256(_mm_loadu_ps(lo.as_ptr())),
+            _mm_loadu_ps(hi.as_ptr()),
+        )
+    }
 }
 
+/// Columns `j..j + 4` of 8 probes stored `n` values apart in `s`: `out[q]` lane `p` is
+/// `s[p * n + j + q]`. Rows are loaded as halves (probe p and p + 4 in one register), so
+/// only an in-lane 4 × 4 transpose is needed.
 #[inline]
 #[target_feature(enable = "avx")]
-unsafe fn store8(d: &mut [f32], v: __m256) {
-    let d = &mut d[..8];
-    _mm256_storeu_ps(d.as_mut_ptr(), v)
-}
-
-/// 8 × 8 transpose: `out[j]` lane `p` = `r[p]` lane `j`.
-#[inline]
-#[target_feature(enable = "avx")]
-unsafe fn transpose8(r: [__m256; 8]) -> [__m256; 8] {
-    let t0 = _mm256_unpacklo_ps(r[0], r[1]);
-    let t1 = _mm256_unpackhi_ps(r[0], r[1]);
-    let t2 = _mm256_unpacklo_ps(r[2], r[3]);
-    let t3 = _mm256_unpackhi_ps(r[2], r[3]);
-    let t4 = _mm256_unpacklo_ps(r[4], r[5]);
-    let t5 = _mm256_unpackhi_ps(r[4], r[5]);
-    let t6 = _mm256_unpacklo_ps(r[6], r[7]);
-    let t7 = _mm256_unpackhi_ps(r[6], r[7]);
-    let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
-    let u1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
-    let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
-    let u3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
-    let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
-    let u5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
-    let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
-    let u7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+unsafe fn load_cols4(s: &[f32], n: usize, j: usize) -> [__m256; 4] {
+    let s = &s[..7 * n + j + 4];
+    // Probe p's 4 values and probe p + 4's in one register.
+    let a0 = halves(&s[j..], &s[4 * n + j..]);
+    let a1 = halves(&s[n + j..], &s[5 * n + j..]);
+    let a2 = halves(&s[2 * n + j..], &s[6 * n + j..]);
+    let a3 = halves(&s[3 * n + j..], &s[7 * n + j..]);
+    let t0 = _mm256_unpacklo_ps(a0, a1);
+    let t1 = _mm256_unpackhi_ps(a0, a1);
+    let t2 = _mm256_unpacklo_ps(a2, a3);
+    let t3 = _mm256_unpackhi_ps(a2, a3);
     [
-        _mm256_permute2f128_ps::<0x20>(u0, u4),
-        _mm256_permute2f128_ps::<0x20>(u1, u5),
-        _mm256_permute2f128_ps::<0x20>(u2, u6),
-        _mm256_permute2f128_ps::<0x20>(u3, u7),
-        _mm256_permute2f128_ps::<0x31>(u0, u4),
-        _mm256_permute2f128_ps::<0x31>(u1, u5),
-        _mm256_permute2f128_ps::<0x31>(u2, u6),
-        _mm256_permute2f128_ps::<0x31>(u3, u7),
+        _mm256_shuffle_ps::<0x44>(t0, t2),
+        _mm256_shuffle_ps::<0xEE>(t0, t2),
+        _mm256_shuffle_ps::<0x44>(t1, t3),
+        _mm256_shuffle_ps::<0xEE>(t1, t3),
     ]
+}
+
+/// The inverse of [`load_cols4`]: `d[p * n + j + q]` = `c[q]` lane `p`.
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn store_cols4(d: &mut [f32], n: usize, j: usize, c: [__m256; 4]) {
+    let d = &mut d[..7 * n + j + 4];
+    let t0 = _mm256_unpacklo_ps(c[0], c[1]);
+    let t1 = _mm256_unpackhi_ps(c[0], c[1]);
+    let t2 = _mm256_unpacklo_ps(c[2], c[3]);
+    let t3 = _mm256_unpackhi_ps(c[2], c[3]);
+    // Lane half 0 holds probe q, half 1 probe q + 4.
+    let r = [
+        _mm256_shuffle_ps::<0x44>(t0, t2),
+        _mm256_shuffle_ps::<0xEE>(t0, t2),
+        _mm256_shuffle_ps::<0x44>(t1, t3),
+        _mm256_shuffle_ps::<0xEE>(t1, t3),
+    ];
+    for (q, &v) in r.iter().enumerate() {
+        let lo = &mut d[q * n + j..q * n + j + 4];
+        // SAFETY: `lo` is a 4-value slice (bounds-checked); AVX is enabled here.
+        unsafe { _mm_storeu_ps(lo.as_mut_ptr(), _mm256_castps256_ps128(v)) };
+        let hi = &mut d[(q + 4) * n + j..(q + 4) * n + j + 4];
+        // SAFETY: as above.
+        unsafe { _mm_storeu_ps(hi.as_mut_ptr(), _mm256_extractf128_ps::<1>(v)) };
+    }
+}
+
+/// Copies `s` to `d` (the same length, a multiple of 4; `d` 16-byte aligned) with
+/// non-temporal stores, in address order so each cache line is filled whole.
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn stream_copy(s: &[f32], d: &mut [f32]) {
+    debug_assert!(s.len() == d.len() && d.as_ptr() as usize % 16 == 0);
+    for (a, b) in s.chunks_exact(4).zip(d.chunks_exact_mut(4)) {
+        // SAFETY: `a` and `b` are 4-value slices; `b` is 16-byte aligned (`d` is, and `b`
+        // starts a multiple of 16 bytes into it); AVX is enabled here.
+        unsafe { _mm_stream_ps(b.as_mut_ptr(), _mm_loadu_ps(a.as_ptr())) };
+    }
 }
 
 /// Converts the leading whole blocks of 8 probes (`NF` source, `NT` target coefficients
 /// per channel, RGB interleaved; `mt` column-major `NT × NF`), exactly as
 /// [`super::rgb_kernel_fixed`] would; returns the number of probes converted (a multiple
-/// of 8), leaving the rest to the scalar kernel.
+/// of 8), leaving the rest to the scalar kernel. With `stream` (for output larger than
+/// the caches), each block's output is assembled in L1 and written with non-temporal
+/// stores, which skip reading the destination lines in first; only where the output is
+/// 16-byte aligned, ordinary stores otherwise.
 ///
 /// # Safety
-/// The CPU must support AVX ([`available`]). Requires `8 <= 3 NF, 3 NT` and `NF, NT <= MAX`
+/// The CPU must support AVX ([`available`]). Requires `NF, NT <= MAX`
 /// (checked).
 #[target_feature(enable = "avx")]
 pub(super) unsafe fn rgb_kernel<const NT: usize, const NF: usize>(
     mt: &[f32],
     src: &[f32],
     dst: &mut [f32],
+    stream: bool,
 ) -> usize {
     let (ns, nd) = (3 * NF, 3 * NT);
-    assert!(ns >= 8 && nd >= 8 && NF <= MAX && NT <= MAX);
+    assert!(NF <= MAX && NT <= MAX);
+    // Every 4-value group written starts at a multiple of 4 values from `dst`'s start.
+    let stream = stream && nd % 4 == 0 && dst.as_ptr() as usize % 16 == 0;
     let mt = &mt[..NT * NF];
     // Target coefficients are done in blocks of at most 12 accumulators (they, the source
     // value and a broadcast weight fit the 16 registers); the last block may overlap the
@@ -99,28 +136,15 @@ pub(super) unsafe fn rgb_kernel<const NT: usize, const NF: usize>(
     // Source column j of the 8 probes, lane p = probe p; likewise the target columns.
     let mut sc = [_mm256_setzero_ps(); 3 * MAX];
     let mut tc = [_mm256_setzero_ps(); 3 * MAX];
+    // One block's output, when streaming.
+    let mut stage = [0.0f32; 8 * 3 * MAX];
     let mut done = 0;
     for (s, d) in src.chunks_exact(8 * ns).zip(dst.chunks_exact_mut(8 * nd)) {
-        // Columns in tiles of 8; the last tile ends at the probe's end and may overlap
+        // Columns in groups of 4; the last group ends at the probe's end and may overlap
         // the one before.
-        let mut j0 = 0;
-        loop {
-            let j = j0.min(ns - 8);
-            let rows = [
-                load8(&s[j..]),
-                load8(&s[ns + j..]),
-                load8(&s[2 * ns + j..]),
-                load8(&s[3 * ns + j..]),
-                load8(&s[4 * ns + j..]),
-                load8(&s[5 * ns + j..]),
-                load8(&s[6 * ns + j..]),
-                load8(&s[7 * ns + j..]),
-            ];
-            sc[j..j + 8].copy_from_slice(&transpose8(rows));
-            if j + 8 >= ns {
-                break;
-            }
-            j0 += 8;
+        for g in 0..ns.div_ceil(4) {
+            let j = (4 * g).min(ns - 4);
+            sc[j..j + 4].copy_from_slice(&load_cols4(s, ns, j));
         }
         for c in 0..3 {
             for blk in 0..blocks {
@@ -138,29 +162,23 @@ pub(super) unsafe fn rgb_kernel<const NT: usize, const NF: usize>(
                 }
             }
         }
-        let mut j0 = 0;
-        loop {
-            let j = j0.min(nd - 8);
-            let cols = [
-                tc[j],
-                tc[j + 1],
-                tc[j + 2],
-                tc[j + 3],
-                tc[j + 4],
-                tc[j + 5],
-                tc[j + 6],
-                tc[j + 7],
-            ];
-            let rows = transpose8(cols);
-            for (p, &r) in rows.iter().enumerate() {
-                store8(&mut d[p * nd + j..], r);
-            }
-            if j + 8 >= nd {
-                break;
-            }
-            j0 += 8;
+        let out = if stream {
+            &mut stage[..8 * nd]
+        } else {
+            &mut d[..]
+        };
+        for g in 0..nd.div_ceil(4) {
+            let j = (4 * g).min(nd - 4);
+            store_cols4(out, nd, j, [tc[j], tc[j + 1], tc[j + 2], tc[j + 3]]);
+        }
+        if stream {
+            stream_copy(&stage[..8 * nd], d);
         }
         done += 8;
+    }
+    if stream {
+        // Non-temporal stores are weakly ordered: make them visible before returning.
+        _mm_sfence();
     }
     done
 }
