@@ -312,6 +312,10 @@ impl Converter {
 
     /// Converts many probes in f32 (f32 storage, f32 arithmetic: the bulk path).
     /// `src` holds whole source probes back to back; `dst` receives whole target probes.
+    /// RGB → RGB maps of the common sizes run an AVX kernel (8 probes at a time) where
+    /// the CPU has it, with non-temporal stores for outputs of 64 MiB or more; every
+    /// kernel does the same IEEE operations in the same order, so the bytes are the same
+    /// whichever runs.
     pub fn apply_many_f32(&self, src: &[f32], dst: &mut [f32]) {
         let kernel = Kernel::for_output(dst.len());
         self.apply_many_f32_with(src, dst, kernel);
