@@ -17,6 +17,9 @@ use crate::error::Result;
 use crate::linalg::Mat;
 use crate::projection::cross_projection;
 
+#[cfg(target_arch = "x86_64")]
+mod avx;
+
 /// The colour space of the stored channels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ColorSpace {
@@ -309,18 +312,30 @@ impl Converter {
 
     /// Converts many probes in f32 (f32 storage, f32 arithmetic: the bulk path).
     /// `src` holds whole source probes back to back; `dst` receives whole target probes.
+    /// RGB → RGB maps of the common sizes run an AVX kernel (8 probes at a time) where
+    /// the CPU has it, with non-temporal stores for outputs of 64 MiB or more; every
+    /// kernel does the same IEEE operations in the same order, so the bytes are the same
+    /// whichever runs.
     pub fn apply_many_f32(&self, src: &[f32], dst: &mut [f32]) {
+        let kernel = Kernel::for_output(dst.len());
+        self.apply_many_f32_with(src, dst, kernel);
+    }
+
+    /// [`Converter::apply_many_f32`] with the kernel chosen (the same bytes whichever;
+    /// the tests compare them).
+    fn apply_many_f32_with(&self, src: &[f32], dst: &mut [f32], kernel: Kernel) {
         let (ns, nt) = (self.from.coeffs_per_probe(), self.to.coeffs_per_probe());
         if let Some(mt) = &self.rgb_block {
             let (bt, bf) = (nt / 3, ns / 3);
             macro_rules! fixed {
                 ($($t:literal x $f:literal),*) => {
                     match (bt, bf) {
-                        $(($t, $f) => return rgb_kernel_fixed::<$t, $f>(mt, src, dst),)*
+                        $(($t, $f) => return rgb_fixed::<$t, $f>(mt, src, dst, kernel),)*
                         _ => {}
                     }
                 };
             }
+            // Keep `tests::simd_and_scalar_kernels_give_the_same_bytes` on the same list.
             fixed!(4 x 9, 6 x 9, 9 x 9, 12 x 9, 16 x 9, 36 x 9, 9 x 4, 12 x 4, 36 x 4, 9 x 16, 12 x 16, 36 x 16, 9 x 12, 9 x 36, 12 x 12, 36 x 36, 4 x 4, 6 x 6);
             // Column-major (k-major) matrix: for each source coefficient k, the column
             // of weights of all target coefficients is contiguous, so the inner loop over
@@ -360,6 +375,69 @@ impl Converter {
     }
 }
 
+/// Which bulk kernel [`Converter::apply_many_f32`] runs (the same bytes whichever).
+#[derive(Debug, Clone, Copy)]
+struct Kernel {
+    /// The SIMD kernel where the CPU has it (else the scalar one).
+    simd: bool,
+    /// Non-temporal stores for the output (SIMD kernel only).
+    stream: bool,
+}
+
+/// Output size (bytes) from which the bulk kernel writes with non-temporal stores: well
+/// beyond the caches, where reading each destination line in before writing it (as
+/// ordinary stores do) is wasted memory traffic, and the data would not stay cached for
+/// its next user anyway.
+const STREAM_BYTES: usize = 64 << 20;
+
+impl Kernel {
+    /// The fastest kernel for `len` output values in total.
+    fn for_output(len: usize) -> Kernel {
+        Kernel {
+            simd: simd_available(),
+            stream: len * 4 >= STREAM_BYTES,
+        }
+    }
+}
+
+/// Whether the SIMD bulk kernel can run on this CPU.
+fn simd_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        avx::available()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`rgb_kernel_fixed`], with whole blocks of 8 probes done by the AVX kernel when
+/// `kernel.simd` (the same bytes).
+fn rgb_fixed<const NT: usize, const NF: usize>(
+    mt: &[f32],
+    src: &[f32],
+    dst: &mut [f32],
+    kernel: Kernel,
+) {
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if kernel.simd
+        && avx::available()
+        && 3 * NF >= 4
+        && 3 * NT >= 4
+        && NF <= avx::MAX
+        && NT <= avx::MAX
+    {
+        // SAFETY: AVX was found on this CPU just above (a cached flag); the sizes are
+        // checked there too.
+        done = unsafe { avx::rgb_kernel::<NT, NF>(mt, src, dst, kernel.stream) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = kernel;
+    rgb_kernel_fixed::<NT, NF>(mt, &src[done * 3 * NF..], &mut dst[done * 3 * NT..]);
+}
+
 /// The RGB → RGB kernel for fixed sizes (`NT` target, `NF` source coefficients per
 /// channel), so the compiler unrolls and vectorises it; same arithmetic order as the
 /// general path.
@@ -393,12 +471,22 @@ impl Converter {
     /// same bytes for any thread count. `progress` is called with the number of probes
     /// finished in each chunk (from worker threads).
     pub fn apply_par(&self, src: &[f32], dst: &mut [f32], progress: &(dyn Fn(usize) + Sync)) {
+        self.apply_par_with(src, dst, progress, Kernel::for_output(dst.len()));
+    }
+
+    fn apply_par_with(
+        &self,
+        src: &[f32],
+        dst: &mut [f32],
+        progress: &(dyn Fn(usize) + Sync),
+        kernel: Kernel,
+    ) {
         use rayon::prelude::*;
         let (ns, nt) = (self.from.coeffs_per_probe(), self.to.coeffs_per_probe());
         src.par_chunks(ns * PAR_CHUNK_PROBES)
             .zip(dst.par_chunks_mut(nt * PAR_CHUNK_PROBES))
             .for_each(|(s, d)| {
-                self.apply_many_f32(s, d);
+                self.apply_many_f32_with(s, d, kernel);
                 progress(s.len() / ns);
             });
     }
@@ -416,6 +504,111 @@ mod tests {
         for i in 0..3 {
             for j in 0..3 {
                 assert_eq!(p[i][j], if i == j { 1.0 } else { 0.0 });
+            }
+        }
+    }
+
+    /// Small deterministic generator (xorshift64*) of values in [-2, 2).
+    fn values(seed: u64, n: usize) -> Vec<f32> {
+        let mut x = seed | 1;
+        (0..n)
+            .map(|_| {
+                x ^= x >> 12;
+                x ^= x << 25;
+                x ^= x >> 27;
+                let u = x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40;
+                u as f32 / (1u64 << 24) as f32 * 4.0 - 2.0
+            })
+            .collect()
+    }
+
+    const SCALAR: Kernel = Kernel {
+        simd: false,
+        stream: false,
+    };
+    /// Every kernel variant (all the scalar kernel where the CPU has no SIMD).
+    const KERNELS: [Kernel; 3] = [
+        SCALAR,
+        Kernel {
+            simd: true,
+            stream: false,
+        },
+        Kernel {
+            simd: true,
+            stream: true,
+        },
+    ];
+
+    #[test]
+    fn simd_and_scalar_kernels_give_the_same_bytes() {
+        // On a CPU without AVX both sides are the scalar kernel (still the same bytes).
+        eprintln!("SIMD kernel available: {}", simd_available());
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        // Probe counts that are not multiples of the 8 lanes, and a few that are.
+        let counts = [0usize, 1, 3, 7, 8, 9, 15, 16, 17, 31, 100, 1003];
+        macro_rules! each {
+            ($($t:literal x $f:literal),*) => {$({
+                let m = values(($t * 100 + $f) as u64, $t * $f);
+                for &n in &counts {
+                    let src = values(n as u64 + 7, 3 * $f * n);
+                    let mut scalar = vec![0.0f32; 3 * $t * n];
+                    rgb_kernel_fixed::<$t, $f>(&m, &src, &mut scalar);
+                    for kernel in KERNELS {
+                        // Output at an aligned and a misaligned start (streaming needs
+                        // 16 bytes), prefilled with garbage: every value must be written.
+                        for skew in [0, 1] {
+                            let mut out = values(1, 3 * $t * n + 4);
+                            let start = skew + (4 - out.as_ptr() as usize / 4 % 4) % 4;
+                            let out = &mut out[start..start + 3 * $t * n];
+                            rgb_fixed::<$t, $f>(&m, &src, out, kernel);
+                            assert_eq!(bits(out), bits(&scalar), "{}x{} n={n} {kernel:?} skew {skew}", $t, $f);
+                        }
+                    }
+                }
+            })*};
+        }
+        each!(4 x 9, 6 x 9, 9 x 9, 12 x 9, 16 x 9, 36 x 9, 9 x 4, 12 x 4, 36 x 4, 9 x 16, 12 x 16, 36 x 16, 9 x 12, 9 x 36, 12 x 12, 36 x 36, 4 x 4, 6 x 6);
+    }
+
+    #[test]
+    fn bulk_conversion_is_the_same_bytes_for_every_kernel_and_thread_count() {
+        // sh3 -> ad-rbf (the bulk benchmark's pair) and a pair on the general path, with
+        // signed zeros and large and tiny magnitudes in the input; probe counts spanning
+        // several parallel chunks with a ragged end.
+        let pool1 = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let pool3 = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (a, b) in [("sh3", "ad-rbf"), ("sh3", "ad-ycocg")] {
+            let from = Encoding::from_name(a).unwrap();
+            let to = Encoding::from_name(b).unwrap();
+            let conv = Converter::new(&from, &to);
+            let n = 2 * PAR_CHUNK_PROBES + 13;
+            let mut src = values(42, from.coeffs_per_probe() * n);
+            for (i, v) in src.iter_mut().enumerate() {
+                match i % 11 {
+                    0 => *v = -0.0,
+                    1 => *v *= 1e30,
+                    2 => *v *= 1e-30,
+                    _ => {}
+                }
+            }
+            let mut want = vec![0.0f32; to.coeffs_per_probe() * n];
+            conv.apply_many_f32_with(&src, &mut want, SCALAR);
+            for kernel in KERNELS {
+                let mut got = vec![0.0f32; want.len()];
+                conv.apply_many_f32_with(&src, &mut got, kernel);
+                assert_eq!(bits(&got), bits(&want), "{a}->{b} {kernel:?}");
+                for pool in [&pool1, &pool3] {
+                    let mut got = vec![0.0f32; want.len()];
+                    pool.install(|| conv.apply_par_with(&src, &mut got, &|_| {}, kernel));
+                    assert_eq!(bits(&got), bits(&want), "{a}->{b} {kernel:?} par");
+                }
             }
         }
     }
