@@ -360,17 +360,11 @@ pub fn convert_file(
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    let loaded = if ext == "hdr" && opts.from.is_none() {
-        envmap_probe(input, opts)?
+    let (loaded, from_format) = if ext == "hdr" && opts.from.is_none() {
+        (envmap_probe(input, opts)?, "hdr".to_string())
     } else {
-        io::read(input, opts.from, &opts.read)?
-    };
-    let from_format = match opts.from {
-        Some(k) => k.name().to_string(),
-        None => crate::fsio::read_file(input)
-            .ok()
-            .and_then(|b| io::detect(input, &b))
-            .map_or("?".into(), |k| k.name().to_string()),
+        let (l, k) = io::read_detected(input, opts.from, &opts.read)?;
+        (l, k.name().to_string())
     };
     let from_encoding = loaded.data.set().encoding.clone();
     let to = Encoding::from_name(opts.to.as_deref().unwrap_or(&from_encoding))?;

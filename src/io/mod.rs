@@ -278,6 +278,16 @@ fn is_unity_constants(o: &serde_json::Map<String, serde_json::Value>) -> bool {
 
 /// Reads `path` as `kind` (or the detected kind).
 pub fn read(path: &Path, kind: Option<FormatKind>, opts: &ReadOptions) -> Result<Loaded> {
+    read_detected(path, kind, opts).map(|(l, _)| l)
+}
+
+/// [`read`], also returning the format read (`kind`, or the one detected), from one
+/// read of the file.
+pub fn read_detected(
+    path: &Path,
+    kind: Option<FormatKind>,
+    opts: &ReadOptions,
+) -> Result<(Loaded, FormatKind)> {
     let bytes = crate::fsio::read_file(path)?;
     let kind = match kind.or_else(|| detect(path, &bytes)) {
         Some(k) => k,
@@ -290,7 +300,7 @@ pub fn read(path: &Path, kind: Option<FormatKind>, opts: &ReadOptions) -> Result
             ))
         }
     };
-    match kind {
+    let loaded = match kind {
         FormatKind::UnityJson => unity::read_json(path, &bytes, opts),
         FormatKind::UnityYaml => unity::read_yaml(path, &bytes, opts),
         FormatKind::UnityShaderConstants => unity::read_shader_constants(path, &bytes, opts),
@@ -306,7 +316,8 @@ pub fn read(path: &Path, kind: Option<FormatKind>, opts: &ReadOptions) -> Result
         FormatKind::ExrVolume => exr_volume::read(path, &bytes, opts),
         FormatKind::SourceCube => source::read(path, &bytes, opts),
         FormatKind::UnrealVoxels => unreal::read(path, &bytes, opts),
-    }
+    }?;
+    Ok((loaded, kind))
 }
 
 /// Writes `data` to `path` as `kind`. Engine formats need SH3 (any convention: it is
