@@ -1,55 +1,14 @@
-//! Small numeric helpers private to the environment-map module: Gauss–Legendre nodes,
-//! An adaptive 1-D Gauss–Legendre integrator (compensated sums: `crate::quadrature::Neumaier`).
+//! Small numeric helpers private to the environment-map module: Gauss–Legendre nodes on
+//! [−1, 1] and an adaptive 1-D Gauss–Legendre integrator (compensated sums: `crate::quadrature::Neumaier`).
 
-/// Gauss–Legendre nodes and weights on [−1, 1] for `n` ≥ 1 points, by Newton iteration
-/// on the Legendre polynomial P_n (converged to machine precision).
+/// Gauss–Legendre nodes (ascending) and weights on [−1, 1] for `n` ≥ 1 points:
+/// [`crate::quadrature::gauss_legendre`] mapped from [0, 1].
 pub(crate) fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
-    let n = n.max(1);
-    let mut x = vec![0.0; n];
-    let mut w = vec![0.0; n];
-    let nf = n as f64;
-    for i in 0..n.div_ceil(2) {
-        // Tricomi's initial guess for the i-th largest root.
-        let mut z = (std::f64::consts::PI * (i as f64 + 0.75) / (nf + 0.5)).cos();
-        let mut dp = 1.0;
-        for _ in 0..100 {
-            let (p, d) = legendre_and_derivative(n, z);
-            dp = d;
-            let dz = p / d;
-            z -= dz;
-            if dz.abs() <= 1e-16 * z.abs().max(1.0) {
-                let (_, d) = legendre_and_derivative(n, z);
-                dp = d;
-                break;
-            }
-        }
-        x[i] = -z;
-        x[n - 1 - i] = z;
-        let wi = 2.0 / ((1.0 - z * z) * dp * dp);
-        w[i] = wi;
-        w[n - 1 - i] = wi;
-    }
-    if n % 2 == 1 {
-        x[n / 2] = 0.0;
-    }
-    (x, w)
-}
-
-/// P_n(z) and P_n'(z) by the three-term recurrence.
-fn legendre_and_derivative(n: usize, z: f64) -> (f64, f64) {
-    let mut p0 = 1.0;
-    let mut p1 = z;
-    if n == 0 {
-        return (1.0, 0.0);
-    }
-    for k in 2..=n {
-        let kf = k as f64;
-        let p2 = ((2.0 * kf - 1.0) * z * p1 - (kf - 1.0) * p0) / kf;
-        p0 = p1;
-        p1 = p2;
-    }
-    let d = n as f64 * (z * p1 - p0) / (z * z - 1.0);
-    (p1, d)
+    let (x, w) = crate::quadrature::gauss_legendre(n.max(1));
+    (
+        x.iter().map(|&t| 2.0 * t - 1.0).collect(),
+        w.iter().map(|&t| 2.0 * t).collect(),
+    )
 }
 
 /// A fixed Gauss–Legendre rule used by [`adaptive`].
