@@ -5,25 +5,278 @@
 //!
 //! Precondition for every lookup: `d` is a unit vector and `probe` holds
 //! `encoding.coeffs_per_probe()` values in the encoding's layout.
+//!
+//! Every encoding's arithmetic is written once, generic over `Lane`: `f32` for one
+//! direction ([`Lookup::eval`]) and an 8-wide lane vector for [`Lookup::eval_batch`]
+//! (AVX2, detected at run time; elsewhere the batch runs the one-direction code).
+//! Both perform the same IEEE operations in the same order (no FMA contraction, selects
+//! instead of branches), so every path returns the same bytes for the same input; the
+//! tests check that bit for bit. The one-direction code fetches the selected
+//! coefficients by computed index, the batch selects them by blends or in-register
+//! table permutes (per-face tables built once per batch call) — the same values.
 
 use crate::basis::Kind;
 use crate::encoding::{ColorSpace, Encoding};
 use crate::ico;
+use std::ops::{Add, Div, Mul, Sub};
 
-/// Per-face constants of the face-based lookups.
+/// Directions per batch step.
+const W: usize = 8;
+
+/// One value per lane.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+struct V([f32; W]);
+
+macro_rules! lane_binop {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl $tr for V {
+            type Output = V;
+            #[inline(always)]
+            fn $f(self, o: V) -> V {
+                let mut r = [0.0f32; W];
+                for l in 0..W {
+                    r[l] = self.0[l] $op o.0[l];
+                }
+                V(r)
+            }
+        }
+    };
+}
+lane_binop!(Add, add, +);
+lane_binop!(Sub, sub, -);
+lane_binop!(Mul, mul, *);
+lane_binop!(Div, div, /);
+
+/// The arithmetic the kernels need, on one value (`f32`) or one per lane ([`V`]).
+trait Lane:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
+{
+    fn splat(v: f32) -> Self;
+    /// `x > 0 ? x : +0` (−0.0 and NaN give +0.0).
+    fn pos(self) -> Self;
+    /// `|x|`.
+    fn abs(self) -> Self;
+    /// `c > 0 ? a : b`.
+    fn if_pos(c: Self, a: Self, b: Self) -> Self;
+    /// `c < 0 ? a : b`.
+    fn if_neg(c: Self, a: Self, b: Self) -> Self;
+}
+
+impl Lane for f32 {
+    #[inline(always)]
+    fn splat(v: f32) -> f32 {
+        v
+    }
+    #[inline(always)]
+    fn pos(self) -> f32 {
+        if self > 0.0 {
+            self
+        } else {
+            0.0
+        }
+    }
+    #[inline(always)]
+    fn abs(self) -> f32 {
+        f32::abs(self)
+    }
+    #[inline(always)]
+    fn if_pos(c: f32, a: f32, b: f32) -> f32 {
+        if c > 0.0 {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn if_neg(c: f32, a: f32, b: f32) -> f32 {
+        if c < 0.0 {
+            a
+        } else {
+            b
+        }
+    }
+}
+
+impl Lane for V {
+    #[inline(always)]
+    fn splat(v: f32) -> V {
+        V([v; W])
+    }
+    #[inline(always)]
+    fn pos(self) -> V {
+        let mut r = [0.0f32; W];
+        for l in 0..W {
+            r[l] = self.0[l].pos();
+        }
+        V(r)
+    }
+    #[inline(always)]
+    fn abs(self) -> V {
+        let mut r = [0.0f32; W];
+        for l in 0..W {
+            r[l] = self.0[l].abs();
+        }
+        V(r)
+    }
+    #[inline(always)]
+    fn if_pos(c: V, a: V, b: V) -> V {
+        let mut r = [0.0f32; W];
+        for l in 0..W {
+            r[l] = if c.0[l] > 0.0 { a.0[l] } else { b.0[l] };
+        }
+        V(r)
+    }
+    #[inline(always)]
+    fn if_neg(c: V, a: V, b: V) -> V {
+        let mut r = [0.0f32; W];
+        for l in 0..W {
+            r[l] = if c.0[l] < 0.0 { a.0[l] } else { b.0[l] };
+        }
+        V(r)
+    }
+}
+
+#[inline(always)]
+fn s<L: Lane>(v: f32) -> L {
+    L::splat(v)
+}
+
+/// `acc += w · p`, per colour channel.
+#[inline(always)]
+fn acc3<L: Lane>(acc: &mut [L; 3], w: L, p: [L; 3]) {
+    for c in 0..3 {
+        acc[c] = acc[c] + w * p[c];
+    }
+}
+
+const K0: f32 = 0.282_094_8; // 1/(2√π)
+const K1: f32 = 0.488_602_5; // √(3/4π)
+const K2: f32 = 1.092_548_4; // √(15/4π)
+const K20: f32 = 0.315_391_57; // √(5/16π)
+const K22: f32 = 0.546_274_2; // √(15/16π)
+
+#[inline(always)]
+fn sh2_w<L: Lane>(x: L, y: L, z: L) -> [L; 4] {
+    [s(K0), s::<L>(-K1) * y, s::<L>(K1) * z, s::<L>(-K1) * x]
+}
+
+#[inline(always)]
+fn sh3_w<L: Lane>(x: L, y: L, z: L) -> [L; 9] {
+    [
+        s(K0),
+        s::<L>(-K1) * y,
+        s::<L>(K1) * z,
+        s::<L>(-K1) * x,
+        s::<L>(K2) * x * y,
+        s::<L>(-K2) * y * z,
+        s::<L>(K20) * (s::<L>(3.0) * z * z - s(1.0)),
+        s::<L>(-K2) * x * z,
+        s::<L>(K22) * (x * x - y * y),
+    ]
+}
+
+/// The six great-circle dot products `d·v̂ᵢ` of the RBF pairs (vertex i, antipode
+/// i^3), i in [`RBF_PAIRS`] order.
+#[inline(always)]
+fn rbf_dots<L: Lane>(x: L, y: L, z: L) -> [L; 6] {
+    const S: f32 = 0.850_650_8; // 1/√(1 + Φ²)
+    const P: f32 = 0.525_731_1; // Φ/√(1 + Φ²)
+    let (sx, py) = (s::<L>(S) * x, s::<L>(P) * y);
+    let (sy, pz) = (s::<L>(S) * y, s::<L>(P) * z);
+    let (px, sz) = (s::<L>(P) * x, s::<L>(S) * z);
+    [sx + py, py - sx, sy + pz, pz - sy, px + sz, sz - px]
+}
+
+/// Vertex i of each RBF pair; its antipode is i^3.
+const RBF_PAIRS: [usize; 6] = [0, 1, 4, 5, 8, 9];
+
+/// The lobe weight `c²(α + β c²)`: even in c, so one value serves the pair.
+#[inline(always)]
+fn rbf_w<L: Lane>(c: L, a: f32, b: f32) -> L {
+    let c2 = c * c;
+    c2 * (s::<L>(a) + s::<L>(b) * c2)
+}
+
+/// The edge-plane tests of the face lookup (see [`ico::face_of_f32`]).
+#[inline(always)]
+fn face_tests<L: Lane>(x: L, y: L, z: L) -> [L; 3] {
+    const P: f32 = ico::PHI as f32;
+    const P2: f32 = (ico::PHI * ico::PHI) as f32;
+    let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
+    [
+        ax + s::<L>(P2) * ay - s::<L>(P) * az,
+        s::<L>(-P) * ax + ay + s::<L>(P2) * az,
+        s::<L>(P2) * ax - s::<L>(P) * ay + az,
+    ]
+}
+
+/// Clamped spherical barycentrics `max(0, d·Nᵢ)` given the face's dual rows.
+#[inline(always)]
+fn bary<L: Lane>(n: [[L; 3]; 3], x: L, y: L, z: L) -> [L; 3] {
+    [0, 1, 2].map(|i| (n[i][0] * x + n[i][1] * y + n[i][2] * z).pos())
+}
+
+/// Gnomonic (normalised) linear weights.
+#[inline(always)]
+fn linear_w<L: Lane>(b: [L; 3]) -> [L; 3] {
+    let r = s::<L>(1.0) / (b[0] + b[1] + b[2]);
+    [b[0] * r, b[1] * r, b[2] * r]
+}
+
+/// The 9 local weights of the hybrid cubic Bézier (vertex a, component value/d_t/d_s
+/// at 3a + c). `t[a] = [u_p·t̂_a, u_p·ŝ_a, u_q·t̂_a, u_q·ŝ_a]·2/(3√5)` for the edges
+/// from local vertex a to p = a+1 and q = a+2 (mod 3).
 ///
-/// The Bézier weights are computed through effective control-point weights: folding
-/// the interior terms `h_k = 6 b0 b1 b2 ω_k` into the points they are made of gives, for
-/// corner a and edge point a→b (third vertex c),
-/// `W_a = b_a³ + a0 (h_b + h_c)` and `W_ab = 3 b_a² b_b + a1 h_c + a2 h_b`; then
-/// `value_a = W_a + (W_ab + W_ac)/√5` and `grad_a = (2/(3√5)) Σ_{e=ab,ac} W_e (u_e·t̂_a, u_e·ŝ_a)`.
-/// The last factors (`tdot`) are per-face constants. Tested against the f64 reference.
-#[derive(Debug, Clone)]
-struct FaceConst {
-    verts: [u32; 3],
-    /// For local vertex a and its edges to a+1 and a+2 (mod 3):
-    /// `(2/(3√5))·(u·t̂_a, u·ŝ_a)`.
-    tdot: [[[f32; 2]; 2]; 3],
+/// With `h_k = 6 b0 b1 b2 ω_k = 6 r q_k`, `q_k` the product of the other two
+/// barycentrics and `r = b0 b1 b2 / Σq`, folding the interior terms into the points
+/// they are made of gives, for corner a and edge points a→p, a→q:
+/// `e_p = 3 b_a² b_p + a1 h_q + a2 h_p`, `value_a = b_a³ + a0 (h_p + h_q) + (e_p + e_q)/√5`
+/// and `grad_a = e_p t_p + e_q t_q`.
+#[inline(always)]
+fn bezier_w<L: Lane>(b: [L; 3], t: [[L; 4]; 3]) -> [L; 9] {
+    // a0 = (√5 − 5)/40, a1 = (11√5 − 15)/40, a2 = √5/10, each × 6; 1/√5
+    const A0: f32 = 6.0 * -0.069_098_3;
+    const A1: f32 = 6.0 * 0.239_918_97;
+    const A2: f32 = 6.0 * 0.223_606_8;
+    const R5: f32 = 0.447_213_6;
+    let q = [b[1] * b[2], b[0] * b[2], b[0] * b[1]];
+    let den = q[0] + q[1] + q[2];
+    // The hybrid term vanishes at a vertex, where the denominator does too.
+    let r = L::if_pos(den, b[0] * q[0] / den, s(0.0));
+    let (s0, s1, s2) = (s::<L>(A0) * r, s::<L>(A1) * r, s::<L>(A2) * r);
+    let m1 = q.map(|v| s1 * v);
+    let m2 = q.map(|v| s2 * v);
+    let mut w = [s(0.0); 9];
+    for a in 0..3 {
+        let (p, o) = ((a + 1) % 3, (a + 2) % 3);
+        let sa = b[a] * b[a];
+        let s3 = sa * s(3.0);
+        let ep = s3 * b[p] + m1[o] + m2[p];
+        let eo = s3 * b[o] + m1[p] + m2[o];
+        w[3 * a] = sa * b[a] + s0 * (q[p] + q[o]) + (ep + eo) * s(R5);
+        w[3 * a + 1] = ep * t[a][0] + eo * t[a][2];
+        w[3 * a + 2] = ep * t[a][1] + eo * t[a][3];
+    }
+    w
+}
+
+/// `[Y + Co − Cg, Y + Cg, Y − Co − Cg]`.
+#[inline(always)]
+fn ycocg_rgb<L: Lane>(y: L, co: L, cg: L) -> [L; 3] {
+    [y + co - cg, y + cg, y - co - cg]
+}
+
+/// Per-face constants of the face-based lookups, contiguous per face.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(32))]
+struct Face {
+    /// Dual rows Nᵢ of the face's unit vertices: `bᵢ = d·Nᵢ`.
+    n: [[f32; 3]; 3],
+    /// Per local vertex a: the Bézier edge constants of [`bezier_w`].
+    t: [[f32; 4]; 3],
+    /// The three vertex indices.
+    v: [u32; 3],
 }
 
 #[derive(Debug, Clone)]
@@ -32,7 +285,7 @@ enum Fast {
     Sh3,
     ShN(usize),
     AmbientCube,
-    /// (α, β, divisor) of the cos²/cos⁴ lobe
+    /// α, β of the lobe `c²(α + β c²)`, divisor folded in
     Rbf(f32, f32),
     Linear {
         normalise: bool,
@@ -49,16 +302,32 @@ enum Fast {
 #[derive(Debug, Clone)]
 pub struct Lookup {
     fast: Fast,
-    faces: Vec<FaceConst>,
-    dual: [[[f32; 3]; 3]; 20],
+    faces: [Face; 20],
     fetches: usize,
 }
 
-const K0: f32 = 0.282_094_8; // 1/(2√π)
-const K1: f32 = 0.488_602_5; // √(3/4π)
-const K2: f32 = 1.092_548_4; // √(15/4π)
-const K20: f32 = 0.315_391_57; // √(5/16π)
-const K22: f32 = 0.546_274_2; // √(15/16π)
+/// The face of `d` from the edge-plane tests `t` (as [`ico::face_of_f32`]): octant
+/// `bx + 2by + 4bz`, or the straddling face across the first failing edge plane.
+#[inline(always)]
+fn face_index(x: f32, y: f32, z: f32, t: [f32; 3]) -> usize {
+    let bx = (x < 0.0) as usize;
+    let by = (y < 0.0) as usize;
+    let bz = (z < 0.0) as usize;
+    let base = bx + 2 * by + 4 * bz;
+    let fc = if t[2] < 0.0 { 16 + bx + 2 * by } else { base };
+    let fb = if t[1] < 0.0 { 12 + bx + 2 * bz } else { fc };
+    if t[0] < 0.0 {
+        8 + by + 2 * bz
+    } else {
+        fb
+    }
+}
+
+/// Three consecutive values of `p` from `i`.
+#[inline(always)]
+fn three(p: &[f32], i: usize) -> [f32; 3] {
+    [p[i], p[i + 1], p[i + 2]]
+}
 
 impl Lookup {
     /// Prepares the evaluator.
@@ -86,39 +355,28 @@ impl Lookup {
             }
         };
         let g = ico::geometry();
-        let mut dual = [[[0.0f32; 3]; 3]; 20];
-        for f in 0..20 {
+        let k = 2.0 / (3.0 * 5f64.sqrt());
+        let mut faces = [Face::default(); 20];
+        for (f, face) in faces.iter_mut().enumerate() {
+            let tri = ico::FACES[f];
             for i in 0..3 {
-                dual[f][i] = g.dual[f][i].map(|x| x as f32);
+                face.n[i] = g.dual[f][i].map(|x| x as f32);
+                face.v[i] = tri[i] as u32;
+            }
+            for a in 0..3 {
+                let va = g.vertices[tri[a]];
+                for (e, b) in [(a + 1) % 3, (a + 2) % 3].into_iter().enumerate() {
+                    let vb = g.vertices[tri[b]];
+                    let c = ico::dot(va, vb);
+                    let u = ico::normalize(ico::sub(vb, ico::scale(va, c)));
+                    face.t[a][2 * e] = (k * ico::dot(u, g.tangent[tri[a]])) as f32;
+                    face.t[a][2 * e + 1] = (k * ico::dot(u, g.bitangent[tri[a]])) as f32;
+                }
             }
         }
-        let k = 2.0 / (3.0 * 5f64.sqrt());
-        let faces = (0..20)
-            .map(|f| {
-                let tri = ico::FACES[f];
-                let mut tdot = [[[0.0f32; 2]; 2]; 3];
-                for a in 0..3 {
-                    let va = g.vertices[tri[a]];
-                    for (e, b) in [(a + 1) % 3, (a + 2) % 3].into_iter().enumerate() {
-                        let vb = g.vertices[tri[b]];
-                        let c = ico::dot(va, vb);
-                        let u = ico::normalize(ico::sub(vb, ico::scale(va, c)));
-                        tdot[a][e] = [
-                            (k * ico::dot(u, g.tangent[tri[a]])) as f32,
-                            (k * ico::dot(u, g.bitangent[tri[a]])) as f32,
-                        ];
-                    }
-                }
-                FaceConst {
-                    verts: tri.map(|v| v as u32),
-                    tdot,
-                }
-            })
-            .collect();
         Lookup {
             fast,
             faces,
-            dual,
             fetches: enc.fetches_per_lookup(),
         }
     }
@@ -128,161 +386,360 @@ impl Lookup {
         self.fetches
     }
 
-    #[inline]
-    fn face_bary(&self, d: [f32; 3]) -> (usize, [f32; 3]) {
-        let f = ico::face_of_f32(d);
-        let n = &self.dual[f];
-        let b = [0, 1, 2].map(|i| (n[i][0] * d[0] + n[i][1] * d[1] + n[i][2] * d[2]).max(0.0));
-        (f, b)
-    }
-
-    #[inline]
-    fn bezier_weights(&self, f: usize, b: [f32; 3]) -> [f32; 9] {
-        // a0 = (√5 − 5)/40, a1 = (11√5 − 15)/40, a2 = √5/10, 1/√5
-        const A0: f32 = -0.069_098_3;
-        const A1: f32 = 0.239_918_97;
-        const A2: f32 = 0.223_606_8;
-        const R5: f32 = 0.447_213_6;
-        let den = b[1] * b[2] + b[0] * b[2] + b[0] * b[1];
-        let t6 = 6.0 * b[0] * b[1] * b[2];
-        let r = if den > 0.0 { t6 / den } else { 0.0 };
-        let h = [r * b[1] * b[2], r * b[0] * b[2], r * b[0] * b[1]];
-        let fc = &self.faces[f];
-        let mut w = [0.0f32; 9];
-        for a in 0..3 {
-            let (p, q) = ((a + 1) % 3, (a + 2) % 3);
-            let wa = b[a] * b[a] * b[a] + A0 * (h[p] + h[q]);
-            let e_p = 3.0 * b[a] * b[a] * b[p] + A1 * h[q] + A2 * h[p];
-            let e_q = 3.0 * b[a] * b[a] * b[q] + A1 * h[p] + A2 * h[q];
-            let t = &fc.tdot[a];
-            w[3 * a] = wa + (e_p + e_q) * R5;
-            w[3 * a + 1] = e_p * t[0][0] + e_q * t[1][0];
-            w[3 * a + 2] = e_p * t[0][1] + e_q * t[1][1];
-        }
-        w
-    }
-
     /// The RGB signal of `probe` at unit direction `d`.
     #[inline]
     pub fn eval(&self, probe: &[f32], d: [f32; 3]) -> [f32; 3] {
         let [x, y, z] = d;
-        let rgb = |acc: &mut [f32; 3], w: f32, k: usize| {
-            acc[0] += w * probe[3 * k];
-            acc[1] += w * probe[3 * k + 1];
-            acc[2] += w * probe[3 * k + 2];
-        };
         let mut acc = [0.0f32; 3];
         match &self.fast {
             Fast::Sh2 => {
-                let w = [K0, -K1 * y, K1 * z, -K1 * x];
-                for (k, &wk) in w.iter().enumerate() {
-                    rgb(&mut acc, wk, k);
+                let p: &[f32; 12] = probe[..12].try_into().unwrap();
+                let w = sh2_w(x, y, z);
+                for k in 0..4 {
+                    acc3(&mut acc, w[k], three(p, 3 * k));
                 }
             }
             Fast::Sh3 => {
-                let w = [
-                    K0,
-                    -K1 * y,
-                    K1 * z,
-                    -K1 * x,
-                    K2 * x * y,
-                    -K2 * y * z,
-                    K20 * (3.0 * z * z - 1.0),
-                    -K2 * x * z,
-                    K22 * (x * x - y * y),
-                ];
-                for (k, &wk) in w.iter().enumerate() {
-                    rgb(&mut acc, wk, k);
+                let p: &[f32; 27] = probe[..27].try_into().unwrap();
+                let w = sh3_w(x, y, z);
+                for k in 0..9 {
+                    acc3(&mut acc, w[k], three(p, 3 * k));
                 }
             }
             Fast::ShN(o) => {
                 let mut w = vec![0.0f64; o * o];
                 crate::sh::eval(*o, d.map(|v| v as f64), &mut w);
                 for (k, &wk) in w.iter().enumerate() {
-                    rgb(&mut acc, wk as f32, k);
+                    acc3(&mut acc, wk as f32, three(probe, 3 * k));
                 }
             }
             Fast::AmbientCube => {
-                let (ix, iy, iz) = (
+                let p: &[f32; 18] = probe[..18].try_into().unwrap();
+                let k = [
                     (x < 0.0) as usize,
                     2 + (y < 0.0) as usize,
                     4 + (z < 0.0) as usize,
-                );
-                rgb(&mut acc, x * x, ix);
-                rgb(&mut acc, y * y, iy);
-                rgb(&mut acc, z * z, iz);
+                ];
+                for (a, v) in [x, y, z].into_iter().enumerate() {
+                    acc3(&mut acc, v * v, three(p, 3 * k[a]));
+                }
             }
             Fast::Rbf(a, b) => {
                 // Antipodal vertices i and i^3 share a great circle: 6 dot products,
                 // and of each pair exactly the one on d's side has a positive lobe.
-                const S: f32 = 0.850_650_8; // 1/√(1 + Φ²)
-                const P: f32 = 0.525_731_1; // Φ/√(1 + Φ²)
-                let dots = [
-                    (0usize, S * x + P * y),
-                    (1, -S * x + P * y),
-                    (4, S * y + P * z),
-                    (5, -S * y + P * z),
-                    (8, P * x + S * z),
-                    (9, -P * x + S * z),
-                ];
-                for (i, c) in dots {
-                    let (k, c) = if c >= 0.0 { (i, c) } else { (i ^ 3, -c) };
-                    let c2 = c * c;
-                    rgb(&mut acc, c2 * (a + b * c2), k);
+                let p: &[f32; 36] = probe[..36].try_into().unwrap();
+                let c = rbf_dots(x, y, z);
+                for j in 0..6 {
+                    let k = RBF_PAIRS[j] ^ (3 * (c[j] < 0.0) as usize);
+                    acc3(&mut acc, rbf_w(c[j], *a, *b), three(p, 3 * k));
                 }
             }
             Fast::Linear { normalise } => {
-                let (f, bb) = self.face_bary(d);
-                let s = if *normalise {
-                    1.0 / (bb[0] + bb[1] + bb[2])
-                } else {
-                    1.0
-                };
+                let fc = &self.faces[face_index(x, y, z, face_tests(x, y, z))];
+                let b = bary(fc.n, x, y, z);
+                let w = if *normalise { linear_w(b) } else { b };
                 for k in 0..3 {
-                    rgb(&mut acc, bb[k] * s, self.faces[f].verts[k] as usize);
+                    acc3(&mut acc, w[k], three(probe, 3 * fc.v[k] as usize));
                 }
             }
             Fast::Bezier => {
-                let (f, bb) = self.face_bary(d);
-                let w = self.bezier_weights(f, bb);
+                let fc = &self.faces[face_index(x, y, z, face_tests(x, y, z))];
+                let b = bary(fc.n, x, y, z);
+                let w = bezier_w(b, fc.t);
                 for k in 0..3 {
-                    let v = self.faces[f].verts[k] as usize;
+                    let v = 9 * fc.v[k] as usize;
+                    let p: &[f32; 9] = probe[v..v + 9].try_into().unwrap();
                     for c in 0..3 {
-                        rgb(&mut acc, w[3 * k + c], 3 * v + c);
+                        acc3(&mut acc, w[3 * k + c], three(p, 3 * c));
                     }
                 }
             }
             Fast::YCoCg => {
-                let (f, bb) = self.face_bary(d);
-                let w = self.bezier_weights(f, bb);
-                let s = 1.0 / (bb[0] + bb[1] + bb[2]);
+                let fc = &self.faces[face_index(x, y, z, face_tests(x, y, z))];
+                let b = bary(fc.n, x, y, z);
+                let w = bezier_w(b, fc.t);
+                let l = linear_w(b);
                 let (mut yv, mut co, mut cg) = (0.0f32, 0.0f32, 0.0f32);
+                let (py, pco, pcg) = (&probe[..36], &probe[36..48], &probe[48..60]);
                 for k in 0..3 {
-                    let v = self.faces[f].verts[k] as usize;
-                    yv += w[3 * k] * probe[3 * v]
-                        + w[3 * k + 1] * probe[3 * v + 1]
-                        + w[3 * k + 2] * probe[3 * v + 2];
-                    let l = bb[k] * s;
-                    co += l * probe[36 + v];
-                    cg += l * probe[48 + v];
+                    let v = fc.v[k] as usize;
+                    let p = three(py, 3 * v);
+                    yv = yv + w[3 * k] * p[0] + w[3 * k + 1] * p[1] + w[3 * k + 2] * p[2];
+                    co = co + l[k] * pco[v];
+                    cg = cg + l[k] * pcg[v];
                 }
-                return [yv + co - cg, yv + cg, yv - co - cg];
+                return ycocg_rgb(yv, co, cg);
             }
             Fast::Sg { axes, lambda } => {
                 for (k, a) in axes.iter().enumerate() {
                     let w = (lambda * (a[0] * x + a[1] * y + a[2] * z - 1.0)).exp();
-                    rgb(&mut acc, w, k);
+                    acc3(&mut acc, w, three(probe, 3 * k));
                 }
             }
         }
         acc
     }
 
-    /// Evaluates one probe at many directions.
+    /// Evaluates one probe at many directions: `out[i] = eval(probe, dirs[i])`, byte for
+    /// byte, for `i < min(dirs.len(), out.len())`. With AVX2 (detected at run time) the
+    /// directions go 8 at a time through the same arithmetic in SIMD lanes.
     pub fn eval_batch(&self, probe: &[f32], dirs: &[[f32; 3]], out: &mut [[f32; 3]]) {
-        for (o, d) in out.iter_mut().zip(dirs) {
+        let n = dirs.len().min(out.len());
+        let (dirs, out) = (&dirs[..n], &mut out[..n]);
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if !matches!(self.fast, Fast::ShN(_) | Fast::Sg { .. })
+            && std::arch::is_x86_feature_detected!("avx2")
+        {
+            // SAFETY: AVX2 is available on this CPU.
+            done = unsafe { avx2::batch(self, probe, dirs, out) };
+        }
+        for (o, d) in out[done..].iter_mut().zip(&dirs[done..]) {
             *o = self.eval(probe, *d);
         }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    //! The batch path: 8 directions per step, the kernels' arithmetic on [`V`] lanes
+    //! (auto-vectorised under AVX2), face constants and face-selected probe values
+    //! fetched by in-register permutes of 24-entry tables.
+
+    use super::*;
+    use std::arch::x86_64::*;
+
+    /// One value per face (20, padded to 24), for [`lut`].
+    type Tab = [f32; 24];
+
+    fn tab(f: impl Fn(usize) -> f32) -> Tab {
+        let mut t = [0.0; 24];
+        for (i, v) in t.iter_mut().enumerate().take(20) {
+            *v = f(i);
+        }
+        t
+    }
+
+    /// Face indices of the lanes and the masks `f > 7`, `f > 15` that pick the table
+    /// third.
+    #[derive(Clone, Copy)]
+    struct Sel(__m256i, __m256, __m256);
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn face_sel(x: V, y: V, z: V) -> Sel {
+        let t = face_tests(x, y, z);
+        // Same selection as `face_index`, on small integers held exactly in f32.
+        let (one, zero, two) = (V::splat(1.0), V::splat(0.0), V::splat(2.0));
+        let bx = V::if_neg(x, one, zero);
+        let by = V::if_neg(y, one, zero);
+        let bz = V::if_neg(z, one, zero);
+        let base = bx + two * by + V::splat(4.0) * bz;
+        let fc = V::if_neg(t[2], V::splat(16.0) + bx + two * by, base);
+        let fb = V::if_neg(t[1], V::splat(12.0) + bx + two * bz, fc);
+        let f = V::if_neg(t[0], V::splat(8.0) + by + two * bz, fb);
+        let fi = _mm256_cvttps_epi32(_mm256_load_ps(f.0.as_ptr()));
+        let m8 = _mm256_castsi256_ps(_mm256_cmpgt_epi32(fi, _mm256_set1_epi32(7)));
+        let m16 = _mm256_castsi256_ps(_mm256_cmpgt_epi32(fi, _mm256_set1_epi32(15)));
+        Sel(fi, m8, m16)
+    }
+
+    /// `t[f]` per lane.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn lut(t: &Tab, s: Sel) -> V {
+        let p = t.as_ptr();
+        let lo = _mm256_permutevar8x32_ps(_mm256_loadu_ps(p), s.0);
+        let mid = _mm256_permutevar8x32_ps(_mm256_loadu_ps(p.add(8)), s.0);
+        let hi = _mm256_permutevar8x32_ps(_mm256_loadu_ps(p.add(16)), s.0);
+        let r = _mm256_blendv_ps(_mm256_blendv_ps(lo, mid, s.1), hi, s.2);
+        let mut o = V([0.0; W]);
+        _mm256_store_ps(o.0.as_mut_ptr(), r);
+        o
+    }
+
+    /// The face constants as lane tables.
+    struct FaceTabs {
+        n: [[Tab; 3]; 3],
+        t: [[Tab; 4]; 3],
+    }
+
+    impl FaceTabs {
+        fn new(lk: &Lookup) -> FaceTabs {
+            let f = &lk.faces;
+            FaceTabs {
+                n: [0, 1, 2].map(|i| [0, 1, 2].map(|j| tab(|k| f[k].n[i][j]))),
+                t: [0, 1, 2].map(|a| [0, 1, 2, 3].map(|j| tab(|k| f[k].t[a][j]))),
+            }
+        }
+
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn bary(&self, s: Sel, x: V, y: V, z: V) -> [V; 3] {
+            let n = [0, 1, 2].map(|i| [0, 1, 2].map(|j| lut(&self.n[i][j], s)));
+            bary(n, x, y, z)
+        }
+
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn tdot(&self, s: Sel) -> [[V; 4]; 3] {
+            [0, 1, 2].map(|a| [0, 1, 2, 3].map(|j| lut(&self.t[a][j], s)))
+        }
+    }
+
+    /// `probe[at(vertex of face slot k)]` for every face, per slot k.
+    fn slot_tabs(lk: &Lookup, at: impl Fn(usize) -> usize, probe: &[f32]) -> [Tab; 3] {
+        [0, 1, 2].map(|k| tab(|f| probe[at(lk.faces[f].v[k] as usize)]))
+    }
+
+    #[inline(always)]
+    fn load(d: &[[f32; 3]]) -> (V, V, V) {
+        let (mut x, mut y, mut z) = ([0.0; W], [0.0; W], [0.0; W]);
+        for l in 0..W {
+            [x[l], y[l], z[l]] = d[l];
+        }
+        (V(x), V(y), V(z))
+    }
+
+    #[inline(always)]
+    fn store(o: &mut [[f32; 3]], r: [V; 3]) {
+        for l in 0..W {
+            o[l] = [r[0].0[l], r[1].0[l], r[2].0[l]];
+        }
+    }
+
+    /// Splatted RGB coefficients `[c][channel]`.
+    fn splat_rgb<const N: usize>(probe: &[f32]) -> [[V; 3]; N] {
+        std::array::from_fn(|k| [0, 1, 2].map(|c| V::splat(probe[3 * k + c])))
+    }
+
+    macro_rules! lanes {
+        ($dirs:ident, $out:ident, |$x:ident, $y:ident, $z:ident| $body:block) => {{
+            for (d, o) in $dirs.chunks_exact(W).zip($out.chunks_exact_mut(W)) {
+                let ($x, $y, $z) = load(d);
+                let r: [V; 3] = $body;
+                store(o, r);
+            }
+        }};
+    }
+
+    /// Runs the lanes over the whole multiple of 8 of `dirs`; returns how many it did.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn batch(
+        lk: &Lookup,
+        probe: &[f32],
+        dirs: &[[f32; 3]],
+        out: &mut [[f32; 3]],
+    ) -> usize {
+        let zero = V::splat(0.0);
+        match &lk.fast {
+            Fast::Sh2 => {
+                let p = splat_rgb::<4>(probe);
+                lanes!(dirs, out, |x, y, z| {
+                    let w = sh2_w(x, y, z);
+                    let mut acc = [zero; 3];
+                    for k in 0..4 {
+                        acc3(&mut acc, w[k], p[k]);
+                    }
+                    acc
+                })
+            }
+            Fast::Sh3 => {
+                let p = splat_rgb::<9>(probe);
+                lanes!(dirs, out, |x, y, z| {
+                    let w = sh3_w(x, y, z);
+                    let mut acc = [zero; 3];
+                    for k in 0..9 {
+                        acc3(&mut acc, w[k], p[k]);
+                    }
+                    acc
+                })
+            }
+            Fast::AmbientCube => {
+                let p = splat_rgb::<6>(probe);
+                lanes!(dirs, out, |x, y, z| {
+                    let mut acc = [zero; 3];
+                    for (a, v) in [x, y, z].into_iter().enumerate() {
+                        let c = [0, 1, 2].map(|ch| V::if_neg(v, p[2 * a + 1][ch], p[2 * a][ch]));
+                        acc3(&mut acc, v * v, c);
+                    }
+                    acc
+                })
+            }
+            Fast::Rbf(a, b) => {
+                let p = splat_rgb::<12>(probe);
+                let (a, b) = (*a, *b);
+                lanes!(dirs, out, |x, y, z| {
+                    let c = rbf_dots(x, y, z);
+                    let mut acc = [zero; 3];
+                    for j in 0..6 {
+                        let i = RBF_PAIRS[j];
+                        let v = [0, 1, 2].map(|ch| V::if_neg(c[j], p[i ^ 3][ch], p[i][ch]));
+                        acc3(&mut acc, rbf_w(c[j], a, b), v);
+                    }
+                    acc
+                })
+            }
+            Fast::Linear { normalise } => {
+                let ft = FaceTabs::new(lk);
+                let pt = [0, 1, 2].map(|ch| slot_tabs(lk, |v| 3 * v + ch, probe));
+                let normalise = *normalise;
+                lanes!(dirs, out, |x, y, z| {
+                    let s = face_sel(x, y, z);
+                    let b = ft.bary(s, x, y, z);
+                    let w = if normalise { linear_w(b) } else { b };
+                    let mut acc = [zero; 3];
+                    for k in 0..3 {
+                        let c = [0, 1, 2].map(|ch| lut(&pt[ch][k], s));
+                        acc3(&mut acc, w[k], c);
+                    }
+                    acc
+                })
+            }
+            Fast::Bezier => {
+                let ft = FaceTabs::new(lk);
+                // [component][channel][slot]
+                let pt = [0, 1, 2]
+                    .map(|c| [0, 1, 2].map(|ch| slot_tabs(lk, |v| 9 * v + 3 * c + ch, probe)));
+                lanes!(dirs, out, |x, y, z| {
+                    let s = face_sel(x, y, z);
+                    let b = ft.bary(s, x, y, z);
+                    let w = bezier_w(b, ft.tdot(s));
+                    let mut acc = [zero; 3];
+                    for k in 0..3 {
+                        for c in 0..3 {
+                            let v = [0, 1, 2].map(|ch| lut(&pt[c][ch][k], s));
+                            acc3(&mut acc, w[3 * k + c], v);
+                        }
+                    }
+                    acc
+                })
+            }
+            Fast::YCoCg => {
+                let ft = FaceTabs::new(lk);
+                let py = [0, 1, 2].map(|c| slot_tabs(lk, |v| 3 * v + c, probe));
+                let pco = slot_tabs(lk, |v| 36 + v, probe);
+                let pcg = slot_tabs(lk, |v| 48 + v, probe);
+                lanes!(dirs, out, |x, y, z| {
+                    let s = face_sel(x, y, z);
+                    let b = ft.bary(s, x, y, z);
+                    let w = bezier_w(b, ft.tdot(s));
+                    let l = linear_w(b);
+                    let (mut yv, mut co, mut cg) = (zero, zero, zero);
+                    for k in 0..3 {
+                        yv = yv
+                            + w[3 * k] * lut(&py[0][k], s)
+                            + w[3 * k + 1] * lut(&py[1][k], s)
+                            + w[3 * k + 2] * lut(&py[2][k], s);
+                        co = co + l[k] * lut(&pco[k], s);
+                        cg = cg + l[k] * lut(&pcg[k], s);
+                    }
+                    ycocg_rgb(yv, co, cg)
+                })
+            }
+            Fast::ShN(_) | Fast::Sg { .. } => return 0,
+        }
+        dirs.len() / W * W
     }
 }
 
@@ -293,49 +750,142 @@ mod tests {
     /// f32 arithmetic on O(1) coefficients: a few ulps of the largest term.
     const F32_TOL: f64 = 2e-5;
 
-    #[test]
-    fn fast_lookup_matches_f64_reference_for_every_encoding() {
-        let names = [
-            "sh2",
-            "sh3",
-            "sh5",
-            "ambient-cube",
-            "ad-cos2",
-            "ad-rbf",
-            "ad-rbf-talk",
-            "ad-linear",
-            "ad-linear-sbb",
-            "ad-rgb",
-            "ad-ycocg",
-            "sg12",
-        ];
-        let mut s = 11u64;
-        let mut rnd = || {
+    const NAMES: [&str; 12] = [
+        "sh2",
+        "sh3",
+        "sh5",
+        "ambient-cube",
+        "ad-cos2",
+        "ad-rbf",
+        "ad-rbf-talk",
+        "ad-linear",
+        "ad-linear-sbb",
+        "ad-rgb",
+        "ad-ycocg",
+        "sg12",
+    ];
+
+    fn rng(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
             s = s
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
-        for name in names {
+        }
+    }
+
+    /// Random unit directions after the awkward ones: the 12 vertices, the 30 edge
+    /// midpoints, the 20 face centres, the axes and coordinate-plane diagonals with
+    /// every combination of ±0.0.
+    fn directions(n: usize, rnd: &mut impl FnMut() -> f64) -> Vec<[f64; 3]> {
+        let g = ico::geometry();
+        let mut out: Vec<[f64; 3]> = g.vertices.to_vec();
+        for tri in ico::FACES {
+            let v = tri.map(|i| g.vertices[i]);
+            out.push(ico::add(ico::add(v[0], v[1]), v[2]));
+            for (a, b) in [(0, 1), (1, 2), (0, 2)] {
+                out.push(ico::add(v[a], v[b]));
+            }
+        }
+        for m in 0..27 {
+            let base = [m % 3, (m / 3) % 3, m / 9].map(|c| [0.0, 1.0, -1.0][c]);
+            if base == [0.0; 3] {
+                continue;
+            }
+            for zs in 0..8 {
+                let mut d = base;
+                for c in 0..3 {
+                    if d[c] == 0.0 && (zs >> c) & 1 == 1 {
+                        d[c] = -0.0;
+                    }
+                }
+                out.push(d);
+            }
+        }
+        while out.len() < n {
+            out.push([rnd(), rnd(), rnd()]);
+        }
+        out.into_iter()
+            .map(|d| {
+                let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                d.map(|v| v / n)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn fast_lookup_matches_f64_reference_for_every_encoding() {
+        let mut rnd = rng(11);
+        for name in NAMES {
             let enc = Encoding::from_name(name).unwrap();
             let lk = Lookup::new(&enc);
             let probe: Vec<f32> = (0..enc.coeffs_per_probe()).map(|_| rnd() as f32).collect();
-            for i in 0..2000 {
-                let mut d = [rnd(), rnd(), rnd()];
-                if i < 12 {
-                    d = ico::geometry().vertices[i];
-                }
-                let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                let d = d.map(|v| v / n);
-                let e = enc.eval_rgb(&probe, d);
-                let o = lk.eval(&probe, d.map(|v| v as f32));
+            let dirs = directions(3000, &mut rnd);
+            let d32: Vec<[f32; 3]> = dirs.iter().map(|d| d.map(|v| v as f32)).collect();
+            let mut batch = vec![[0.0f32; 3]; d32.len()];
+            lk.eval_batch(&probe, &d32, &mut batch);
+            for (i, d) in dirs.iter().enumerate() {
+                let e = enc.eval_rgb(&probe, *d);
+                let o = lk.eval(&probe, d32[i]);
                 for c in 0..3 {
                     assert!(
                         (o[c] as f64 - e[c]).abs() < F32_TOL,
                         "{name} {d:?}: {o:?} vs {e:?}"
                     );
                 }
+                assert_eq!(
+                    o.map(f32::to_bits),
+                    batch[i].map(f32::to_bits),
+                    "{name} {:?}: single {o:?} vs batch {:?}",
+                    d32[i],
+                    batch[i]
+                );
             }
+        }
+    }
+
+    #[test]
+    fn batch_is_bitwise_the_single_lookup_at_every_length_and_offset() {
+        let mut rnd = rng(5);
+        for name in NAMES {
+            let enc = Encoding::from_name(name).unwrap();
+            let lk = Lookup::new(&enc);
+            let probe: Vec<f32> = (0..enc.coeffs_per_probe())
+                .map(|_| (rnd() * 3.0) as f32)
+                .collect();
+            let dirs: Vec<[f32; 3]> = directions(80, &mut rnd)
+                .into_iter()
+                .map(|d| d.map(|v| v as f32))
+                .collect();
+            for start in [0, 1, 3] {
+                for len in [0, 1, 7, 8, 9, 15, 16, 17, 40, 77 - start] {
+                    let d = &dirs[start..start + len];
+                    // A shorter output bounds the work; a longer one is left untouched.
+                    let mut out = vec![[7.0f32; 3]; len + 2];
+                    lk.eval_batch(&probe, d, &mut out);
+                    for (i, di) in d.iter().enumerate() {
+                        let o = lk.eval(&probe, *di);
+                        assert_eq!(o.map(f32::to_bits), out[i].map(f32::to_bits), "{name}");
+                    }
+                    assert_eq!(out[len..], [[7.0f32; 3]; 2], "{name}");
+                    let mut short = vec![[0.0f32; 3]; len / 2];
+                    lk.eval_batch(&probe, d, &mut short);
+                    for (i, o) in short.iter().enumerate() {
+                        assert_eq!(lk.eval(&probe, d[i]).map(f32::to_bits), o.map(f32::to_bits));
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn face_index_is_the_f32_face_lookup() {
+        let mut rnd = rng(3);
+        for d in directions(20_000, &mut rnd) {
+            let d = d.map(|v| v as f32);
+            let [x, y, z] = d;
+            assert_eq!(face_index(x, y, z, face_tests(x, y, z)), ico::face_of_f32(d));
         }
     }
 }
