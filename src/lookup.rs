@@ -20,35 +20,10 @@ use crate::encoding::{ColorSpace, Encoding};
 use crate::ico;
 use std::ops::{Add, Div, Mul, Sub};
 
-/// Directions per batch step.
-const W: usize = 8;
-
-/// One value per lane.
-#[derive(Clone, Copy, Debug)]
-#[repr(C, align(32))]
-struct V([f32; W]);
-
-macro_rules! lane_binop {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for V {
-            type Output = V;
-            #[inline(always)]
-            fn $f(self, o: V) -> V {
-                let mut r = [0.0f32; W];
-                for l in 0..W {
-                    r[l] = self.0[l] $op o.0[l];
-                }
-                V(r)
-            }
-        }
-    };
-}
-lane_binop!(Add, add, +);
-lane_binop!(Sub, sub, -);
-lane_binop!(Mul, mul, *);
-lane_binop!(Div, div, /);
-
-/// The arithmetic the kernels need, on one value (`f32`) or one per lane ([`V`]).
+/// The arithmetic the kernels need, on one value (`f32`) or one per SIMD lane.
+///
+/// The kernels avoid `array::map` and the like: the SIMD lane operations must inline
+/// into the AVX2 batch function, which they cannot through generic library code.
 trait Lane:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
 {
@@ -61,6 +36,8 @@ trait Lane:
     fn if_pos(c: Self, a: Self, b: Self) -> Self;
     /// `c < 0 ? a : b`.
     fn if_neg(c: Self, a: Self, b: Self) -> Self;
+    /// `a` if the sign bit of `c` is set (−0.0 included), else `b`.
+    fn if_sign(c: Self, a: Self, b: Self) -> Self;
 }
 
 impl Lane for f32 {
@@ -96,44 +73,13 @@ impl Lane for f32 {
             b
         }
     }
-}
-
-impl Lane for V {
     #[inline(always)]
-    fn splat(v: f32) -> V {
-        V([v; W])
-    }
-    #[inline(always)]
-    fn pos(self) -> V {
-        let mut r = [0.0f32; W];
-        for l in 0..W {
-            r[l] = self.0[l].pos();
+    fn if_sign(c: f32, a: f32, b: f32) -> f32 {
+        if c.is_sign_negative() {
+            a
+        } else {
+            b
         }
-        V(r)
-    }
-    #[inline(always)]
-    fn abs(self) -> V {
-        let mut r = [0.0f32; W];
-        for l in 0..W {
-            r[l] = self.0[l].abs();
-        }
-        V(r)
-    }
-    #[inline(always)]
-    fn if_pos(c: V, a: V, b: V) -> V {
-        let mut r = [0.0f32; W];
-        for l in 0..W {
-            r[l] = if c.0[l] > 0.0 { a.0[l] } else { b.0[l] };
-        }
-        V(r)
-    }
-    #[inline(always)]
-    fn if_neg(c: V, a: V, b: V) -> V {
-        let mut r = [0.0f32; W];
-        for l in 0..W {
-            r[l] = if c.0[l] < 0.0 { a.0[l] } else { b.0[l] };
-        }
-        V(r)
     }
 }
 
@@ -214,7 +160,8 @@ fn face_tests<L: Lane>(x: L, y: L, z: L) -> [L; 3] {
 /// Clamped spherical barycentrics `max(0, d·Nᵢ)` given the face's dual rows.
 #[inline(always)]
 fn bary<L: Lane>(n: [[L; 3]; 3], x: L, y: L, z: L) -> [L; 3] {
-    [0, 1, 2].map(|i| (n[i][0] * x + n[i][1] * y + n[i][2] * z).pos())
+    let b = |i: usize| (n[i][0] * x + n[i][1] * y + n[i][2] * z).pos();
+    [b(0), b(1), b(2)]
 }
 
 /// Gnomonic (normalised) linear weights.
@@ -245,8 +192,8 @@ fn bezier_w<L: Lane>(b: [L; 3], t: [[L; 4]; 3]) -> [L; 9] {
     // The hybrid term vanishes at a vertex, where the denominator does too.
     let r = L::if_pos(den, b[0] * q[0] / den, s(0.0));
     let (s0, s1, s2) = (s::<L>(A0) * r, s::<L>(A1) * r, s::<L>(A2) * r);
-    let m1 = q.map(|v| s1 * v);
-    let m2 = q.map(|v| s2 * v);
+    let m1 = [s1 * q[0], s1 * q[1], s1 * q[2]];
+    let m2 = [s2 * q[0], s2 * q[1], s2 * q[2]];
     let mut w = [s(0.0); 9];
     for a in 0..3 {
         let (p, o) = ((a + 1) % 3, (a + 2) % 3);
@@ -430,7 +377,8 @@ impl Lookup {
                 let p: &[f32; 36] = probe[..36].try_into().unwrap();
                 let c = rbf_dots(x, y, z);
                 for j in 0..6 {
-                    let k = RBF_PAIRS[j] ^ (3 * (c[j] < 0.0) as usize);
+                    // The sign bit picks the antipode (at c = ±0 the weight is 0).
+                    let k = RBF_PAIRS[j] ^ (3 * (c[j].to_bits() >> 31) as usize);
                     acc3(&mut acc, rbf_w(c[j], *a, *b), three(p, 3 * k));
                 }
             }
@@ -508,6 +456,67 @@ mod avx2 {
 
     use super::*;
     use std::arch::x86_64::*;
+    use std::ops::{Add, Div, Mul, Sub};
+
+    /// Directions per batch step.
+    pub(super) const W: usize = 8;
+
+    /// One value per lane. Only built and used inside `#[target_feature(enable =
+    /// "avx2")]` functions (into which these `#[inline(always)]` operations inline).
+    #[derive(Clone, Copy, Debug)]
+    pub(super) struct V(__m256);
+
+    macro_rules! lane_binop {
+        ($tr:ident, $f:ident, $intr:ident) => {
+            impl $tr for V {
+                type Output = V;
+                #[inline(always)]
+                fn $f(self, o: V) -> V {
+                    // SAFETY: V exists only on CPUs with AVX2 (see `batch`).
+                    V(unsafe { $intr(self.0, o.0) })
+                }
+            }
+        };
+    }
+    lane_binop!(Add, add, _mm256_add_ps);
+    lane_binop!(Sub, sub, _mm256_sub_ps);
+    lane_binop!(Mul, mul, _mm256_mul_ps);
+    lane_binop!(Div, div, _mm256_div_ps);
+
+    // SAFETY (every block below): V exists only on CPUs with AVX2 (see `batch`).
+    impl Lane for V {
+        #[inline(always)]
+        fn splat(v: f32) -> V {
+            V(unsafe { _mm256_set1_ps(v) })
+        }
+        #[inline(always)]
+        fn pos(self) -> V {
+            // maxps(a, b) is `a > b ? a : b`: NaN and −0.0 give +0.0, as for f32.
+            V(unsafe { _mm256_max_ps(self.0, _mm256_setzero_ps()) })
+        }
+        #[inline(always)]
+        fn abs(self) -> V {
+            V(unsafe { _mm256_andnot_ps(_mm256_set1_ps(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn if_pos(c: V, a: V, b: V) -> V {
+            V(unsafe {
+                let m = _mm256_cmp_ps::<_CMP_GT_OQ>(c.0, _mm256_setzero_ps());
+                _mm256_blendv_ps(b.0, a.0, m)
+            })
+        }
+        #[inline(always)]
+        fn if_neg(c: V, a: V, b: V) -> V {
+            V(unsafe {
+                let m = _mm256_cmp_ps::<_CMP_LT_OQ>(c.0, _mm256_setzero_ps());
+                _mm256_blendv_ps(b.0, a.0, m)
+            })
+        }
+        #[inline(always)]
+        fn if_sign(c: V, a: V, b: V) -> V {
+            V(unsafe { _mm256_blendv_ps(b.0, a.0, c.0) })
+        }
+    }
 
     /// One value per face (20, padded to 24), for [`lut`].
     type Tab = [f32; 24];
@@ -538,7 +547,7 @@ mod avx2 {
         let fc = V::if_neg(t[2], V::splat(16.0) + bx + two * by, base);
         let fb = V::if_neg(t[1], V::splat(12.0) + bx + two * bz, fc);
         let f = V::if_neg(t[0], V::splat(8.0) + by + two * bz, fb);
-        let fi = _mm256_cvttps_epi32(_mm256_load_ps(f.0.as_ptr()));
+        let fi = _mm256_cvttps_epi32(f.0);
         let m8 = _mm256_castsi256_ps(_mm256_cmpgt_epi32(fi, _mm256_set1_epi32(7)));
         let m16 = _mm256_castsi256_ps(_mm256_cmpgt_epi32(fi, _mm256_set1_epi32(15)));
         Sel(fi, m8, m16)
@@ -552,11 +561,12 @@ mod avx2 {
         let lo = _mm256_permutevar8x32_ps(_mm256_loadu_ps(p), s.0);
         let mid = _mm256_permutevar8x32_ps(_mm256_loadu_ps(p.add(8)), s.0);
         let hi = _mm256_permutevar8x32_ps(_mm256_loadu_ps(p.add(16)), s.0);
-        let r = _mm256_blendv_ps(_mm256_blendv_ps(lo, mid, s.1), hi, s.2);
-        let mut o = V([0.0; W]);
-        _mm256_store_ps(o.0.as_mut_ptr(), r);
-        o
+        V(_mm256_blendv_ps(_mm256_blendv_ps(lo, mid, s.1), hi, s.2))
     }
+
+    // No closures in the `target_feature` functions below: a closure there inherits
+    // AVX2, and so cannot be inlined into the generic code that would call it
+    // (`array::map`), leaving a call per element.
 
     /// The face constants as lane tables.
     struct FaceTabs {
@@ -576,14 +586,25 @@ mod avx2 {
         #[inline]
         #[target_feature(enable = "avx2")]
         unsafe fn bary(&self, s: Sel, x: V, y: V, z: V) -> [V; 3] {
-            let n = [0, 1, 2].map(|i| [0, 1, 2].map(|j| lut(&self.n[i][j], s)));
+            let mut n = [[x; 3]; 3];
+            for i in 0..3 {
+                for j in 0..3 {
+                    n[i][j] = lut(&self.n[i][j], s);
+                }
+            }
             bary(n, x, y, z)
         }
 
         #[inline]
         #[target_feature(enable = "avx2")]
         unsafe fn tdot(&self, s: Sel) -> [[V; 4]; 3] {
-            [0, 1, 2].map(|a| [0, 1, 2, 3].map(|j| lut(&self.t[a][j], s)))
+            let mut t = [[V::splat(0.0); 4]; 3];
+            for a in 0..3 {
+                for j in 0..4 {
+                    t[a][j] = lut(&self.t[a][j], s);
+                }
+            }
+            t
         }
     }
 
@@ -592,20 +613,84 @@ mod avx2 {
         [0, 1, 2].map(|k| tab(|f| probe[at(lk.faces[f].v[k] as usize)]))
     }
 
-    #[inline(always)]
-    fn load(d: &[[f32; 3]]) -> (V, V, V) {
-        let (mut x, mut y, mut z) = ([0.0; W], [0.0; W], [0.0; W]);
-        for l in 0..W {
-            [x[l], y[l], z[l]] = d[l];
-        }
+    /// `_mm256_permutevar8x32_ps` by lane indices (lane 0 first).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn perm(v: __m256, i: [i32; 8]) -> __m256 {
+        let i = _mm256_setr_epi32(i[0], i[1], i[2], i[3], i[4], i[5], i[6], i[7]);
+        _mm256_permutevar8x32_ps(v, i)
+    }
+
+    /// Eight directions (24 floats, AoS) as x, y, z lanes.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn load(d: &[[f32; 3]]) -> (V, V, V) {
+        assert!(d.len() >= W);
+        let p = d.as_ptr() as *const f32;
+        let (a, b, c) = (
+            _mm256_loadu_ps(p),
+            _mm256_loadu_ps(p.add(8)),
+            _mm256_loadu_ps(p.add(16)),
+        );
+        // a = x0 y0 z0 x1 y1 z1 x2 y2, b = z2 x3 y3 z3 x4 y4 z4 x5, c = y5 z5 x6 y6 z6 x7 y7 z7
+        let x = _mm256_blend_ps::<0b1100_0000>(
+            _mm256_blend_ps::<0b0011_1000>(
+                perm(a, [0, 3, 6, 0, 0, 0, 0, 0]),
+                perm(b, [0, 0, 0, 1, 4, 7, 0, 0]),
+            ),
+            perm(c, [0, 0, 0, 0, 0, 0, 2, 5]),
+        );
+        let y = _mm256_blend_ps::<0b1110_0000>(
+            _mm256_blend_ps::<0b0001_1000>(
+                perm(a, [1, 4, 7, 0, 0, 0, 0, 0]),
+                perm(b, [0, 0, 0, 2, 5, 0, 0, 0]),
+            ),
+            perm(c, [0, 0, 0, 0, 0, 0, 3, 6]),
+        );
+        let z = _mm256_blend_ps::<0b1110_0000>(
+            _mm256_blend_ps::<0b0001_1100>(
+                perm(a, [2, 5, 0, 0, 0, 0, 0, 0]),
+                perm(b, [0, 0, 0, 3, 6, 0, 0, 0]),
+            ),
+            perm(c, [0, 0, 0, 0, 0, 1, 4, 7]),
+        );
         (V(x), V(y), V(z))
     }
 
-    #[inline(always)]
-    fn store(o: &mut [[f32; 3]], r: [V; 3]) {
-        for l in 0..W {
-            o[l] = [r[0].0[l], r[1].0[l], r[2].0[l]];
-        }
+    /// r, g, b lanes stored as eight RGB triples.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn store(o: &mut [[f32; 3]], v: [V; 3]) {
+        assert!(o.len() >= W);
+        let [r, g, b] = [v[0].0, v[1].0, v[2].0];
+        // a = r0 g0 b0 r1 g1 b1 r2 g2
+        let a = _mm256_blend_ps::<0b0010_0100>(
+            _mm256_blend_ps::<0b1001_0010>(
+                perm(r, [0, 0, 0, 1, 0, 0, 2, 0]),
+                perm(g, [0, 0, 0, 0, 1, 0, 0, 2]),
+            ),
+            perm(b, [0, 0, 0, 0, 0, 1, 0, 0]),
+        );
+        // b2 r3 g3 b3 r4 g4 b4 r5
+        let m = _mm256_blend_ps::<0b0010_0100>(
+            _mm256_blend_ps::<0b1001_0010>(
+                perm(b, [2, 0, 0, 3, 0, 0, 4, 0]),
+                perm(r, [0, 3, 0, 0, 4, 0, 0, 5]),
+            ),
+            perm(g, [0, 0, 3, 0, 0, 4, 0, 0]),
+        );
+        // g5 b5 r6 g6 b6 r7 g7 b7
+        let c = _mm256_blend_ps::<0b0010_0100>(
+            _mm256_blend_ps::<0b1001_0010>(
+                perm(g, [5, 0, 0, 6, 0, 0, 7, 0]),
+                perm(b, [0, 5, 0, 0, 6, 0, 0, 7]),
+            ),
+            perm(r, [0, 0, 6, 0, 0, 7, 0, 0]),
+        );
+        let p = o.as_mut_ptr() as *mut f32;
+        _mm256_storeu_ps(p, a);
+        _mm256_storeu_ps(p.add(8), m);
+        _mm256_storeu_ps(p.add(16), c);
     }
 
     /// Splatted RGB coefficients `[c][channel]`.
@@ -660,7 +745,12 @@ mod avx2 {
                 lanes!(dirs, out, |x, y, z| {
                     let mut acc = [zero; 3];
                     for (a, v) in [x, y, z].into_iter().enumerate() {
-                        let c = [0, 1, 2].map(|ch| V::if_neg(v, p[2 * a + 1][ch], p[2 * a][ch]));
+                        let (n, q) = (&p[2 * a + 1], &p[2 * a]);
+                        let c = [
+                            V::if_neg(v, n[0], q[0]),
+                            V::if_neg(v, n[1], q[1]),
+                            V::if_neg(v, n[2], q[2]),
+                        ];
                         acc3(&mut acc, v * v, c);
                     }
                     acc
@@ -674,7 +764,12 @@ mod avx2 {
                     let mut acc = [zero; 3];
                     for j in 0..6 {
                         let i = RBF_PAIRS[j];
-                        let v = [0, 1, 2].map(|ch| V::if_neg(c[j], p[i ^ 3][ch], p[i][ch]));
+                        let (n, q) = (&p[i ^ 3], &p[i]);
+                        let v = [
+                            V::if_sign(c[j], n[0], q[0]),
+                            V::if_sign(c[j], n[1], q[1]),
+                            V::if_sign(c[j], n[2], q[2]),
+                        ];
                         acc3(&mut acc, rbf_w(c[j], a, b), v);
                     }
                     acc
@@ -690,7 +785,7 @@ mod avx2 {
                     let w = if normalise { linear_w(b) } else { b };
                     let mut acc = [zero; 3];
                     for k in 0..3 {
-                        let c = [0, 1, 2].map(|ch| lut(&pt[ch][k], s));
+                        let c = [lut(&pt[0][k], s), lut(&pt[1][k], s), lut(&pt[2][k], s)];
                         acc3(&mut acc, w[k], c);
                     }
                     acc
@@ -708,7 +803,8 @@ mod avx2 {
                     let mut acc = [zero; 3];
                     for k in 0..3 {
                         for c in 0..3 {
-                            let v = [0, 1, 2].map(|ch| lut(&pt[c][ch][k], s));
+                            let t = &pt[c];
+                            let v = [lut(&t[0][k], s), lut(&t[1][k], s), lut(&t[2][k], s)];
                             acc3(&mut acc, w[3 * k + c], v);
                         }
                     }
