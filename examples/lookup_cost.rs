@@ -46,3 +46,4 @@ fn main() {
     }
     println!("{}", acc[0]);
 }
+

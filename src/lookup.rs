@@ -171,22 +171,22 @@ fn linear_w<L: Lane>(b: [L; 3]) -> [L; 3] {
     [b[0] * r, b[1] * r, b[2] * r]
 }
 
-/// The 9 local weights of the hybrid cubic Bézier (vertex a, component value/d_t/d_s
-/// at 3a + c). `t[a] = [u_p·t̂_a, u_p·ŝ_a, u_q·t̂_a, u_q·ŝ_a]·2/(3√5)` for the edges
-/// from local vertex a to p = a+1 and q = a+2 (mod 3).
+const R5: f32 = 0.447_213_6; // 1/√5
+
+/// Weights of the hybrid cubic Bézier on its control points, per local vertex a with
+/// neighbours p = a+1, o = a+2 (mod 3): `[W_a, e_p, e_o]` at 3a for the corner
+/// (value f_a) and the edge points near a towards p and o.
 ///
 /// With `h_k = 6 b0 b1 b2 ω_k = 6 r q_k`, `q_k` the product of the other two
 /// barycentrics and `r = b0 b1 b2 / Σq`, folding the interior terms into the points
-/// they are made of gives, for corner a and edge points a→p, a→q:
-/// `e_p = 3 b_a² b_p + a1 h_q + a2 h_p`, `value_a = b_a³ + a0 (h_p + h_q) + (e_p + e_q)/√5`
-/// and `grad_a = e_p t_p + e_q t_q`.
+/// they are made of gives `W_a = b_a³ + a0 (h_p + h_o)` and
+/// `e_p = 3 b_a² b_p + a1 h_o + a2 h_p`.
 #[inline(always)]
-fn bezier_w<L: Lane>(b: [L; 3], t: [[L; 4]; 3]) -> [L; 9] {
-    // a0 = (√5 − 5)/40, a1 = (11√5 − 15)/40, a2 = √5/10, each × 6; 1/√5
+fn bezier_cw<L: Lane>(b: [L; 3]) -> [L; 9] {
+    // a0 = (√5 − 5)/40, a1 = (11√5 − 15)/40, a2 = √5/10, each × 6
     const A0: f32 = 6.0 * -0.069_098_3;
     const A1: f32 = 6.0 * 0.239_918_97;
     const A2: f32 = 6.0 * 0.223_606_8;
-    const R5: f32 = 0.447_213_6;
     let q = [b[1] * b[2], b[0] * b[2], b[0] * b[1]];
     let den = q[0] + q[1] + q[2];
     // The hybrid term vanishes at a vertex, where the denominator does too.
@@ -199,9 +199,31 @@ fn bezier_w<L: Lane>(b: [L; 3], t: [[L; 4]; 3]) -> [L; 9] {
         let (p, o) = ((a + 1) % 3, (a + 2) % 3);
         let sa = b[a] * b[a];
         let s3 = sa * s(3.0);
-        let ep = s3 * b[p] + m1[o] + m2[p];
-        let eo = s3 * b[o] + m1[p] + m2[o];
-        w[3 * a] = sa * b[a] + s0 * (q[p] + q[o]) + (ep + eo) * s(R5);
+        w[3 * a] = sa * b[a] + s0 * (q[p] + q[o]);
+        w[3 * a + 1] = s3 * b[p] + m1[o] + m2[p];
+        w[3 * a + 2] = s3 * b[o] + m1[p] + m2[o];
+    }
+    w
+}
+
+/// Control points of local vertex a from its coefficients `v = (f, d/dt, d/ds)`:
+/// the corner `f` and the edge points `f/√5 + t·∇f` towards p and o, where
+/// `t = [u_p·t̂_a, u_p·ŝ_a, u_o·t̂_a, u_o·ŝ_a]·2/(3√5)` (a face constant).
+#[inline(always)]
+fn bezier_cp<L: Lane>(v: [L; 3], t: [L; 4]) -> [L; 3] {
+    let rf = s::<L>(R5) * v[0];
+    [v[0], rf + t[0] * v[1] + t[1] * v[2], rf + t[2] * v[1] + t[3] * v[2]]
+}
+
+/// The 9 local weights of the Bézier basis (vertex a, component value/d_t/d_s at
+/// 3a + c): the control weights [`bezier_cw`] pushed through [`bezier_cp`].
+#[inline(always)]
+fn bezier_w<L: Lane>(b: [L; 3], t: [[L; 4]; 3]) -> [L; 9] {
+    let cw = bezier_cw(b);
+    let mut w = [s(0.0); 9];
+    for a in 0..3 {
+        let (ep, eo) = (cw[3 * a + 1], cw[3 * a + 2]);
+        w[3 * a] = cw[3 * a] + (ep + eo) * s(R5);
         w[3 * a + 1] = ep * t[a][0] + eo * t[a][2];
         w[3 * a + 2] = ep * t[a][1] + eo * t[a][3];
     }
@@ -270,10 +292,27 @@ fn face_index(x: f32, y: f32, z: f32, t: [f32; 3]) -> usize {
     }
 }
 
+/// The representative faces of the four fold classes: the base face of the first
+/// octant and the faces straddling x = 0, y = 0, z = 0 next to it.
+const FOLD_REP: [usize; 4] = [0, 8, 12, 16];
+
+/// Face `f` as (fold class j, sign bits): `f` is face `FOLD_REP[j]` with the coordinates
+/// whose bit is set negated. A straddling face keeps its straddled coordinate: it
+/// contains both signs of it, and its vertex order then matches the representative's.
+fn fold_of(f: usize) -> (usize, usize) {
+    match f {
+        0..=7 => (0, f),
+        8..=11 => (1, (f - 8) << 1),
+        12..=15 => (2, ((f - 12) & 1) | (((f - 12) >> 1) << 2)),
+        _ => (3, f - 16),
+    }
+}
+
 /// Three consecutive values of `p` from `i`.
 #[inline(always)]
 fn three(p: &[f32], i: usize) -> [f32; 3] {
-    [p[i], p[i + 1], p[i + 2]]
+    // One bounds check for the three.
+    p[i..i + 3].try_into().unwrap()
 }
 
 impl Lookup {
@@ -306,8 +345,15 @@ impl Lookup {
         let mut faces = [Face::default(); 20];
         for (f, face) in faces.iter_mut().enumerate() {
             let tri = ico::FACES[f];
+            // The dual rows are those of the face's representative in the first
+            // octant with the components of the folded coordinates negated (exactly),
+            // so that the batch path may compute them from folded coordinates.
+            let (j, bits) = fold_of(f);
             for i in 0..3 {
-                face.n[i] = g.dual[f][i].map(|x| x as f32);
+                for c in 0..3 {
+                    let n = g.dual[FOLD_REP[j]][i][c] as f32;
+                    face.n[i][c] = if (bits >> c) & 1 == 1 { -n } else { n };
+                }
                 face.v[i] = tri[i] as u32;
             }
             for a in 0..3 {
@@ -405,13 +451,14 @@ impl Lookup {
             Fast::YCoCg => {
                 let fc = &self.faces[face_index(x, y, z, face_tests(x, y, z))];
                 let b = bary(fc.n, x, y, z);
-                let w = bezier_w(b, fc.t);
+                // One channel on the Bézier basis: cheaper through the control points.
+                let w = bezier_cw(b);
                 let l = linear_w(b);
                 let (mut yv, mut co, mut cg) = (0.0f32, 0.0f32, 0.0f32);
                 let (py, pco, pcg) = (&probe[..36], &probe[36..48], &probe[48..60]);
                 for k in 0..3 {
                     let v = fc.v[k] as usize;
-                    let p = three(py, 3 * v);
+                    let p = bezier_cp(three(py, 3 * v), fc.t[k]);
                     yv = yv + w[3 * k] * p[0] + w[3 * k + 1] * p[1] + w[3 * k + 2] * p[2];
                     co = co + l[k] * pco[v];
                     cg = cg + l[k] * pcg[v];
@@ -529,10 +576,11 @@ mod avx2 {
         t
     }
 
-    /// Face indices of the lanes and the masks `f > 7`, `f > 15` that pick the table
-    /// third.
+    /// Face indices of the lanes, the masks `f > 7`, `f > 15` that pick the table third,
+    /// the fold class of [`fold_of`] and the folded coordinates (absolute values but
+    /// for a straddling face's straddled coordinate).
     #[derive(Clone, Copy)]
-    struct Sel(__m256i, __m256, __m256);
+    struct Sel(__m256i, __m256, __m256, __m256i, [V; 3]);
 
     #[inline]
     #[target_feature(enable = "avx2")]
@@ -550,7 +598,18 @@ mod avx2 {
         let fi = _mm256_cvttps_epi32(f.0);
         let m8 = _mm256_castsi256_ps(_mm256_cmpgt_epi32(fi, _mm256_set1_epi32(7)));
         let m16 = _mm256_castsi256_ps(_mm256_cmpgt_epi32(fi, _mm256_set1_epi32(15)));
-        Sel(fi, m8, m16)
+        let j = V::if_neg(
+            t[0],
+            one,
+            V::if_neg(t[1], two, V::if_neg(t[2], V::splat(3.0), zero)),
+        );
+        let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
+        let a = [
+            V::if_neg(t[0], x, ax),
+            V::if_neg(t[0], ay, V::if_neg(t[1], y, ay)),
+            V::if_neg(t[0], az, V::if_neg(t[1], az, V::if_neg(t[2], z, az))),
+        ];
+        Sel(fi, m8, m16, _mm256_cvttps_epi32(j.0), a)
     }
 
     /// `t[f]` per lane.
@@ -570,7 +629,8 @@ mod avx2 {
 
     /// The face constants as lane tables.
     struct FaceTabs {
-        n: [[Tab; 3]; 3],
+        /// Dual rows of the four fold representatives, by fold class.
+        n: [[[f32; 8]; 3]; 3],
         t: [[Tab; 4]; 3],
     }
 
@@ -578,21 +638,32 @@ mod avx2 {
         fn new(lk: &Lookup) -> FaceTabs {
             let f = &lk.faces;
             FaceTabs {
-                n: [0, 1, 2].map(|i| [0, 1, 2].map(|j| tab(|k| f[k].n[i][j]))),
+                n: [0, 1, 2].map(|i| {
+                    [0, 1, 2].map(|c| {
+                        let mut t = [0.0; 8];
+                        for j in 0..4 {
+                            t[j] = f[FOLD_REP[j]].n[i][c];
+                        }
+                        t
+                    })
+                }),
                 t: [0, 1, 2].map(|a| [0, 1, 2, 3].map(|j| tab(|k| f[k].t[a][j]))),
             }
         }
 
         #[inline]
         #[target_feature(enable = "avx2")]
-        unsafe fn bary(&self, s: Sel, x: V, y: V, z: V) -> [V; 3] {
-            let mut n = [[x; 3]; 3];
+        unsafe fn bary(&self, s: Sel) -> [V; 3] {
+            // `(σ N)·d = N·(σ d)` exactly for sign flips σ; and where σ d differs from
+            // the folded coordinate (−0.0 against +0.0) the term is a zero either way.
+            let mut n = [[s.4[0]; 3]; 3];
             for i in 0..3 {
-                for j in 0..3 {
-                    n[i][j] = lut(&self.n[i][j], s);
+                for c in 0..3 {
+                    let t = _mm256_loadu_ps(self.n[i][c].as_ptr());
+                    n[i][c] = V(_mm256_permutevar8x32_ps(t, s.3));
                 }
             }
-            bary(n, x, y, z)
+            bary(n, s.4[0], s.4[1], s.4[2])
         }
 
         #[inline]
@@ -781,7 +852,7 @@ mod avx2 {
                 let normalise = *normalise;
                 lanes!(dirs, out, |x, y, z| {
                     let s = face_sel(x, y, z);
-                    let b = ft.bary(s, x, y, z);
+                    let b = ft.bary(s);
                     let w = if normalise { linear_w(b) } else { b };
                     let mut acc = [zero; 3];
                     for k in 0..3 {
@@ -798,7 +869,7 @@ mod avx2 {
                     .map(|c| [0, 1, 2].map(|ch| slot_tabs(lk, |v| 9 * v + 3 * c + ch, probe)));
                 lanes!(dirs, out, |x, y, z| {
                     let s = face_sel(x, y, z);
-                    let b = ft.bary(s, x, y, z);
+                    let b = ft.bary(s);
                     let w = bezier_w(b, ft.tdot(s));
                     let mut acc = [zero; 3];
                     for k in 0..3 {
@@ -813,13 +884,19 @@ mod avx2 {
             }
             Fast::YCoCg => {
                 let ft = FaceTabs::new(lk);
-                let py = [0, 1, 2].map(|c| slot_tabs(lk, |v| 3 * v + c, probe));
+                // The Y control points of every face, once per batch, by the same f32
+                // arithmetic as the single lookup: [point][slot].
+                let cp = |f: usize, k: usize| {
+                    let v = 3 * lk.faces[f].v[k] as usize;
+                    bezier_cp(three(probe, v), lk.faces[f].t[k])
+                };
+                let py = [0, 1, 2].map(|j| [0, 1, 2].map(|k| tab(|f| cp(f, k)[j])));
                 let pco = slot_tabs(lk, |v| 36 + v, probe);
                 let pcg = slot_tabs(lk, |v| 48 + v, probe);
                 lanes!(dirs, out, |x, y, z| {
                     let s = face_sel(x, y, z);
-                    let b = ft.bary(s, x, y, z);
-                    let w = bezier_w(b, ft.tdot(s));
+                    let b = ft.bary(s);
+                    let w = bezier_cw(b);
                     let l = linear_w(b);
                     let (mut yv, mut co, mut cg) = (zero, zero, zero);
                     for k in 0..3 {
