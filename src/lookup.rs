@@ -230,6 +230,28 @@ fn bezier_w<L: Lane>(b: [L; 3], t: [[L; 4]; 3]) -> [L; 9] {
     w
 }
 
+/// Ambient Dice YCoCg from the control weights `w`, the control points `cp[slot]`, the
+/// linear weights `l` and the slots' Co and Cg values. Sums in a fixed tree order
+/// (per slot, then slot 0 + slot 1, then slot 2), the order the SSE one-direction
+/// code also keeps.
+#[inline(always)]
+fn ycocg_combine<L: Lane>(
+    w: [L; 9],
+    cp: [[L; 3]; 3],
+    l: [L; 3],
+    co: [L; 3],
+    cg: [L; 3],
+) -> [L; 3] {
+    let mut part = [s(0.0); 3];
+    for k in 0..3 {
+        part[k] = w[3 * k] * cp[k][0] + w[3 * k + 1] * cp[k][1] + w[3 * k + 2] * cp[k][2];
+    }
+    let yv = part[0] + part[1] + part[2];
+    let co = l[0] * co[0] + l[1] * co[1] + l[2] * co[2];
+    let cg = l[0] * cg[0] + l[1] * cg[1] + l[2] * cg[2];
+    ycocg_rgb(yv, co, cg)
+}
+
 /// `[Y + Co − Cg, Y + Cg, Y − Co − Cg]`.
 #[inline(always)]
 fn ycocg_rgb<L: Lane>(y: L, co: L, cg: L) -> [L; 3] {
@@ -246,6 +268,9 @@ struct Face {
     t: [[f32; 4]; 3],
     /// The three vertex indices.
     v: [u32; 3],
+    /// `n` and `t` transposed, one SSE vector per component (slots in lanes 0..3).
+    nt: [[f32; 4]; 3],
+    tt: [[f32; 4]; 4],
 }
 
 #[derive(Debug, Clone)]
@@ -356,6 +381,11 @@ impl Lookup {
                 }
                 face.v[i] = tri[i] as u32;
             }
+            for i in 0..3 {
+                for c in 0..3 {
+                    face.nt[c][i] = face.n[i][c];
+                }
+            }
             for a in 0..3 {
                 let va = g.vertices[tri[a]];
                 for (e, b) in [(a + 1) % 3, (a + 2) % 3].into_iter().enumerate() {
@@ -364,6 +394,13 @@ impl Lookup {
                     let u = ico::normalize(ico::sub(vb, ico::scale(va, c)));
                     face.t[a][2 * e] = (k * ico::dot(u, g.tangent[tri[a]])) as f32;
                     face.t[a][2 * e + 1] = (k * ico::dot(u, g.bitangent[tri[a]])) as f32;
+                }
+            }
+        }
+        for face in faces.iter_mut() {
+            for a in 0..3 {
+                for j in 0..4 {
+                    face.tt[j][a] = face.t[a][j];
                 }
             }
         }
@@ -450,20 +487,24 @@ impl Lookup {
             }
             Fast::YCoCg => {
                 let fc = &self.faces[face_index(x, y, z, face_tests(x, y, z))];
-                let b = bary(fc.n, x, y, z);
-                // One channel on the Bézier basis: cheaper through the control points.
-                let w = bezier_cw(b);
-                let l = linear_w(b);
-                let (mut yv, mut co, mut cg) = (0.0f32, 0.0f32, 0.0f32);
-                let (py, pco, pcg) = (&probe[..36], &probe[36..48], &probe[48..60]);
-                for k in 0..3 {
-                    let v = fc.v[k] as usize;
-                    let p = bezier_cp(three(py, 3 * v), fc.t[k]);
-                    yv = yv + w[3 * k] * p[0] + w[3 * k + 1] * p[1] + w[3 * k + 2] * p[2];
-                    co = co + l[k] * pco[v];
-                    cg = cg + l[k] * pcg[v];
+                #[cfg(target_arch = "x86_64")]
+                return sse::ycocg(fc, probe, x, y, z);
+                #[cfg(not(target_arch = "x86_64"))]
+                {
+                    // One channel on the Bézier basis: cheaper through the control
+                    // points.
+                    let b = bary(fc.n, x, y, z);
+                    let (py, pco, pcg) = (&probe[..36], &probe[36..48], &probe[48..60]);
+                    let v = fc.v.map(|v| v as usize);
+                    let cp = [0, 1, 2].map(|k| bezier_cp(three(py, 3 * v[k]), fc.t[k]));
+                    return ycocg_combine(
+                        bezier_cw(b),
+                        cp,
+                        linear_w(b),
+                        v.map(|v| pco[v]),
+                        v.map(|v| pcg[v]),
+                    );
                 }
-                return ycocg_rgb(yv, co, cg);
             }
             Fast::Sg { axes, lambda } => {
                 for (k, a) in axes.iter().enumerate() {
@@ -491,6 +532,100 @@ impl Lookup {
         }
         for (o, d) in out[done..].iter_mut().zip(&dirs[done..]) {
             *o = self.eval(probe, *d);
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod sse {
+    //! One-direction YCoCg with the three face slots in SSE lanes (SSE2 is part of
+    //! x86_64): the arithmetic of [`bezier_cw`], [`bezier_cp`], [`linear_w`] and
+    //! [`ycocg_combine`], value for value.
+
+    use super::*;
+    use std::arch::x86_64::*;
+
+    // SAFETY (all intrinsics here): SSE2 is always available on x86_64.
+
+    /// Lanes `[1, 2, 0, 3]`: slot k gets slot k+1.
+    #[inline(always)]
+    fn rot1(v: __m128) -> __m128 {
+        unsafe { _mm_shuffle_ps::<0b11_00_10_01>(v, v) }
+    }
+
+    /// Lanes `[2, 0, 1, 3]`: slot k gets slot k+2.
+    #[inline(always)]
+    fn rot2(v: __m128) -> __m128 {
+        unsafe { _mm_shuffle_ps::<0b11_01_00_10>(v, v) }
+    }
+
+    #[inline(always)]
+    fn bcast0(v: __m128) -> __m128 {
+        unsafe { _mm_shuffle_ps::<0>(v, v) }
+    }
+
+    /// `(v0 + v1) + v2` in lane 0.
+    #[inline(always)]
+    fn sum3(v: __m128) -> __m128 {
+        unsafe { _mm_add_ss(_mm_add_ss(v, rot1(v)), rot2(v)) }
+    }
+
+    #[inline(always)]
+    pub(super) fn ycocg(fc: &Face, probe: &[f32], x: f32, y: f32, z: f32) -> [f32; 3] {
+        const A0: f32 = 6.0 * -0.069_098_3;
+        const A1: f32 = 6.0 * 0.239_918_97;
+        const A2: f32 = 6.0 * 0.223_606_8;
+        let v = fc.v.map(|v| v as usize);
+        let (py, pco, pcg) = (&probe[..36], &probe[36..48], &probe[48..60]);
+        let (y0, y1, y2) = (three(py, 3 * v[0]), three(py, 3 * v[1]), three(py, 3 * v[2]));
+        let (co, cg) = (v.map(|v| pco[v]), v.map(|v| pcg[v]));
+        unsafe {
+            let ld = |a: &[f32; 4]| _mm_loadu_ps(a.as_ptr());
+            let zero = _mm_setzero_ps();
+            let b = _mm_add_ps(
+                _mm_add_ps(
+                    _mm_mul_ps(ld(&fc.nt[0]), _mm_set1_ps(x)),
+                    _mm_mul_ps(ld(&fc.nt[1]), _mm_set1_ps(y)),
+                ),
+                _mm_mul_ps(ld(&fc.nt[2]), _mm_set1_ps(z)),
+            );
+            let b = _mm_max_ps(b, zero);
+            let (b1, b2) = (rot1(b), rot2(b));
+            let q = _mm_mul_ps(b1, b2);
+            let (q1, q2) = (rot1(q), rot2(q));
+            let den = sum3(q);
+            let r = _mm_div_ss(_mm_mul_ss(b, q), den);
+            let r = bcast0(_mm_and_ps(r, _mm_cmpgt_ss(den, zero)));
+            let s0 = _mm_mul_ps(_mm_set1_ps(A0), r);
+            let m1 = _mm_mul_ps(q, _mm_mul_ps(_mm_set1_ps(A1), r));
+            let m2 = _mm_mul_ps(q, _mm_mul_ps(_mm_set1_ps(A2), r));
+            let sa = _mm_mul_ps(b, b);
+            let s3 = _mm_mul_ps(sa, _mm_set1_ps(3.0));
+            let w0 = _mm_add_ps(_mm_mul_ps(sa, b), _mm_mul_ps(s0, _mm_add_ps(q1, q2)));
+            let wp = _mm_add_ps(_mm_add_ps(_mm_mul_ps(s3, b1), rot2(m1)), rot1(m2));
+            let wo = _mm_add_ps(_mm_add_ps(_mm_mul_ps(s3, b2), rot1(m1)), rot2(m2));
+            let f = _mm_setr_ps(y0[0], y1[0], y2[0], 0.0);
+            let gt = _mm_setr_ps(y0[1], y1[1], y2[1], 0.0);
+            let gs = _mm_setr_ps(y0[2], y1[2], y2[2], 0.0);
+            let rf = _mm_mul_ps(_mm_set1_ps(R5), f);
+            let ep = _mm_add_ps(
+                _mm_add_ps(rf, _mm_mul_ps(ld(&fc.tt[0]), gt)),
+                _mm_mul_ps(ld(&fc.tt[1]), gs),
+            );
+            let eo = _mm_add_ps(
+                _mm_add_ps(rf, _mm_mul_ps(ld(&fc.tt[2]), gt)),
+                _mm_mul_ps(ld(&fc.tt[3]), gs),
+            );
+            let part = _mm_add_ps(
+                _mm_add_ps(_mm_mul_ps(w0, f), _mm_mul_ps(wp, ep)),
+                _mm_mul_ps(wo, eo),
+            );
+            let yv = _mm_cvtss_f32(sum3(part));
+            let inv = bcast0(_mm_div_ss(_mm_set_ss(1.0), sum3(b)));
+            let l = _mm_mul_ps(b, inv);
+            let co = _mm_cvtss_f32(sum3(_mm_mul_ps(l, _mm_setr_ps(co[0], co[1], co[2], 0.0))));
+            let cg = _mm_cvtss_f32(sum3(_mm_mul_ps(l, _mm_setr_ps(cg[0], cg[1], cg[2], 0.0))));
+            ycocg_rgb(yv, co, cg)
         }
     }
 }
@@ -896,18 +1031,16 @@ mod avx2 {
                 lanes!(dirs, out, |x, y, z| {
                     let s = face_sel(x, y, z);
                     let b = ft.bary(s);
-                    let w = bezier_cw(b);
-                    let l = linear_w(b);
-                    let (mut yv, mut co, mut cg) = (zero, zero, zero);
+                    let mut cp = [[zero; 3]; 3];
+                    let (mut co, mut cg) = ([zero; 3], [zero; 3]);
                     for k in 0..3 {
-                        yv = yv
-                            + w[3 * k] * lut(&py[0][k], s)
-                            + w[3 * k + 1] * lut(&py[1][k], s)
-                            + w[3 * k + 2] * lut(&py[2][k], s);
-                        co = co + l[k] * lut(&pco[k], s);
-                        cg = cg + l[k] * lut(&pcg[k], s);
+                        for j in 0..3 {
+                            cp[k][j] = lut(&py[j][k], s);
+                        }
+                        co[k] = lut(&pco[k], s);
+                        cg[k] = lut(&pcg[k], s);
                     }
-                    ycocg_rgb(yv, co, cg)
+                    ycocg_combine(bezier_cw(b), cp, linear_w(b), co, cg)
                 })
             }
             Fast::ShN(_) | Fast::Sg { .. } => return 0,
