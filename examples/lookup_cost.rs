@@ -46,4 +46,3 @@ fn main() {
     }
     println!("{}", acc[0]);
 }
-

@@ -212,7 +212,11 @@ fn bezier_cw<L: Lane>(b: [L; 3]) -> [L; 9] {
 #[inline(always)]
 fn bezier_cp<L: Lane>(v: [L; 3], t: [L; 4]) -> [L; 3] {
     let rf = s::<L>(R5) * v[0];
-    [v[0], rf + t[0] * v[1] + t[1] * v[2], rf + t[2] * v[1] + t[3] * v[2]]
+    [
+        v[0],
+        rf + t[0] * v[1] + t[1] * v[2],
+        rf + t[2] * v[1] + t[3] * v[2],
+    ]
 }
 
 /// The 9 local weights of the Bézier basis (vertex a, component value/d_t/d_s at
@@ -235,13 +239,7 @@ fn bezier_w<L: Lane>(b: [L; 3], t: [[L; 4]; 3]) -> [L; 9] {
 /// (per slot, then slot 0 + slot 1, then slot 2), the order the SSE one-direction
 /// code also keeps.
 #[inline(always)]
-fn ycocg_combine<L: Lane>(
-    w: [L; 9],
-    cp: [[L; 3]; 3],
-    l: [L; 3],
-    co: [L; 3],
-    cg: [L; 3],
-) -> [L; 3] {
+fn ycocg_combine<L: Lane>(w: [L; 9], cp: [[L; 3]; 3], l: [L; 3], co: [L; 3], cg: [L; 3]) -> [L; 3] {
     let mut part = [s(0.0); 3];
     for k in 0..3 {
         part[k] = w[3 * k] * cp[k][0] + w[3 * k + 1] * cp[k][1] + w[3 * k + 2] * cp[k][2];
@@ -577,7 +575,11 @@ mod sse {
         const A2: f32 = 6.0 * 0.223_606_8;
         let v = fc.v.map(|v| v as usize);
         let (py, pco, pcg) = (&probe[..36], &probe[36..48], &probe[48..60]);
-        let (y0, y1, y2) = (three(py, 3 * v[0]), three(py, 3 * v[1]), three(py, 3 * v[2]));
+        let (y0, y1, y2) = (
+            three(py, 3 * v[0]),
+            three(py, 3 * v[1]),
+            three(py, 3 * v[2]),
+        );
         let (co, cg) = (v.map(|v| pco[v]), v.map(|v| pcg[v]));
         unsafe {
             let ld = |a: &[f32; 4]| _mm_loadu_ps(a.as_ptr());
@@ -1191,7 +1193,10 @@ mod tests {
         for d in directions(20_000, &mut rnd) {
             let d = d.map(|v| v as f32);
             let [x, y, z] = d;
-            assert_eq!(face_index(x, y, z, face_tests(x, y, z)), ico::face_of_f32(d));
+            assert_eq!(
+                face_index(x, y, z, face_tests(x, y, z)),
+                ico::face_of_f32(d)
+            );
         }
     }
 }
