@@ -36,8 +36,6 @@ trait Lane:
     fn if_pos(c: Self, a: Self, b: Self) -> Self;
     /// `c < 0 ? a : b`.
     fn if_neg(c: Self, a: Self, b: Self) -> Self;
-    /// `a` if the sign bit of `c` is set (−0.0 included), else `b`.
-    fn if_sign(c: Self, a: Self, b: Self) -> Self;
 }
 
 impl Lane for f32 {
@@ -68,14 +66,6 @@ impl Lane for f32 {
     #[inline(always)]
     fn if_neg(c: f32, a: f32, b: f32) -> f32 {
         if c < 0.0 {
-            a
-        } else {
-            b
-        }
-    }
-    #[inline(always)]
-    fn if_sign(c: f32, a: f32, b: f32) -> f32 {
-        if c.is_sign_negative() {
             a
         } else {
             b
@@ -696,10 +686,6 @@ mod avx2 {
                 _mm256_blendv_ps(b.0, a.0, m)
             })
         }
-        #[inline(always)]
-        fn if_sign(c: V, a: V, b: V) -> V {
-            V(unsafe { _mm256_blendv_ps(b.0, a.0, c.0) })
-        }
     }
 
     /// One value per face (20, padded to 24), for [`lut`].
@@ -965,18 +951,30 @@ mod avx2 {
                 })
             }
             Fast::Rbf(a, b) => {
-                let p = splat_rgb::<12>(probe);
+                // Per pair and channel the two coefficients [lobe i, antipode i^3] in
+                // each 128-bit half, picked by the sign bit of c with one in-lane
+                // permute (cheaper than a blend; the one-direction code picks by the same bit).
+                let mut pairs = [[[0.0f32; 8]; 3]; 6];
+                for j in 0..6 {
+                    let i = RBF_PAIRS[j];
+                    for ch in 0..3 {
+                        for h in [0, 4] {
+                            pairs[j][ch][h] = probe[3 * i + ch];
+                            pairs[j][ch][h + 1] = probe[3 * (i ^ 3) + ch];
+                        }
+                    }
+                }
                 let (a, b) = (*a, *b);
                 lanes!(dirs, out, |x, y, z| {
                     let c = rbf_dots(x, y, z);
                     let mut acc = [zero; 3];
                     for j in 0..6 {
-                        let i = RBF_PAIRS[j];
-                        let (n, q) = (&p[i ^ 3], &p[i]);
+                        let sign = _mm256_srli_epi32::<31>(_mm256_castps_si256(c[j].0));
+                        let t = &pairs[j];
                         let v = [
-                            V::if_sign(c[j], n[0], q[0]),
-                            V::if_sign(c[j], n[1], q[1]),
-                            V::if_sign(c[j], n[2], q[2]),
+                            V(_mm256_permutevar_ps(_mm256_loadu_ps(t[0].as_ptr()), sign)),
+                            V(_mm256_permutevar_ps(_mm256_loadu_ps(t[1].as_ptr()), sign)),
+                            V(_mm256_permutevar_ps(_mm256_loadu_ps(t[2].as_ptr()), sign)),
                         ];
                         acc3(&mut acc, rbf_w(c[j], a, b), v);
                     }
