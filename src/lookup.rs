@@ -953,7 +953,7 @@ mod avx2 {
             Fast::Rbf(a, b) => {
                 // Per pair and channel the two coefficients [lobe i, antipode i^3] in
                 // each 128-bit half, picked by the sign bit of c with one in-lane
-                // permute (cheaper than a blend; the one-direction code picks by the same bit).
+                // permute (cheaper than a blend; the single lookup uses the same bit).
                 let mut pairs = [[[0.0f32; 8]; 3]; 6];
                 for j in 0..6 {
                     let i = RBF_PAIRS[j];
