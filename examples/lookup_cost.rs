@@ -16,21 +16,7 @@ fn main() {
     let probe: Vec<f32> = (0..enc.coeffs_per_probe())
         .map(|i| (i as f32 * 0.37).sin())
         .collect();
-    let mut s = 42u64;
-    let mut dirs = Vec::with_capacity(n);
-    while dirs.len() < n {
-        let mut u = [0.0f32; 3];
-        for x in u.iter_mut() {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            *x = ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0;
-        }
-        let l = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
-        if l > 0.1 && l <= 1.0 {
-            dirs.push(u.map(|v| v / l));
-        }
-    }
+    let dirs = probepack::lookup::bench_directions(n);
     let mut acc = [0.0f32; 3];
     if args[2] == "single" {
         for d in &dirs {

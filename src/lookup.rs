@@ -280,6 +280,28 @@ enum Fast {
     },
 }
 
+/// `n` unit directions, uniform on the sphere and the same on every run (a 64-bit LCG,
+/// rejection from the cube): the directions the lookup benchmark and its instruction
+/// counter time.
+pub fn bench_directions(n: usize) -> Vec<[f32; 3]> {
+    let mut s = 42u64;
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let mut u = [0.0f32; 3];
+        for x in u.iter_mut() {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            *x = ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0;
+        }
+        let l = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+        if l > 0.1 && l <= 1.0 {
+            out.push(u.map(|v| v / l));
+        }
+    }
+    out
+}
+
 /// A prepared fast evaluator for one encoding.
 #[derive(Debug, Clone)]
 pub struct Lookup {
