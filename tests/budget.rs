@@ -569,3 +569,99 @@ fn the_room_volume_per_brick() {
     assert!(Budget::parse(budget).unwrap().met(&total), "{total:?}");
     assert!(b.per_volume_bytes_per_probe.is_some());
 }
+
+#[test]
+fn damaged_per_brick_manifests_are_errors_not_panics() {
+    let dir = tmp("bricks-damaged");
+    // Black for x ≤ 6 (two constant bricks), lit beyond, one invalid probe.
+    let input = scene(
+        &dir,
+        [12, 4, 4],
+        |x, _, _| x != 4,
+        |x, y, z, k, c| {
+            if x <= 6 {
+                0.0
+            } else {
+                smooth(x, y, z, k) + 0.1 * c as f32
+            }
+        },
+    );
+    let cands = [("sh2", Storage::Rgba16f), ("sh3", Storage::Rgba16f)];
+    let (path, m) = pack_file(
+        &input,
+        &dir.join("out"),
+        "d",
+        &brick_opts("rel-rmse-p95=0.05", 4, &cands),
+        &|_| {},
+    )
+    .unwrap();
+    let good: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let b = m.bricks.as_ref().unwrap();
+    assert!(
+        !b.groups.is_empty() && b.constant_bricks == 2,
+        "{:?}",
+        b.choices
+    );
+    type Edit = fn(&mut serde_json::Value);
+    let edits: [(&str, Edit); 8] = [
+        ("size 6", |j| j["bricks"]["size"] = 6.into()),
+        ("grid", |j| j["bricks"]["grid"][0] = 7.into()),
+        ("a brick less", |j| {
+            j["bricks"]["bricks"].as_array_mut().unwrap().pop();
+        }),
+        ("group out of range", |j| {
+            for b in j["bricks"]["bricks"].as_array_mut().unwrap() {
+                if b.get("group").is_some() {
+                    b["group"] = 99.into();
+                }
+            }
+        }),
+        ("atlas slot out of range", |j| {
+            for b in j["bricks"]["bricks"].as_array_mut().unwrap() {
+                if b.get("atlas").is_some() {
+                    b["atlas"][2] = 4000.into();
+                }
+            }
+        }),
+        ("constant of the wrong length", |j| {
+            for b in j["bricks"]["bricks"].as_array_mut().unwrap() {
+                if let Some(k) = b.get_mut("constant") {
+                    k.as_array_mut().unwrap().push(1.0.into());
+                }
+            }
+        }),
+        ("texture file with a path", |j| {
+            j["bricks"]["groups"][0]["textures"][0]["file"] = "../x.dds".into();
+        }),
+        ("unknown key", |j| j["bricks"]["extra"] = 1.into()),
+    ];
+    for (what, edit) in edits {
+        let mut j = good.clone();
+        edit(&mut j);
+        let p = dir
+            .join("out")
+            .join(format!("bad-{}.json", what.replace(' ', "-")));
+        std::fs::write(&p, serde_json::to_vec(&j).unwrap()).unwrap();
+        let r = probepack::pack::pipeline::read_packed_bricks(&p);
+        assert!(r.is_err(), "{what}: accepted");
+        let v = probepack::validate::validate(
+            &input,
+            None,
+            &Default::default(),
+            &p,
+            &Default::default(),
+            DIRS,
+        );
+        assert!(v.is_err(), "{what}: validated");
+    }
+    // A truncated atlas file.
+    let f = good["bricks"]["groups"][0]["textures"][0]["file"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let fp = dir.join("out").join(&f);
+    let bytes = std::fs::read(&fp).unwrap();
+    std::fs::write(&fp, &bytes[..bytes.len() - 7]).unwrap();
+    let e = probepack::pack::pipeline::read_packed_bricks(&path).unwrap_err();
+    assert!(e.to_string().contains(&f), "{e}");
+}
