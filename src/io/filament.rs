@@ -23,14 +23,7 @@ const NAMES: [&str; 9] = [
 
 /// Parses the 27 stored values (interleaved rgb) of a `sh.txt`.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<f32>> {
-    let text = std::str::from_utf8(bytes).map_err(|e| {
-        Error::input(
-            path,
-            format!("byte {}", e.valid_up_to()),
-            "UTF-8 text",
-            "invalid UTF-8",
-        )
-    })?;
+    let text = super::utf8_text(path, bytes)?;
     let mut out = Vec::with_capacity(27);
     let mut lines = 0;
     for (ln, line) in text.lines().enumerate() {

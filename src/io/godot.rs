@@ -85,14 +85,7 @@ fn packed(path: &Path, text: &str, key: &str, ty: &str) -> Result<Option<Vec<f32
 
 /// Reads the probes of a `LightmapGIData` `.tres` into canonical SH3.
 pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
-    let text = std::str::from_utf8(bytes).map_err(|e| {
-        Error::input(
-            path,
-            format!("byte {}", e.valid_up_to()),
-            "UTF-8 text",
-            "invalid UTF-8",
-        )
-    })?;
+    let text = super::utf8_text(path, bytes)?;
     let sh = packed(path, text, "sh", "PackedColorArray")?.ok_or_else(|| {
         Error::input(
             path,

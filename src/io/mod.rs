@@ -368,6 +368,18 @@ pub(crate) fn canonical_sh3(path: &Path, set: &ProbeSet) -> Result<ProbeSet> {
 }
 
 /// An `Err` for a JSON parse failure in `path`.
+/// `bytes` as UTF-8 text, or an error naming the first invalid byte of `path`.
+pub(crate) fn utf8_text<'a>(path: &Path, bytes: &'a [u8]) -> Result<&'a str> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        Error::input(
+            path,
+            format!("byte {}", e.valid_up_to()),
+            "UTF-8 text",
+            "invalid UTF-8",
+        )
+    })
+}
+
 pub(crate) fn json_error(path: &Path, e: &serde_json::Error, expected: &str) -> Error {
     Error::input(
         path,

@@ -93,14 +93,7 @@ pub fn read_json(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded
 /// Reads every `sh[ n]: value` field of a Unity YAML asset, in order, as groups of 27
 /// (`sh[ 0]` … `sh[26]`). Any other line is ignored.
 pub fn read_yaml(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
-    let text = std::str::from_utf8(bytes).map_err(|e| {
-        Error::input(
-            path,
-            format!("byte {}", e.valid_up_to()),
-            "UTF-8 text",
-            "invalid UTF-8",
-        )
-    })?;
+    let text = super::utf8_text(path, bytes)?;
     let mut planar = Vec::new();
     let mut stored = Vec::new();
     for (ln, line) in text.lines().enumerate() {
