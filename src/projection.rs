@@ -29,11 +29,17 @@ pub enum Resolution {
 
 /// The sphere rule for integrands built from `a` and `b`.
 pub fn rule_for(a: &Basis, b: &Basis, res: Resolution) -> Arc<SphereRule> {
-    let kinks = a.kinks().union(b.kinks());
-    let (mut order, mut subdiv) = match res {
+    let (order, subdiv) = match res {
         Resolution::Standard => (12, 1),
         Resolution::Fine => (16, 2),
     };
+    SphereRule::cached(rule_spec(a, b, order, subdiv))
+}
+
+/// The rule spec for integrands built from `a` and `b`, starting from `order` Gauss
+/// points per cell direction and `subdiv` subdivisions, raised as the bases need: both
+/// bases' kinks are cuts; high SH orders get more points; sharp Gaussians smaller cells.
+pub fn rule_spec(a: &Basis, b: &Basis, mut order: usize, mut subdiv: usize) -> RuleSpec {
     // High SH orders are polynomials of degree up to 2(o − 1) in the products: more
     // Gauss points per cell beyond degree 8.
     let sh_order = [a, b]
@@ -58,11 +64,11 @@ pub fn rule_for(a: &Basis, b: &Basis, res: Resolution) -> Arc<SphereRule> {
         let need = (0.55 * lambda.sqrt()).log2().ceil().max(0.0) as usize;
         subdiv += need;
     }
-    SphereRule::cached(RuleSpec {
-        kinks: kinks.into(),
+    RuleSpec {
+        kinks: a.kinks().union(b.kinks()).into(),
         order,
         subdiv,
-    })
+    }
 }
 
 /// Points per parallel chunk; fixed so sums are identical for any thread count.

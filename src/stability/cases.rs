@@ -215,32 +215,7 @@ pub fn smooth_signal(d: [f64; 3]) -> f64 {
 /// same subdivision and cuts), and cheaper than `Resolution::Fine` (which subdivides
 /// once more: 4× the points).
 pub fn check_rule(a: &Basis, b: &Basis) -> std::sync::Arc<SphereRule> {
-    use crate::basis::Kind;
-    let sh = [a, b]
-        .iter()
-        .filter_map(|x| match x.kind() {
-            Kind::Sh(o) => Some(*o),
-            _ => None,
-        })
-        .max()
-        .unwrap_or(0);
-    let lambda = [a, b]
-        .iter()
-        .filter_map(|x| match x.kind() {
-            Kind::Sg { lambda, .. } => Some(*lambda),
-            _ => None,
-        })
-        .fold(0.0f64, f64::max);
-    let extra_subdiv = if lambda > 0.0 {
-        (0.55 * lambda.sqrt()).log2().ceil().max(0.0) as usize
-    } else {
-        0
-    };
-    SphereRule::cached(RuleSpec {
-        kinks: a.kinks().union(b.kinks()).into(),
-        order: 15 + (2 * sh.saturating_sub(1)).saturating_sub(8),
-        subdiv: 1 + extra_subdiv,
-    })
+    SphereRule::cached(crate::projection::rule_spec(a, b, 15, 1))
 }
 
 /// `max_i |∫ w_i (f − Σ c w)| / (‖w_i‖ ‖f‖)` on the [`check_rule`] of `basis`, and the
