@@ -242,7 +242,7 @@ struct Cand {
     storage: Option<Storage>,
     bytes: f64,
     /// Lookup cost: values fetched per lookup (deterministic, unlike a timing).
-    ns: f64,
+    fetches: usize,
 }
 
 /// An encoding of the search: converter from the input and the prepared volume.
@@ -250,7 +250,7 @@ struct EncData {
     conv: Converter,
     prep: Prepared,
     /// Values fetched per lookup.
-    ns: f64,
+    fetches: usize,
     /// Per storage, the value mapping of each texture slot over the whole volume.
     maps: Vec<(Storage, Vec<RangeMap>)>,
 }
@@ -523,12 +523,12 @@ pub fn pack_bricks(
                 let mut c = vec![0.0f32; probes * enc.coeffs_per_probe()];
                 conv.apply_par(&dilated, &mut c, &|_| {});
                 let prep = prepare(&enc, &c, dims, None);
-                let ns = enc.fetches_per_lookup() as f64;
+                let fetches = enc.fetches_per_lookup();
                 let cpp = enc.coeffs_per_probe() as f64;
                 encs.push(EncData {
                     conv,
                     prep,
-                    ns,
+                    fetches,
                     maps: Vec::new(),
                 });
                 let e = encs.len() - 1;
@@ -537,7 +537,7 @@ pub fn pack_bricks(
                     enc: e,
                     storage: None,
                     bytes: 4.0 * cpp / f64::from(size).powi(3),
-                    ns,
+                    fetches,
                 });
                 e
             }
@@ -561,11 +561,11 @@ pub fn pack_bricks(
                 enc: e,
                 storage: Some(*st),
                 bytes: encs[e].prep.slots.len() as f64 * st.bytes_per_texel(),
-                ns: encs[e].ns,
+                fetches: encs[e].fetches,
             });
         }
     }
-    cands.sort_by(|a, b| a.bytes.total_cmp(&b.bytes).then(a.ns.total_cmp(&b.ns)));
+    cands.sort_by(|a, b| a.bytes.total_cmp(&b.bytes).then(a.fetches.cmp(&b.fetches)));
     let search = Search {
         grid,
         input_enc,
