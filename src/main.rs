@@ -89,7 +89,7 @@ enum Cmd {
         /// Replace NaN/Inf input values with 0 and count them (default: an error).
         #[arg(long)]
         sanitize: bool,
-        /// Error budget, e.g. rel-rmse-p95=0.02[,negative-fraction-max=0.01]: pack the cheapest candidate (bytes per probe, then lookup cost) whose decoded textures meet it; --encoding and --texture are then ignored.
+        /// Error budget, e.g. rel-rmse-p95=0.02[,negative-fraction-max=0.01]: pack the cheapest candidate (bytes per probe, then values fetched per lookup) whose decoded textures meet it; --encoding and --texture are then ignored.
         #[arg(long)]
         budget: Option<String>,
         /// Budget candidates as ENCODING:TEXTURE pairs (default: every default encoding x bc1, bc6h, bc6h-signed, rgba16f, rgba32f).
