@@ -20,8 +20,11 @@ fn main() {
     let mut acc = [0.0f32; 3];
     if args[2] == "single" {
         for d in &dirs {
+            // All three channels, so that none is optimised away.
             let v = lk.eval(black_box(&probe), black_box(*d));
-            acc[0] += v[0];
+            for c in 0..3 {
+                acc[c] += v[c];
+            }
         }
     } else if args[2] == "batch" {
         let mut out = vec![[0.0f32; 3]; n];
@@ -30,5 +33,5 @@ fn main() {
     } else {
         acc[0] = black_box(&dirs)[n / 2][0];
     }
-    println!("{}", acc[0]);
+    println!("{:?}", acc);
 }

@@ -350,6 +350,21 @@ fn three(p: &[f32], i: usize) -> [f32; 3] {
     p[i..i + 3].try_into().unwrap()
 }
 
+/// `Σ_k w_k · p[3k..3k+3]`, summed in k order from zero as [`acc3`] does.
+#[inline(always)]
+fn weighted_rgb<const N: usize, const M: usize>(p: &[f32; M], w: &[f32; N]) -> [f32; 3] {
+    #[cfg(target_arch = "x86_64")]
+    return sse::weighted_rgb(p, w);
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let mut acc = [0.0f32; 3];
+        for k in 0..N {
+            acc3(&mut acc, w[k], three(p, 3 * k));
+        }
+        acc
+    }
+}
+
 impl Lookup {
     /// Prepares the evaluator.
     pub fn new(enc: &Encoding) -> Lookup {
@@ -434,17 +449,11 @@ impl Lookup {
         match &self.fast {
             Fast::Sh2 => {
                 let p: &[f32; 12] = probe[..12].try_into().unwrap();
-                let w = sh2_w(x, y, z);
-                for k in 0..4 {
-                    acc3(&mut acc, w[k], three(p, 3 * k));
-                }
+                return weighted_rgb(p, &sh2_w(x, y, z));
             }
             Fast::Sh3 => {
                 let p: &[f32; 27] = probe[..27].try_into().unwrap();
-                let w = sh3_w(x, y, z);
-                for k in 0..9 {
-                    acc3(&mut acc, w[k], three(p, 3 * k));
-                }
+                return weighted_rgb(p, &sh3_w(x, y, z));
             }
             Fast::ShN(o) => {
                 let mut w = vec![0.0f64; o * o];
@@ -460,19 +469,28 @@ impl Lookup {
                     2 + (y < 0.0) as usize,
                     4 + (z < 0.0) as usize,
                 ];
+                #[cfg(target_arch = "x86_64")]
+                return sse::cube(p, [x * x, y * y, z * z], k);
+                #[cfg(not(target_arch = "x86_64"))]
                 for (a, v) in [x, y, z].into_iter().enumerate() {
                     acc3(&mut acc, v * v, three(p, 3 * k[a]));
                 }
             }
             Fast::Rbf(a, b) => {
+                #[cfg(target_arch = "x86_64")]
+                return sse::rbf(probe, x, y, z, *a, *b);
                 // Antipodal vertices i and i^3 share a great circle: 6 dot products,
                 // and of each pair exactly the one on d's side has a positive lobe.
+                #[cfg(not(target_arch = "x86_64"))]
                 let p: &[f32; 36] = probe[..36].try_into().unwrap();
-                let c = rbf_dots(x, y, z);
-                for j in 0..6 {
-                    // The sign bit picks the antipode (at c = ±0 the weight is 0).
-                    let k = RBF_PAIRS[j] ^ (3 * (c[j].to_bits() >> 31) as usize);
-                    acc3(&mut acc, rbf_w(c[j], *a, *b), three(p, 3 * k));
+                #[cfg(not(target_arch = "x86_64"))]
+                {
+                    let c = rbf_dots(x, y, z);
+                    for j in 0..6 {
+                        // The sign bit picks the antipode (at c = ±0 the weight is 0).
+                        let k = RBF_PAIRS[j] ^ (3 * (c[j].to_bits() >> 31) as usize);
+                        acc3(&mut acc, rbf_w(c[j], *a, *b), three(p, 3 * k));
+                    }
                 }
             }
             Fast::Linear { normalise } => {
@@ -578,6 +596,132 @@ mod sse {
     #[inline(always)]
     fn sum3(v: __m128) -> __m128 {
         unsafe { _mm_add_ss(_mm_add_ss(v, rot1(v)), rot2(v)) }
+    }
+
+    /// Offsets of the RBF pairs' coefficients by sign bit, in [`RBF_PAIRS`] order: vertex
+    /// i at 3i, its antipode at 3(i^3); pair 4 (vertices 8, 11) one value early, so that
+    /// vertex 11's four-value load stays inside the probe, and shifted back after.
+    const RBF_OFF: [[usize; 2]; 6] = [[0, 9], [3, 6], [12, 21], [15, 18], [23, 32], [27, 30]];
+
+    /// [`RBF_OFF`] of all six pairs for every 6-bit sign mask (one byte load per pair).
+    static RBF_OFFS: [[u8; 8]; 64] = {
+        let mut t = [[0u8; 8]; 64];
+        let mut m = 0;
+        while m < 64 {
+            let mut j = 0;
+            while j < 6 {
+                t[m][j] = RBF_OFF[j][(m >> j) & 1] as u8;
+                j += 1;
+            }
+            m += 1;
+        }
+        t
+    };
+
+    /// One-direction RBF with the six dot products in SSE lanes and each picked
+    /// coefficient triple in one vector: the arithmetic of [`rbf_dots`], [`rbf_w`] and
+    /// [`acc3`] over the pairs in order, value for value.
+    #[inline(always)]
+    pub(super) fn rbf(probe: &[f32], x: f32, y: f32, z: f32, a: f32, b: f32) -> [f32; 3] {
+        const S: f32 = 0.850_650_8; // 1/√(1 + Φ²), as in `rbf_dots`
+        const P: f32 = 0.525_731_1; // Φ/√(1 + Φ²)
+        let p: &[f32; 36] = probe[..36].try_into().unwrap();
+        unsafe {
+            // lo: [sx + py, py − sx, sy + pz, pz − sy]; hi: [px + sz, sz − px, 0, 0]:
+            // products m = [sx, py, sy, pz], h = [px, sz, 0, 0], each plus or minus
+            // its pair-swapped self (x + y = y + x exactly, x − y = x + (−y)).
+            let d = _mm_setr_ps(x, y, z, 0.0);
+            let m = _mm_mul_ps(
+                _mm_shuffle_ps::<0b10_01_01_00>(d, d),
+                _mm_setr_ps(S, P, S, P),
+            );
+            let h = _mm_mul_ps(
+                _mm_shuffle_ps::<0b11_11_10_00>(d, d),
+                _mm_setr_ps(P, S, 0.0, 0.0),
+            );
+            let neg = _mm_setr_ps(0.0, -0.0, 0.0, -0.0);
+            let lo = _mm_add_ps(m, _mm_xor_ps(_mm_shuffle_ps::<0b10_11_00_01>(m, m), neg));
+            let hi = _mm_add_ps(h, _mm_xor_ps(_mm_shuffle_ps::<0b10_11_00_01>(h, h), neg));
+            let signs = (_mm_movemask_ps(lo) | (_mm_movemask_ps(hi) << 4)) as usize;
+            let w = |c: __m128| {
+                let c2 = _mm_mul_ps(c, c);
+                _mm_mul_ps(
+                    c2,
+                    _mm_add_ps(_mm_set1_ps(a), _mm_mul_ps(_mm_set1_ps(b), c2)),
+                )
+            };
+            let (wl, wh) = (w(lo), w(hi));
+            let ws = [
+                _mm_shuffle_ps::<0x00>(wl, wl),
+                _mm_shuffle_ps::<0x55>(wl, wl),
+                _mm_shuffle_ps::<0xAA>(wl, wl),
+                _mm_shuffle_ps::<0xFF>(wl, wl),
+                _mm_shuffle_ps::<0x00>(wh, wh),
+                _mm_shuffle_ps::<0x55>(wh, wh),
+            ];
+            let mut acc = _mm_setzero_ps();
+            let offs = &RBF_OFFS[signs & 63];
+            for j in 0..6 {
+                let o = offs[j] as usize;
+                // SAFETY: every offset is at most 32 and `p` holds 36 values.
+                let mut v = _mm_loadu_ps(p.as_ptr().add(o));
+                if j == 4 {
+                    v = _mm_shuffle_ps::<0b11_11_10_01>(v, v);
+                }
+                acc = _mm_add_ps(acc, _mm_mul_ps(ws[j], v));
+            }
+            rgb(acc)
+        }
+    }
+
+    /// `Σ_k w_k · p[3k..3k+3]` with each triple in one vector, in k order (as
+    /// [`acc3`] from zero); the last triple is loaded one value early and shifted.
+    #[inline(always)]
+    pub(super) fn weighted_rgb<const N: usize, const M: usize>(
+        p: &[f32; M],
+        w: &[f32; N],
+    ) -> [f32; 3] {
+        const { assert!(M == 3 * N && N >= 2) };
+        unsafe {
+            let mut acc = _mm_setzero_ps();
+            for k in 0..N - 1 {
+                // SAFETY: 3k + 4 <= 3N - 2 < M.
+                let v = _mm_loadu_ps(p.as_ptr().add(3 * k));
+                acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w[k]), v));
+            }
+            // SAFETY: 3N - 4 + 4 = M.
+            let v = _mm_loadu_ps(p.as_ptr().add(3 * N - 4));
+            let v = _mm_shuffle_ps::<0b11_11_10_01>(v, v);
+            acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w[N - 1]), v));
+            rgb(acc)
+        }
+    }
+
+    /// Ambient Cube: `Σ_a w_a · p[3k_a..3k_a+3]` in axis order from zero; the z faces
+    /// (the last two triples) are loaded one value early and shifted.
+    #[inline(always)]
+    pub(super) fn cube(p: &[f32; 18], w: [f32; 3], k: [usize; 3]) -> [f32; 3] {
+        unsafe {
+            // SAFETY: k[0] <= 1 and k[1] <= 3 end their loads by 3·3 + 4 = 13; k[2] is 4
+            // or 5, loaded from 3·k[2] − 1 <= 14, ending at 18.
+            let v0 = _mm_loadu_ps(p.as_ptr().add(3 * k[0]));
+            let v1 = _mm_loadu_ps(p.as_ptr().add(3 * k[1]));
+            let v2 = _mm_loadu_ps(p.as_ptr().add(3 * k[2] - 1));
+            let v2 = _mm_shuffle_ps::<0b11_11_10_01>(v2, v2);
+            let mut acc = _mm_add_ps(_mm_setzero_ps(), _mm_mul_ps(_mm_set1_ps(w[0]), v0));
+            acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w[1]), v1));
+            acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w[2]), v2));
+            rgb(acc)
+        }
+    }
+
+    /// The first three lanes.
+    #[inline(always)]
+    fn rgb(v: __m128) -> [f32; 3] {
+        let mut out = [0.0f32; 4];
+        // SAFETY: SSE2.
+        unsafe { _mm_storeu_ps(out.as_mut_ptr(), v) };
+        [out[0], out[1], out[2]]
     }
 
     #[inline(always)]
