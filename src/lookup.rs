@@ -13,7 +13,11 @@
 //! instead of branches), so every path returns the same bytes for the same input; the
 //! tests check that bit for bit. The one-direction code fetches the selected
 //! coefficients by computed index, the batch selects them by blends or in-register
-//! table permutes (per-face tables built once per batch call) — the same values.
+//! table permutes (per-face tables built once per batch call) — the same values. On
+//! x86_64 the one-direction sh2, sh3, ambient-cube, RBF and YCoCg lookups keep an RGB
+//! triple (or a face's three slots) in one SSE vector (SSE2 is part of the target), so
+//! each weighted term is one multiply and one add for all three channels, in the same
+//! order as the per-channel code; elsewhere the per-channel code runs.
 
 use crate::basis::Kind;
 use crate::encoding::{ColorSpace, Encoding};
