@@ -23,7 +23,7 @@ fn main() {
     let mut best_s = vec![f64::MAX; names.len()];
     let mut best_b = vec![f64::MAX; names.len()];
     let mut out = vec![[0.0f32; 3]; batch.len()];
-    for _round in 0..30 {
+    for _round in 0..100 {
         for (k, (lk, p)) in setups.iter().enumerate() {
             let t = Instant::now();
             for _ in 0..20 {
@@ -32,6 +32,9 @@ fn main() {
                 }
             }
             best_s[k] = best_s[k].min(t.elapsed().as_secs_f64() * 1e9 / (20.0 * 1024.0));
+            // Untimed first pass: whatever ran before (another encoding's code, the
+            // previous round) must not be charged to this one.
+            lk.eval_batch(black_box(p), &batch[..4096], &mut out[..4096]);
             let t = Instant::now();
             lk.eval_batch(black_box(p), &batch, &mut out);
             black_box(&out);
