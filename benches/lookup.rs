@@ -27,18 +27,22 @@ fn dirs(n: usize) -> Vec<[f32; 3]> {
 fn bench(c: &mut Criterion) {
     let batch = dirs(1_000_000);
     let single = dirs(1024);
+    // One direction per call, 1024 calls per iteration: criterion's per-iteration
+    // overhead (~5 ns here) would otherwise be added to every lookup and pull every
+    // ratio toward 1.
     let mut g1 = c.benchmark_group("lookup-single");
+    g1.throughput(Throughput::Elements(single.len() as u64));
     for name in ENCODINGS {
         let enc = Encoding::from_name(name).unwrap();
         let lk = Lookup::new(&enc);
         let probe: Vec<f32> = (0..enc.coeffs_per_probe())
             .map(|i| (i as f32 * 0.37).sin())
             .collect();
-        let mut i = 0usize;
         g1.bench_function(BenchmarkId::from_parameter(name), |b| {
             b.iter(|| {
-                i = (i + 1) & 1023;
-                black_box(lk.eval(black_box(&probe), black_box(single[i])))
+                for d in &single {
+                    black_box(lk.eval(black_box(&probe), black_box(*d)));
+                }
             })
         });
     }

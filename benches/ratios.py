@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
 """Print criterion's mean estimates for a group prefix, with ratios to a reference id.
+Times are per element where the group declares a throughput in elements.
 Usage: python3 benches/ratios.py GROUP_PREFIX [REFERENCE=sh3]"""
 import json, os, sys
 prefix = sys.argv[1]
@@ -12,9 +13,13 @@ for group in sorted(os.listdir(root)):
     for bid in os.listdir(os.path.join(root, group)):
         p = os.path.join(root, group, bid, "new", "estimates.json")
         if os.path.exists(p):
-            rows[bid] = json.load(open(p))["mean"]["point_estimate"]
+            ns = json.load(open(p))["mean"]["point_estimate"]
+            # Per element where the group declares a throughput in elements.
+            meta = json.load(open(os.path.join(root, group, bid, "new", "benchmark.json")))
+            n = (meta.get("throughput") or {}).get("Elements")
+            rows[bid] = ns / n if n else ns
     print(f"\n{group}")
     r = rows.get(ref)
     for bid, ns in sorted(rows.items(), key=lambda kv: kv[1]):
         ratio = f"{ns / r:.2f}x {ref}" if r else ""
-        print(f"  {bid:<14} {ns:14.1f} ns  {ratio}")
+        print(f"  {bid:<14} {ns:14.3f} ns  {ratio}")
