@@ -368,6 +368,8 @@ pub fn convert_file(
     };
     let from_encoding = loaded.data.set().encoding.clone();
     let to = Encoding::from_name(opts.to.as_deref().unwrap_or(&from_encoding))?;
+    // A target the output cannot hold fails before the conversion, not after it.
+    crate::probe::stored_coeffs(to.name())?;
     let probes = loaded.data.set().probe_count();
     let mut input_data = canonical(loaded.data)?;
     let dering_cost = match opts.dering {

@@ -257,22 +257,27 @@ pub struct ProbeSet {
 }
 
 // LEAD: replace with encoding::Encoding::coeffs_per_probe
+/// Values per probe of a stored encoding: SH up to order 9 (what the engine formats and
+/// conventions handle), and every other encoding [`crate::encoding::Encoding`] knows
+/// (Ambient Cube, `sgN` and `sgN:LAMBDA`, the Ambient Dice bases with `ad-linear-sbb`,
+/// `ad-ycocg`), from that one definition.
 fn expected_coeffs(encoding: &str) -> Option<usize> {
-    if let Some(n) = sh_order(encoding) {
-        return Some(3 * n * n);
+    if encoding.starts_with("sh") {
+        return sh_order(encoding).map(|n| 3 * n * n);
     }
-    if let Some(n) = encoding.strip_prefix("sg") {
-        if !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()) && !n.starts_with('0') {
-            return n.parse::<usize>().ok().and_then(|n| n.checked_mul(3));
-        }
-    }
-    match encoding {
-        "ambient-cube" => Some(18),
-        "ad-linear" | "ad-cos2" | "ad-rbf" | "ad-rbf-talk" => Some(36),
-        "ad-rgb" => Some(108),
-        "ad-ycocg" => Some(60),
-        _ => None,
-    }
+    crate::encoding::Encoding::from_name(encoding)
+        .ok()
+        .map(|e| e.coeffs_per_probe())
+}
+
+/// Values per probe of `encoding` if probe data may be stored in it, else the error
+/// naming the encodings that may.
+pub(crate) fn stored_coeffs(encoding: &str) -> Result<usize> {
+    expected_coeffs(encoding).ok_or_else(|| Error::UnknownName {
+        kind: "encoding",
+        name: encoding.to_string(),
+        known: known_encodings(),
+    })
 }
 
 /// The SH order of an `shN` encoding name (`sh1`..`sh9`), if it is one.
@@ -291,7 +296,8 @@ pub fn sh_encoding(order: usize) -> String {
 }
 
 fn known_encodings() -> String {
-    "sh1..sh9, ambient-cube, sg<N>, ad-linear, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb, ad-ycocg"
+    "sh1..sh9, ambient-cube, sgN, sgN:LAMBDA, ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, \
+     ad-rbf-talk, ad-rgb, ad-ycocg"
         .into()
 }
 
@@ -360,23 +366,14 @@ impl ProbeSet {
         policy: NonFinitePolicy,
     ) -> Result<(Self, usize)> {
         let encoding = encoding.into();
-        match expected_coeffs(&encoding) {
-            None => {
-                return Err(Error::UnknownName {
-                    kind: "encoding",
-                    name: encoding,
-                    known: known_encodings(),
-                })
-            }
-            Some(n) if n != coeffs_per_probe => {
-                return Err(Error::input(
-                    source,
-                    "coefficients per probe",
-                    format!("{n} values per probe for encoding {encoding}"),
-                    format!("{coeffs_per_probe}"),
-                ))
-            }
-            Some(_) => {}
+        let n = stored_coeffs(&encoding)?;
+        if n != coeffs_per_probe {
+            return Err(Error::input(
+                source,
+                "coefficients per probe",
+                format!("{n} values per probe for encoding {encoding}"),
+                format!("{coeffs_per_probe}"),
+            ));
         }
         if convention.basis == BasisScale::Polynomial && sh_order(&encoding).is_none_or(|o| o > 3) {
             return Err(Error::input(
@@ -1133,6 +1130,32 @@ mod tests {
         assert!(ProbeSet::new("sh10", c, vec![0.0; 300], 300, None).is_err());
         assert!(ProbeSet::new("sg12", c, vec![0.0; 36], 36, None).is_ok());
         assert!(ProbeSet::new("ad-ycocg", c, vec![0.0; 60], 60, None).is_ok());
+        // Every non-SH encoding the converter writes can be stored, at its own size.
+        for (name, n) in [
+            ("ad-linear-sbb", 36),
+            ("sg12:8", 36),
+            ("sg5", 15),
+            ("ad-rbf-talk", 36),
+            ("ad-rgb", 108),
+        ] {
+            assert_eq!(
+                crate::encoding::Encoding::from_name(name)
+                    .unwrap()
+                    .coeffs_per_probe(),
+                n
+            );
+            assert!(
+                ProbeSet::new(name, c, vec![0.0; n], n, None).is_ok(),
+                "{name}"
+            );
+            assert!(ProbeSet::new(name, c, vec![0.0; n + 3], n + 3, None).is_err());
+        }
+        for name in ["sg0", "sg", "sg12:", "bogus", "sh0"] {
+            assert!(
+                ProbeSet::new(name, c, vec![0.0; 36], 36, None).is_err(),
+                "{name}"
+            );
+        }
         assert!(ProbeSet::new("sh3", c, vec![0.0; 54], 27, Some(vec![[0.0; 3]])).is_err());
         let mut v = vec![0.0f32; 54];
         v[30] = f32::NAN;

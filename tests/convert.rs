@@ -164,3 +164,57 @@ fn parallel_conversion_is_bit_identical_for_any_thread_count() {
         assert_eq!(bits(&one), bits(&many), "{a}->{b}");
     }
 }
+
+/// Converter output agrees with the stored file to f32 rounding of a few operations.
+const FILE_TOL: f32 = 1e-5;
+
+#[test]
+fn every_storable_encoding_name_converts_to_a_file_and_back() {
+    use probepack::convert::{convert_file, ConvertOptions};
+    use std::path::Path;
+    let room = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/fixtures/room/room.json"
+    ));
+    let dir = std::env::temp_dir().join(format!("probepack-names-{}", std::process::id()));
+    let to = |name: &str| ConvertOptions {
+        to: Some(name.into()),
+        ..Default::default()
+    };
+    // Names the converter accepts beyond the plain basis list: the unnormalised linear
+    // basis, SG with its sharpness, SG of any lobe count.
+    for name in ["ad-linear-sbb", "sg12:8", "sg7", "ad-rbf-talk"] {
+        let out = dir.join(format!("{}.ppvol", name.replace(':', "_")));
+        let r = convert_file(room, &out, &to(name), &|_| {}).unwrap();
+        assert_eq!(r.to_encoding, name);
+        let back = convert_file(&out, &dir.join("back.ppvol"), &to("sh3"), &|_| {}).unwrap();
+        assert_eq!(back.from_encoding, name);
+        // The stored coefficients are the converter's, value for value.
+        let (stored, _) = probepack::io::read_detected(&out, None, &Default::default()).unwrap();
+        let set = stored.data.set();
+        let (src, _) = probepack::io::read_detected(room, None, &Default::default()).unwrap();
+        let src = probepack::convert::canonical(src.data).unwrap();
+        let enc = Encoding::from_name(name).unwrap();
+        let conv = Converter::new(&Encoding::from_name("sh3").unwrap(), &enc);
+        let p = 1009; // a lit probe
+        let input: Vec<f64> = src.set().coeffs[p * 27..(p + 1) * 27]
+            .iter()
+            .map(|&v| v as f64)
+            .collect();
+        let mut want = vec![0.0f64; enc.coeffs_per_probe()];
+        conv.apply(&input, &mut want);
+        let got = &set.coeffs[p * want.len()..(p + 1) * want.len()];
+        for (g, w) in got.iter().zip(&want) {
+            let w = *w as f32;
+            assert!(
+                (g - w).abs() <= FILE_TOL * (1.0 + w.abs()),
+                "{name}: {g} vs {w}"
+            );
+        }
+    }
+    // A target no probe file can hold fails before anything is written.
+    let out = dir.join("sh12.ppvol");
+    assert!(convert_file(room, &out, &to("sh12"), &|_| {}).is_err());
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
