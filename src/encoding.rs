@@ -7,6 +7,8 @@
 //!   (`ad-rgb`, 36 coefficients) and Co = R/2 − B/2, Cg = −R/4 + G/2 − B/4 on the linear
 //!   basis (`ad-linear`, 12 each); stored channel-planar: `Y[0..36] Co[0..12]
 //!   Cg[0..12]` (60 values). 15 values are fetched per lookup (9 for Y, 3 + 3).
+//! - `ad-ycocg-sbb` is the same with Co and Cg on `ad-linear-sbb` (the unnormalised
+//!   barycentrics), the chroma basis Probulator uses for its "Ambient Dice YCoCg".
 //!
 //! Conversion between any two encodings is linear: [`Converter`] holds the exact
 //! least-squares map (per target channel, the cross-projection of the colour-mixed
@@ -69,8 +71,8 @@ pub struct Encoding {
     layout: Layout,
 }
 
-/// Encoding names: every basis name, plus `ad-ycocg`.
-pub const NAMES: &str = "ad-ycocg, or any basis name (sh1..sh30, ambient-cube, sgN[:LAMBDA], ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb)";
+/// Encoding names: every basis name, plus `ad-ycocg` and `ad-ycocg-sbb`.
+pub const NAMES: &str = "ad-ycocg, ad-ycocg-sbb, or any basis name (sh1..sh30, ambient-cube, sgN[:LAMBDA], ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb)";
 
 /// The encodings a report compares by default, cheapest lookups first.
 pub const DEFAULT_CANDIDATES: [&str; 8] = [
@@ -87,9 +89,14 @@ pub const DEFAULT_CANDIDATES: [&str; 8] = [
 impl Encoding {
     /// Looks an encoding up by name.
     pub fn from_name(name: &str) -> Result<Encoding> {
-        if name == "ad-ycocg" {
+        if name == "ad-ycocg" || name == "ad-ycocg-sbb" {
             let bez = Basis::from_name("ad-rgb")?;
-            let lin = Basis::from_name("ad-linear")?;
+            let chroma = if name == "ad-ycocg" {
+                "ad-linear"
+            } else {
+                "ad-linear-sbb"
+            };
+            let lin = Basis::from_name(chroma)?;
             return Ok(Encoding {
                 name: name.into(),
                 space: ColorSpace::YCoCg,
@@ -620,6 +627,13 @@ mod tests {
         assert_eq!(e.fetches_per_lookup(), 15);
         assert_eq!(e.offset(1, 0), 36);
         assert_eq!(e.offset(2, 11), 59);
+        let b = Encoding::from_name("ad-ycocg-sbb").unwrap();
+        assert_eq!(b.coeffs_per_probe(), 60);
+        assert_eq!(b.fetches_per_lookup(), 15);
+        assert_eq!(b.space(), ColorSpace::YCoCg);
+        assert_eq!(b.channel(0), e.channel(0));
+        assert_eq!(b.channel(1).name(), "ad-linear-sbb");
+        assert_eq!(b.channel(2).name(), "ad-linear-sbb");
         let s = Encoding::from_name("sh3").unwrap();
         assert_eq!(s.coeffs_per_probe(), 27);
         assert_eq!(s.offset(2, 1), 5);

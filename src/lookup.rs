@@ -277,7 +277,11 @@ enum Fast {
         normalise: bool,
     },
     Bezier,
-    YCoCg,
+    /// Y on the Bézier basis, Co and Cg on the linear one (normalised, or the raw
+    /// barycentrics of `ad-ycocg-sbb`).
+    YCoCg {
+        normalise: bool,
+    },
     Sg {
         axes: Vec<[f32; 3]>,
         lambda: f32,
@@ -374,7 +378,9 @@ impl Lookup {
     pub fn new(enc: &Encoding) -> Lookup {
         let b = enc.channel(0);
         let fast = if enc.space() == ColorSpace::YCoCg {
-            Fast::YCoCg
+            Fast::YCoCg {
+                normalise: *enc.channel(1).kind() != Kind::AdLinearSbb,
+            }
         } else {
             match b.kind() {
                 Kind::Sh(2) => Fast::Sh2,
@@ -517,10 +523,10 @@ impl Lookup {
                     }
                 }
             }
-            Fast::YCoCg => {
+            Fast::YCoCg { normalise } => {
                 let fc = &self.faces[face_index(x, y, z, face_tests(x, y, z))];
                 #[cfg(target_arch = "x86_64")]
-                return sse::ycocg(fc, probe, x, y, z);
+                return sse::ycocg(fc, probe, x, y, z, *normalise);
                 #[cfg(not(target_arch = "x86_64"))]
                 {
                     // One channel on the Bézier basis: cheaper through the control
@@ -532,7 +538,7 @@ impl Lookup {
                     return ycocg_combine(
                         bezier_cw(b),
                         cp,
-                        linear_w(b),
+                        if *normalise { linear_w(b) } else { b },
                         v.map(|v| pco[v]),
                         v.map(|v| pcg[v]),
                     );
@@ -729,7 +735,14 @@ mod sse {
     }
 
     #[inline(always)]
-    pub(super) fn ycocg(fc: &Face, probe: &[f32], x: f32, y: f32, z: f32) -> [f32; 3] {
+    pub(super) fn ycocg(
+        fc: &Face,
+        probe: &[f32],
+        x: f32,
+        y: f32,
+        z: f32,
+        normalise: bool,
+    ) -> [f32; 3] {
         const A0: f32 = 6.0 * -0.069_098_3;
         const A1: f32 = 6.0 * 0.239_918_97;
         const A2: f32 = 6.0 * 0.223_606_8;
@@ -783,8 +796,11 @@ mod sse {
                 _mm_mul_ps(wo, eo),
             );
             let yv = _mm_cvtss_f32(sum3(part));
-            let inv = bcast0(_mm_div_ss(_mm_set_ss(1.0), sum3(b)));
-            let l = _mm_mul_ps(b, inv);
+            let l = if normalise {
+                _mm_mul_ps(b, bcast0(_mm_div_ss(_mm_set_ss(1.0), sum3(b))))
+            } else {
+                b
+            };
             let co = _mm_cvtss_f32(sum3(_mm_mul_ps(l, _mm_setr_ps(co[0], co[1], co[2], 0.0))));
             let cg = _mm_cvtss_f32(sum3(_mm_mul_ps(l, _mm_setr_ps(cg[0], cg[1], cg[2], 0.0))));
             ycocg_rgb(yv, co, cg)
@@ -1187,7 +1203,8 @@ mod avx2 {
                     acc
                 })
             }
-            Fast::YCoCg => {
+            Fast::YCoCg { normalise } => {
+                let normalise = *normalise;
                 let ft = FaceTabs::new(lk);
                 // The Y control points of every face, once per batch, by the same f32
                 // arithmetic as the single lookup: [point][slot].
@@ -1210,7 +1227,8 @@ mod avx2 {
                         co[k] = lut(&pco[k], s);
                         cg[k] = lut(&pcg[k], s);
                     }
-                    ycocg_combine(bezier_cw(b), cp, linear_w(b), co, cg)
+                    let l = if normalise { linear_w(b) } else { b };
+                    ycocg_combine(bezier_cw(b), cp, l, co, cg)
                 })
             }
             Fast::ShN(_) | Fast::Sg { .. } => return 0,
@@ -1226,7 +1244,7 @@ mod tests {
     /// f32 arithmetic on O(1) coefficients: a few ulps of the largest term.
     const F32_TOL: f64 = 2e-5;
 
-    const NAMES: [&str; 12] = [
+    const NAMES: [&str; 13] = [
         "sh2",
         "sh3",
         "sh5",
@@ -1238,6 +1256,7 @@ mod tests {
         "ad-linear-sbb",
         "ad-rgb",
         "ad-ycocg",
+        "ad-ycocg-sbb",
         "sg12",
     ];
 

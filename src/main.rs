@@ -30,7 +30,7 @@ enum Cmd {
         /// Input format (detected from extension or magic where unambiguous).
         #[arg(long)]
         from: Option<String>,
-        /// Target encoding (sh1..sh9, ambient-cube, sg12, sgN, sgN:LAMBDA, ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb, ad-ycocg).
+        /// Target encoding (sh1..sh9, ambient-cube, sg12, sgN, sgN:LAMBDA, ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb, ad-ycocg, ad-ycocg-sbb).
         #[arg(long)]
         to: Option<String>,
         /// Output format (unity-json, unity-shader, filament, threejs, gltf, babylon-env, godot, native-json, native-bin, raw-layout, exr-volume).

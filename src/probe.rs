@@ -297,7 +297,7 @@ pub fn sh_encoding(order: usize) -> String {
 
 fn known_encodings() -> String {
     "sh1..sh9, ambient-cube, sgN, sgN:LAMBDA, ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, \
-     ad-rbf-talk, ad-rgb, ad-ycocg"
+     ad-rbf-talk, ad-rgb, ad-ycocg, ad-ycocg-sbb"
         .into()
 }
 
@@ -1137,6 +1137,7 @@ mod tests {
             ("sg5", 15),
             ("ad-rbf-talk", 36),
             ("ad-rgb", 108),
+            ("ad-ycocg-sbb", 60),
         ] {
             assert_eq!(
                 crate::encoding::Encoding::from_name(name)

@@ -20,13 +20,14 @@ fn rng(seed: u64) -> impl FnMut() -> f64 {
     }
 }
 
-const AD: [&str; 6] = [
+const AD: [&str; 7] = [
     "ad-linear",
     "ad-cos2",
     "ad-rbf",
     "ad-rbf-talk",
     "ad-rgb",
     "ad-ycocg",
+    "ad-ycocg-sbb",
 ];
 
 #[test]
@@ -183,7 +184,13 @@ fn every_storable_encoding_name_converts_to_a_file_and_back() {
     };
     // Names the converter accepts beyond the plain basis list: the unnormalised linear
     // basis, SG with its sharpness, SG of any lobe count.
-    for name in ["ad-linear-sbb", "sg12:8", "sg7", "ad-rbf-talk"] {
+    for name in [
+        "ad-linear-sbb",
+        "sg12:8",
+        "sg7",
+        "ad-rbf-talk",
+        "ad-ycocg-sbb",
+    ] {
         let out = dir.join(format!("{}.ppvol", name.replace(':', "_")));
         let r = convert_file(room, &out, &to(name), &|_| {}).unwrap();
         assert_eq!(r.to_encoding, name);

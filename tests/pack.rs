@@ -50,6 +50,7 @@ fn every_value_has_exactly_one_channel() {
         "ad-rbf",
         "ad-rgb",
         "ad-ycocg",
+        "ad-ycocg-sbb",
         "sg12",
     ] {
         let enc = Encoding::from_name(name).unwrap();
@@ -74,7 +75,7 @@ fn every_value_has_exactly_one_channel() {
 #[test]
 fn rgba32f_is_exact_and_rgba16f_within_half_precision() {
     let dims = [5, 3, 2];
-    for name in ["sh3", "ad-ycocg"] {
+    for name in ["sh3", "ad-ycocg", "ad-ycocg-sbb"] {
         let enc = Encoding::from_name(name).unwrap();
         let c = volume(&enc, dims, 1);
         assert_eq!(round_trip(&enc, dims, &c, Storage::Rgba32f), c, "{name}");

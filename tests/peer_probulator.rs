@@ -458,6 +458,8 @@ fn fitted_irradiance_against_probulator() {
         // Bézier fit, and likewise Co, Cg: `ad-ycocg` is `o_ycocg`.
         let o_ycocg = ycocg_field(&o_bez, &o_lin);
         let o_ycocg_sbb = ycocg_field(&o_bez, &o_sbb);
+        // That is the named encoding `ad-ycocg-sbb` (Probulator's chroma basis), whose
+        // conversions tests/convert.rs checks against direct projection.
         let score = |f: &[[f64; 3]]| rel_rms(&truth, f, &solid);
 
         // (our encoding, its field, Probulator's method on the same basis)
@@ -465,7 +467,7 @@ fn fitted_irradiance_against_probulator() {
             ("sh3", &o_sh3, 0),
             ("ad-rgb", &o_bez, 1),
             ("ad-ycocg", &o_ycocg, 2),
-            ("ad-ycocg/sbb chroma", &o_ycocg_sbb, 2),
+            ("ad-ycocg-sbb", &o_ycocg_sbb, 2),
             ("ad-rbf", &o_rbf, 3),
             ("ad-rbf-talk", &o_talk, 3),
         ];
@@ -480,7 +482,7 @@ fn fitted_irradiance_against_probulator() {
             }
             // Same reference, same metric, same basis: at or below Probulator's fit.
             // `ad-ycocg` keeps normalised chroma (a different basis from Probulator's):
-            // it is reported, and its like-for-like basis is the sbb-chroma row.
+            // it is reported, and its like-for-like encoding is `ad-ycocg-sbb`.
             if enc != "ad-ycocg" {
                 assert!(
                     ours <= rescored[k],
