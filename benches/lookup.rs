@@ -41,7 +41,7 @@ fn bench(c: &mut Criterion) {
         g1.bench_function(BenchmarkId::from_parameter(name), |b| {
             b.iter(|| {
                 for d in &single {
-                    black_box(lk.eval(black_box(&probe), black_box(*d)));
+                    black_box(lk.eval(black_box(&probe), *black_box(d)));
                 }
             })
         });

@@ -28,7 +28,7 @@ fn main() {
             let t = Instant::now();
             for _ in 0..20 {
                 for d in &single {
-                    black_box(lk.eval(black_box(p), black_box(*d)));
+                    black_box(lk.eval(black_box(p), *black_box(d)));
                 }
             }
             best_s[k] = best_s[k].min(t.elapsed().as_secs_f64() * 1e9 / (20.0 * 1024.0));

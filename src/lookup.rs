@@ -40,6 +40,36 @@ trait Lane:
     fn if_pos(c: Self, a: Self, b: Self) -> Self;
     /// `c < 0 ? a : b`.
     fn if_neg(c: Self, a: Self, b: Self) -> Self;
+    /// `max(self, lo)` (`lo` where `self` is NaN).
+    fn max_or(self, lo: Self) -> Self;
+    /// `self` rounded to the nearest integer (ties to even), for |self| < 2²²: the
+    /// 1.5·2²³ shift, the same IEEE operations on every path.
+    fn round_int(self) -> Self {
+        const SHIFT: f32 = 12_582_912.0; // 1.5 · 2²³
+        (self + Self::splat(SHIFT)) - Self::splat(SHIFT)
+    }
+    /// `2^n` for an integer-valued `n` in −126..=127.
+    fn pow2i(n: Self) -> Self;
+}
+
+/// `e^x` for `x <= 0` (the SG lobes' range), f32, the same operations on every path:
+/// `x = n ln 2 + r` with `|r| <= ln 2 / 2` (Cody–Waite split of ln 2), `e^r` by its
+/// degree-6 Taylor polynomial (truncation `|r|⁷/7! < 1.3e-7` relative), times `2^n`.
+/// Below −87 (where `2^n` would leave the normal range) it returns about `1.6e-38`.
+#[inline(always)]
+fn exp_neg<L: Lane>(x: L) -> L {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_145_75; // ln 2 to 16 bits, so n·LN2_HI is exact
+    const LN2_LO: f32 = 1.428_606_8e-6; // ln 2 − LN2_HI
+    let x = x.max_or(s(-87.0));
+    let n = (x * s(LOG2E)).round_int();
+    let r = (x - n * s(LN2_HI)) - n * s(LN2_LO);
+    // 1 + r + r²/2! + … + r⁶/6!, Horner
+    let mut p = s::<L>(1.0 / 720.0);
+    for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+        p = p * r + s(c);
+    }
+    p * L::pow2i(n)
 }
 
 impl Lane for f32 {
@@ -74,6 +104,19 @@ impl Lane for f32 {
         } else {
             b
         }
+    }
+    #[inline(always)]
+    fn max_or(self, lo: f32) -> f32 {
+        // As maxps(self, lo): `self > lo ? self : lo`.
+        if self > lo {
+            self
+        } else {
+            lo
+        }
+    }
+    #[inline(always)]
+    fn pow2i(n: f32) -> f32 {
+        f32::from_bits(((n as i32 + 127) as u32) << 23)
     }
 }
 
@@ -136,6 +179,12 @@ const RBF_PAIRS: [usize; 6] = [0, 1, 4, 5, 8, 9];
 fn rbf_w<L: Lane>(c: L, a: f32, b: f32) -> L {
     let c2 = c * c;
     c2 * (s::<L>(a) + s::<L>(b) * c2)
+}
+
+/// The SG exponent `λ (a·d − 1)` of lobe axis `a`.
+#[inline(always)]
+fn sg_arg<L: Lane>(a: [L; 3], lambda: L, x: L, y: L, z: L) -> L {
+    lambda * (a[0] * x + a[1] * y + a[2] * z - s(1.0))
 }
 
 /// The edge-plane tests of the face lookup (see [`ico::face_of_f32`]).
@@ -284,6 +333,9 @@ enum Fast {
     },
     Sg {
         axes: Vec<[f32; 3]>,
+        /// The axes by component, four lobes per entry (zero-padded): the lanes of the
+        /// one-direction SSE lookup.
+        axes4: Vec<[[f32; 4]; 3]>,
         lambda: f32,
     },
 }
@@ -394,10 +446,26 @@ impl Lookup {
                 Kind::AdLinear => Fast::Linear { normalise: true },
                 Kind::AdLinearSbb => Fast::Linear { normalise: false },
                 Kind::AdRgb => Fast::Bezier,
-                Kind::Sg { axes, lambda } => Fast::Sg {
-                    axes: axes.iter().map(|a| a.map(|x| x as f32)).collect(),
-                    lambda: *lambda as f32,
-                },
+                Kind::Sg { axes, lambda } => {
+                    let axes: Vec<[f32; 3]> = axes.iter().map(|a| a.map(|x| x as f32)).collect();
+                    let axes4 = axes
+                        .chunks(4)
+                        .map(|ch| {
+                            let mut t = [[0.0f32; 4]; 3];
+                            for (i, a) in ch.iter().enumerate() {
+                                for c in 0..3 {
+                                    t[c][i] = a[c];
+                                }
+                            }
+                            t
+                        })
+                        .collect();
+                    Fast::Sg {
+                        axes,
+                        axes4,
+                        lambda: *lambda as f32,
+                    }
+                }
             }
         };
         let g = ico::geometry();
@@ -544,9 +612,17 @@ impl Lookup {
                     );
                 }
             }
-            Fast::Sg { axes, lambda } => {
+            Fast::Sg {
+                axes,
+                axes4,
+                lambda,
+            } => {
+                #[cfg(target_arch = "x86_64")]
+                if axes.len() >= 2 {
+                    return sse::sg(axes4, axes.len(), *lambda, probe, x, y, z);
+                }
                 for (k, a) in axes.iter().enumerate() {
-                    let w = (lambda * (a[0] * x + a[1] * y + a[2] * z - 1.0)).exp();
+                    let w = exp_neg(sg_arg(*a, *lambda, x, y, z));
                     acc3(&mut acc, w, three(probe, 3 * k));
                 }
             }
@@ -562,9 +638,7 @@ impl Lookup {
         let (dirs, out) = (&dirs[..n], &mut out[..n]);
         let mut done = 0;
         #[cfg(target_arch = "x86_64")]
-        if !matches!(self.fast, Fast::ShN(_) | Fast::Sg { .. })
-            && std::arch::is_x86_feature_detected!("avx2")
-        {
+        if !matches!(self.fast, Fast::ShN(_)) && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 is available on this CPU.
             done = unsafe { avx2::batch(self, probe, dirs, out) };
         }
@@ -576,14 +650,114 @@ impl Lookup {
 
 #[cfg(target_arch = "x86_64")]
 mod sse {
-    //! One-direction YCoCg with the three face slots in SSE lanes (SSE2 is part of
-    //! x86_64): the arithmetic of [`bezier_cw`], [`bezier_cp`], [`linear_w`] and
-    //! [`ycocg_combine`], value for value.
+    //! One-direction lookups in SSE lanes (SSE2 is part of x86_64): RGB triples of
+    //! coefficients, the three face slots of YCoCg (the arithmetic of [`bezier_cw`],
+    //! [`bezier_cp`], [`linear_w`] and [`ycocg_combine`], value for value), four SG
+    //! lobes' exponentials at a time ([`exp_neg`] on [`W4`] lanes).
 
     use super::*;
     use std::arch::x86_64::*;
+    use std::ops::{Add, Div, Mul, Sub};
 
     // SAFETY (all intrinsics here): SSE2 is always available on x86_64.
+
+    /// Four f32 lanes.
+    #[derive(Clone, Copy, Debug)]
+    pub(super) struct W4(__m128);
+
+    macro_rules! w4_binop {
+        ($tr:ident, $f:ident, $intr:ident) => {
+            impl $tr for W4 {
+                type Output = W4;
+                #[inline(always)]
+                fn $f(self, o: W4) -> W4 {
+                    W4(unsafe { $intr(self.0, o.0) })
+                }
+            }
+        };
+    }
+    w4_binop!(Add, add, _mm_add_ps);
+    w4_binop!(Sub, sub, _mm_sub_ps);
+    w4_binop!(Mul, mul, _mm_mul_ps);
+    w4_binop!(Div, div, _mm_div_ps);
+
+    impl Lane for W4 {
+        #[inline(always)]
+        fn splat(v: f32) -> W4 {
+            W4(unsafe { _mm_set1_ps(v) })
+        }
+        #[inline(always)]
+        fn pos(self) -> W4 {
+            W4(unsafe { _mm_max_ps(self.0, _mm_setzero_ps()) })
+        }
+        #[inline(always)]
+        fn abs(self) -> W4 {
+            W4(unsafe { _mm_andnot_ps(_mm_set1_ps(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn if_pos(c: W4, a: W4, b: W4) -> W4 {
+            W4(unsafe {
+                let m = _mm_cmpgt_ps(c.0, _mm_setzero_ps());
+                _mm_or_ps(_mm_and_ps(m, a.0), _mm_andnot_ps(m, b.0))
+            })
+        }
+        #[inline(always)]
+        fn if_neg(c: W4, a: W4, b: W4) -> W4 {
+            W4(unsafe {
+                let m = _mm_cmplt_ps(c.0, _mm_setzero_ps());
+                _mm_or_ps(_mm_and_ps(m, a.0), _mm_andnot_ps(m, b.0))
+            })
+        }
+        #[inline(always)]
+        fn max_or(self, lo: W4) -> W4 {
+            W4(unsafe { _mm_max_ps(self.0, lo.0) })
+        }
+        #[inline(always)]
+        fn pow2i(n: W4) -> W4 {
+            W4(unsafe {
+                let e = _mm_add_epi32(_mm_cvttps_epi32(n.0), _mm_set1_epi32(127));
+                _mm_castsi128_ps(_mm_slli_epi32::<23>(e))
+            })
+        }
+    }
+
+    /// SG with `n >= 2` lobes: four exponentials per step, then `Σ_k w_k · p[3k..3k+3]`
+    /// in k order from zero, the last triple loaded one value early and shifted.
+    #[inline(always)]
+    pub(super) fn sg(
+        axes4: &[[[f32; 4]; 3]],
+        n: usize,
+        lambda: f32,
+        probe: &[f32],
+        x: f32,
+        y: f32,
+        z: f32,
+    ) -> [f32; 3] {
+        let p = &probe[..3 * n];
+        let (xv, yv, zv, l) = (W4::splat(x), W4::splat(y), W4::splat(z), W4::splat(lambda));
+        unsafe {
+            let mut acc = _mm_setzero_ps();
+            for (c, ax) in axes4.iter().enumerate() {
+                let a = ax.map(|v| W4(_mm_loadu_ps(v.as_ptr())));
+                let w = exp_neg(sg_arg(a, l, xv, yv, zv));
+                let mut wl = [0.0f32; 4];
+                _mm_storeu_ps(wl.as_mut_ptr(), w.0);
+                for (i, &wk) in wl.iter().enumerate().take(n - 4 * c) {
+                    let k = 4 * c + i;
+                    let v = if k + 1 < n {
+                        // SAFETY: 3k + 4 <= 3n − 2 < p.len().
+                        _mm_loadu_ps(p.as_ptr().add(3 * k))
+                    } else {
+                        // SAFETY: n >= 2, so 3k − 1 >= 2; the load ends at 3n.
+                        let v = _mm_loadu_ps(p.as_ptr().add(3 * k - 1));
+                        _mm_shuffle_ps::<0b11_11_10_01>(v, v)
+                    };
+                    acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(wk), v));
+                }
+            }
+            rgb(acc)
+        }
+    }
 
     /// Lanes `[1, 2, 0, 3]`: slot k gets slot k+1.
     #[inline(always)]
@@ -870,6 +1044,17 @@ mod avx2 {
             V(unsafe {
                 let m = _mm256_cmp_ps::<_CMP_LT_OQ>(c.0, _mm256_setzero_ps());
                 _mm256_blendv_ps(b.0, a.0, m)
+            })
+        }
+        #[inline(always)]
+        fn max_or(self, lo: V) -> V {
+            V(unsafe { _mm256_max_ps(self.0, lo.0) })
+        }
+        #[inline(always)]
+        fn pow2i(n: V) -> V {
+            V(unsafe {
+                let e = _mm256_add_epi32(_mm256_cvttps_epi32(n.0), _mm256_set1_epi32(127));
+                _mm256_castsi256_ps(_mm256_slli_epi32::<23>(e))
             })
         }
     }
@@ -1231,7 +1416,25 @@ mod avx2 {
                     ycocg_combine(bezier_cw(b), cp, l, co, cg)
                 })
             }
-            Fast::ShN(_) | Fast::Sg { .. } => return 0,
+            Fast::Sg { axes, lambda, .. } => {
+                let ax: Vec<[V; 3]> = axes
+                    .iter()
+                    .map(|a| [0, 1, 2].map(|c| V::splat(a[c])))
+                    .collect();
+                let p: Vec<[V; 3]> = (0..axes.len())
+                    .map(|k| [0, 1, 2].map(|c| V::splat(probe[3 * k + c])))
+                    .collect();
+                let lambda = V::splat(*lambda);
+                lanes!(dirs, out, |x, y, z| {
+                    let mut acc = [zero; 3];
+                    for (a, pk) in ax.iter().zip(&p) {
+                        let w = exp_neg(sg_arg(*a, lambda, x, y, z));
+                        acc3(&mut acc, w, *pk);
+                    }
+                    acc
+                })
+            }
+            Fast::ShN(_) => return 0,
         }
         dirs.len() / W * W
     }
@@ -1371,6 +1574,28 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// [`exp_neg`]'s degree-6 polynomial truncates at `|r|⁷/7! < 1.3e-7` relative, plus a
+    /// few f32 roundings of the reduction and Horner steps.
+    const EXP_REL_TOL: f64 = 4e-7;
+
+    #[test]
+    fn exp_neg_matches_f64_exp_and_is_one_at_zero() {
+        assert_eq!(exp_neg(0.0f32), 1.0);
+        assert_eq!(exp_neg(-0.0f32), 1.0);
+        let mut worst = 0.0f64;
+        for i in 0..=200_000 {
+            let x = -87.0f32 * i as f32 / 200_000.0;
+            let (got, want) = (exp_neg(x) as f64, (x as f64).exp());
+            worst = worst.max((got - want).abs() / want);
+        }
+        assert!(worst < EXP_REL_TOL, "{worst}");
+        // Below the normal range: a tiny positive value, never NaN or a wrapped power.
+        for x in [-87.5f32, -100.0, -1e4, f32::NEG_INFINITY] {
+            let e = exp_neg(x);
+            assert!(e > 0.0 && e < 2e-38, "{x}: {e}");
         }
     }
 
