@@ -1,0 +1,63 @@
+//! Encodes one shared HDR map with BC6H (UF16) for a fixed instruction-count measurement
+//! (no timing):
+//! `cargo build --release --example bc6h_cost` then
+//! `valgrind --tool=callgrind target/release/examples/bc6h_cost grace.hdr default`
+//! and subtract the same run with profile `none` (only the image is loaded).
+//! Prints a hash of the output bytes (to check that a change keeps them) and the RMSLE.
+
+use probepack::bc6h::metrics::quality;
+use probepack::bc6h::{decode_surface, encode_surface, Bc6hProfile, Bc6hVariant, NonFinitePolicy};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let name = args.get(1).map_or("grace.hdr", |s| s.as_str());
+    let profile = match args.get(2).map_or("default", |s| s.as_str()) {
+        "fast" => Some(Bc6hProfile::Fast),
+        "default" => Some(Bc6hProfile::Default),
+        "best" => Some(Bc6hProfile::Best),
+        "none" => None,
+        p => panic!("profile {p}: fast, default, best or none"),
+    };
+    let path = format!(
+        "{}/../shared/data/probes/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let img = image::ImageReader::open(&path)
+        .unwrap_or_else(|e| panic!("{path}: {e}"))
+        .decode()
+        .unwrap_or_else(|e| panic!("{path}: {e}"))
+        .into_rgb32f();
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let px: Vec<[f32; 3]> = img.pixels().map(|p| p.0).collect();
+    let Some(profile) = profile else {
+        println!("{w}x{h}");
+        return;
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let (blocks, _) = pool
+        .install(|| {
+            encode_surface(
+                w,
+                h,
+                &px,
+                Bc6hVariant::Unsigned,
+                profile,
+                NonFinitePolicy::Error,
+                name,
+            )
+        })
+        .unwrap();
+    // FNV-1a over the output bytes.
+    let hash = blocks.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+    });
+    let dec = decode_surface(w, h, &blocks, Bc6hVariant::Unsigned).unwrap();
+    let q = quality(w, h, &px, &dec).unwrap();
+    println!(
+        "{w}x{h} {profile:?} hash {hash:016x} RMSLE {:.5}",
+        q.rmsle
+    );
+}
