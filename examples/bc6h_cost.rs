@@ -56,8 +56,5 @@ fn main() {
     });
     let dec = decode_surface(w, h, &blocks, Bc6hVariant::Unsigned).unwrap();
     let q = quality(w, h, &px, &dec).unwrap();
-    println!(
-        "{w}x{h} {profile:?} hash {hash:016x} RMSLE {:.5}",
-        q.rmsle
-    );
+    println!("{w}x{h} {profile:?} hash {hash:016x} RMSLE {:.5}", q.rmsle);
 }

@@ -58,6 +58,8 @@ pub(crate) struct Block {
     u: [[f32; 3]; 16],
     /// Targets in the error domain: [`metric`] of `hf`.
     g: [[f32; 3]; 16],
+    /// `g` by channel (`gs[c][t]`), for the kernels that hold the 16 texels in lanes.
+    gs: [[f32; 16]; 3],
     /// Fitting weights: the squared slope of the error measure against the half bits
     /// between each target and the block's median level (about 1 far above the
     /// floor, less below it).
@@ -71,6 +73,35 @@ pub(crate) struct Block {
     /// (the profiles' thresholds keep their meaning). `None`: [`metric`].
     linear: Option<f32>,
     signed: bool,
+    /// Run the lane kernels ([`select`], ...) compiled for AVX2 and FMA (detected at run
+    /// time). Why two compilations: the kernels hold the 16 texels (or 32 partitions)
+    /// in lanes and gain from 8-lane vectors, but the crate is built for baseline
+    /// x86-64 (SSE2). Both are the same source with the same IEEE operations in the
+    /// same order (Rust does not contract `a * b + c` into an FMA, and the kernels use
+    /// no `mul_add`), so the output does not depend on the CPU path (tested).
+    simd: bool,
+}
+
+/// Whether this CPU runs the AVX2 compilation of the lane kernels ([`Block::simd`]).
+fn simd_available() -> bool {
+    #[cfg(test)]
+    if FORCE_SCALAR.with(|f| f.get()) {
+        return false;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests: blocks prepared on this thread take the portable path.
+    static FORCE_SCALAR: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 /// The error measure's value for signed half bits `h` (magnitude at most 0x7BFF) with
@@ -218,14 +249,22 @@ impl Block {
                 w[t][c] = s * s;
             }
         }
+        let mut gs = [[0f32; 16]; 3];
+        for t in 0..16 {
+            for c in 0..3 {
+                gs[c][t] = g[t][c];
+            }
+        }
         Block {
             hf,
             u,
             g,
+            gs,
             w,
             floor,
             linear,
             signed,
+            simd: simd_available(),
         }
     }
 }
@@ -238,8 +277,8 @@ type Fit = [[[f32; 3]; 2]; 2];
 
 #[derive(Clone, Copy)]
 struct Cand {
-    /// Block error: sum over the 48 values of the squared difference in the error
-    /// domain ([`Block::gm`]).
+    /// Block error: sum over the 16 texels (f64) of each texel's squared distance to
+    /// its decode in the error domain ([`Block::gm`]; f32, over its 3 channels).
     err: f64,
     mode: u8,
     partition: u8,
@@ -257,8 +296,6 @@ struct Config {
     all_two_region: bool,
     /// Least-squares refinement rounds.
     refine: u32,
-    /// Exhaustive index search (else projection and the nearest three indices).
-    exhaustive: bool,
     /// Skip the two-region search when the best one-region error is at most this
     /// (sum over the block's 48 values of squared half-bit error).
     good_enough: f64,
@@ -271,7 +308,6 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 0,
             all_two_region: false,
             refine: 1,
-            exhaustive: false,
             good_enough: 0.0,
         },
         Bc6hProfile::Default => Config {
@@ -279,7 +315,6 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 2,
             all_two_region: false,
             refine: 1,
-            exhaustive: false,
             // 2 half-ulp RMS (~0.003 stops): a second region could not be seen.
             good_enough: 48.0 * 4.0,
         },
@@ -288,7 +323,6 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 32,
             all_two_region: true,
             refine: 4,
-            exhaustive: true,
             good_enough: 0.0,
         },
     }
@@ -360,103 +394,153 @@ fn best_of(q0: i32, max: i32, cost: impl Fn(i32) -> f32) -> i32 {
     best
 }
 
-/// Decoded value (half bits as a signed integer) of an interpolated value.
-#[inline]
+/// Decoded value (half bits as a signed integer) of an interpolated value (without
+/// branches, so that it runs in lanes: UF16 values are never negative).
+#[inline(always)]
 fn finish(v: i32, signed: bool) -> i32 {
-    if !signed {
-        (v * 31) >> 6
-    } else if v < 0 {
-        -(((-v) * 31) >> 5)
+    let m = (v.abs() * 31) >> if signed { 5 } else { 6 };
+    if v < 0 {
+        -m
     } else {
-        (v * 31) >> 5
+        m
     }
 }
 
-/// The palette of one region: decoded values (half bits as signed integers, held
-/// exactly in `f32`) for every index.
-fn palette(q: &[[i32; 3]; 2], bits: u32, signed: bool, weights: &[i32]) -> [[f32; 3]; 16] {
-    let mut pal = [[0f32; 3]; 16];
-    for c in 0..3 {
-        let a = unquantize(q[0][c], bits, signed);
-        let b = unquantize(q[1][c], bits, signed);
-        for (k, &w) in weights.iter().enumerate() {
-            pal[k][c] = finish((a * (64 - w) + b * w + 32) >> 6, signed) as f32;
+/// The palette of one region: decoded values (half bits as signed integers) for
+/// every index (the first `weights.len()`; the rest repeat the last endpoint).
+#[inline(always)]
+fn palette(q: &[[i32; 3]; 2], bits: u32, signed: bool, weights: &[i32]) -> [[i32; 3]; 16] {
+    let mut w16 = [64i32; 16];
+    w16[..weights.len()].copy_from_slice(weights);
+    let a = q[0].map(|v| unquantize(v, bits, signed));
+    let b = q[1].map(|v| unquantize(v, bits, signed));
+    let mut pal = [[0i32; 3]; 16];
+    for k in 0..16 {
+        for c in 0..3 {
+            pal[k][c] = finish((a[c] * (64 - w16[k]) + b[c] * w16[k] + 32) >> 6, signed);
         }
     }
     pal
 }
 
-/// Chooses every texel's index on the exact palettes; anchors limited to the lower
-/// half when `restrict`. Returns the indices and the exact block error.
+/// Chooses every texel's index on the exact palettes (the nearest entry in the error
+/// domain, ties to the lower index); anchors limited to the lower half when
+/// `restrict`. Returns the indices and the exact block error.
+///
+/// Exhaustive over the `n` entries, with the 16 texels in lanes: see [`Block::simd`]
+/// for why there are two compilations of the same code.
 fn select(
     blk: &Block,
     region: &[u8; 16],
     anchors: [usize; 2],
-    pals: &[[[f32; 3]; 16]; 2],
-    n: usize,
+    q: &Ends,
+    bits: u32,
+    weights: &[i32],
     restrict: bool,
-    exhaustive: bool,
 ) -> ([u8; 16], f64) {
+    #[cfg(target_arch = "x86_64")]
+    if blk.simd {
+        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
+        return unsafe { select_avx2(blk, region, anchors, q, bits, weights, restrict) };
+    }
+    select_body(blk, region, anchors, q, bits, weights, restrict)
+}
+
+/// [`select_body`] compiled for AVX2 (same operations, 8 lanes instead of SSE2's 4).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn select_avx2(
+    blk: &Block,
+    region: &[u8; 16],
+    anchors: [usize; 2],
+    q: &Ends,
+    bits: u32,
+    weights: &[i32],
+    restrict: bool,
+) -> ([u8; 16], f64) {
+    select_body(blk, region, anchors, q, bits, weights, restrict)
+}
+
+/// The error domain's values ([`Block::gm`]) of the 48 palette values `pal`, lane by
+/// lane without branches (the same IEEE operations as [`metric`] and
+/// [`linear_value`], so the same values).
+#[inline(always)]
+fn gm_palette(blk: &Block, pal: &[[i32; 3]; 16]) -> [f32; 48] {
+    let flat: &[i32; 48] = pal.as_flattened().try_into().unwrap_or(&[0; 48]);
+    let mut out = [0f32; 48];
+    let (scale, floor) = match blk.linear {
+        Some(s) => (s, 0.0f32),
+        None => (1.0, blk.floor),
+    };
+    let lin = blk.linear.is_some();
+    let fb = floor.to_bits() as i32;
+    for i in 0..48 {
+        let h = flat[i];
+        let a = h.abs().min(0x7BFF);
+        let norm = f32::from_bits(((a << 13) + (112 << 23)) as u32);
+        let den = a as f32 * (1.0 / 16_777_216.0);
+        let mag = if a >= 0x400 { norm } else { den };
+        let g = if lin {
+            mag * scale
+        } else {
+            ((mag + floor).to_bits() as i32 - fb) as f32 * (1.0 / 8192.0)
+        };
+        out[i] = if h < 0 { -g } else { g };
+    }
+    out
+}
+
+#[inline(always)]
+fn select_body(
+    blk: &Block,
+    region: &[u8; 16],
+    anchors: [usize; 2],
+    q: &Ends,
+    bits: u32,
+    weights: &[i32],
+    restrict: bool,
+) -> ([u8; 16], f64) {
+    let n = weights.len();
+    let two = region.iter().any(|&x| x & 1 != 0);
+    let gp0 = gm_palette(blk, &palette(&q[0], bits, blk.signed, weights));
+    let gp1 = if two {
+        gm_palette(blk, &palette(&q[1], bits, blk.signed, weights))
+    } else {
+        gp0
+    };
+    let mut lim = [n as u32; 16];
+    if restrict {
+        for r in 0..2 {
+            if anchors[r] < 16 {
+                lim[anchors[r]] = (n / 2) as u32;
+            }
+        }
+    }
+    let r1: [bool; 16] = region.map(|x| x & 1 != 0);
+    let [g0, g1, g2] = &blk.gs;
+    let mut bd = [f32::MAX; 16];
+    let mut bk = [0u32; 16];
+    for k in 0..n.min(16) {
+        let (a, b) = (&gp0[3 * k..3 * k + 3], &gp1[3 * k..3 * k + 3]);
+        for t in 0..16 {
+            let (p0, p1, p2) = if r1[t] {
+                (b[0], b[1], b[2])
+            } else {
+                (a[0], a[1], a[2])
+            };
+            let d = (p0 - g0[t]) * (p0 - g0[t])
+                + (p1 - g1[t]) * (p1 - g1[t])
+                + (p2 - g2[t]) * (p2 - g2[t]);
+            let better = d < bd[t] && (k as u32) < lim[t];
+            bd[t] = if better { d } else { bd[t] };
+            bk[t] = if better { k as u32 } else { bk[t] };
+        }
+    }
     let mut idx = [0u8; 16];
     let mut err = 0f64;
-    // The palettes in the error domain.
-    let mut gp = [[[0f32; 3]; 16]; 2];
-    for r in 0..2 {
-        if region.iter().any(|&x| (x & 1) as usize == r) {
-            for k in 0..n {
-                for c in 0..3 {
-                    gp[r][k][c] = blk.gm(pals[r][k][c] as i32);
-                }
-            }
-        }
-    }
-    // Line through each palette's ends, scaled so the projection is an index.
-    let mut line = [([0f32; 3], [0f32; 3]); 2];
-    if !exhaustive {
-        for (r, l) in line.iter_mut().enumerate() {
-            let p0 = pals[r][0];
-            let p1 = pals[r][n - 1];
-            let d = [p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]];
-            let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let s = if l2 > 0.0 { (n - 1) as f32 / l2 } else { 0.0 };
-            *l = (p0, [d[0] * s, d[1] * s, d[2] * s]);
-        }
-    }
     for t in 0..16 {
-        let r = (region[t] & 1) as usize;
-        let limit = if restrict && anchors[r] == t {
-            n / 2
-        } else {
-            n
-        };
-        let hf = &blk.hf[t];
-        let g = &blk.g[t];
-        let pal = &gp[r];
-        let (lo, hi) = if exhaustive {
-            (0, limit)
-        } else {
-            let (o, d) = &line[r];
-            let proj = (hf[0] - o[0]) * d[0] + (hf[1] - o[1]) * d[1] + (hf[2] - o[2]) * d[2];
-            let k = (proj + 0.5).clamp(0.0, (limit - 1) as f32) as usize;
-            (k.saturating_sub(1), (k + 2).min(limit))
-        };
-        let mut bk = lo;
-        let mut bd = f32::MAX;
-        for (k, p) in pal.iter().enumerate().take(hi).skip(lo) {
-            let d = (p[0] - g[0]) * (p[0] - g[0])
-                + (p[1] - g[1]) * (p[1] - g[1])
-                + (p[2] - g[2]) * (p[2] - g[2]);
-            if d < bd {
-                bd = d;
-                bk = k;
-            }
-        }
-        idx[t] = bk as u8;
-        let p = &pal[bk];
-        for c in 0..3 {
-            let e = (p[c] - g[c]) as f64;
-            err += e * e;
-        }
+        idx[t] = bk[t] as u8;
+        err += bd[t] as f64;
     }
     (idx, err)
 }
@@ -511,7 +595,7 @@ fn clamp_deltas(mi: &ModeInfo, q: &mut Ends) {
 
 /// Full evaluation of quantised endpoints `q` in mode `mi` / `partition`: index
 /// selection, anchor swaps, delta check (clamp and re-select when needed), exact error.
-fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends, exhaustive: bool) -> Cand {
+fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends) -> Cand {
     let bits = mi.ep_bits as u32;
     let (region, weights, anchors): (&[u8; 16], &[i32], [usize; 2]) = if mi.two_region {
         (
@@ -524,11 +608,7 @@ fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends, exhaustive: 
     };
     let n = weights.len();
     let regions = if mi.two_region { 2 } else { 1 };
-    let mut pals = [[[0f32; 3]; 16]; 2];
-    for r in 0..regions {
-        pals[r] = palette(&q[r], bits, blk.signed, weights);
-    }
-    let (mut idx, mut err) = select(blk, region, anchors, &pals, n, false, exhaustive);
+    let (mut idx, mut err) = select(blk, region, anchors, &q, bits, weights, false);
     for r in 0..regions {
         if idx[anchors[r]] as usize >= n / 2 {
             q[r].swap(0, 1);
@@ -541,10 +621,7 @@ fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends, exhaustive: 
     }
     if mi.transformed && !deltas_fit(mi, &q) {
         clamp_deltas(mi, &mut q);
-        for r in 0..regions {
-            pals[r] = palette(&q[r], bits, blk.signed, weights);
-        }
-        (idx, err) = select(blk, region, anchors, &pals, n, true, exhaustive);
+        (idx, err) = select(blk, region, anchors, &q, bits, weights, true);
     }
     Cand {
         err,
@@ -682,14 +759,14 @@ fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
     // decoded value, so the fit weighs each error by what it costs at that distance.
     let mut wts = blk.w;
     if blk.linear.is_some() {
-        let mut pals = [[[0f32; 3]; 16]; 2];
+        let mut pals = [[[0i32; 3]; 16]; 2];
         for r in 0..regions {
             pals[r] = palette(&c.q[r], bits, blk.signed, weights);
         }
         for t in 0..16 {
             let p = &pals[(region[t] & 1) as usize][c.idx[t] as usize];
             for ch in 0..3 {
-                let (d, h) = (p[ch], blk.hf[t][ch]);
+                let (d, h) = (p[ch] as f32, blk.hf[t][ch]);
                 if (d - h).abs() >= 1.0 {
                     let s = (blk.gm(d as i32) - blk.g[t][ch]) / (d - h);
                     wts[t][ch] = s * s;
@@ -763,25 +840,13 @@ fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
 /// Fits mode `m` on `partition` from the continuous endpoints `fit`, refining.
 fn try_mode(blk: &Block, m: u8, partition: u8, fit: &Fit, cfg: &Config) -> Cand {
     let mi = mode(m);
-    let mut best = evaluate(
-        blk,
-        mi,
-        partition,
-        quantize_fit(fit, mi, blk.signed),
-        cfg.exhaustive,
-    );
+    let mut best = evaluate(blk, mi, partition, quantize_fit(fit, mi, blk.signed));
     for _ in 0..cfg.refine {
         if best.err == 0.0 {
             break;
         }
         let f = ls_fit(blk, &best, mi);
-        let c = evaluate(
-            blk,
-            mi,
-            partition,
-            quantize_fit(&f, mi, blk.signed),
-            cfg.exhaustive,
-        );
+        let c = evaluate(blk, mi, partition, quantize_fit(&f, mi, blk.signed));
         if c.err < best.err {
             best = c;
         } else {
@@ -791,16 +856,67 @@ fn try_mode(blk: &Block, m: u8, partition: u8, fit: &Fit, cfg: &Config) -> Cand 
     best
 }
 
-/// Per-texel moments for [`partition_score`], weighted by [`texel_weight`]: `u`, the
-/// 6 distinct products, and the weight itself.
-type Moments = [[f32; 10]; 16];
+/// Region-0 membership of every texel in every partition, as lane factors:
+/// `IN0[t][p]` is 1 when texel `t` is in region 0 of partition `p`, else 0.
+const IN0: [[f32; 32]; 16] = {
+    let mut m = [[0f32; 32]; 16];
+    let mut p = 0;
+    while p < 32 {
+        let mut t = 0;
+        while t < 16 {
+            if PARTITIONS[p][t] == 0 {
+                m[t][p] = 1.0;
+            }
+            t += 1;
+        }
+        p += 1;
+    }
+    m
+};
 
-fn moments(blk: &Block) -> Moments {
-    let mut m = [[0f32; 10]; 16];
+/// Cheap estimate of how well each of the 32 partitions splits the block: per region,
+/// the weighted squared spread off the principal axis plus 1/49 of the spread along it
+/// (the error of 8 evenly spaced levels over a uniform spread), from the weighted
+/// moments of the targets (weighted by [`texel_weight`]; centred on the block's mean
+/// so that f32 holds the covariances).
+///
+/// The 32 partitions are in lanes (see [`Block::simd`]).
+fn partition_scores(blk: &Block) -> [f32; 32] {
+    #[cfg(target_arch = "x86_64")]
+    if blk.simd {
+        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
+        return unsafe { partition_scores_avx2(blk) };
+    }
+    partition_scores_body(blk)
+}
+
+/// [`partition_scores_body`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn partition_scores_avx2(blk: &Block) -> [f32; 32] {
+    partition_scores_body(blk)
+}
+
+#[inline(always)]
+fn partition_scores_body(blk: &Block) -> [f32; 32] {
+    let mut mean = [0f32; 3];
     for t in 0..16 {
-        let u = &blk.u[t];
+        for c in 0..3 {
+            mean[c] += blk.u[t][c];
+        }
+    }
+    let mean = mean.map(|m| m * (1.0 / 16.0));
+    // Per texel: `w·u`, the 6 distinct `w·u·u`, and `w`.
+    let mut mom = [[0f32; 10]; 16];
+    let mut total = [0f32; 10];
+    for t in 0..16 {
         let w = texel_weight(blk, t);
-        m[t] = [
+        let u = [
+            blk.u[t][0] - mean[0],
+            blk.u[t][1] - mean[1],
+            blk.u[t][2] - mean[2],
+        ];
+        mom[t] = [
             w * u[0],
             w * u[1],
             w * u[2],
@@ -812,73 +928,86 @@ fn moments(blk: &Block) -> Moments {
             w * u[2] * u[2],
             w,
         ];
-    }
-    m
-}
-
-/// Cheap estimate of how well `partition` splits the block: per region, the squared
-/// spread off the principal axis plus 1/49 of the spread along it (the error of
-/// 8 evenly spaced levels over a uniform spread).
-fn partition_score(mom: &Moments, total: &[f32; 10], partition: usize) -> f32 {
-    let region = &PARTITIONS[partition];
-    let mut s0 = [0f32; 10];
-    for t in 0..16 {
-        if region[t] == 0 {
-            for k in 0..10 {
-                s0[k] += mom[t][k];
-            }
+        for k in 0..10 {
+            total[k] += mom[t][k];
         }
     }
-    let mut s1 = [0f32; 10];
+    // Each lane's sum over the texels stays in a register (the texel loop unrolls).
+    let mut s0 = [[0f32; 32]; 10];
     for k in 0..10 {
-        s1[k] = total[k] - s0[k];
+        for p in 0..32 {
+            let mut acc = 0f32;
+            for t in 0..16 {
+                acc += mom[t][k] * IN0[t][p];
+            }
+            s0[k][p] = acc;
+        }
     }
-    region_score(&s0) + region_score(&s1)
+    let mut s1 = [[0f32; 32]; 10];
+    for k in 0..10 {
+        for p in 0..32 {
+            s1[k][p] = total[k] - s0[k][p];
+        }
+    }
+    let a = region_scores(&s0);
+    let b = region_scores(&s1);
+    let mut out = [0f32; 32];
+    for p in 0..32 {
+        out[p] = a[p] + b[p];
+    }
+    out
 }
 
-/// Weighted moments `s` (sums, the weight sum last) → residual estimate.
-fn region_score(s: &[f32; 10]) -> f32 {
-    let n = s[9];
-    if n.is_nan() || n <= 1e-12 {
-        return 0.0;
+/// Weighted moments `s[k][p]` (sums, the weight sum last) of one region of each
+/// partition `p` → residual estimate. The covariance is scaled by its trace, then two
+/// power steps from the row of the largest diagonal entry and the Rayleigh quotient
+/// give a lower bound on the largest eigenvalue, close for these 3×3 matrices.
+#[inline(always)]
+fn region_scores(s: &[[f32; 32]; 10]) -> [f32; 32] {
+    let mut out = [0f32; 32];
+    for p in 0..32 {
+        let n = s[9][p];
+        let some = n > 1e-12;
+        let inv = 1.0 / if some { n } else { 1.0 };
+        let (s0, s1, s2) = (s[0][p], s[1][p], s[2][p]);
+        let c00 = s[3][p] - s0 * s0 * inv;
+        let c01 = s[4][p] - s0 * s1 * inv;
+        let c02 = s[5][p] - s0 * s2 * inv;
+        let c11 = s[6][p] - s1 * s1 * inv;
+        let c12 = s[7][p] - s1 * s2 * inv;
+        let c22 = s[8][p] - s2 * s2 * inv;
+        let trace = c00 + c11 + c22;
+        let spread = some && trace > 0.0;
+        let it = 1.0 / if spread { trace } else { 1.0 };
+        let (c00, c01, c02) = (c00 * it, c01 * it, c02 * it);
+        let (c11, c12, c22) = (c11 * it, c12 * it, c22 * it);
+        let (v0, v1, v2) = if c00 >= c11 && c00 >= c22 {
+            (c00, c01, c02)
+        } else if c11 >= c22 {
+            (c01, c11, c12)
+        } else {
+            (c02, c12, c22)
+        };
+        let w0 = c00 * v0 + c01 * v1 + c02 * v2;
+        let w1 = c01 * v0 + c11 * v1 + c12 * v2;
+        let w2 = c02 * v0 + c12 * v1 + c22 * v2;
+        let x0 = c00 * w0 + c01 * w1 + c02 * w2;
+        let x1 = c01 * w0 + c11 * w1 + c12 * w2;
+        let x2 = c02 * w0 + c12 * w1 + c22 * w2;
+        let ww = w0 * w0 + w1 * w1 + w2 * w2;
+        let wx = w0 * x0 + w1 * x1 + w2 * x2;
+        let lambda = if ww > 0.0 {
+            (wx / if ww > 0.0 { ww } else { 1.0 }).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        out[p] = if spread {
+            trace * ((1.0 - lambda) + lambda * (1.0 / 49.0))
+        } else {
+            0.0
+        };
     }
-    let s: [f64; 10] = s.map(|v| v as f64);
-    let inv = 1.0 / n as f64;
-    let c00 = s[3] - s[0] * s[0] * inv;
-    let c01 = s[4] - s[0] * s[1] * inv;
-    let c02 = s[5] - s[0] * s[2] * inv;
-    let c11 = s[6] - s[1] * s[1] * inv;
-    let c12 = s[7] - s[1] * s[2] * inv;
-    let c22 = s[8] - s[2] * s[2] * inv;
-    let trace = c00 + c11 + c22;
-    if trace <= 0.0 {
-        return 0.0;
-    }
-    // Two power steps from the row of the largest diagonal entry, then the Rayleigh
-    // quotient: a lower bound on the largest eigenvalue, close for these 3×3 matrices.
-    let v0 = if c00 >= c11 && c00 >= c22 {
-        [c00, c01, c02]
-    } else if c11 >= c22 {
-        [c01, c11, c12]
-    } else {
-        [c02, c12, c22]
-    };
-    let mul = |v: [f64; 3]| {
-        [
-            c00 * v[0] + c01 * v[1] + c02 * v[2],
-            c01 * v[0] + c11 * v[1] + c12 * v[2],
-            c02 * v[0] + c12 * v[1] + c22 * v[2],
-        ]
-    };
-    let v1 = mul(v0);
-    let v2 = mul(v1);
-    let vv = v1[0] * v1[0] + v1[1] * v1[1] + v1[2] * v1[2];
-    let lambda = if vv > 0.0 {
-        ((v1[0] * v2[0] + v1[1] * v2[1] + v1[2] * v2[2]) / vv).clamp(0.0, trace)
-    } else {
-        0.0
-    };
-    ((trace - lambda) + lambda / 49.0) as f32
+    out
 }
 
 /// Encodes one prepared block with `profile`.
@@ -922,15 +1051,9 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
     if cfg.partitions > 0 && best.err > cfg.good_enough {
         let mut order = [(0f32, 0u8); 32];
         if cfg.partitions < 32 {
-            let mom = moments(blk);
-            let mut total = [0f32; 10];
-            for m in &mom {
-                for k in 0..10 {
-                    total[k] += m[k];
-                }
-            }
+            let scores = partition_scores(blk);
             for (p, o) in order.iter_mut().enumerate() {
-                *o = (partition_score(&mom, &total, p), p as u8);
+                *o = (scores[p], p as u8);
             }
             // The best `partitions` first; ties go to the lower partition number.
             for k in 0..cfg.partitions {
@@ -1039,7 +1162,7 @@ fn predicted_decode(f: &Bc6hFields, signed: bool) -> [[u16; 3]; 16] {
     let mut out = [[0u16; 3]; 16];
     for t in 0..16 {
         for c in 0..3 {
-            let v = pals[region[t] as usize][f.indices[t] as usize][c] as i32;
+            let v = pals[region[t] as usize][f.indices[t] as usize][c];
             out[t][c] = if v < 0 {
                 0x8000 | (-v) as u16
             } else {
@@ -1054,6 +1177,85 @@ fn predicted_decode(f: &Bc6hFields, signed: bool) -> [[u16; 3]; 16] {
 mod tests {
     use super::*;
     use crate::bc6h::pack::{finish_unquantize, reference_decode, unpack};
+
+    /// The AVX2 compilation of the lane kernels and the portable one give the same
+    /// bytes (the portable path forced on this thread), on a crop of grace.hdr (UF16,
+    /// and SF16 with a bias that makes about half the values negative) and on random
+    /// bit patterns, for every profile and both measures.
+    #[test]
+    fn simd_and_portable_paths_give_the_same_bytes() {
+        if !simd_available() {
+            eprintln!("no AVX2 and FMA here: only the portable path runs");
+            return;
+        }
+        let path = format!(
+            "{}/../shared/data/probes/grace.hdr",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let img = image::ImageReader::open(&path)
+            .unwrap_or_else(|e| panic!("{path}: {e}"))
+            .decode()
+            .unwrap_or_else(|e| panic!("{path}: {e}"))
+            .into_rgb32f();
+        let w = img.width() as usize;
+        let px: Vec<[f32; 3]> = img.pixels().map(|p| p.0).collect();
+        let mut blocks: Vec<([[u16; 3]; 16], bool)> = Vec::new();
+        // A 64×64 crop through the bright middle of the map (Best is slow).
+        let (x0, y0) = (96, 32);
+        for by in 0..16 {
+            for bx in 0..16 {
+                for signed in [false, true] {
+                    let mut bits = [[0u16; 3]; 16];
+                    for t in 0..16 {
+                        let (x, y) = (x0 + bx * 4 + t % 4, y0 + by * 4 + t / 4);
+                        for c in 0..3 {
+                            let v = px[y * w + x][c];
+                            let v = if signed { v - 0.5 } else { v };
+                            bits[t][c] = f16::from_f32(v.min(65504.0)).to_bits();
+                        }
+                    }
+                    blocks.push((bits, signed));
+                }
+            }
+        }
+        let mut s = 99u64;
+        for i in 0..64 {
+            let mut bits = [[0u16; 3]; 16];
+            for tb in bits.iter_mut() {
+                for v in tb.iter_mut() {
+                    s ^= s << 13;
+                    s ^= s >> 7;
+                    s ^= s << 17;
+                    *v = (s % 0x7BFF) as u16
+                        | if i % 2 == 1 {
+                            (s >> 40) as u16 & 0x8000
+                        } else {
+                            0
+                        };
+                }
+            }
+            blocks.push((bits, i % 2 == 1));
+        }
+        let run = |bits: &[[u16; 3]; 16], signed, measure, profile, portable: bool| {
+            FORCE_SCALAR.with(|f| f.set(portable));
+            let blk = Block::from_halfs(bits, signed, measure);
+            FORCE_SCALAR.with(|f| f.set(false));
+            assert_eq!(blk.simd, !portable);
+            encode(&blk, profile)
+        };
+        for (bits, signed) in &blocks {
+            let bits = bits.map(|t| t.map(|v| if *signed { v } else { v & 0x7FFF }));
+            for measure in [Bc6hMeasure::Log, Bc6hMeasure::Linear] {
+                for profile in [Bc6hProfile::Fast, Bc6hProfile::Default, Bc6hProfile::Best] {
+                    assert_eq!(
+                        run(&bits, *signed, measure, profile, false),
+                        run(&bits, *signed, measure, profile, true),
+                        "{bits:?} signed {signed} {measure:?} {profile:?}"
+                    );
+                }
+            }
+        }
+    }
 
     /// `finish` (signed-integer form) agrees with the spec's `finish_unquantize`.
     #[test]
@@ -1234,6 +1436,7 @@ mod tests {
                     // summation order, so equal to the bit).
                     let mut e = 0f64;
                     for t in 0..16 {
+                        let mut et = 0f32;
                         for ch in 0..3 {
                             let b = refd[t][ch];
                             let v = if b & 0x8000 != 0 {
@@ -1241,9 +1444,10 @@ mod tests {
                             } else {
                                 b as i32
                             };
-                            let d = (blk.gm(v) - blk.g[t][ch]) as f64;
-                            e += d * d;
+                            let d = blk.gm(v) - blk.g[t][ch];
+                            et += d * d;
                         }
+                        e += et as f64;
                     }
                     assert_eq!(e, c.err, "mode {m} signed {signed} {measure:?}");
                 }

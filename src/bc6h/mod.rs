@@ -35,14 +35,19 @@
 //! Profiles (what [`Bc6hProfile`] searches):
 //! - `Fast`: one-region modes only: mode 11 and the most precise delta mode (14, 13, 12)
 //!   whose deltas fit (the principal-axis fit, or mode 11's refined endpoints); one
-//!   least-squares refinement; projected index search.
+//!   least-squares refinement.
 //! - `Default`: the same one-region search, plus the two partitions a cheap
 //!   principal-axis estimate ranks best, each with the most precise two-region delta
 //!   mode whose deltas fit (else mode 10, then the most precise delta mode that fits
-//!   mode 10's refined endpoints); one refinement; projected index search. The
-//!   two-region search is skipped when one region is already within ~2 half-ulps RMS.
-//! - `Best`: all 14 modes, all 32 partitions, up to four refinements, exhaustive index
-//!   search.
+//!   mode 10's refined endpoints); one refinement. The two-region search is skipped
+//!   when one region is already within ~2 half-ulps RMS.
+//! - `Best`: all 14 modes, all 32 partitions, up to four refinements.
+//!
+//! Every profile chooses each texel's index exhaustively (the nearest palette entry in
+//! the error domain), with the 16 texels in SIMD lanes; the two-region partitions are
+//! ranked with the 32 partitions in lanes. These kernels exist twice, for baseline
+//! x86-64 and for AVX2 (chosen at run time), from the same source with the same IEEE
+//! operations, so the bytes do not depend on the CPU.
 //!
 //! Decoding uses `bcdec_rs`, which matches the spec bit for bit (tested against
 //! [`pack::reference_decode`]).
