@@ -171,101 +171,156 @@ impl Block {
     /// From half-float bit patterns already sanitised for the variant (UF16: no sign
     /// bit, at most 0x7BFF; SF16: magnitude at most 0x7BFF).
     pub(crate) fn from_halfs(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
-        let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
-        let mut u = [[0f32; 3]; 16];
-        let mut hf = [[0f32; 3]; 16];
-        let mut mags = [0f32; 16];
-        let mut max_bits = 0u16;
-        for t in 0..16 {
-            for c in 0..3 {
-                let b = bits[t][c];
-                let mag = (b & 0x7FFF).min(0x7BFF) as i32;
-                max_bits = max_bits.max(mag as u16);
-                let v = if signed && b & 0x8000 != 0 { -mag } else { mag };
-                hf[t][c] = v as f32;
-                u[t][c] = if v == 0 {
-                    0.0
-                } else {
-                    (v.signum() as f32) * (mag as f32 + 0.5) * scale
-                };
-                mags[t] = mags[t].max(f16::from_bits(mag as u16).to_f32());
-            }
+        let simd = simd_available();
+        #[cfg(target_arch = "x86_64")]
+        if simd {
+            // SAFETY: `simd` is true only where AVX2 and FMA were detected at run time.
+            return unsafe { from_halfs_avx2(bits, signed, measure) };
         }
-        mags.sort_by(f32::total_cmp);
-        let median = mags[7];
-        let floor = (median * (-FLOOR_STOPS as f32).exp2()).max(MIN_FLOOR);
-        let linear = match measure {
-            Bc6hMeasure::Log => None,
-            Bc6hMeasure::Linear => {
-                // Half ulp at the largest magnitude: 2^(e - 25) for biased exponent
-                // e ≥ 1, 2^-24 for denormals (and 0).
-                let e = ((max_bits >> 10) as i32).max(1);
-                Some(f32::from_bits(((127 + 25 - e) as u32) << 23))
-            }
-        };
-        let gm = |h: i32| match linear {
-            Some(s) => linear_value(h, s),
-            None => metric(h, floor),
-        };
-        let mut g = [[0f32; 3]; 16];
-        let mut w = [[0f32; 3]; 16];
-        // The median texel's level as half bits: each weight is the squared slope of
-        // the measure between the target and that level (a secant: a target far below
-        // the floor still weighs what moving it to the block's level would cost).
-        // The level keeps the target's sign when the target is at least the floor;
-        // a smaller target is measured against the level of the block's dominant sign
-        // (so a tiny value of the other sign weighs as little as it costs).
-        let h_med = f16::from_f32(median).to_bits() as f32;
-        let h_floor = f16::from_f32(floor).to_bits() as f32;
-        let dominant: f32 = hf.iter().flatten().sum();
-        for t in 0..16 {
-            for c in 0..3 {
-                let h = hf[t][c];
-                g[t][c] = gm(h as i32);
-                let neg = if h.abs() >= h_floor {
-                    h < 0.0
-                } else {
-                    dominant < 0.0
-                };
-                let r = if neg { -h_med } else { h_med };
-                // At the median level itself: the tangent, 1 above the floor (the
-                // linear measure takes its tangent below).
-                let s = if (h - r).abs() >= 1.0 {
-                    (g[t][c] - gm(r as i32)) / (h - r)
-                } else if linear.is_some() {
-                    0.0
-                } else {
-                    1.0
-                };
-                // Linear measure: the tangent at the target when steeper (targets above
-                // the median level, where one half step costs the most).
-                let s = match linear {
-                    Some(_) => {
-                        let m = h.abs() as i32;
-                        s.abs().max(gm(m + 1) - gm(m))
-                    }
-                    None => s,
-                };
-                w[t][c] = s * s;
-            }
+        from_halfs_body(bits, signed, measure, simd)
+    }
+}
+
+/// [`from_halfs_body`] compiled for AVX2 (see [`Block::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn from_halfs_avx2(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
+    from_halfs_body(bits, signed, measure, true)
+}
+
+/// The error domain's value of signed half bits `h` (magnitude at most 0x7BFF) without
+/// branches, so that it runs in lanes: `scale · value` when `lin`, else [`metric`] with
+/// `floor` (whose bits are `fb`). The same IEEE operations as [`metric`] and
+/// [`linear_value`], so the same values (tested through [`Block::gm`]).
+#[inline(always)]
+fn gm_lane(h: i32, lin: bool, scale: f32, floor: f32, fb: i32) -> f32 {
+    let a = h.abs().min(0x7BFF);
+    let norm = f32::from_bits(((a << 13) + (112 << 23)) as u32);
+    let den = a as f32 * (1.0 / 16_777_216.0);
+    let mag = if a >= 0x400 { norm } else { den };
+    let g = if lin {
+        mag * scale
+    } else {
+        ((mag + floor).to_bits() as i32 - fb) as f32 * (1.0 / 8192.0)
+    };
+    if h < 0 {
+        -g
+    } else {
+        g
+    }
+}
+
+#[inline(always)]
+fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, simd: bool) -> Block {
+    let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
+    let mut u = [[0f32; 3]; 16];
+    let mut hf = [[0f32; 3]; 16];
+    let mut hi = [[0i32; 3]; 16];
+    // Each texel's largest magnitude, as half bits (ordered as the values are).
+    let mut mags = [0u16; 16];
+    for t in 0..16 {
+        for c in 0..3 {
+            let b = bits[t][c];
+            let mag = (b & 0x7FFF).min(0x7BFF);
+            mags[t] = mags[t].max(mag);
+            let mag = mag as i32;
+            let v = if signed && b & 0x8000 != 0 { -mag } else { mag };
+            hi[t][c] = v;
+            hf[t][c] = v as f32;
+            let uv = (mag as f32 + 0.5) * scale;
+            u[t][c] = if v == 0 {
+                0.0
+            } else if v < 0 {
+                -uv
+            } else {
+                uv
+            };
         }
-        let mut gs = [[0f32; 16]; 3];
-        for t in 0..16 {
-            for c in 0..3 {
-                gs[c][t] = g[t][c];
-            }
+    }
+    let max_bits = mags.iter().copied().max().unwrap_or(0);
+    mags.sort_unstable();
+    let median_bits = mags[7];
+    let median = half_mag(median_bits as u32);
+    let floor = (median * (-FLOOR_STOPS as f32).exp2()).max(MIN_FLOOR);
+    let linear = match measure {
+        Bc6hMeasure::Log => None,
+        Bc6hMeasure::Linear => {
+            // Half ulp at the largest magnitude: 2^(e - 25) for biased exponent
+            // e ≥ 1, 2^-24 for denormals (and 0).
+            let e = ((max_bits >> 10) as i32).max(1);
+            Some(f32::from_bits(((127 + 25 - e) as u32) << 23))
         }
-        Block {
-            hf,
-            u,
-            g,
-            gs,
-            w,
-            floor,
-            linear,
-            signed,
-            simd: simd_available(),
+    };
+    let (lin, lscale, lfloor) = match linear {
+        Some(s) => (true, s, 0.0f32),
+        None => (false, 1.0, floor),
+    };
+    let fb = lfloor.to_bits() as i32;
+    let gm = |h: i32| gm_lane(h, lin, lscale, lfloor, fb);
+    let mut g = [[0f32; 3]; 16];
+    let mut w = [[0f32; 3]; 16];
+    // The median texel's level as half bits: each weight is the squared slope of
+    // the measure between the target and that level (a secant: a target far below
+    // the floor still weighs what moving it to the block's level would cost).
+    // The level keeps the target's sign when the target is at least the floor;
+    // a smaller target is measured against the level of the block's dominant sign
+    // (so a tiny value of the other sign weighs as little as it costs).
+    let h_med = median_bits as f32;
+    let g_med = gm(median_bits as i32);
+    let h_floor = f16::from_f32(floor).to_bits() as f32;
+    let dominant: f32 = hf.iter().flatten().sum();
+    for t in 0..16 {
+        for c in 0..3 {
+            let h = hf[t][c];
+            g[t][c] = gm(hi[t][c]);
+            let neg = if h.abs() >= h_floor {
+                h < 0.0
+            } else {
+                dominant < 0.0
+            };
+            // The measure is odd: its value at -h_med is -g_med.
+            let (r, gr) = if neg {
+                (-h_med, -g_med)
+            } else {
+                (h_med, g_med)
+            };
+            // At the median level itself: the tangent, 1 above the floor (the
+            // linear measure takes its tangent below).
+            let d = h - r;
+            let s = if d.abs() >= 1.0 {
+                (g[t][c] - gr) / if d.abs() >= 1.0 { d } else { 1.0 }
+            } else if lin {
+                0.0
+            } else {
+                1.0
+            };
+            // Linear measure: the tangent at the target when steeper (targets above
+            // the median level, where one half step costs the most).
+            let s = if lin {
+                let m = hi[t][c].abs();
+                s.abs().max(gm(m + 1) - gm(m))
+            } else {
+                s
+            };
+            w[t][c] = s * s;
         }
+    }
+    let mut gs = [[0f32; 16]; 3];
+    for t in 0..16 {
+        for c in 0..3 {
+            gs[c][t] = g[t][c];
+        }
+    }
+    Block {
+        hf,
+        u,
+        g,
+        gs,
+        w,
+        floor,
+        linear,
+        signed,
+        simd,
     }
 }
 
@@ -412,8 +467,11 @@ fn finish(v: i32, signed: bool) -> i32 {
 fn palette(q: &[[i32; 3]; 2], bits: u32, signed: bool, weights: &[i32]) -> [[i32; 3]; 16] {
     let mut w16 = [64i32; 16];
     w16[..weights.len()].copy_from_slice(weights);
-    let a = q[0].map(|v| unquantize(v, bits, signed));
-    let b = q[1].map(|v| unquantize(v, bits, signed));
+    let (mut a, mut b) = ([0i32; 3], [0i32; 3]);
+    for c in 0..3 {
+        a[c] = unquantize(q[0][c], bits, signed);
+        b[c] = unquantize(q[1][c], bits, signed);
+    }
     let mut pal = [[0i32; 3]; 16];
     for k in 0..16 {
         for c in 0..3 {
@@ -467,25 +525,14 @@ unsafe fn select_avx2(
 #[inline(always)]
 fn gm_palette(blk: &Block, pal: &[[i32; 3]; 16]) -> [f32; 48] {
     let flat: &[i32; 48] = pal.as_flattened().try_into().unwrap_or(&[0; 48]);
-    let mut out = [0f32; 48];
-    let (scale, floor) = match blk.linear {
-        Some(s) => (s, 0.0f32),
-        None => (1.0, blk.floor),
+    let (lin, scale, floor) = match blk.linear {
+        Some(s) => (true, s, 0.0f32),
+        None => (false, 1.0, blk.floor),
     };
-    let lin = blk.linear.is_some();
     let fb = floor.to_bits() as i32;
+    let mut out = [0f32; 48];
     for i in 0..48 {
-        let h = flat[i];
-        let a = h.abs().min(0x7BFF);
-        let norm = f32::from_bits(((a << 13) + (112 << 23)) as u32);
-        let den = a as f32 * (1.0 / 16_777_216.0);
-        let mag = if a >= 0x400 { norm } else { den };
-        let g = if lin {
-            mag * scale
-        } else {
-            ((mag + floor).to_bits() as i32 - fb) as f32 * (1.0 / 8192.0)
-        };
-        out[i] = if h < 0 { -g } else { g };
+        out[i] = gm_lane(flat[i], lin, scale, floor, fb);
     }
     out
 }
@@ -824,15 +871,13 @@ fn quantize_fit_rough(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
 fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
     let bits = mi.ep_bits as u32;
     let mut q: Ends = [[[0; 3]; 2]; 2];
-    for r in 0..2 {
+    let regions = if mi.two_region { 2 } else { 1 };
+    for r in 0..regions {
         for e in 0..2 {
             for c in 0..3 {
                 q[r][e][c] = quantize(fit[r][e][c], bits, signed);
             }
         }
-    }
-    if !mi.two_region {
-        q[1] = [[0; 3]; 2];
     }
     q
 }
