@@ -351,6 +351,9 @@ struct Config {
     all_two_region: bool,
     /// Least-squares refinement rounds.
     refine: u32,
+    /// When a one-region delta mode fits the principal-axis fit, try the most precise
+    /// such mode alone (not mode 11, whose endpoints are less precise).
+    delta_first: bool,
     /// Skip the two-region search when the best one-region error is at most this
     /// (sum over the block's 48 values of squared half-bit error).
     good_enough: f64,
@@ -363,6 +366,7 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 0,
             all_two_region: false,
             refine: 1,
+            delta_first: false,
             good_enough: 0.0,
         },
         Bc6hProfile::Default => Config {
@@ -370,6 +374,7 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 2,
             all_two_region: false,
             refine: 1,
+            delta_first: true,
             // 2 half-ulp RMS (~0.003 stops): a second region could not be seen.
             good_enough: 48.0 * 4.0,
         },
@@ -378,6 +383,7 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 32,
             all_two_region: true,
             refine: 4,
+            delta_first: false,
             good_enough: 0.0,
         },
     }
@@ -1061,9 +1067,24 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
     let one = [0u8; 16];
     let e1 = pca_fit(blk, &one, 0);
     let fit1: Fit = [e1, [[0.0; 3]; 2]];
-    let mut best = try_mode(blk, 11, 0, &fit1, &cfg);
+    let fits1 = |&&m: &&u8| deltas_fit(mode(m), &quantize_fit_rough(&fit1, mode(m), blk.signed));
+    let first_delta = if cfg.delta_first {
+        ONE_REGION_DELTA.iter().find(fits1)
+    } else {
+        None
+    };
+    let mut best;
     let mut tried = false;
+    if let Some(&m) = first_delta {
+        best = try_mode(blk, m, 0, &fit1, &cfg);
+        tried = true;
+    } else {
+        best = try_mode(blk, 11, 0, &fit1, &cfg);
+    }
     for &m in &ONE_REGION_DELTA {
+        if tried {
+            break;
+        }
         if best.err == 0.0 {
             break;
         }

@@ -36,8 +36,9 @@
 //! - `Fast`: one-region modes only: mode 11 and the most precise delta mode (14, 13, 12)
 //!   whose deltas fit (the principal-axis fit, or mode 11's refined endpoints); one
 //!   least-squares refinement.
-//! - `Default`: the same one-region search, plus the two partitions a cheap
-//!   principal-axis estimate ranks best, each with the most precise two-region delta
+//! - `Default`: the same one-region search, except that mode 11 is tried only when no
+//!   delta mode fits the principal-axis fit (a delta mode that fits is more precise),
+//!   plus the two partitions a cheap principal-axis estimate ranks best, each with the most precise two-region delta
 //!   mode whose deltas fit (else mode 10, then the most precise delta mode that fits
 //!   mode 10's refined endpoints); one refinement. The two-region search is skipped
 //!   when one region is already within ~2 half-ulps RMS.
