@@ -1,4 +1,4 @@
-//! Encodes one shared HDR map with BC6H (UF16) for a fixed instruction-count measurement
+//! Encodes one shared HDR map (or `volume64`, the bench's synthetic volume) with BC6H (UF16) for a fixed instruction-count measurement
 //! (no timing):
 //! `cargo build --release --example bc6h_cost` then
 //! `valgrind --tool=callgrind target/release/examples/bc6h_cost grace.hdr default`
@@ -18,17 +18,21 @@ fn main() {
         "none" => None,
         p => panic!("profile {p}: fast, default, best or none"),
     };
-    let path = format!(
-        "{}/../shared/data/probes/{name}",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let img = image::ImageReader::open(&path)
-        .unwrap_or_else(|e| panic!("{path}: {e}"))
-        .decode()
-        .unwrap_or_else(|e| panic!("{path}: {e}"))
-        .into_rgb32f();
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    let px: Vec<[f32; 3]> = img.pixels().map(|p| p.0).collect();
+    let (w, h, px) = if name == "volume64" {
+        volume()
+    } else {
+        let path = format!(
+            "{}/../shared/data/probes/{name}",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let img = image::ImageReader::open(&path)
+            .unwrap_or_else(|e| panic!("{path}: {e}"))
+            .decode()
+            .unwrap_or_else(|e| panic!("{path}: {e}"))
+            .into_rgb32f();
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        (w, h, img.pixels().map(|p| p.0).collect::<Vec<[f32; 3]>>())
+    };
     let Some(profile) = profile else {
         println!("{w}x{h}");
         return;
@@ -57,4 +61,30 @@ fn main() {
     let dec = decode_surface(w, h, &blocks, Bc6hVariant::Unsigned).unwrap();
     let q = quality(w, h, &px, &dec).unwrap();
     println!("{w}x{h} {profile:?} hash {hash:016x} RMSLE {:.5}", q.rmsle);
+}
+
+/// The bench's synthetic volume (`benches/bc6h.rs`, `volume`): 64 slices of 64×64,
+/// log10 of each channel a smooth function spanning -3..3, stacked vertically.
+fn volume() -> (usize, usize, Vec<[f32; 3]>) {
+    let n = 64;
+    let mut px = Vec::with_capacity(n * n * n);
+    for z in 0..n {
+        for y in 0..n {
+            for x in 0..n {
+                let (fx, fy, fz) = (x as f64 / 63.0, y as f64 / 63.0, z as f64 / 63.0);
+                let mut p = [0f32; 3];
+                for (c, v) in p.iter_mut().enumerate() {
+                    let ph = c as f64 * 2.1;
+                    let s = ((fx * 2.0 + fy * 1.3 + fz * 0.7 + 0.2 * c as f64)
+                        * std::f64::consts::PI
+                        + ph)
+                        .sin()
+                        * ((fy * 1.1 - fz * 1.7) * std::f64::consts::PI + ph).cos();
+                    *v = 10f64.powf(3.0 * s) as f32;
+                }
+                px.push(p);
+            }
+        }
+    }
+    (n, n * n, px)
 }

@@ -64,6 +64,8 @@ pub(crate) struct Block {
     /// between each target and the block's median level (about 1 far above the
     /// floor, less below it).
     w: [[f32; 3]; 16],
+    /// Each texel's fitting weight, the mean of its channels' `w` ([`texel_weight`]).
+    tw: [f32; 16],
     /// The error measure's floor (linear value): the block's median texel magnitude
     /// (largest channel) times 2^-[`FLOOR_STOPS`], at least [`MIN_FLOOR`].
     floor: f32,
@@ -306,10 +308,12 @@ fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, si
         }
     }
     let mut gs = [[0f32; 16]; 3];
+    let mut tw = [0f32; 16];
     for t in 0..16 {
         for c in 0..3 {
             gs[c][t] = g[t][c];
         }
+        tw[t] = (w[t][0] + w[t][1] + w[t][2]) * (1.0 / 3.0);
     }
     Block {
         hf,
@@ -317,6 +321,7 @@ fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, si
         g,
         gs,
         w,
+        tw,
         floor,
         linear,
         signed,
@@ -685,10 +690,11 @@ fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends) -> Cand {
     }
 }
 
-/// A texel's fitting weight: the mean of its channels' [`Block::w`].
-#[inline]
+/// A texel's fitting weight: the mean of its channels' [`Block::w`] (precomputed in
+/// [`Block::tw`]).
+#[inline(always)]
 fn texel_weight(blk: &Block, t: usize) -> f32 {
-    (blk.w[t][0] + blk.w[t][1] + blk.w[t][2]) * (1.0 / 3.0)
+    blk.tw[t]
 }
 
 /// Texels lighter than this (about a third of the floor and below) do not set the
@@ -699,23 +705,49 @@ const EXTREME_WEIGHT: f32 = 1.0 / 16.0;
 /// [`texel_weight`]; the extremes over the texels of weight at least
 /// [`EXTREME_WEIGHT`], or over all when none is).
 fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
-    let mut n = 0f32;
-    let mut mean = [0f32; 3];
+    #[cfg(target_arch = "x86_64")]
+    if blk.simd {
+        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
+        return unsafe { pca_fit_avx2(blk, region, r) };
+    }
+    pca_fit_body(blk, region, r)
+}
+
+/// [`pca_fit_body`] compiled for AVX2 (see [`Block::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn pca_fit_avx2(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
+    pca_fit_body(blk, region, r)
+}
+
+#[inline(always)]
+fn pca_fit_body(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
+    // Without branches on the region: texels outside it weigh 0 (adding 0 leaves every
+    // sum as it was).
+    let ew = blk.extreme_weight();
+    let mut inr = [0f32; 16];
     let mut any = false;
     let mut heavy = false;
     for t in 0..16 {
-        if region[t] == r {
-            any = true;
-            let wt = texel_weight(blk, t);
-            heavy |= wt >= blk.extreme_weight();
-            n += wt;
-            for c in 0..3 {
-                mean[c] += wt * blk.u[t][c];
-            }
-        }
+        let i = region[t] == r;
+        inr[t] = if i { 1.0 } else { 0.0 };
+        any |= i;
+        heavy |= i && blk.tw[t] >= ew;
     }
     if !any {
         return [[0.0; 3]; 2];
+    }
+    let mut wts = [0f32; 16];
+    for t in 0..16 {
+        wts[t] = blk.tw[t] * inr[t];
+    }
+    let mut n = 0f32;
+    let mut mean = [0f32; 3];
+    for t in 0..16 {
+        n += wts[t];
+        for c in 0..3 {
+            mean[c] += wts[t] * blk.u[t][c];
+        }
     }
     if n > 0.0 {
         for m in &mut mean {
@@ -739,17 +771,15 @@ fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
     }
     let mut cov = [[0f32; 3]; 3];
     for t in 0..16 {
-        if region[t] == r {
-            let wt = texel_weight(blk, t);
-            let d = [
-                blk.u[t][0] - mean[0],
-                blk.u[t][1] - mean[1],
-                blk.u[t][2] - mean[2],
-            ];
-            for i in 0..3 {
-                for j in 0..3 {
-                    cov[i][j] += wt * d[i] * d[j];
-                }
+        let wt = wts[t];
+        let d = [
+            blk.u[t][0] - mean[0],
+            blk.u[t][1] - mean[1],
+            blk.u[t][2] - mean[2],
+        ];
+        for i in 0..3 {
+            for j in 0..3 {
+                cov[i][j] += wt * d[i] * d[j];
             }
         }
     }
@@ -776,13 +806,12 @@ fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
     let v = [v[0] / norm, v[1] / norm, v[2] / norm];
     let (mut lo, mut hi) = (f32::MAX, f32::MIN);
     for t in 0..16 {
-        if region[t] == r && (!heavy || texel_weight(blk, t) >= blk.extreme_weight()) {
-            let p = (blk.u[t][0] - mean[0]) * v[0]
-                + (blk.u[t][1] - mean[1]) * v[1]
-                + (blk.u[t][2] - mean[2]) * v[2];
-            lo = lo.min(p);
-            hi = hi.max(p);
-        }
+        let p = (blk.u[t][0] - mean[0]) * v[0]
+            + (blk.u[t][1] - mean[1]) * v[1]
+            + (blk.u[t][2] - mean[2]) * v[2];
+        let counts = inr[t] > 0.0 && (!heavy || blk.tw[t] >= ew);
+        lo = if counts { lo.min(p) } else { lo };
+        hi = if counts { hi.max(p) } else { hi };
     }
     let at = |s: f32| [mean[0] + v[0] * s, mean[1] + v[1] * s, mean[2] + v[2] * s];
     [at(lo), at(hi)]
@@ -792,6 +821,23 @@ fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
 /// channel, weighted by [`Block::w`]); a region and channel whose system is singular
 /// (all indices equal, or no weight) keeps its endpoints.
 fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
+    #[cfg(target_arch = "x86_64")]
+    if blk.simd {
+        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
+        return unsafe { ls_fit_avx2(blk, c, mi) };
+    }
+    ls_fit_body(blk, c, mi)
+}
+
+/// [`ls_fit_body`] compiled for AVX2 (see [`Block::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn ls_fit_avx2(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
+    ls_fit_body(blk, c, mi)
+}
+
+#[inline(always)]
+fn ls_fit_body(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
     let (region, weights): (&[u8; 16], &[i32]) = if mi.two_region {
         (&PARTITIONS[c.partition as usize], &WEIGHTS3)
     } else {
@@ -827,26 +873,29 @@ fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
             }
         }
     }
-    for (r, fr) in fit.iter_mut().enumerate().take(regions) {
-        let (mut aa, mut ab, mut bb) = ([0f64; 3], [0f64; 3], [0f64; 3]);
-        let mut ax = [0f64; 3];
-        let mut bx = [0f64; 3];
-        for t in 0..16 {
-            if region[t] as usize != r {
-                continue;
-            }
-            let b = weights[c.idx[t] as usize] as f64 / 64.0;
-            let a = 1.0 - b;
-            for ch in 0..3 {
-                let wt = wts[t][ch] as f64;
-                let x = blk.u[t][ch] as f64;
-                aa[ch] += wt * a * a;
-                ab[ch] += wt * a * b;
-                bb[ch] += wt * b * b;
-                ax[ch] += wt * a * x;
-                bx[ch] += wt * b * x;
-            }
+    // The sums of both regions at once, each channel in a lane of 4 (the 4th unused):
+    // the same operations in the same texel order as one channel at a time.
+    let mut sums = [[[0f64; 4]; 5]; 2];
+    for t in 0..16 {
+        let b = weights[c.idx[t] as usize] as f64 / 64.0;
+        let a = 1.0 - b;
+        let mut wt = [0f64; 4];
+        let mut x = [0f64; 4];
+        for ch in 0..3 {
+            wt[ch] = wts[t][ch] as f64;
+            x[ch] = blk.u[t][ch] as f64;
         }
+        let [aa, ab, bb, ax, bx] = &mut sums[(region[t] & 1) as usize];
+        for ch in 0..4 {
+            aa[ch] += wt[ch] * a * a;
+            ab[ch] += wt[ch] * a * b;
+            bb[ch] += wt[ch] * b * b;
+            ax[ch] += wt[ch] * a * x[ch];
+            bx[ch] += wt[ch] * b * x[ch];
+        }
+    }
+    for (r, fr) in fit.iter_mut().enumerate().take(regions) {
+        let [aa, ab, bb, ax, bx] = &sums[r];
         for ch in 0..3 {
             let det = aa[ch] * bb[ch] - ab[ch] * ab[ch];
             if det.is_nan() || det <= 1e-9 * (aa[ch] * bb[ch]).max(1e-30) {
