@@ -399,30 +399,11 @@ const TWO_REGION_DELTA: [u8; 9] = [3, 4, 5, 1, 6, 7, 8, 9, 2];
 /// One-region delta modes from the most to the least endpoint precision.
 const ONE_REGION_DELTA: [u8; 3] = [14, 13, 12];
 
-/// The endpoint `q` of `bits` precision whose unquantised value is nearest `u`.
-#[inline]
-pub(crate) fn quantize(u: f32, bits: u32, signed: bool) -> i32 {
-    if !signed {
-        if bits >= 15 {
-            return (round(u) as i32).clamp(0, (1 << bits) - 1);
-        }
-        let max = (1 << bits) - 1;
-        let q0 = ((u * (1 << bits) as f32 / 65536.0) as i32).clamp(0, max);
-        best_of(q0, max, |q| (unquantize(q, bits, false) as f32 - u).abs())
-    } else {
-        if bits >= 16 {
-            return (round(u) as i32).clamp(-0x7FFF, 0x7FFF);
-        }
-        let max = (1 << (bits - 1)) - 1;
-        let mag = u.abs();
-        let m0 = ((mag * (1 << (bits - 1)) as f32 / 32768.0) as i32).clamp(0, max);
-        let m = best_of(m0, max, |q| (unquantize(q, bits, true) as f32 - mag).abs());
-        if u < 0.0 {
-            -m
-        } else {
-            m
-        }
-    }
+/// The endpoint `q` of `bits` precision whose unquantised value is nearest `u` (one
+/// lane of [`quantize_lanes`]).
+#[cfg(test)]
+fn quantize(u: f32, bits: u32, signed: bool) -> i32 {
+    quantize_lanes(&[u; 12], bits, signed)[0]
 }
 
 /// Round half away from zero, without a libm call.
@@ -430,34 +411,6 @@ pub(crate) fn quantize(u: f32, bits: u32, signed: bool) -> i32 {
 fn round(x: f32) -> f32 {
     let t = x.abs() + 0.5;
     (t as i32 as f32).copysign(x)
-}
-
-/// Quick endpoint quantisation (bin index, no search), for choosing which modes to try.
-#[inline(always)]
-fn quantize_rough(u: f32, bits: u32, signed: bool) -> i32 {
-    if !signed {
-        ((u * (1 << bits) as f32 * (1.0 / 65536.0)) as i32).clamp(0, (1 << bits) - 1)
-    } else {
-        let max = (1i32 << (bits - 1)) - 1;
-        ((u * (1 << (bits - 1)) as f32 * (1.0 / 32768.0)) as i32).clamp(-max, max)
-    }
-}
-
-#[inline(always)]
-fn best_of(q0: i32, max: i32, cost: impl Fn(i32) -> f32) -> i32 {
-    let mut best = q0;
-    let mut bc = cost(q0);
-    if q0 > 0 {
-        let c = cost(q0 - 1);
-        if c < bc {
-            bc = c;
-            best = q0 - 1;
-        }
-    }
-    if q0 < max && cost(q0 + 1) < bc {
-        best = q0 + 1;
-    }
-    best
 }
 
 /// Decoded value (half bits as a signed integer) of an interpolated value (without
@@ -606,7 +559,8 @@ fn select_body(
 /// Reduces `diff` modulo `2^bits` into the signed range `[-2^(bits-1), 2^(bits-1))`.
 fn wrap(diff: i32, bits: u32) -> i32 {
     let m = 1i32 << bits;
-    (diff + (m >> 1)).rem_euclid(m) - (m >> 1)
+    // `rem_euclid(m)` for a power of two `m`, in two's complement.
+    ((diff + (m >> 1)) & (m - 1)) - (m >> 1)
 }
 
 /// Whether every delta of `q` fits its field (modes with the transform only).
@@ -908,33 +862,130 @@ fn ls_fit_body(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
     fit
 }
 
-/// [`quantize_fit`] with [`quantize_rough`]: only to test whether a mode's deltas fit.
+/// Quick endpoint quantisation (the bin index, no search) of every endpoint the mode
+/// has: only to test whether a mode's deltas fit.
 fn quantize_fit_rough(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
     let bits = mi.ep_bits as u32;
+    let mut q: Ends = [[[0; 3]; 2]; 2];
+    let (lo, hi, scale) = if !signed {
+        (0, (1i32 << bits) - 1, (1 << bits) as f32 * (1.0 / 65536.0))
+    } else {
+        let max = (1i32 << (bits - 1)) - 1;
+        (-max, max, (1 << (bits - 1)) as f32 * (1.0 / 32768.0))
+    };
+    for r in 0..2 {
+        for e in 0..2 {
+            for c in 0..3 {
+                q[r][e][c] = ((fit[r][e][c] * scale) as i32).clamp(lo, hi);
+            }
+        }
+    }
+    if !mi.two_region {
+        q[1] = [[0; 3]; 2];
+    }
+    q
+}
+
+/// [`quantize`] of every endpoint of `fit` the mode has (the others 0).
+fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
+    let bits = mi.ep_bits as u32;
+    let flat: [f32; 12] = [
+        fit[0][0][0],
+        fit[0][0][1],
+        fit[0][0][2],
+        fit[0][1][0],
+        fit[0][1][1],
+        fit[0][1][2],
+        fit[1][0][0],
+        fit[1][0][1],
+        fit[1][0][2],
+        fit[1][1][0],
+        fit[1][1][1],
+        fit[1][1][2],
+    ];
+    let qs = quantize_lanes(&flat, bits, signed);
     let mut q: Ends = [[[0; 3]; 2]; 2];
     let regions = if mi.two_region { 2 } else { 1 };
     for r in 0..regions {
         for e in 0..2 {
             for c in 0..3 {
-                q[r][e][c] = quantize_rough(fit[r][e][c], bits, signed);
+                q[r][e][c] = qs[r * 6 + e * 3 + c];
             }
         }
     }
     q
 }
 
-fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
-    let bits = mi.ep_bits as u32;
-    let mut q: Ends = [[[0; 3]; 2]; 2];
-    let regions = if mi.two_region { 2 } else { 1 };
-    for r in 0..regions {
-        for e in 0..2 {
-            for c in 0..3 {
-                q[r][e][c] = quantize(fit[r][e][c], bits, signed);
+/// [`quantize`] of 12 values, in lanes without branches: the same operations and
+/// choices (the bin, then the neighbour below, then above, when strictly nearer).
+#[inline(always)]
+fn quantize_lanes(u: &[f32; 12], bits: u32, signed: bool) -> [i32; 12] {
+    let mut out = [0i32; 12];
+    if !signed {
+        let max = (1i32 << bits) - 1;
+        if bits >= 15 {
+            for i in 0..12 {
+                out[i] = (round(u[i]) as i32).clamp(0, max);
             }
+            return out;
+        }
+        let unq = |q: i32| {
+            let v = ((q << 16) + 0x8000) >> bits;
+            let v = if q == max { 0xFFFF } else { v };
+            if q == 0 {
+                0
+            } else {
+                v
+            }
+        };
+        for i in 0..12 {
+            let x = u[i];
+            let q0 = ((x * (1 << bits) as f32 / 65536.0) as i32).clamp(0, max);
+            out[i] = best_of_lane(q0, max, |q| (unq(q) as f32 - x).abs());
+        }
+    } else {
+        let max = (1i32 << (bits - 1)) - 1;
+        if bits >= 16 {
+            for i in 0..12 {
+                out[i] = (round(u[i]) as i32).clamp(-0x7FFF, 0x7FFF);
+            }
+            return out;
+        }
+        let unq = |q: i32| {
+            let v = ((q << 15) + 0x4000) >> (bits - 1);
+            let v = if q >= max { 0x7FFF } else { v };
+            if q == 0 {
+                0
+            } else {
+                v
+            }
+        };
+        for i in 0..12 {
+            let mag = u[i].abs();
+            let m0 = ((mag * (1 << (bits - 1)) as f32 / 32768.0) as i32).clamp(0, max);
+            let m = best_of_lane(m0, max, |q| (unq(q) as f32 - mag).abs());
+            out[i] = if u[i] < 0.0 { -m } else { m };
         }
     }
-    q
+    out
+}
+
+/// [`best_of`] without branches (a neighbour out of range costs infinity).
+#[inline(always)]
+fn best_of_lane(q0: i32, max: i32, cost: impl Fn(i32) -> f32) -> i32 {
+    let c0 = cost(q0);
+    let cm = if q0 > 0 { cost(q0 - 1) } else { f32::INFINITY };
+    let cp = if q0 < max {
+        cost(q0 + 1)
+    } else {
+        f32::INFINITY
+    };
+    let (best, bc) = if cm < c0 { (q0 - 1, cm) } else { (q0, c0) };
+    if cp < bc {
+        q0 + 1
+    } else {
+        best
+    }
 }
 
 /// Fits mode `m` on `partition` from the continuous endpoints `fit`, refining.
