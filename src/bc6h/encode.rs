@@ -356,6 +356,10 @@ struct Config {
     all_two_region: bool,
     /// Least-squares refinement rounds.
     refine: u32,
+    /// Refinement rounds of each two-region delta-mode candidate during the search;
+    /// when fewer than `refine`, the best two-region candidate gets `refine` rounds
+    /// at the end.
+    refine_two_delta: u32,
     /// When a one-region delta mode fits the principal-axis fit, try the most precise
     /// such mode alone (not mode 11, whose endpoints are less precise).
     delta_first: bool,
@@ -371,6 +375,7 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 0,
             all_two_region: false,
             refine: 1,
+            refine_two_delta: 1,
             delta_first: false,
             good_enough: 0.0,
         },
@@ -379,6 +384,7 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 2,
             all_two_region: false,
             refine: 1,
+            refine_two_delta: 0,
             delta_first: true,
             // 2 half-ulp RMS (~0.003 stops): a second region could not be seen.
             good_enough: 48.0 * 4.0,
@@ -388,6 +394,7 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 32,
             all_two_region: true,
             refine: 4,
+            refine_two_delta: 4,
             delta_first: false,
             good_enough: 0.0,
         },
@@ -1164,6 +1171,11 @@ fn region_scores(s: &[[f32; 32]; 10]) -> [f32; 32] {
 /// Encodes one prepared block with `profile`.
 pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
     let cfg = config(profile);
+    // The two-region delta modes' search: `refine_two_delta` rounds.
+    let cfg2 = Config {
+        refine: cfg.refine_two_delta,
+        ..config(profile)
+    };
     let one = [0u8; 16];
     let e1 = pca_fit(blk, &one, 0);
     let fit1: Fit = [e1, [[0.0; 3]; 2]];
@@ -1247,7 +1259,7 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
             for &m in &TWO_REGION_DELTA {
                 let mi = mode(m);
                 if cfg.all_two_region || deltas_fit(mi, &quantize_fit_rough(&fit, mi, blk.signed)) {
-                    let c = try_mode(blk, m, p, &fit, &cfg);
+                    let c = try_mode(blk, m, p, &fit, &cfg2);
                     if c.err < best.err {
                         best = c;
                     }
@@ -1269,13 +1281,30 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
                     for &m in &TWO_REGION_DELTA {
                         let mi = mode(m);
                         if deltas_fit(mi, &quantize_fit_rough(&fit10, mi, blk.signed)) {
-                            let c = try_mode(blk, m, p, &fit10, &cfg);
+                            let c = try_mode(blk, m, p, &fit10, &cfg2);
                             if c.err < best.err {
                                 best = c;
                             }
                             break;
                         }
                     }
+                }
+            }
+        }
+        // When the search refined the delta modes less: `refine` rounds for the best
+        // two-region candidate.
+        let mi = mode(best.mode);
+        if cfg.refine_two_delta < cfg.refine && mi.two_region {
+            for _ in 0..cfg.refine {
+                if best.err == 0.0 {
+                    break;
+                }
+                let f = ls_fit(blk, &best, mi);
+                let c = evaluate(blk, mi, best.partition, quantize_fit(&f, mi, blk.signed));
+                if c.err < best.err {
+                    best = c;
+                } else {
+                    break;
                 }
             }
         }

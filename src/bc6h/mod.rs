@@ -40,8 +40,10 @@
 //!   delta mode fits the principal-axis fit (a delta mode that fits is more precise),
 //!   plus the two partitions a cheap principal-axis estimate ranks best, each with the most precise two-region delta
 //!   mode whose deltas fit (else mode 10, then the most precise delta mode that fits
-//!   mode 10's refined endpoints); one refinement. The two-region search is skipped
-//!   when one region is already within ~2 half-ulps RMS.
+//!   mode 10's refined endpoints); one refinement, except that the two-region delta
+//!   modes are compared unrefined and only the best two-region candidate is refined.
+//!   The two-region search is skipped when one region is already within ~2 half-ulps
+//!   RMS.
 //! - `Best`: all 14 modes, all 32 partitions, up to four refinements.
 //!
 //! Every profile chooses each texel's index exhaustively (the nearest palette entry in
