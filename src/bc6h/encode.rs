@@ -60,6 +60,8 @@ pub(crate) struct Block {
     g: [[f32; 3]; 16],
     /// `g` by channel (`gs[c][t]`), for the kernels that hold the 16 texels in lanes.
     gs: [[f32; 16]; 3],
+    /// `u` by channel (`us[c][t]`), likewise.
+    us: [[f32; 16]; 3],
     /// Fitting weights: the squared slope of the error measure against the half bits
     /// between each target and the block's median level (about 1 far above the
     /// floor, less below it).
@@ -308,10 +310,12 @@ fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, si
         }
     }
     let mut gs = [[0f32; 16]; 3];
+    let mut us = [[0f32; 16]; 3];
     let mut tw = [0f32; 16];
     for t in 0..16 {
         for c in 0..3 {
             gs[c][t] = g[t][c];
+            us[c][t] = u[t][c];
         }
         tw[t] = (w[t][0] + w[t][1] + w[t][2]) * (1.0 / 3.0);
     }
@@ -320,6 +324,7 @@ fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, si
         u,
         g,
         gs,
+        us,
         w,
         tw,
         floor,
@@ -692,6 +697,9 @@ fn pca_fit_body(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
     for t in 0..16 {
         let i = region[t] == r;
         inr[t] = if i { 1.0 } else { 0.0 };
+    }
+    for t in 0..16 {
+        let i = inr[t] > 0.0;
         any |= i;
         heavy |= i && blk.tw[t] >= ew;
     }
@@ -702,13 +710,16 @@ fn pca_fit_body(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
     for t in 0..16 {
         wts[t] = blk.tw[t] * inr[t];
     }
-    let mut n = 0f32;
+    // Sums over the texels in lanes, each reduced in a fixed tree order ([`hsum16`]).
+    let us = &blk.us;
+    let n = hsum16(&wts);
     let mut mean = [0f32; 3];
-    for t in 0..16 {
-        n += wts[t];
-        for c in 0..3 {
-            mean[c] += wts[t] * blk.u[t][c];
+    for c in 0..3 {
+        let mut x = [0f32; 16];
+        for t in 0..16 {
+            x[t] = wts[t] * us[c][t];
         }
+        mean[c] = hsum16(&x);
     }
     if n > 0.0 {
         for m in &mut mean {
@@ -716,32 +727,30 @@ fn pca_fit_body(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
         }
     } else {
         // All weights 0 (every texel of the region is 0): the plain mean.
-        let mut k = 0f32;
-        mean = [0.0; 3];
-        for t in 0..16 {
-            if region[t] == r {
-                k += 1.0;
-                for c in 0..3 {
-                    mean[c] += blk.u[t][c];
-                }
+        let k = hsum16(&inr);
+        for c in 0..3 {
+            let mut x = [0f32; 16];
+            for t in 0..16 {
+                x[t] = inr[t] * us[c][t];
             }
+            mean[c] = hsum16(&x) / k;
         }
-        for m in &mut mean {
-            *m /= k;
+    }
+    let mut d = [[0f32; 16]; 3];
+    for c in 0..3 {
+        for t in 0..16 {
+            d[c][t] = us[c][t] - mean[c];
         }
     }
     let mut cov = [[0f32; 3]; 3];
-    for t in 0..16 {
-        let wt = wts[t];
-        let d = [
-            blk.u[t][0] - mean[0],
-            blk.u[t][1] - mean[1],
-            blk.u[t][2] - mean[2],
-        ];
-        for i in 0..3 {
-            for j in 0..3 {
-                cov[i][j] += wt * d[i] * d[j];
+    for i in 0..3 {
+        for j in i..3 {
+            let mut x = [0f32; 16];
+            for t in 0..16 {
+                x[t] = wts[t] * d[i][t] * d[j][t];
             }
+            cov[i][j] = hsum16(&x);
+            cov[j][i] = cov[i][j];
         }
     }
     let k = (0..3)
@@ -765,17 +774,36 @@ fn pca_fit_body(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
         return [mean, mean];
     }
     let v = [v[0] / norm, v[1] / norm, v[2] / norm];
-    let (mut lo, mut hi) = (f32::MAX, f32::MIN);
+    let (mut lo, mut hi) = ([f32::MAX; 16], [f32::MIN; 16]);
     for t in 0..16 {
-        let p = (blk.u[t][0] - mean[0]) * v[0]
-            + (blk.u[t][1] - mean[1]) * v[1]
-            + (blk.u[t][2] - mean[2]) * v[2];
+        let p = d[0][t] * v[0] + d[1][t] * v[1] + d[2][t] * v[2];
         let counts = inr[t] > 0.0 && (!heavy || blk.tw[t] >= ew);
-        lo = if counts { lo.min(p) } else { lo };
-        hi = if counts { hi.max(p) } else { hi };
+        lo[t] = if counts { p } else { f32::MAX };
+        hi[t] = if counts { p } else { f32::MIN };
     }
+    // Minimum and maximum are exact in any order.
+    for h in [8, 4, 2, 1] {
+        for t in 0..h {
+            lo[t] = if lo[t + h] < lo[t] { lo[t + h] } else { lo[t] };
+            hi[t] = if hi[t + h] > hi[t] { hi[t + h] } else { hi[t] };
+        }
+    }
+    let (lo, hi) = (lo[0], hi[0]);
     let at = |s: f32| [mean[0] + v[0] * s, mean[1] + v[1] * s, mean[2] + v[2] * s];
     [at(lo), at(hi)]
+}
+
+/// The sum of 16 lanes in a fixed order (halves added lane by lane, 8 + 8, 4 + 4, ...),
+/// so that it vectorises and every compilation gives the same value.
+#[inline(always)]
+fn hsum16(x: &[f32; 16]) -> f32 {
+    let mut s = *x;
+    for h in [8, 4, 2, 1] {
+        for t in 0..h {
+            s[t] += s[t + h];
+        }
+    }
+    s[0]
 }
 
 /// Least-squares endpoints of every region given the indices of `c` (f64 solve, per
