@@ -495,20 +495,46 @@ unsafe fn select_avx2(
     select_body(blk, region, anchors, q, bits, weights, restrict)
 }
 
-/// The error domain's values ([`Block::gm`]) of the 48 palette values `pal`, lane by
+/// The palette of one region with `N` entries, for the lane kernels (as [`palette`]).
+#[inline(always)]
+fn palette_n<const N: usize>(
+    q: &[[i32; 3]; 2],
+    bits: u32,
+    signed: bool,
+    weights: &[i32; N],
+) -> [[i32; 3]; N] {
+    let (mut a, mut b) = ([0i32; 3], [0i32; 3]);
+    for c in 0..3 {
+        a[c] = unquantize(q[0][c], bits, signed);
+        b[c] = unquantize(q[1][c], bits, signed);
+    }
+    let mut pal = [[0i32; 3]; N];
+    for k in 0..N {
+        for c in 0..3 {
+            pal[k][c] = finish(
+                (a[c] * (64 - weights[k]) + b[c] * weights[k] + 32) >> 6,
+                signed,
+            );
+        }
+    }
+    pal
+}
+
+/// The error domain's values ([`Block::gm`]) of the palette values `pal`, lane by
 /// lane without branches (the same IEEE operations as [`metric`] and
 /// [`linear_value`], so the same values).
 #[inline(always)]
-fn gm_palette(blk: &Block, pal: &[[i32; 3]; 16]) -> [f32; 48] {
-    let flat: &[i32; 48] = pal.as_flattened().try_into().unwrap_or(&[0; 48]);
+fn gm_palette<const N: usize>(blk: &Block, pal: &[[i32; 3]; N]) -> [[f32; 3]; N] {
     let (lin, scale, floor) = match blk.linear {
         Some(s) => (true, s, 0.0f32),
         None => (false, 1.0, blk.floor),
     };
     let fb = floor.to_bits() as i32;
-    let mut out = [0f32; 48];
-    for i in 0..48 {
-        out[i] = gm_lane(flat[i], lin, scale, floor, fb);
+    let mut out = [[0f32; 3]; N];
+    for k in 0..N {
+        for c in 0..3 {
+            out[k][c] = gm_lane(pal[k][c], lin, scale, floor, fb);
+        }
     }
     out
 }
@@ -523,19 +549,36 @@ fn select_body(
     weights: &[i32],
     restrict: bool,
 ) -> ([u8; 16], f64) {
-    let n = weights.len();
-    let two = region.iter().any(|&x| x & 1 != 0);
-    let gp0 = gm_palette(blk, &palette(&q[0], bits, blk.signed, weights));
+    if weights.len() == 16 {
+        select_n(blk, region, anchors, q, bits, &WEIGHTS4, restrict)
+    } else {
+        select_n(blk, region, anchors, q, bits, &WEIGHTS3, restrict)
+    }
+}
+
+/// [`select`] with `N` palette entries: 16 (one region) or 8 (two regions).
+#[inline(always)]
+fn select_n<const N: usize>(
+    blk: &Block,
+    region: &[u8; 16],
+    anchors: [usize; 2],
+    q: &Ends,
+    bits: u32,
+    weights: &[i32; N],
+    restrict: bool,
+) -> ([u8; 16], f64) {
+    let two = N < 16;
+    let gp0 = gm_palette(blk, &palette_n(&q[0], bits, blk.signed, weights));
     let gp1 = if two {
-        gm_palette(blk, &palette(&q[1], bits, blk.signed, weights))
+        gm_palette(blk, &palette_n(&q[1], bits, blk.signed, weights))
     } else {
         gp0
     };
-    let mut lim = [n as u32; 16];
+    let mut lim = [N as u32; 16];
     if restrict {
         for r in 0..2 {
             if anchors[r] < 16 {
-                lim[anchors[r]] = (n / 2) as u32;
+                lim[anchors[r]] = (N / 2) as u32;
             }
         }
     }
@@ -543,10 +586,10 @@ fn select_body(
     let [g0, g1, g2] = &blk.gs;
     let mut bd = [f32::MAX; 16];
     let mut bk = [0u32; 16];
-    for k in 0..n.min(16) {
-        let (a, b) = (&gp0[3 * k..3 * k + 3], &gp1[3 * k..3 * k + 3]);
+    for k in 0..N {
+        let (a, b) = (&gp0[k], &gp1[k]);
         for t in 0..16 {
-            let (p0, p1, p2) = if r1[t] {
+            let (p0, p1, p2) = if two && r1[t] {
                 (b[0], b[1], b[2])
             } else {
                 (a[0], a[1], a[2])
