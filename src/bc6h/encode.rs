@@ -391,8 +391,10 @@ fn config(p: Bc6hProfile) -> Config {
             refine: 1,
             refine_two_delta: 0,
             delta_first: true,
-            // 2 half-ulp RMS (~0.003 stops): a second region could not be seen.
-            good_enough: 48.0 * 4.0,
+            // 32 half-ulps RMS (~0.03 stops, ~2%): a second region would gain little
+            // (measured on grace, pisa, uffizi, volume64: RMSLE +0.1..0.6% against
+            // 2 half-ulps, for 15% fewer instructions).
+            good_enough: 48.0 * 1024.0,
         },
         Bc6hProfile::Best => Config {
             all_one_region: true,

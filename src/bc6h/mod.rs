@@ -36,14 +36,15 @@
 //! - `Fast`: one-region modes only: mode 11 and the most precise delta mode (14, 13, 12)
 //!   whose deltas fit (the principal-axis fit, or mode 11's refined endpoints); one
 //!   least-squares refinement.
-//! - `Default`: the same one-region search, except that mode 11 is tried only when no
-//!   delta mode fits the principal-axis fit (a delta mode that fits is more precise),
-//!   plus the two partitions a cheap principal-axis estimate ranks best, each with the most precise two-region delta
+//! - `Default`: the most precise one-region delta mode whose deltas fit the
+//!   principal-axis fit (mode 11, then the most precise delta mode that fits its
+//!   refined endpoints, only when none does), plus the two partitions a cheap
+//!   principal-axis estimate ranks best, each with the most precise two-region delta
 //!   mode whose deltas fit (else mode 10, then the most precise delta mode that fits
 //!   mode 10's refined endpoints); one refinement, except that the two-region delta
 //!   modes are compared unrefined and only the best two-region candidate is refined.
-//!   The two-region search is skipped when one region is already within ~2 half-ulps
-//!   RMS.
+//!   The two-region search is skipped when one region is already within ~32
+//!   half-ulps RMS (~0.03 stops).
 //! - `Best`: all 14 modes, all 32 partitions, up to four refinements.
 //!
 //! Every profile chooses each texel's index exhaustively (the nearest palette entry in
