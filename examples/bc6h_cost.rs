@@ -60,7 +60,10 @@ fn main() {
     });
     let dec = decode_surface(w, h, &blocks, Bc6hVariant::Unsigned).unwrap();
     let q = quality(w, h, &px, &dec).unwrap();
-    println!("{w}x{h} {profile:?} hash {hash:016x} RMSLE {:.5}", q.rmsle);
+    println!(
+        "{w}x{h} {profile:?} hash {hash:016x} RMSLE {:.5} RMSE log2 {:.4} worst block {:.3}",
+        q.rmsle, q.rmse_log2, q.worst_block_rmse_log2
+    );
 }
 
 /// The bench's synthetic volume (`benches/bc6h.rs`, `volume`): 64 slices of 64×64,
