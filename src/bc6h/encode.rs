@@ -62,6 +62,8 @@ pub(crate) struct Block {
     gs: [[f32; 16]; 3],
     /// `u` by channel (`us[c][t]`), likewise.
     us: [[f32; 16]; 3],
+    /// `hf` by channel (`hs[c][t]`), likewise.
+    hs: [[f32; 16]; 3],
     /// Fitting weights: the squared slope of the error measure against the half bits
     /// between each target and the block's median level (about 1 far above the
     /// floor, less below it).
@@ -311,11 +313,13 @@ fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, si
     }
     let mut gs = [[0f32; 16]; 3];
     let mut us = [[0f32; 16]; 3];
+    let mut hs = [[0f32; 16]; 3];
     let mut tw = [0f32; 16];
     for t in 0..16 {
         for c in 0..3 {
             gs[c][t] = g[t][c];
             us[c][t] = u[t][c];
+            hs[c][t] = hf[t][c];
         }
         tw[t] = (w[t][0] + w[t][1] + w[t][2]) * (1.0 / 3.0);
     }
@@ -325,6 +329,7 @@ fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, si
         g,
         gs,
         us,
+        hs,
         w,
         tw,
         floor,
@@ -361,6 +366,8 @@ struct Config {
     all_two_region: bool,
     /// Least-squares refinement rounds.
     refine: u32,
+    /// Exhaustive index search (else the 3 entries nearest the projection).
+    exhaustive: bool,
     /// Refinement rounds of each two-region delta-mode candidate during the search;
     /// when fewer than `refine`, the best two-region candidate gets `refine` rounds
     /// at the end.
@@ -380,6 +387,7 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 0,
             all_two_region: false,
             refine: 1,
+            exhaustive: false,
             refine_two_delta: 1,
             delta_first: false,
             good_enough: 0.0,
@@ -389,6 +397,7 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 2,
             all_two_region: false,
             refine: 1,
+            exhaustive: false,
             refine_two_delta: 0,
             delta_first: true,
             // 32 half-ulps RMS (~0.03 stops, ~2%): a second region would gain little
@@ -401,6 +410,7 @@ fn config(p: Bc6hProfile) -> Config {
             partitions: 32,
             all_two_region: true,
             refine: 4,
+            exhaustive: true,
             refine_two_delta: 4,
             delta_first: false,
             good_enough: 0.0,
@@ -465,6 +475,7 @@ fn palette(q: &[[i32; 3]; 2], bits: u32, signed: bool, weights: &[i32]) -> [[i32
 ///
 /// Exhaustive over the `n` entries, with the 16 texels in lanes: see [`Block::simd`]
 /// for why there are two compilations of the same code.
+#[allow(clippy::too_many_arguments)]
 fn select(
     blk: &Block,
     region: &[u8; 16],
@@ -473,16 +484,20 @@ fn select(
     bits: u32,
     weights: &[i32],
     restrict: bool,
+    exhaustive: bool,
 ) -> ([u8; 16], f64) {
     #[cfg(target_arch = "x86_64")]
     if blk.simd {
         // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
-        return unsafe { select_avx2(blk, region, anchors, q, bits, weights, restrict) };
+        return unsafe {
+            select_avx2(blk, region, anchors, q, bits, weights, restrict, exhaustive)
+        };
     }
-    select_body(blk, region, anchors, q, bits, weights, restrict)
+    select_body(blk, region, anchors, q, bits, weights, restrict, exhaustive)
 }
 
 /// [`select_body`] compiled for AVX2 (same operations, 8 lanes instead of SSE2's 4).
+#[allow(clippy::too_many_arguments)]
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn select_avx2(
@@ -493,8 +508,9 @@ unsafe fn select_avx2(
     bits: u32,
     weights: &[i32],
     restrict: bool,
+    exhaustive: bool,
 ) -> ([u8; 16], f64) {
-    select_body(blk, region, anchors, q, bits, weights, restrict)
+    select_body(blk, region, anchors, q, bits, weights, restrict, exhaustive)
 }
 
 /// The palette of one region with `N` entries, for the lane kernels (as [`palette`]).
@@ -541,6 +557,7 @@ fn gm_palette<const N: usize>(blk: &Block, pal: &[[i32; 3]; N]) -> [[f32; 3]; N]
     out
 }
 
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn select_body(
     blk: &Block,
@@ -550,15 +567,21 @@ fn select_body(
     bits: u32,
     weights: &[i32],
     restrict: bool,
+    exhaustive: bool,
 ) -> ([u8; 16], f64) {
     if weights.len() == 16 {
-        select_n(blk, region, anchors, q, bits, &WEIGHTS4, restrict)
+        select_n(
+            blk, region, anchors, q, bits, &WEIGHTS4, restrict, exhaustive,
+        )
     } else {
-        select_n(blk, region, anchors, q, bits, &WEIGHTS3, restrict)
+        select_n(
+            blk, region, anchors, q, bits, &WEIGHTS3, restrict, exhaustive,
+        )
     }
 }
 
 /// [`select`] with `N` palette entries: 16 (one region) or 8 (two regions).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn select_n<const N: usize>(
     blk: &Block,
@@ -568,14 +591,17 @@ fn select_n<const N: usize>(
     bits: u32,
     weights: &[i32; N],
     restrict: bool,
+    exhaustive: bool,
 ) -> ([u8; 16], f64) {
     let two = N < 16;
-    let gp0 = gm_palette(blk, &palette_n(&q[0], bits, blk.signed, weights));
-    let gp1 = if two {
-        gm_palette(blk, &palette_n(&q[1], bits, blk.signed, weights))
+    let pal0 = palette_n(&q[0], bits, blk.signed, weights);
+    let pal1 = if two {
+        palette_n(&q[1], bits, blk.signed, weights)
     } else {
-        gp0
+        pal0
     };
+    let gp0 = gm_palette(blk, &pal0);
+    let gp1 = if two { gm_palette(blk, &pal1) } else { gp0 };
     let mut lim = [N as u32; 16];
     if restrict {
         for r in 0..2 {
@@ -585,6 +611,28 @@ fn select_n<const N: usize>(
         }
     }
     let r1: [bool; 16] = region.map(|x| x & 1 != 0);
+    // Not exhaustive: only the 3 entries nearest each texel's projection on the line
+    // through its palette's ends in half-bit space (`lo[t]..=hi[t]`).
+    let (mut lo, mut hi) = ([0u32; 16], [N as u32; 16]);
+    if !exhaustive {
+        let line = |pal: &[[i32; 3]; N]| {
+            let p0 = pal[0].map(|v| v as f32);
+            let p1 = pal[N - 1].map(|v| v as f32);
+            let d = [p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]];
+            let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            let s = if l2 > 0.0 { (N - 1) as f32 / l2 } else { 0.0 };
+            (p0, [d[0] * s, d[1] * s, d[2] * s])
+        };
+        let (l0, l1) = (line(&pal0), line(&pal1));
+        let [h0, h1, h2] = &blk.hs;
+        for t in 0..16 {
+            let (o, d) = if two && r1[t] { l1 } else { l0 };
+            let proj = (h0[t] - o[0]) * d[0] + (h1[t] - o[1]) * d[1] + (h2[t] - o[2]) * d[2];
+            let k = (proj + 0.5).clamp(0.0, (lim[t] - 1) as f32) as u32;
+            lo[t] = k.saturating_sub(1);
+            hi[t] = k + 1;
+        }
+    }
     let [g0, g1, g2] = &blk.gs;
     let mut bd = [f32::MAX; 16];
     let mut bk = [0u32; 16];
@@ -599,9 +647,10 @@ fn select_n<const N: usize>(
             let d = (p0 - g0[t]) * (p0 - g0[t])
                 + (p1 - g1[t]) * (p1 - g1[t])
                 + (p2 - g2[t]) * (p2 - g2[t]);
-            let better = d < bd[t] && (k as u32) < lim[t];
+            let k = k as u32;
+            let better = d < bd[t] && k < lim[t] && k >= lo[t] && k <= hi[t];
             bd[t] = if better { d } else { bd[t] };
-            bk[t] = if better { k as u32 } else { bk[t] };
+            bk[t] = if better { k } else { bk[t] };
         }
     }
     let mut idx = [0u8; 16];
@@ -664,7 +713,7 @@ fn clamp_deltas(mi: &ModeInfo, q: &mut Ends) {
 
 /// Full evaluation of quantised endpoints `q` in mode `mi` / `partition`: index
 /// selection, anchor swaps, delta check (clamp and re-select when needed), exact error.
-fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends) -> Cand {
+fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends, exhaustive: bool) -> Cand {
     let bits = mi.ep_bits as u32;
     let (region, weights, anchors): (&[u8; 16], &[i32], [usize; 2]) = if mi.two_region {
         (
@@ -677,7 +726,7 @@ fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends) -> Cand {
     };
     let n = weights.len();
     let regions = if mi.two_region { 2 } else { 1 };
-    let (mut idx, mut err) = select(blk, region, anchors, &q, bits, weights, false);
+    let (mut idx, mut err) = select(blk, region, anchors, &q, bits, weights, false, exhaustive);
     for r in 0..regions {
         if idx[anchors[r]] as usize >= n / 2 {
             q[r].swap(0, 1);
@@ -690,7 +739,7 @@ fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends) -> Cand {
     }
     if mi.transformed && !deltas_fit(mi, &q) {
         clamp_deltas(mi, &mut q);
-        (idx, err) = select(blk, region, anchors, &q, bits, weights, true);
+        (idx, err) = select(blk, region, anchors, &q, bits, weights, true, exhaustive);
     }
     Cand {
         err,
@@ -1071,13 +1120,25 @@ fn best_of_lane(q0: i32, max: i32, cost: impl Fn(i32) -> f32) -> i32 {
 /// Fits mode `m` on `partition` from the continuous endpoints `fit`, refining.
 fn try_mode(blk: &Block, m: u8, partition: u8, fit: &Fit, cfg: &Config) -> Cand {
     let mi = mode(m);
-    let mut best = evaluate(blk, mi, partition, quantize_fit(fit, mi, blk.signed));
+    let mut best = evaluate(
+        blk,
+        mi,
+        partition,
+        quantize_fit(fit, mi, blk.signed),
+        cfg.exhaustive,
+    );
     for _ in 0..cfg.refine {
         if best.err == 0.0 {
             break;
         }
         let f = ls_fit(blk, &best, mi);
-        let c = evaluate(blk, mi, partition, quantize_fit(&f, mi, blk.signed));
+        let c = evaluate(
+            blk,
+            mi,
+            partition,
+            quantize_fit(&f, mi, blk.signed),
+            cfg.exhaustive,
+        );
         if c.err < best.err {
             best = c;
         } else {
@@ -1373,7 +1434,13 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
                     break;
                 }
                 let f = ls_fit(blk, &best, mi);
-                let c = evaluate(blk, mi, best.partition, quantize_fit(&f, mi, blk.signed));
+                let c = evaluate(
+                    blk,
+                    mi,
+                    best.partition,
+                    quantize_fit(&f, mi, blk.signed),
+                    cfg.exhaustive,
+                );
                 if c.err < best.err {
                     best = c;
                 } else {

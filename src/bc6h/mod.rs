@@ -47,12 +47,15 @@
 //!   half-ulps RMS (~0.03 stops).
 //! - `Best`: all 14 modes, all 32 partitions, up to four refinements.
 //!
-//! Every profile chooses each texel's index exhaustively (the nearest palette entry in
-//! the error domain), with the 16 texels in SIMD lanes; the two-region partitions are
-//! ranked with the 32 partitions in lanes. These kernels exist twice, for baseline
-//! x86-64 and for AVX2 (chosen at run time), from the same source with the same IEEE
-//! operations, so the bytes do not depend on the CPU.
-//!
+//! Index search: `Fast` and `Default` choose each texel's index among the three
+//! palette entries nearest its projection on the line through the palette's ends in
+//! half-bit space (the nearest in the error domain among those), `Best` among all of
+//! them. The index search runs with the 16 texels in SIMD lanes and the two-region
+//! partitions are ranked with the 32 partitions in lanes; these kernels (and the fits
+//! and endpoint quantisation) exist twice, for baseline x86-64 and for AVX2 + FMA
+//! (chosen at run time), from the same source with the same IEEE operations in the
+//! same order, so the bytes do not depend on the CPU (a unit test compares the two).
+
 //! Decoding uses `bcdec_rs`, which matches the spec bit for bit (tested against
 //! [`pack::reference_decode`]).
 
