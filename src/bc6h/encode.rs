@@ -27,6 +27,15 @@
 //! width after the anchor swaps; deltas that do not fit are clamped toward the base
 //! endpoint and the indices re-selected, so every candidate is a valid block whose true
 //! error competes with the others.
+//!
+//! Speed: the hot kernels (block preparation, index selection, partition ranking, the
+//! principal-axis and least-squares fits) hold the 16 texels (or the 32 partitions)
+//! in lanes, written as branch-free loops over fixed-size arrays that the compiler
+//! vectorises. They exist because the scalar per-texel search ran at ~0.1× intel_tex_2
+//! `fast`. Each is compiled twice, for baseline x86-64 and with AVX2 + FMA enabled
+//! (chosen at run time, see [`Block::simd`]); both are the same IEEE operations in the
+//! same order (no contraction into FMA, no `mul_add`, reductions in a fixed tree order),
+//! so the output is the same bytes on every CPU path (tested).
 
 // Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
 // closer to the spec than zipped iterators.
