@@ -27,6 +27,15 @@
 //! width after the anchor swaps; deltas that do not fit are clamped toward the base
 //! endpoint and the indices re-selected, so every candidate is a valid block whose true
 //! error competes with the others.
+//!
+//! Speed: the hot kernels (block preparation, index selection, partition ranking, the
+//! principal-axis and least-squares fits) hold the 16 texels (or the 32 partitions)
+//! in lanes, written as branch-free loops over fixed-size arrays that the compiler
+//! vectorises. They exist because the scalar per-texel search ran at ~0.1× intel_tex_2
+//! `fast`. Each is compiled twice, for baseline x86-64 and with AVX2 + FMA enabled
+//! (chosen at run time, see [`Block::simd`]); both are the same IEEE operations in the
+//! same order (no contraction into FMA, no `mul_add`, reductions in a fixed tree order),
+//! so the output is the same bytes on every CPU path (tested).
 
 // Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
 // closer to the spec than zipped iterators.
@@ -58,10 +67,18 @@ pub(crate) struct Block {
     u: [[f32; 3]; 16],
     /// Targets in the error domain: [`metric`] of `hf`.
     g: [[f32; 3]; 16],
+    /// `g` by channel (`gs[c][t]`), for the kernels that hold the 16 texels in lanes.
+    gs: [[f32; 16]; 3],
+    /// `u` by channel (`us[c][t]`), likewise.
+    us: [[f32; 16]; 3],
+    /// `hf` by channel (`hs[c][t]`), likewise.
+    hs: [[f32; 16]; 3],
     /// Fitting weights: the squared slope of the error measure against the half bits
     /// between each target and the block's median level (about 1 far above the
     /// floor, less below it).
     w: [[f32; 3]; 16],
+    /// Each texel's fitting weight, the mean of its channels' `w` ([`texel_weight`]).
+    tw: [f32; 16],
     /// The error measure's floor (linear value): the block's median texel magnitude
     /// (largest channel) times 2^-[`FLOOR_STOPS`], at least [`MIN_FLOOR`].
     floor: f32,
@@ -71,6 +88,35 @@ pub(crate) struct Block {
     /// (the profiles' thresholds keep their meaning). `None`: [`metric`].
     linear: Option<f32>,
     signed: bool,
+    /// Run the lane kernels ([`select`], ...) compiled for AVX2 and FMA (detected at run
+    /// time). Why two compilations: the kernels hold the 16 texels (or 32 partitions)
+    /// in lanes and gain from 8-lane vectors, but the crate is built for baseline
+    /// x86-64 (SSE2). Both are the same source with the same IEEE operations in the
+    /// same order (Rust does not contract `a * b + c` into an FMA, and the kernels use
+    /// no `mul_add`), so the output does not depend on the CPU path (tested).
+    simd: bool,
+}
+
+/// Whether this CPU runs the AVX2 compilation of the lane kernels ([`Block::simd`]).
+fn simd_available() -> bool {
+    #[cfg(test)]
+    if FORCE_SCALAR.with(|f| f.get()) {
+        return false;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests: blocks prepared on this thread take the portable path.
+    static FORCE_SCALAR: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 /// The error measure's value for signed half bits `h` (magnitude at most 0x7BFF) with
@@ -140,93 +186,165 @@ impl Block {
     /// From half-float bit patterns already sanitised for the variant (UF16: no sign
     /// bit, at most 0x7BFF; SF16: magnitude at most 0x7BFF).
     pub(crate) fn from_halfs(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
-        let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
-        let mut u = [[0f32; 3]; 16];
-        let mut hf = [[0f32; 3]; 16];
-        let mut mags = [0f32; 16];
-        let mut max_bits = 0u16;
-        for t in 0..16 {
-            for c in 0..3 {
-                let b = bits[t][c];
-                let mag = (b & 0x7FFF).min(0x7BFF) as i32;
-                max_bits = max_bits.max(mag as u16);
-                let v = if signed && b & 0x8000 != 0 { -mag } else { mag };
-                hf[t][c] = v as f32;
-                u[t][c] = if v == 0 {
-                    0.0
-                } else {
-                    (v.signum() as f32) * (mag as f32 + 0.5) * scale
-                };
-                mags[t] = mags[t].max(f16::from_bits(mag as u16).to_f32());
-            }
+        let simd = simd_available();
+        #[cfg(target_arch = "x86_64")]
+        if simd {
+            // SAFETY: `simd` is true only where AVX2 and FMA were detected at run time.
+            return unsafe { from_halfs_avx2(bits, signed, measure) };
         }
-        mags.sort_by(f32::total_cmp);
-        let median = mags[7];
-        let floor = (median * (-FLOOR_STOPS as f32).exp2()).max(MIN_FLOOR);
-        let linear = match measure {
-            Bc6hMeasure::Log => None,
-            Bc6hMeasure::Linear => {
-                // Half ulp at the largest magnitude: 2^(e - 25) for biased exponent
-                // e ≥ 1, 2^-24 for denormals (and 0).
-                let e = ((max_bits >> 10) as i32).max(1);
-                Some(f32::from_bits(((127 + 25 - e) as u32) << 23))
-            }
-        };
-        let gm = |h: i32| match linear {
-            Some(s) => linear_value(h, s),
-            None => metric(h, floor),
-        };
-        let mut g = [[0f32; 3]; 16];
-        let mut w = [[0f32; 3]; 16];
-        // The median texel's level as half bits: each weight is the squared slope of
-        // the measure between the target and that level (a secant: a target far below
-        // the floor still weighs what moving it to the block's level would cost).
-        // The level keeps the target's sign when the target is at least the floor;
-        // a smaller target is measured against the level of the block's dominant sign
-        // (so a tiny value of the other sign weighs as little as it costs).
-        let h_med = f16::from_f32(median).to_bits() as f32;
-        let h_floor = f16::from_f32(floor).to_bits() as f32;
-        let dominant: f32 = hf.iter().flatten().sum();
-        for t in 0..16 {
-            for c in 0..3 {
-                let h = hf[t][c];
-                g[t][c] = gm(h as i32);
-                let neg = if h.abs() >= h_floor {
-                    h < 0.0
-                } else {
-                    dominant < 0.0
-                };
-                let r = if neg { -h_med } else { h_med };
-                // At the median level itself: the tangent, 1 above the floor (the
-                // linear measure takes its tangent below).
-                let s = if (h - r).abs() >= 1.0 {
-                    (g[t][c] - gm(r as i32)) / (h - r)
-                } else if linear.is_some() {
-                    0.0
-                } else {
-                    1.0
-                };
-                // Linear measure: the tangent at the target when steeper (targets above
-                // the median level, where one half step costs the most).
-                let s = match linear {
-                    Some(_) => {
-                        let m = h.abs() as i32;
-                        s.abs().max(gm(m + 1) - gm(m))
-                    }
-                    None => s,
-                };
-                w[t][c] = s * s;
-            }
+        from_halfs_body(bits, signed, measure, simd)
+    }
+}
+
+/// [`from_halfs_body`] compiled for AVX2 (see [`Block::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn from_halfs_avx2(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
+    from_halfs_body(bits, signed, measure, true)
+}
+
+/// The error domain's value of signed half bits `h` (magnitude at most 0x7BFF) without
+/// branches, so that it runs in lanes: `scale · value` when `lin`, else [`metric`] with
+/// `floor` (whose bits are `fb`). The same IEEE operations as [`metric`] and
+/// [`linear_value`], so the same values (tested through [`Block::gm`]).
+#[inline(always)]
+fn gm_lane(h: i32, lin: bool, scale: f32, floor: f32, fb: i32) -> f32 {
+    let a = h.abs().min(0x7BFF);
+    let norm = f32::from_bits(((a << 13) + (112 << 23)) as u32);
+    let den = a as f32 * (1.0 / 16_777_216.0);
+    let mag = if a >= 0x400 { norm } else { den };
+    let g = if lin {
+        mag * scale
+    } else {
+        ((mag + floor).to_bits() as i32 - fb) as f32 * (1.0 / 8192.0)
+    };
+    if h < 0 {
+        -g
+    } else {
+        g
+    }
+}
+
+#[inline(always)]
+fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, simd: bool) -> Block {
+    let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
+    let mut u = [[0f32; 3]; 16];
+    let mut hf = [[0f32; 3]; 16];
+    let mut hi = [[0i32; 3]; 16];
+    // Each texel's largest magnitude, as half bits (ordered as the values are).
+    let mut mags = [0u16; 16];
+    for t in 0..16 {
+        for c in 0..3 {
+            let b = bits[t][c];
+            let mag = (b & 0x7FFF).min(0x7BFF);
+            mags[t] = mags[t].max(mag);
+            let mag = mag as i32;
+            let v = if signed && b & 0x8000 != 0 { -mag } else { mag };
+            hi[t][c] = v;
+            hf[t][c] = v as f32;
+            let uv = (mag as f32 + 0.5) * scale;
+            u[t][c] = if v == 0 {
+                0.0
+            } else if v < 0 {
+                -uv
+            } else {
+                uv
+            };
         }
-        Block {
-            hf,
-            u,
-            g,
-            w,
-            floor,
-            linear,
-            signed,
+    }
+    let max_bits = mags.iter().copied().max().unwrap_or(0);
+    mags.sort_unstable();
+    let median_bits = mags[7];
+    let median = half_mag(median_bits as u32);
+    let floor = (median * (-FLOOR_STOPS as f32).exp2()).max(MIN_FLOOR);
+    let linear = match measure {
+        Bc6hMeasure::Log => None,
+        Bc6hMeasure::Linear => {
+            // Half ulp at the largest magnitude: 2^(e - 25) for biased exponent
+            // e ≥ 1, 2^-24 for denormals (and 0).
+            let e = ((max_bits >> 10) as i32).max(1);
+            Some(f32::from_bits(((127 + 25 - e) as u32) << 23))
         }
+    };
+    let (lin, lscale, lfloor) = match linear {
+        Some(s) => (true, s, 0.0f32),
+        None => (false, 1.0, floor),
+    };
+    let fb = lfloor.to_bits() as i32;
+    let gm = |h: i32| gm_lane(h, lin, lscale, lfloor, fb);
+    let mut g = [[0f32; 3]; 16];
+    let mut w = [[0f32; 3]; 16];
+    // The median texel's level as half bits: each weight is the squared slope of
+    // the measure between the target and that level (a secant: a target far below
+    // the floor still weighs what moving it to the block's level would cost).
+    // The level keeps the target's sign when the target is at least the floor;
+    // a smaller target is measured against the level of the block's dominant sign
+    // (so a tiny value of the other sign weighs as little as it costs).
+    let h_med = median_bits as f32;
+    let g_med = gm(median_bits as i32);
+    let h_floor = f16::from_f32(floor).to_bits() as f32;
+    let dominant: f32 = hf.iter().flatten().sum();
+    for t in 0..16 {
+        for c in 0..3 {
+            let h = hf[t][c];
+            g[t][c] = gm(hi[t][c]);
+            let neg = if h.abs() >= h_floor {
+                h < 0.0
+            } else {
+                dominant < 0.0
+            };
+            // The measure is odd: its value at -h_med is -g_med.
+            let (r, gr) = if neg {
+                (-h_med, -g_med)
+            } else {
+                (h_med, g_med)
+            };
+            // At the median level itself: the tangent, 1 above the floor (the
+            // linear measure takes its tangent below).
+            let d = h - r;
+            let s = if d.abs() >= 1.0 {
+                (g[t][c] - gr) / if d.abs() >= 1.0 { d } else { 1.0 }
+            } else if lin {
+                0.0
+            } else {
+                1.0
+            };
+            // Linear measure: the tangent at the target when steeper (targets above
+            // the median level, where one half step costs the most).
+            let s = if lin {
+                let m = hi[t][c].abs();
+                s.abs().max(gm(m + 1) - gm(m))
+            } else {
+                s
+            };
+            w[t][c] = s * s;
+        }
+    }
+    let mut gs = [[0f32; 16]; 3];
+    let mut us = [[0f32; 16]; 3];
+    let mut hs = [[0f32; 16]; 3];
+    let mut tw = [0f32; 16];
+    for t in 0..16 {
+        for c in 0..3 {
+            gs[c][t] = g[t][c];
+            us[c][t] = u[t][c];
+            hs[c][t] = hf[t][c];
+        }
+        tw[t] = (w[t][0] + w[t][1] + w[t][2]) * (1.0 / 3.0);
+    }
+    Block {
+        hf,
+        u,
+        g,
+        gs,
+        us,
+        hs,
+        w,
+        tw,
+        floor,
+        linear,
+        signed,
+        simd,
     }
 }
 
@@ -238,8 +356,8 @@ type Fit = [[[f32; 3]; 2]; 2];
 
 #[derive(Clone, Copy)]
 struct Cand {
-    /// Block error: sum over the 48 values of the squared difference in the error
-    /// domain ([`Block::gm`]).
+    /// Block error: sum over the 16 texels (f64) of each texel's squared distance to
+    /// its decode in the error domain ([`Block::gm`]; f32, over its 3 channels).
     err: f64,
     mode: u8,
     partition: u8,
@@ -257,8 +375,15 @@ struct Config {
     all_two_region: bool,
     /// Least-squares refinement rounds.
     refine: u32,
-    /// Exhaustive index search (else projection and the nearest three indices).
+    /// Exhaustive index search (else the 3 entries nearest the projection).
     exhaustive: bool,
+    /// Refinement rounds of each two-region delta-mode candidate during the search;
+    /// when fewer than `refine`, the best two-region candidate gets `refine` rounds
+    /// at the end.
+    refine_two_delta: u32,
+    /// When a one-region delta mode fits the principal-axis fit, try the most precise
+    /// such mode alone (not mode 11, whose endpoints are less precise).
+    delta_first: bool,
     /// Skip the two-region search when the best one-region error is at most this
     /// (sum over the block's 48 values of squared half-bit error).
     good_enough: f64,
@@ -272,6 +397,8 @@ fn config(p: Bc6hProfile) -> Config {
             all_two_region: false,
             refine: 1,
             exhaustive: false,
+            refine_two_delta: 1,
+            delta_first: false,
             good_enough: 0.0,
         },
         Bc6hProfile::Default => Config {
@@ -280,8 +407,12 @@ fn config(p: Bc6hProfile) -> Config {
             all_two_region: false,
             refine: 1,
             exhaustive: false,
-            // 2 half-ulp RMS (~0.003 stops): a second region could not be seen.
-            good_enough: 48.0 * 4.0,
+            refine_two_delta: 0,
+            delta_first: true,
+            // 32 half-ulps RMS (~0.03 stops, ~2%): a second region would gain little
+            // (measured on grace, pisa, uffizi, volume64: RMSLE +0.1..0.6% against
+            // 2 half-ulps, for 15% fewer instructions).
+            good_enough: 48.0 * 1024.0,
         },
         Bc6hProfile::Best => Config {
             all_one_region: true,
@@ -289,6 +420,8 @@ fn config(p: Bc6hProfile) -> Config {
             all_two_region: true,
             refine: 4,
             exhaustive: true,
+            refine_two_delta: 4,
+            delta_first: false,
             good_enough: 0.0,
         },
     }
@@ -299,30 +432,11 @@ const TWO_REGION_DELTA: [u8; 9] = [3, 4, 5, 1, 6, 7, 8, 9, 2];
 /// One-region delta modes from the most to the least endpoint precision.
 const ONE_REGION_DELTA: [u8; 3] = [14, 13, 12];
 
-/// The endpoint `q` of `bits` precision whose unquantised value is nearest `u`.
-#[inline]
-pub(crate) fn quantize(u: f32, bits: u32, signed: bool) -> i32 {
-    if !signed {
-        if bits >= 15 {
-            return (round(u) as i32).clamp(0, (1 << bits) - 1);
-        }
-        let max = (1 << bits) - 1;
-        let q0 = ((u * (1 << bits) as f32 / 65536.0) as i32).clamp(0, max);
-        best_of(q0, max, |q| (unquantize(q, bits, false) as f32 - u).abs())
-    } else {
-        if bits >= 16 {
-            return (round(u) as i32).clamp(-0x7FFF, 0x7FFF);
-        }
-        let max = (1 << (bits - 1)) - 1;
-        let mag = u.abs();
-        let m0 = ((mag * (1 << (bits - 1)) as f32 / 32768.0) as i32).clamp(0, max);
-        let m = best_of(m0, max, |q| (unquantize(q, bits, true) as f32 - mag).abs());
-        if u < 0.0 {
-            -m
-        } else {
-            m
-        }
-    }
+/// The endpoint `q` of `bits` precision whose unquantised value is nearest `u` (one
+/// lane of [`quantize_lanes`]).
+#[cfg(test)]
+fn quantize(u: f32, bits: u32, signed: bool) -> i32 {
+    quantize_lanes(&[u; 12], bits, signed)[0]
 }
 
 /// Round half away from zero, without a libm call.
@@ -332,131 +446,227 @@ fn round(x: f32) -> f32 {
     (t as i32 as f32).copysign(x)
 }
 
-/// Quick endpoint quantisation (bin index, no search), for choosing which modes to try.
+/// Decoded value (half bits as a signed integer) of an interpolated value (without
+/// branches, so that it runs in lanes: UF16 values are never negative).
 #[inline(always)]
-fn quantize_rough(u: f32, bits: u32, signed: bool) -> i32 {
-    if !signed {
-        ((u * (1 << bits) as f32 * (1.0 / 65536.0)) as i32).clamp(0, (1 << bits) - 1)
-    } else {
-        let max = (1i32 << (bits - 1)) - 1;
-        ((u * (1 << (bits - 1)) as f32 * (1.0 / 32768.0)) as i32).clamp(-max, max)
-    }
-}
-
-#[inline(always)]
-fn best_of(q0: i32, max: i32, cost: impl Fn(i32) -> f32) -> i32 {
-    let mut best = q0;
-    let mut bc = cost(q0);
-    if q0 > 0 {
-        let c = cost(q0 - 1);
-        if c < bc {
-            bc = c;
-            best = q0 - 1;
-        }
-    }
-    if q0 < max && cost(q0 + 1) < bc {
-        best = q0 + 1;
-    }
-    best
-}
-
-/// Decoded value (half bits as a signed integer) of an interpolated value.
-#[inline]
 fn finish(v: i32, signed: bool) -> i32 {
-    if !signed {
-        (v * 31) >> 6
-    } else if v < 0 {
-        -(((-v) * 31) >> 5)
+    let m = (v.abs() * 31) >> if signed { 5 } else { 6 };
+    if v < 0 {
+        -m
     } else {
-        (v * 31) >> 5
+        m
     }
 }
 
-/// The palette of one region: decoded values (half bits as signed integers, held
-/// exactly in `f32`) for every index.
-fn palette(q: &[[i32; 3]; 2], bits: u32, signed: bool, weights: &[i32]) -> [[f32; 3]; 16] {
-    let mut pal = [[0f32; 3]; 16];
+/// The palette of one region: decoded values (half bits as signed integers) for
+/// every index (the first `weights.len()`; the rest repeat the last endpoint).
+#[inline(always)]
+fn palette(q: &[[i32; 3]; 2], bits: u32, signed: bool, weights: &[i32]) -> [[i32; 3]; 16] {
+    let mut w16 = [64i32; 16];
+    w16[..weights.len()].copy_from_slice(weights);
+    let (mut a, mut b) = ([0i32; 3], [0i32; 3]);
     for c in 0..3 {
-        let a = unquantize(q[0][c], bits, signed);
-        let b = unquantize(q[1][c], bits, signed);
-        for (k, &w) in weights.iter().enumerate() {
-            pal[k][c] = finish((a * (64 - w) + b * w + 32) >> 6, signed) as f32;
+        a[c] = unquantize(q[0][c], bits, signed);
+        b[c] = unquantize(q[1][c], bits, signed);
+    }
+    let mut pal = [[0i32; 3]; 16];
+    for k in 0..16 {
+        for c in 0..3 {
+            pal[k][c] = finish((a[c] * (64 - w16[k]) + b[c] * w16[k] + 32) >> 6, signed);
         }
     }
     pal
 }
 
-/// Chooses every texel's index on the exact palettes; anchors limited to the lower
-/// half when `restrict`. Returns the indices and the exact block error.
+/// Chooses every texel's index on the exact palettes (the nearest entry in the error
+/// domain, ties to the lower index); anchors limited to the lower half when
+/// `restrict`. Returns the indices and the exact block error.
+///
+/// Exhaustive over the `n` entries, with the 16 texels in lanes: see [`Block::simd`]
+/// for why there are two compilations of the same code.
+#[allow(clippy::too_many_arguments)]
 fn select(
     blk: &Block,
     region: &[u8; 16],
     anchors: [usize; 2],
-    pals: &[[[f32; 3]; 16]; 2],
-    n: usize,
+    q: &Ends,
+    bits: u32,
+    weights: &[i32],
     restrict: bool,
     exhaustive: bool,
 ) -> ([u8; 16], f64) {
-    let mut idx = [0u8; 16];
-    let mut err = 0f64;
-    // The palettes in the error domain.
-    let mut gp = [[[0f32; 3]; 16]; 2];
-    for r in 0..2 {
-        if region.iter().any(|&x| (x & 1) as usize == r) {
-            for k in 0..n {
-                for c in 0..3 {
-                    gp[r][k][c] = blk.gm(pals[r][k][c] as i32);
-                }
+    #[cfg(target_arch = "x86_64")]
+    if blk.simd {
+        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
+        return unsafe {
+            select_avx2(blk, region, anchors, q, bits, weights, restrict, exhaustive)
+        };
+    }
+    select_body(blk, region, anchors, q, bits, weights, restrict, exhaustive)
+}
+
+/// [`select_body`] compiled for AVX2 (same operations, 8 lanes instead of SSE2's 4).
+#[allow(clippy::too_many_arguments)]
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn select_avx2(
+    blk: &Block,
+    region: &[u8; 16],
+    anchors: [usize; 2],
+    q: &Ends,
+    bits: u32,
+    weights: &[i32],
+    restrict: bool,
+    exhaustive: bool,
+) -> ([u8; 16], f64) {
+    select_body(blk, region, anchors, q, bits, weights, restrict, exhaustive)
+}
+
+/// The palette of one region with `N` entries, for the lane kernels (as [`palette`]).
+#[inline(always)]
+fn palette_n<const N: usize>(
+    q: &[[i32; 3]; 2],
+    bits: u32,
+    signed: bool,
+    weights: &[i32; N],
+) -> [[i32; 3]; N] {
+    let (mut a, mut b) = ([0i32; 3], [0i32; 3]);
+    for c in 0..3 {
+        a[c] = unquantize(q[0][c], bits, signed);
+        b[c] = unquantize(q[1][c], bits, signed);
+    }
+    let mut pal = [[0i32; 3]; N];
+    for k in 0..N {
+        for c in 0..3 {
+            pal[k][c] = finish(
+                (a[c] * (64 - weights[k]) + b[c] * weights[k] + 32) >> 6,
+                signed,
+            );
+        }
+    }
+    pal
+}
+
+/// The error domain's values ([`Block::gm`]) of the palette values `pal`, lane by
+/// lane without branches (the same IEEE operations as [`metric`] and
+/// [`linear_value`], so the same values).
+#[inline(always)]
+fn gm_palette<const N: usize>(blk: &Block, pal: &[[i32; 3]; N]) -> [[f32; 3]; N] {
+    let (lin, scale, floor) = match blk.linear {
+        Some(s) => (true, s, 0.0f32),
+        None => (false, 1.0, blk.floor),
+    };
+    let fb = floor.to_bits() as i32;
+    let mut out = [[0f32; 3]; N];
+    for k in 0..N {
+        for c in 0..3 {
+            out[k][c] = gm_lane(pal[k][c], lin, scale, floor, fb);
+        }
+    }
+    out
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn select_body(
+    blk: &Block,
+    region: &[u8; 16],
+    anchors: [usize; 2],
+    q: &Ends,
+    bits: u32,
+    weights: &[i32],
+    restrict: bool,
+    exhaustive: bool,
+) -> ([u8; 16], f64) {
+    if weights.len() == 16 {
+        select_n(
+            blk, region, anchors, q, bits, &WEIGHTS4, restrict, exhaustive,
+        )
+    } else {
+        select_n(
+            blk, region, anchors, q, bits, &WEIGHTS3, restrict, exhaustive,
+        )
+    }
+}
+
+/// [`select`] with `N` palette entries: 16 (one region) or 8 (two regions).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn select_n<const N: usize>(
+    blk: &Block,
+    region: &[u8; 16],
+    anchors: [usize; 2],
+    q: &Ends,
+    bits: u32,
+    weights: &[i32; N],
+    restrict: bool,
+    exhaustive: bool,
+) -> ([u8; 16], f64) {
+    let two = N < 16;
+    let pal0 = palette_n(&q[0], bits, blk.signed, weights);
+    let pal1 = if two {
+        palette_n(&q[1], bits, blk.signed, weights)
+    } else {
+        pal0
+    };
+    let gp0 = gm_palette(blk, &pal0);
+    let gp1 = if two { gm_palette(blk, &pal1) } else { gp0 };
+    let mut lim = [N as u32; 16];
+    if restrict {
+        for r in 0..2 {
+            if anchors[r] < 16 {
+                lim[anchors[r]] = (N / 2) as u32;
             }
         }
     }
-    // Line through each palette's ends, scaled so the projection is an index.
-    let mut line = [([0f32; 3], [0f32; 3]); 2];
+    let r1: [bool; 16] = region.map(|x| x & 1 != 0);
+    // Not exhaustive: only the 3 entries nearest each texel's projection on the line
+    // through its palette's ends in half-bit space (`lo[t]..=hi[t]`).
+    let (mut lo, mut hi) = ([0u32; 16], [N as u32; 16]);
     if !exhaustive {
-        for (r, l) in line.iter_mut().enumerate() {
-            let p0 = pals[r][0];
-            let p1 = pals[r][n - 1];
+        let line = |pal: &[[i32; 3]; N]| {
+            let p0 = pal[0].map(|v| v as f32);
+            let p1 = pal[N - 1].map(|v| v as f32);
             let d = [p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]];
             let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let s = if l2 > 0.0 { (n - 1) as f32 / l2 } else { 0.0 };
-            *l = (p0, [d[0] * s, d[1] * s, d[2] * s]);
+            let s = if l2 > 0.0 { (N - 1) as f32 / l2 } else { 0.0 };
+            (p0, [d[0] * s, d[1] * s, d[2] * s])
+        };
+        let (l0, l1) = (line(&pal0), line(&pal1));
+        let [h0, h1, h2] = &blk.hs;
+        for t in 0..16 {
+            let (o, d) = if two && r1[t] { l1 } else { l0 };
+            let proj = (h0[t] - o[0]) * d[0] + (h1[t] - o[1]) * d[1] + (h2[t] - o[2]) * d[2];
+            let k = (proj + 0.5).clamp(0.0, (lim[t] - 1) as f32) as u32;
+            lo[t] = k.saturating_sub(1);
+            hi[t] = k + 1;
         }
     }
+    let [g0, g1, g2] = &blk.gs;
+    let mut bd = [f32::MAX; 16];
+    let mut bk = [0u32; 16];
+    for k in 0..N {
+        let (a, b) = (&gp0[k], &gp1[k]);
+        for t in 0..16 {
+            let (p0, p1, p2) = if two && r1[t] {
+                (b[0], b[1], b[2])
+            } else {
+                (a[0], a[1], a[2])
+            };
+            let d = (p0 - g0[t]) * (p0 - g0[t])
+                + (p1 - g1[t]) * (p1 - g1[t])
+                + (p2 - g2[t]) * (p2 - g2[t]);
+            let k = k as u32;
+            let better = d < bd[t] && k < lim[t] && k >= lo[t] && k <= hi[t];
+            bd[t] = if better { d } else { bd[t] };
+            bk[t] = if better { k } else { bk[t] };
+        }
+    }
+    let mut idx = [0u8; 16];
+    let mut err = 0f64;
     for t in 0..16 {
-        let r = (region[t] & 1) as usize;
-        let limit = if restrict && anchors[r] == t {
-            n / 2
-        } else {
-            n
-        };
-        let hf = &blk.hf[t];
-        let g = &blk.g[t];
-        let pal = &gp[r];
-        let (lo, hi) = if exhaustive {
-            (0, limit)
-        } else {
-            let (o, d) = &line[r];
-            let proj = (hf[0] - o[0]) * d[0] + (hf[1] - o[1]) * d[1] + (hf[2] - o[2]) * d[2];
-            let k = (proj + 0.5).clamp(0.0, (limit - 1) as f32) as usize;
-            (k.saturating_sub(1), (k + 2).min(limit))
-        };
-        let mut bk = lo;
-        let mut bd = f32::MAX;
-        for (k, p) in pal.iter().enumerate().take(hi).skip(lo) {
-            let d = (p[0] - g[0]) * (p[0] - g[0])
-                + (p[1] - g[1]) * (p[1] - g[1])
-                + (p[2] - g[2]) * (p[2] - g[2]);
-            if d < bd {
-                bd = d;
-                bk = k;
-            }
-        }
-        idx[t] = bk as u8;
-        let p = &pal[bk];
-        for c in 0..3 {
-            let e = (p[c] - g[c]) as f64;
-            err += e * e;
-        }
+        idx[t] = bk[t] as u8;
+        err += bd[t] as f64;
     }
     (idx, err)
 }
@@ -464,7 +674,8 @@ fn select(
 /// Reduces `diff` modulo `2^bits` into the signed range `[-2^(bits-1), 2^(bits-1))`.
 fn wrap(diff: i32, bits: u32) -> i32 {
     let m = 1i32 << bits;
-    (diff + (m >> 1)).rem_euclid(m) - (m >> 1)
+    // `rem_euclid(m)` for a power of two `m`, in two's complement.
+    ((diff + (m >> 1)) & (m - 1)) - (m >> 1)
 }
 
 /// Whether every delta of `q` fits its field (modes with the transform only).
@@ -524,11 +735,7 @@ fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends, exhaustive: 
     };
     let n = weights.len();
     let regions = if mi.two_region { 2 } else { 1 };
-    let mut pals = [[[0f32; 3]; 16]; 2];
-    for r in 0..regions {
-        pals[r] = palette(&q[r], bits, blk.signed, weights);
-    }
-    let (mut idx, mut err) = select(blk, region, anchors, &pals, n, false, exhaustive);
+    let (mut idx, mut err) = select(blk, region, anchors, &q, bits, weights, false, exhaustive);
     for r in 0..regions {
         if idx[anchors[r]] as usize >= n / 2 {
             q[r].swap(0, 1);
@@ -541,10 +748,7 @@ fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends, exhaustive: 
     }
     if mi.transformed && !deltas_fit(mi, &q) {
         clamp_deltas(mi, &mut q);
-        for r in 0..regions {
-            pals[r] = palette(&q[r], bits, blk.signed, weights);
-        }
-        (idx, err) = select(blk, region, anchors, &pals, n, true, exhaustive);
+        (idx, err) = select(blk, region, anchors, &q, bits, weights, true, exhaustive);
     }
     Cand {
         err,
@@ -555,10 +759,11 @@ fn evaluate(blk: &Block, mi: &ModeInfo, partition: u8, mut q: Ends, exhaustive: 
     }
 }
 
-/// A texel's fitting weight: the mean of its channels' [`Block::w`].
-#[inline]
+/// A texel's fitting weight: the mean of its channels' [`Block::w`] (precomputed in
+/// [`Block::tw`]).
+#[inline(always)]
 fn texel_weight(blk: &Block, t: usize) -> f32 {
-    (blk.w[t][0] + blk.w[t][1] + blk.w[t][2]) * (1.0 / 3.0)
+    blk.tw[t]
 }
 
 /// Texels lighter than this (about a third of the floor and below) do not set the
@@ -569,23 +774,55 @@ const EXTREME_WEIGHT: f32 = 1.0 / 16.0;
 /// [`texel_weight`]; the extremes over the texels of weight at least
 /// [`EXTREME_WEIGHT`], or over all when none is).
 fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
-    let mut n = 0f32;
-    let mut mean = [0f32; 3];
+    #[cfg(target_arch = "x86_64")]
+    if blk.simd {
+        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
+        return unsafe { pca_fit_avx2(blk, region, r) };
+    }
+    pca_fit_body(blk, region, r)
+}
+
+/// [`pca_fit_body`] compiled for AVX2 (see [`Block::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn pca_fit_avx2(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
+    pca_fit_body(blk, region, r)
+}
+
+#[inline(always)]
+fn pca_fit_body(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
+    // Without branches on the region: texels outside it weigh 0 (adding 0 leaves every
+    // sum as it was).
+    let ew = blk.extreme_weight();
+    let mut inr = [0f32; 16];
     let mut any = false;
     let mut heavy = false;
     for t in 0..16 {
-        if region[t] == r {
-            any = true;
-            let wt = texel_weight(blk, t);
-            heavy |= wt >= blk.extreme_weight();
-            n += wt;
-            for c in 0..3 {
-                mean[c] += wt * blk.u[t][c];
-            }
-        }
+        let i = region[t] == r;
+        inr[t] = if i { 1.0 } else { 0.0 };
+    }
+    for t in 0..16 {
+        let i = inr[t] > 0.0;
+        any |= i;
+        heavy |= i && blk.tw[t] >= ew;
     }
     if !any {
         return [[0.0; 3]; 2];
+    }
+    let mut wts = [0f32; 16];
+    for t in 0..16 {
+        wts[t] = blk.tw[t] * inr[t];
+    }
+    // Sums over the texels in lanes, each reduced in a fixed tree order ([`hsum16`]).
+    let us = &blk.us;
+    let n = hsum16(&wts);
+    let mut mean = [0f32; 3];
+    for c in 0..3 {
+        let mut x = [0f32; 16];
+        for t in 0..16 {
+            x[t] = wts[t] * us[c][t];
+        }
+        mean[c] = hsum16(&x);
     }
     if n > 0.0 {
         for m in &mut mean {
@@ -593,34 +830,30 @@ fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
         }
     } else {
         // All weights 0 (every texel of the region is 0): the plain mean.
-        let mut k = 0f32;
-        mean = [0.0; 3];
-        for t in 0..16 {
-            if region[t] == r {
-                k += 1.0;
-                for c in 0..3 {
-                    mean[c] += blk.u[t][c];
-                }
+        let k = hsum16(&inr);
+        for c in 0..3 {
+            let mut x = [0f32; 16];
+            for t in 0..16 {
+                x[t] = inr[t] * us[c][t];
             }
+            mean[c] = hsum16(&x) / k;
         }
-        for m in &mut mean {
-            *m /= k;
+    }
+    let mut d = [[0f32; 16]; 3];
+    for c in 0..3 {
+        for t in 0..16 {
+            d[c][t] = us[c][t] - mean[c];
         }
     }
     let mut cov = [[0f32; 3]; 3];
-    for t in 0..16 {
-        if region[t] == r {
-            let wt = texel_weight(blk, t);
-            let d = [
-                blk.u[t][0] - mean[0],
-                blk.u[t][1] - mean[1],
-                blk.u[t][2] - mean[2],
-            ];
-            for i in 0..3 {
-                for j in 0..3 {
-                    cov[i][j] += wt * d[i] * d[j];
-                }
+    for i in 0..3 {
+        for j in i..3 {
+            let mut x = [0f32; 16];
+            for t in 0..16 {
+                x[t] = wts[t] * d[i][t] * d[j][t];
             }
+            cov[i][j] = hsum16(&x);
+            cov[j][i] = cov[i][j];
         }
     }
     let k = (0..3)
@@ -644,24 +877,59 @@ fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
         return [mean, mean];
     }
     let v = [v[0] / norm, v[1] / norm, v[2] / norm];
-    let (mut lo, mut hi) = (f32::MAX, f32::MIN);
+    let (mut lo, mut hi) = ([f32::MAX; 16], [f32::MIN; 16]);
     for t in 0..16 {
-        if region[t] == r && (!heavy || texel_weight(blk, t) >= blk.extreme_weight()) {
-            let p = (blk.u[t][0] - mean[0]) * v[0]
-                + (blk.u[t][1] - mean[1]) * v[1]
-                + (blk.u[t][2] - mean[2]) * v[2];
-            lo = lo.min(p);
-            hi = hi.max(p);
+        let p = d[0][t] * v[0] + d[1][t] * v[1] + d[2][t] * v[2];
+        let counts = inr[t] > 0.0 && (!heavy || blk.tw[t] >= ew);
+        lo[t] = if counts { p } else { f32::MAX };
+        hi[t] = if counts { p } else { f32::MIN };
+    }
+    // Minimum and maximum are exact in any order.
+    for h in [8, 4, 2, 1] {
+        for t in 0..h {
+            lo[t] = if lo[t + h] < lo[t] { lo[t + h] } else { lo[t] };
+            hi[t] = if hi[t + h] > hi[t] { hi[t + h] } else { hi[t] };
         }
     }
+    let (lo, hi) = (lo[0], hi[0]);
     let at = |s: f32| [mean[0] + v[0] * s, mean[1] + v[1] * s, mean[2] + v[2] * s];
     [at(lo), at(hi)]
+}
+
+/// The sum of 16 lanes in a fixed order (halves added lane by lane, 8 + 8, 4 + 4, ...),
+/// so that it vectorises and every compilation gives the same value.
+#[inline(always)]
+fn hsum16(x: &[f32; 16]) -> f32 {
+    let mut s = *x;
+    for h in [8, 4, 2, 1] {
+        for t in 0..h {
+            s[t] += s[t + h];
+        }
+    }
+    s[0]
 }
 
 /// Least-squares endpoints of every region given the indices of `c` (f64 solve, per
 /// channel, weighted by [`Block::w`]); a region and channel whose system is singular
 /// (all indices equal, or no weight) keeps its endpoints.
 fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
+    #[cfg(target_arch = "x86_64")]
+    if blk.simd {
+        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
+        return unsafe { ls_fit_avx2(blk, c, mi) };
+    }
+    ls_fit_body(blk, c, mi)
+}
+
+/// [`ls_fit_body`] compiled for AVX2 (see [`Block::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn ls_fit_avx2(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
+    ls_fit_body(blk, c, mi)
+}
+
+#[inline(always)]
+fn ls_fit_body(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
     let (region, weights): (&[u8; 16], &[i32]) = if mi.two_region {
         (&PARTITIONS[c.partition as usize], &WEIGHTS3)
     } else {
@@ -682,14 +950,14 @@ fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
     // decoded value, so the fit weighs each error by what it costs at that distance.
     let mut wts = blk.w;
     if blk.linear.is_some() {
-        let mut pals = [[[0f32; 3]; 16]; 2];
+        let mut pals = [[[0i32; 3]; 16]; 2];
         for r in 0..regions {
             pals[r] = palette(&c.q[r], bits, blk.signed, weights);
         }
         for t in 0..16 {
             let p = &pals[(region[t] & 1) as usize][c.idx[t] as usize];
             for ch in 0..3 {
-                let (d, h) = (p[ch], blk.hf[t][ch]);
+                let (d, h) = (p[ch] as f32, blk.hf[t][ch]);
                 if (d - h).abs() >= 1.0 {
                     let s = (blk.gm(d as i32) - blk.g[t][ch]) / (d - h);
                     wts[t][ch] = s * s;
@@ -697,26 +965,29 @@ fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
             }
         }
     }
-    for (r, fr) in fit.iter_mut().enumerate().take(regions) {
-        let (mut aa, mut ab, mut bb) = ([0f64; 3], [0f64; 3], [0f64; 3]);
-        let mut ax = [0f64; 3];
-        let mut bx = [0f64; 3];
-        for t in 0..16 {
-            if region[t] as usize != r {
-                continue;
-            }
-            let b = weights[c.idx[t] as usize] as f64 / 64.0;
-            let a = 1.0 - b;
-            for ch in 0..3 {
-                let wt = wts[t][ch] as f64;
-                let x = blk.u[t][ch] as f64;
-                aa[ch] += wt * a * a;
-                ab[ch] += wt * a * b;
-                bb[ch] += wt * b * b;
-                ax[ch] += wt * a * x;
-                bx[ch] += wt * b * x;
-            }
+    // The sums of both regions at once, each channel in a lane of 4 (the 4th unused):
+    // the same operations in the same texel order as one channel at a time.
+    let mut sums = [[[0f64; 4]; 5]; 2];
+    for t in 0..16 {
+        let b = weights[c.idx[t] as usize] as f64 / 64.0;
+        let a = 1.0 - b;
+        let mut wt = [0f64; 4];
+        let mut x = [0f64; 4];
+        for ch in 0..3 {
+            wt[ch] = wts[t][ch] as f64;
+            x[ch] = blk.u[t][ch] as f64;
         }
+        let [aa, ab, bb, ax, bx] = &mut sums[(region[t] & 1) as usize];
+        for ch in 0..4 {
+            aa[ch] += wt[ch] * a * a;
+            ab[ch] += wt[ch] * a * b;
+            bb[ch] += wt[ch] * b * b;
+            ax[ch] += wt[ch] * a * x[ch];
+            bx[ch] += wt[ch] * b * x[ch];
+        }
+    }
+    for (r, fr) in fit.iter_mut().enumerate().take(regions) {
+        let [aa, ab, bb, ax, bx] = &sums[r];
         for ch in 0..3 {
             let det = aa[ch] * bb[ch] - ab[ch] * ab[ch];
             if det.is_nan() || det <= 1e-9 * (aa[ch] * bb[ch]).max(1e-30) {
@@ -729,28 +1000,21 @@ fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
     fit
 }
 
-/// [`quantize_fit`] with [`quantize_rough`]: only to test whether a mode's deltas fit.
+/// Quick endpoint quantisation (the bin index, no search) of every endpoint the mode
+/// has: only to test whether a mode's deltas fit.
 fn quantize_fit_rough(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
     let bits = mi.ep_bits as u32;
     let mut q: Ends = [[[0; 3]; 2]; 2];
-    let regions = if mi.two_region { 2 } else { 1 };
-    for r in 0..regions {
-        for e in 0..2 {
-            for c in 0..3 {
-                q[r][e][c] = quantize_rough(fit[r][e][c], bits, signed);
-            }
-        }
-    }
-    q
-}
-
-fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
-    let bits = mi.ep_bits as u32;
-    let mut q: Ends = [[[0; 3]; 2]; 2];
+    let (lo, hi, scale) = if !signed {
+        (0, (1i32 << bits) - 1, (1 << bits) as f32 * (1.0 / 65536.0))
+    } else {
+        let max = (1i32 << (bits - 1)) - 1;
+        (-max, max, (1 << (bits - 1)) as f32 * (1.0 / 32768.0))
+    };
     for r in 0..2 {
         for e in 0..2 {
             for c in 0..3 {
-                q[r][e][c] = quantize(fit[r][e][c], bits, signed);
+                q[r][e][c] = ((fit[r][e][c] * scale) as i32).clamp(lo, hi);
             }
         }
     }
@@ -758,6 +1022,108 @@ fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
         q[1] = [[0; 3]; 2];
     }
     q
+}
+
+/// [`quantize`] of every endpoint of `fit` the mode has (the others 0).
+fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
+    let bits = mi.ep_bits as u32;
+    let flat: [f32; 12] = [
+        fit[0][0][0],
+        fit[0][0][1],
+        fit[0][0][2],
+        fit[0][1][0],
+        fit[0][1][1],
+        fit[0][1][2],
+        fit[1][0][0],
+        fit[1][0][1],
+        fit[1][0][2],
+        fit[1][1][0],
+        fit[1][1][1],
+        fit[1][1][2],
+    ];
+    let qs = quantize_lanes(&flat, bits, signed);
+    let mut q: Ends = [[[0; 3]; 2]; 2];
+    let regions = if mi.two_region { 2 } else { 1 };
+    for r in 0..regions {
+        for e in 0..2 {
+            for c in 0..3 {
+                q[r][e][c] = qs[r * 6 + e * 3 + c];
+            }
+        }
+    }
+    q
+}
+
+/// [`quantize`] of 12 values, in lanes without branches: the same operations and
+/// choices (the bin, then the neighbour below, then above, when strictly nearer).
+#[inline(always)]
+fn quantize_lanes(u: &[f32; 12], bits: u32, signed: bool) -> [i32; 12] {
+    let mut out = [0i32; 12];
+    if !signed {
+        let max = (1i32 << bits) - 1;
+        if bits >= 15 {
+            for i in 0..12 {
+                out[i] = (round(u[i]) as i32).clamp(0, max);
+            }
+            return out;
+        }
+        let unq = |q: i32| {
+            let v = ((q << 16) + 0x8000) >> bits;
+            let v = if q == max { 0xFFFF } else { v };
+            if q == 0 {
+                0
+            } else {
+                v
+            }
+        };
+        for i in 0..12 {
+            let x = u[i];
+            let q0 = ((x * (1 << bits) as f32 / 65536.0) as i32).clamp(0, max);
+            out[i] = best_of_lane(q0, max, |q| (unq(q) as f32 - x).abs());
+        }
+    } else {
+        let max = (1i32 << (bits - 1)) - 1;
+        if bits >= 16 {
+            for i in 0..12 {
+                out[i] = (round(u[i]) as i32).clamp(-0x7FFF, 0x7FFF);
+            }
+            return out;
+        }
+        let unq = |q: i32| {
+            let v = ((q << 15) + 0x4000) >> (bits - 1);
+            let v = if q >= max { 0x7FFF } else { v };
+            if q == 0 {
+                0
+            } else {
+                v
+            }
+        };
+        for i in 0..12 {
+            let mag = u[i].abs();
+            let m0 = ((mag * (1 << (bits - 1)) as f32 / 32768.0) as i32).clamp(0, max);
+            let m = best_of_lane(m0, max, |q| (unq(q) as f32 - mag).abs());
+            out[i] = if u[i] < 0.0 { -m } else { m };
+        }
+    }
+    out
+}
+
+/// [`best_of`] without branches (a neighbour out of range costs infinity).
+#[inline(always)]
+fn best_of_lane(q0: i32, max: i32, cost: impl Fn(i32) -> f32) -> i32 {
+    let c0 = cost(q0);
+    let cm = if q0 > 0 { cost(q0 - 1) } else { f32::INFINITY };
+    let cp = if q0 < max {
+        cost(q0 + 1)
+    } else {
+        f32::INFINITY
+    };
+    let (best, bc) = if cm < c0 { (q0 - 1, cm) } else { (q0, c0) };
+    if cp < bc {
+        q0 + 1
+    } else {
+        best
+    }
 }
 
 /// Fits mode `m` on `partition` from the continuous endpoints `fit`, refining.
@@ -791,16 +1157,67 @@ fn try_mode(blk: &Block, m: u8, partition: u8, fit: &Fit, cfg: &Config) -> Cand 
     best
 }
 
-/// Per-texel moments for [`partition_score`], weighted by [`texel_weight`]: `u`, the
-/// 6 distinct products, and the weight itself.
-type Moments = [[f32; 10]; 16];
+/// Region-0 membership of every texel in every partition, as lane factors:
+/// `IN0[t][p]` is 1 when texel `t` is in region 0 of partition `p`, else 0.
+const IN0: [[f32; 32]; 16] = {
+    let mut m = [[0f32; 32]; 16];
+    let mut p = 0;
+    while p < 32 {
+        let mut t = 0;
+        while t < 16 {
+            if PARTITIONS[p][t] == 0 {
+                m[t][p] = 1.0;
+            }
+            t += 1;
+        }
+        p += 1;
+    }
+    m
+};
 
-fn moments(blk: &Block) -> Moments {
-    let mut m = [[0f32; 10]; 16];
+/// Cheap estimate of how well each of the 32 partitions splits the block: per region,
+/// the weighted squared spread off the principal axis plus 1/49 of the spread along it
+/// (the error of 8 evenly spaced levels over a uniform spread), from the weighted
+/// moments of the targets (weighted by [`texel_weight`]; centred on the block's mean
+/// so that f32 holds the covariances).
+///
+/// The 32 partitions are in lanes (see [`Block::simd`]).
+fn partition_scores(blk: &Block) -> [f32; 32] {
+    #[cfg(target_arch = "x86_64")]
+    if blk.simd {
+        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
+        return unsafe { partition_scores_avx2(blk) };
+    }
+    partition_scores_body(blk)
+}
+
+/// [`partition_scores_body`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn partition_scores_avx2(blk: &Block) -> [f32; 32] {
+    partition_scores_body(blk)
+}
+
+#[inline(always)]
+fn partition_scores_body(blk: &Block) -> [f32; 32] {
+    let mut mean = [0f32; 3];
     for t in 0..16 {
-        let u = &blk.u[t];
+        for c in 0..3 {
+            mean[c] += blk.u[t][c];
+        }
+    }
+    let mean = mean.map(|m| m * (1.0 / 16.0));
+    // Per texel: `w·u`, the 6 distinct `w·u·u`, and `w`.
+    let mut mom = [[0f32; 10]; 16];
+    let mut total = [0f32; 10];
+    for t in 0..16 {
         let w = texel_weight(blk, t);
-        m[t] = [
+        let u = [
+            blk.u[t][0] - mean[0],
+            blk.u[t][1] - mean[1],
+            blk.u[t][2] - mean[2],
+        ];
+        mom[t] = [
             w * u[0],
             w * u[1],
             w * u[2],
@@ -812,84 +1229,117 @@ fn moments(blk: &Block) -> Moments {
             w * u[2] * u[2],
             w,
         ];
-    }
-    m
-}
-
-/// Cheap estimate of how well `partition` splits the block: per region, the squared
-/// spread off the principal axis plus 1/49 of the spread along it (the error of
-/// 8 evenly spaced levels over a uniform spread).
-fn partition_score(mom: &Moments, total: &[f32; 10], partition: usize) -> f32 {
-    let region = &PARTITIONS[partition];
-    let mut s0 = [0f32; 10];
-    for t in 0..16 {
-        if region[t] == 0 {
-            for k in 0..10 {
-                s0[k] += mom[t][k];
-            }
+        for k in 0..10 {
+            total[k] += mom[t][k];
         }
     }
-    let mut s1 = [0f32; 10];
+    // Each lane's sum over the texels stays in a register (the texel loop unrolls).
+    let mut s0 = [[0f32; 32]; 10];
     for k in 0..10 {
-        s1[k] = total[k] - s0[k];
+        for p in 0..32 {
+            let mut acc = 0f32;
+            for t in 0..16 {
+                acc += mom[t][k] * IN0[t][p];
+            }
+            s0[k][p] = acc;
+        }
     }
-    region_score(&s0) + region_score(&s1)
+    let mut s1 = [[0f32; 32]; 10];
+    for k in 0..10 {
+        for p in 0..32 {
+            s1[k][p] = total[k] - s0[k][p];
+        }
+    }
+    let a = region_scores(&s0);
+    let b = region_scores(&s1);
+    let mut out = [0f32; 32];
+    for p in 0..32 {
+        out[p] = a[p] + b[p];
+    }
+    out
 }
 
-/// Weighted moments `s` (sums, the weight sum last) → residual estimate.
-fn region_score(s: &[f32; 10]) -> f32 {
-    let n = s[9];
-    if n.is_nan() || n <= 1e-12 {
-        return 0.0;
+/// Weighted moments `s[k][p]` (sums, the weight sum last) of one region of each
+/// partition `p` → residual estimate. The covariance is scaled by its trace, then two
+/// power steps from the row of the largest diagonal entry and the Rayleigh quotient
+/// give a lower bound on the largest eigenvalue, close for these 3×3 matrices.
+#[inline(always)]
+fn region_scores(s: &[[f32; 32]; 10]) -> [f32; 32] {
+    let mut out = [0f32; 32];
+    for p in 0..32 {
+        let n = s[9][p];
+        let some = n > 1e-12;
+        let inv = 1.0 / if some { n } else { 1.0 };
+        let (s0, s1, s2) = (s[0][p], s[1][p], s[2][p]);
+        let c00 = s[3][p] - s0 * s0 * inv;
+        let c01 = s[4][p] - s0 * s1 * inv;
+        let c02 = s[5][p] - s0 * s2 * inv;
+        let c11 = s[6][p] - s1 * s1 * inv;
+        let c12 = s[7][p] - s1 * s2 * inv;
+        let c22 = s[8][p] - s2 * s2 * inv;
+        let trace = c00 + c11 + c22;
+        let spread = some && trace > 0.0;
+        let it = 1.0 / if spread { trace } else { 1.0 };
+        let (c00, c01, c02) = (c00 * it, c01 * it, c02 * it);
+        let (c11, c12, c22) = (c11 * it, c12 * it, c22 * it);
+        let (v0, v1, v2) = if c00 >= c11 && c00 >= c22 {
+            (c00, c01, c02)
+        } else if c11 >= c22 {
+            (c01, c11, c12)
+        } else {
+            (c02, c12, c22)
+        };
+        let w0 = c00 * v0 + c01 * v1 + c02 * v2;
+        let w1 = c01 * v0 + c11 * v1 + c12 * v2;
+        let w2 = c02 * v0 + c12 * v1 + c22 * v2;
+        let x0 = c00 * w0 + c01 * w1 + c02 * w2;
+        let x1 = c01 * w0 + c11 * w1 + c12 * w2;
+        let x2 = c02 * w0 + c12 * w1 + c22 * w2;
+        let ww = w0 * w0 + w1 * w1 + w2 * w2;
+        let wx = w0 * x0 + w1 * x1 + w2 * x2;
+        let lambda = if ww > 0.0 {
+            (wx / if ww > 0.0 { ww } else { 1.0 }).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        out[p] = if spread {
+            trace * ((1.0 - lambda) + lambda * (1.0 / 49.0))
+        } else {
+            0.0
+        };
     }
-    let s: [f64; 10] = s.map(|v| v as f64);
-    let inv = 1.0 / n as f64;
-    let c00 = s[3] - s[0] * s[0] * inv;
-    let c01 = s[4] - s[0] * s[1] * inv;
-    let c02 = s[5] - s[0] * s[2] * inv;
-    let c11 = s[6] - s[1] * s[1] * inv;
-    let c12 = s[7] - s[1] * s[2] * inv;
-    let c22 = s[8] - s[2] * s[2] * inv;
-    let trace = c00 + c11 + c22;
-    if trace <= 0.0 {
-        return 0.0;
-    }
-    // Two power steps from the row of the largest diagonal entry, then the Rayleigh
-    // quotient: a lower bound on the largest eigenvalue, close for these 3×3 matrices.
-    let v0 = if c00 >= c11 && c00 >= c22 {
-        [c00, c01, c02]
-    } else if c11 >= c22 {
-        [c01, c11, c12]
-    } else {
-        [c02, c12, c22]
-    };
-    let mul = |v: [f64; 3]| {
-        [
-            c00 * v[0] + c01 * v[1] + c02 * v[2],
-            c01 * v[0] + c11 * v[1] + c12 * v[2],
-            c02 * v[0] + c12 * v[1] + c22 * v[2],
-        ]
-    };
-    let v1 = mul(v0);
-    let v2 = mul(v1);
-    let vv = v1[0] * v1[0] + v1[1] * v1[1] + v1[2] * v1[2];
-    let lambda = if vv > 0.0 {
-        ((v1[0] * v2[0] + v1[1] * v2[1] + v1[2] * v2[2]) / vv).clamp(0.0, trace)
-    } else {
-        0.0
-    };
-    ((trace - lambda) + lambda / 49.0) as f32
+    out
 }
 
 /// Encodes one prepared block with `profile`.
 pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
     let cfg = config(profile);
+    // The two-region delta modes' search: `refine_two_delta` rounds.
+    let cfg2 = Config {
+        refine: cfg.refine_two_delta,
+        ..config(profile)
+    };
     let one = [0u8; 16];
     let e1 = pca_fit(blk, &one, 0);
     let fit1: Fit = [e1, [[0.0; 3]; 2]];
-    let mut best = try_mode(blk, 11, 0, &fit1, &cfg);
+    let fits1 = |&&m: &&u8| deltas_fit(mode(m), &quantize_fit_rough(&fit1, mode(m), blk.signed));
+    let first_delta = if cfg.delta_first {
+        ONE_REGION_DELTA.iter().find(fits1)
+    } else {
+        None
+    };
+    let mut best;
     let mut tried = false;
+    if let Some(&m) = first_delta {
+        best = try_mode(blk, m, 0, &fit1, &cfg);
+        tried = true;
+    } else {
+        best = try_mode(blk, 11, 0, &fit1, &cfg);
+    }
     for &m in &ONE_REGION_DELTA {
+        if tried {
+            break;
+        }
         if best.err == 0.0 {
             break;
         }
@@ -922,15 +1372,9 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
     if cfg.partitions > 0 && best.err > cfg.good_enough {
         let mut order = [(0f32, 0u8); 32];
         if cfg.partitions < 32 {
-            let mom = moments(blk);
-            let mut total = [0f32; 10];
-            for m in &mom {
-                for k in 0..10 {
-                    total[k] += m[k];
-                }
-            }
+            let scores = partition_scores(blk);
             for (p, o) in order.iter_mut().enumerate() {
-                *o = (partition_score(&mom, &total, p), p as u8);
+                *o = (scores[p], p as u8);
             }
             // The best `partitions` first; ties go to the lower partition number.
             for k in 0..cfg.partitions {
@@ -958,7 +1402,7 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
             for &m in &TWO_REGION_DELTA {
                 let mi = mode(m);
                 if cfg.all_two_region || deltas_fit(mi, &quantize_fit_rough(&fit, mi, blk.signed)) {
-                    let c = try_mode(blk, m, p, &fit, &cfg);
+                    let c = try_mode(blk, m, p, &fit, &cfg2);
                     if c.err < best.err {
                         best = c;
                     }
@@ -980,13 +1424,36 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
                     for &m in &TWO_REGION_DELTA {
                         let mi = mode(m);
                         if deltas_fit(mi, &quantize_fit_rough(&fit10, mi, blk.signed)) {
-                            let c = try_mode(blk, m, p, &fit10, &cfg);
+                            let c = try_mode(blk, m, p, &fit10, &cfg2);
                             if c.err < best.err {
                                 best = c;
                             }
                             break;
                         }
                     }
+                }
+            }
+        }
+        // When the search refined the delta modes less: `refine` rounds for the best
+        // two-region candidate.
+        let mi = mode(best.mode);
+        if cfg.refine_two_delta < cfg.refine && mi.two_region {
+            for _ in 0..cfg.refine {
+                if best.err == 0.0 {
+                    break;
+                }
+                let f = ls_fit(blk, &best, mi);
+                let c = evaluate(
+                    blk,
+                    mi,
+                    best.partition,
+                    quantize_fit(&f, mi, blk.signed),
+                    cfg.exhaustive,
+                );
+                if c.err < best.err {
+                    best = c;
+                } else {
+                    break;
                 }
             }
         }
@@ -1039,7 +1506,7 @@ fn predicted_decode(f: &Bc6hFields, signed: bool) -> [[u16; 3]; 16] {
     let mut out = [[0u16; 3]; 16];
     for t in 0..16 {
         for c in 0..3 {
-            let v = pals[region[t] as usize][f.indices[t] as usize][c] as i32;
+            let v = pals[region[t] as usize][f.indices[t] as usize][c];
             out[t][c] = if v < 0 {
                 0x8000 | (-v) as u16
             } else {
@@ -1054,6 +1521,85 @@ fn predicted_decode(f: &Bc6hFields, signed: bool) -> [[u16; 3]; 16] {
 mod tests {
     use super::*;
     use crate::bc6h::pack::{finish_unquantize, reference_decode, unpack};
+
+    /// The AVX2 compilation of the lane kernels and the portable one give the same
+    /// bytes (the portable path forced on this thread), on a crop of grace.hdr (UF16,
+    /// and SF16 with a bias that makes about half the values negative) and on random
+    /// bit patterns, for every profile and both measures.
+    #[test]
+    fn simd_and_portable_paths_give_the_same_bytes() {
+        if !simd_available() {
+            eprintln!("no AVX2 and FMA here: only the portable path runs");
+            return;
+        }
+        let path = format!(
+            "{}/../shared/data/probes/grace.hdr",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let img = image::ImageReader::open(&path)
+            .unwrap_or_else(|e| panic!("{path}: {e}"))
+            .decode()
+            .unwrap_or_else(|e| panic!("{path}: {e}"))
+            .into_rgb32f();
+        let w = img.width() as usize;
+        let px: Vec<[f32; 3]> = img.pixels().map(|p| p.0).collect();
+        let mut blocks: Vec<([[u16; 3]; 16], bool)> = Vec::new();
+        // A 64×64 crop through the bright middle of the map (Best is slow).
+        let (x0, y0) = (96, 32);
+        for by in 0..16 {
+            for bx in 0..16 {
+                for signed in [false, true] {
+                    let mut bits = [[0u16; 3]; 16];
+                    for t in 0..16 {
+                        let (x, y) = (x0 + bx * 4 + t % 4, y0 + by * 4 + t / 4);
+                        for c in 0..3 {
+                            let v = px[y * w + x][c];
+                            let v = if signed { v - 0.5 } else { v };
+                            bits[t][c] = f16::from_f32(v.min(65504.0)).to_bits();
+                        }
+                    }
+                    blocks.push((bits, signed));
+                }
+            }
+        }
+        let mut s = 99u64;
+        for i in 0..64 {
+            let mut bits = [[0u16; 3]; 16];
+            for tb in bits.iter_mut() {
+                for v in tb.iter_mut() {
+                    s ^= s << 13;
+                    s ^= s >> 7;
+                    s ^= s << 17;
+                    *v = (s % 0x7BFF) as u16
+                        | if i % 2 == 1 {
+                            (s >> 40) as u16 & 0x8000
+                        } else {
+                            0
+                        };
+                }
+            }
+            blocks.push((bits, i % 2 == 1));
+        }
+        let run = |bits: &[[u16; 3]; 16], signed, measure, profile, portable: bool| {
+            FORCE_SCALAR.with(|f| f.set(portable));
+            let blk = Block::from_halfs(bits, signed, measure);
+            FORCE_SCALAR.with(|f| f.set(false));
+            assert_eq!(blk.simd, !portable);
+            encode(&blk, profile)
+        };
+        for (bits, signed) in &blocks {
+            let bits = bits.map(|t| t.map(|v| if *signed { v } else { v & 0x7FFF }));
+            for measure in [Bc6hMeasure::Log, Bc6hMeasure::Linear] {
+                for profile in [Bc6hProfile::Fast, Bc6hProfile::Default, Bc6hProfile::Best] {
+                    assert_eq!(
+                        run(&bits, *signed, measure, profile, false),
+                        run(&bits, *signed, measure, profile, true),
+                        "{bits:?} signed {signed} {measure:?} {profile:?}"
+                    );
+                }
+            }
+        }
+    }
 
     /// `finish` (signed-integer form) agrees with the spec's `finish_unquantize`.
     #[test]
@@ -1234,6 +1780,7 @@ mod tests {
                     // summation order, so equal to the bit).
                     let mut e = 0f64;
                     for t in 0..16 {
+                        let mut et = 0f32;
                         for ch in 0..3 {
                             let b = refd[t][ch];
                             let v = if b & 0x8000 != 0 {
@@ -1241,9 +1788,10 @@ mod tests {
                             } else {
                                 b as i32
                             };
-                            let d = (blk.gm(v) - blk.g[t][ch]) as f64;
-                            e += d * d;
+                            let d = blk.gm(v) - blk.g[t][ch];
+                            et += d * d;
                         }
+                        e += et as f64;
                     }
                     assert_eq!(e, c.err, "mode {m} signed {signed} {measure:?}");
                 }

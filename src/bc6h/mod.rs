@@ -35,15 +35,27 @@
 //! Profiles (what [`Bc6hProfile`] searches):
 //! - `Fast`: one-region modes only: mode 11 and the most precise delta mode (14, 13, 12)
 //!   whose deltas fit (the principal-axis fit, or mode 11's refined endpoints); one
-//!   least-squares refinement; projected index search.
-//! - `Default`: the same one-region search, plus the two partitions a cheap
+//!   least-squares refinement.
+//! - `Default`: the most precise one-region delta mode whose deltas fit the
+//!   principal-axis fit (mode 11, then the most precise delta mode that fits its
+//!   refined endpoints, only when none does), plus the two partitions a cheap
 //!   principal-axis estimate ranks best, each with the most precise two-region delta
 //!   mode whose deltas fit (else mode 10, then the most precise delta mode that fits
-//!   mode 10's refined endpoints); one refinement; projected index search. The
-//!   two-region search is skipped when one region is already within ~2 half-ulps RMS.
-//! - `Best`: all 14 modes, all 32 partitions, up to four refinements, exhaustive index
-//!   search.
+//!   mode 10's refined endpoints); one refinement, except that the two-region delta
+//!   modes are compared unrefined and only the best two-region candidate is refined.
+//!   The two-region search is skipped when one region is already within ~32
+//!   half-ulps RMS (~0.03 stops).
+//! - `Best`: all 14 modes, all 32 partitions, up to four refinements.
 //!
+//! Index search: `Fast` and `Default` choose each texel's index among the three
+//! palette entries nearest its projection on the line through the palette's ends in
+//! half-bit space (the nearest in the error domain among those), `Best` among all of
+//! them. The index search runs with the 16 texels in SIMD lanes and the two-region
+//! partitions are ranked with the 32 partitions in lanes; these kernels (and the fits
+//! and endpoint quantisation) exist twice, for baseline x86-64 and for AVX2 + FMA
+//! (chosen at run time), from the same source with the same IEEE operations in the
+//! same order, so the bytes do not depend on the CPU (a unit test compares the two).
+
 //! Decoding uses `bcdec_rs`, which matches the spec bit for bit (tested against
 //! [`pack::reference_decode`]).
 
