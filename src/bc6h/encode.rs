@@ -398,7 +398,7 @@ fn config(p: Bc6hProfile) -> Config {
             refine: 1,
             exhaustive: false,
             refine_two_delta: 1,
-            delta_first: false,
+            delta_first: true,
             good_enough: 0.0,
         },
         Bc6hProfile::Default => Config {

@@ -33,9 +33,10 @@
 //! ([`encode_surface`], [`encode_block`]) is unchanged, byte for byte.
 //!
 //! Profiles (what [`Bc6hProfile`] searches):
-//! - `Fast`: one-region modes only: mode 11 and the most precise delta mode (14, 13, 12)
-//!   whose deltas fit (the principal-axis fit, or mode 11's refined endpoints); one
-//!   least-squares refinement.
+//! - `Fast`: one-region modes only, searched as `Default` searches them (the most
+//!   precise delta mode whose deltas fit the principal-axis fit; mode 11, then a delta
+//!   mode fitting its refined endpoints, only when none does); one least-squares
+//!   refinement.
 //! - `Default`: the most precise one-region delta mode whose deltas fit the
 //!   principal-axis fit (mode 11, then the most precise delta mode that fits its
 //!   refined endpoints, only when none does), plus the two partitions a cheap
