@@ -83,7 +83,8 @@ pub fn probe_error(set: &DirectionSet, reference: &[[f64; 3]], test: &[[f64; 3]]
                 smape += w * 2.0 * e.abs() / den;
                 smape_w += w;
             }
-            let l = (1.0 + t[c].max(0.0)).ln() - (1.0 + r[c].max(0.0)).ln();
+            // ln(1 + t⁺) − ln(1 + r⁺) as one logarithm of the ratio (both sides ≥ 1).
+            let l = ((1.0 + t[c].max(0.0)) / (1.0 + r[c].max(0.0))).ln();
             sl2 += w * l * l / 3.0;
             any_neg |= t[c] < 0.0;
         }
@@ -191,6 +192,40 @@ impl Summary {
 mod tests {
     use super::*;
 
+    /// The sampler's sums and `eval_rgb`'s take the same terms in different orders and
+    /// groupings: f64 rounding of O(1) values.
+    const RECON_TOL: f64 = 1e-13;
+
+    #[test]
+    fn sampler_matches_direct_evaluation_dense_and_sparse() {
+        let set = DirectionSet::fibonacci(500);
+        for (name, sparse) in [
+            ("sh3", false),
+            ("sg12", false),
+            ("ambient-cube", true),
+            ("ad-rbf", true),
+            ("ad-rgb", true),
+            ("ad-ycocg", true),
+        ] {
+            let enc = crate::encoding::Encoding::from_name(name).unwrap();
+            let s = Sampler::new(&enc, &set);
+            assert_eq!(
+                matches!(s.weights[0], Weights::Sparse { .. }),
+                sparse,
+                "{name}"
+            );
+            let probe: Vec<f64> = (0..enc.coeffs_per_probe())
+                .map(|i| ((i * 7 + 3) as f64 * 0.61).sin())
+                .collect();
+            for (d, got) in set.dirs.iter().zip(s.reconstruct(&probe)) {
+                let want = enc.eval_rgb(&probe, *d);
+                for c in 0..3 {
+                    assert!((got[c] - want[c]).abs() < RECON_TOL, "{name} {d:?}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn fibonacci_weights_integrate_low_order_polynomials() {
         let s = DirectionSet::fibonacci(4096);
@@ -249,26 +284,84 @@ mod tests {
 #[derive(Debug, Clone)]
 pub struct Sampler {
     enc: crate::encoding::Encoding,
-    /// Per channel: `ndirs × n` weights, row-major.
-    weights: [Vec<f64>; 3],
+    /// Per channel, the weights at every direction.
+    weights: [Weights; 3],
     ndirs: usize,
+}
+
+/// One channel's weights at every direction: dense rows, or only the non-zero ones
+/// (the Ambient Dice and Ambient Cube bases have 3–9 of 12–36 at any direction).
+#[derive(Debug, Clone)]
+enum Weights {
+    /// `ndirs × n`, row-major.
+    Dense { w: Vec<f64>, n: usize },
+    /// Row `i` is `idx/w[start[i]..start[i + 1]]`, indices increasing.
+    Sparse {
+        start: Vec<usize>,
+        idx: Vec<u32>,
+        w: Vec<f64>,
+    },
+}
+
+/// Sparse rows pay for themselves below this fraction of non-zero weights (an index
+/// load per term against a contiguous row).
+const SPARSE_BELOW: f64 = 0.6;
+
+impl Weights {
+    fn new(b: &crate::basis::Basis, set: &DirectionSet) -> Weights {
+        let n = b.len();
+        let mut w = vec![0.0; set.dirs.len() * n];
+        for (i, d) in set.dirs.iter().enumerate() {
+            b.eval_dense(*d, &mut w[i * n..(i + 1) * n]);
+        }
+        let nnz = w.iter().filter(|&&v| v != 0.0).count();
+        if (nnz as f64) >= SPARSE_BELOW * w.len() as f64 {
+            return Weights::Dense { w, n };
+        }
+        let mut start = Vec::with_capacity(set.dirs.len() + 1);
+        let (mut idx, mut sw) = (Vec::with_capacity(nnz), Vec::with_capacity(nnz));
+        start.push(0);
+        for row in w.chunks_exact(n) {
+            for (j, &v) in row.iter().enumerate() {
+                if v != 0.0 {
+                    idx.push(j as u32);
+                    sw.push(v);
+                }
+            }
+            start.push(idx.len());
+        }
+        Weights::Sparse { start, idx, w: sw }
+    }
+
+    /// `out[i] = Σ_j w[i][j] · x[j]`, in increasing `j` (the sparse rows skip terms that
+    /// are exactly zero, which leave the sum's value unchanged).
+    fn apply(&self, x: &[f64], out: &mut [f64]) {
+        match self {
+            Weights::Dense { w, n } => {
+                for (o, row) in out.iter_mut().zip(w.chunks_exact(*n)) {
+                    *o = row.iter().zip(x).map(|(w, x)| w * x).sum();
+                }
+            }
+            Weights::Sparse { start, idx, w } => {
+                for (i, o) in out.iter_mut().enumerate() {
+                    let r = start[i]..start[i + 1];
+                    *o = idx[r.clone()]
+                        .iter()
+                        .zip(&w[r])
+                        .map(|(&j, w)| w * x[j as usize])
+                        .sum();
+                }
+            }
+        }
+    }
 }
 
 impl Sampler {
     /// Prepares the weights of `enc` at `set`'s directions.
     pub fn new(enc: &crate::encoding::Encoding, set: &DirectionSet) -> Sampler {
-        let weights = [0, 1, 2].map(|c| {
-            let b = enc.channel(c);
-            let n = b.len();
-            let mut w = vec![0.0; set.dirs.len() * n];
-            for (i, d) in set.dirs.iter().enumerate() {
-                b.eval_dense(*d, &mut w[i * n..(i + 1) * n]);
-            }
-            w
-        });
         Sampler {
             enc: enc.clone(),
-            weights,
+            weights: [0, 1, 2].map(|c| Weights::new(enc.channel(c), set)),
             ndirs: set.dirs.len(),
         }
     }
@@ -280,13 +373,8 @@ impl Sampler {
             vec![0.0; self.ndirs],
             vec![0.0; self.ndirs],
         ];
-        for c in 0..3 {
-            let coeffs = self.enc.channel_coeffs(probe, c);
-            let n = coeffs.len();
-            for (i, o) in ch[c].iter_mut().enumerate() {
-                let row = &self.weights[c][i * n..(i + 1) * n];
-                *o = row.iter().zip(&coeffs).map(|(w, x)| w * x).sum();
-            }
+        for (c, out) in ch.iter_mut().enumerate() {
+            self.weights[c].apply(&self.enc.channel_coeffs(probe, c), out);
         }
         let m = self.enc.space().to_rgb();
         (0..self.ndirs)
