@@ -46,6 +46,34 @@ use super::pack::{pack, unquantize, Bc6hFields};
 use super::{Bc6hMeasure, Bc6hProfile};
 use half::f16;
 
+/// `fn $name(blk, …) -> R` running `$body` (an `#[inline(always)]` lane kernel) compiled
+/// for AVX2+FMA when `blk.simd`, else in the portable (SSE2) compilation: the same
+/// source, so the same IEEE operations (see [`Block::simd`]).
+macro_rules! lane_kernel {
+    ($(#[$m:meta])* fn $name:ident / $avx:ident = $body:ident(
+        $blk:ident: $bt:ty $(, $a:ident: $t:ty)* $(,)?
+    ) -> $r:ty) => {
+        $(#[$m])*
+        fn $name($blk: $bt $(, $a: $t)*) -> $r {
+            #[cfg(target_arch = "x86_64")]
+            if $blk.simd {
+                // SAFETY: `Block::simd` is set only where AVX2 and FMA were detected at
+                // run time.
+                return unsafe { $avx($blk $(, $a)*) };
+            }
+            $body($blk $(, $a)*)
+        }
+
+        /// The AVX2+FMA compilation of the kernel (see [`lane_kernel`]).
+        $(#[$m])*
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn $avx($blk: $bt $(, $a: $t)*) -> $r {
+            $body($blk $(, $a)*)
+        }
+    };
+}
+
 /// How far below the block's median texel magnitude the error measure stops being
 /// log-like (see [`Block::floor`]): 2^-5, so that a texel 5 stops below the block's
 /// typical level weighs half as much per stop, and values much smaller count by their
@@ -478,48 +506,24 @@ fn palette(q: &[[i32; 3]; 2], bits: u32, signed: bool, weights: &[i32]) -> [[i32
     pal
 }
 
-/// Chooses every texel's index on the exact palettes (the nearest entry in the error
-/// domain, ties to the lower index); anchors limited to the lower half when
-/// `restrict`. Returns the indices and the exact block error.
-///
-/// Exhaustive over the `n` entries, with the 16 texels in lanes: see [`Block::simd`]
-/// for why there are two compilations of the same code.
-#[allow(clippy::too_many_arguments)]
-fn select(
-    blk: &Block,
-    region: &[u8; 16],
-    anchors: [usize; 2],
-    q: &Ends,
-    bits: u32,
-    weights: &[i32],
-    restrict: bool,
-    exhaustive: bool,
-) -> ([u8; 16], f64) {
-    #[cfg(target_arch = "x86_64")]
-    if blk.simd {
-        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
-        return unsafe {
-            select_avx2(blk, region, anchors, q, bits, weights, restrict, exhaustive)
-        };
-    }
-    select_body(blk, region, anchors, q, bits, weights, restrict, exhaustive)
-}
-
-/// [`select_body`] compiled for AVX2 (same operations, 8 lanes instead of SSE2's 4).
-#[allow(clippy::too_many_arguments)]
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn select_avx2(
-    blk: &Block,
-    region: &[u8; 16],
-    anchors: [usize; 2],
-    q: &Ends,
-    bits: u32,
-    weights: &[i32],
-    restrict: bool,
-    exhaustive: bool,
-) -> ([u8; 16], f64) {
-    select_body(blk, region, anchors, q, bits, weights, restrict, exhaustive)
+lane_kernel! {
+    /// Chooses every texel's index on the exact palettes (the nearest entry in the error
+    /// domain, ties to the lower index); anchors limited to the lower half when
+    /// `restrict`. Returns the indices and the exact block error.
+    ///
+    /// Exhaustive over the `n` entries, with the 16 texels in lanes: see [`Block::simd`]
+    /// for why there are two compilations of the same code.
+    #[allow(clippy::too_many_arguments)]
+    fn select / select_avx2 = select_body(
+        blk: &Block,
+        region: &[u8; 16],
+        anchors: [usize; 2],
+        q: &Ends,
+        bits: u32,
+        weights: &[i32],
+        restrict: bool,
+        exhaustive: bool,
+    ) -> ([u8; 16], f64)
 }
 
 /// The palette of one region with `N` entries, for the lane kernels (as [`palette`]).
@@ -770,23 +774,11 @@ fn texel_weight(blk: &Block, t: usize) -> f32 {
 /// principal-axis fit's extreme endpoints (they still count in every error).
 const EXTREME_WEIGHT: f32 = 1.0 / 16.0;
 
-/// Principal-axis endpoints of the texels of region `r` (weighted by
-/// [`texel_weight`]; the extremes over the texels of weight at least
-/// [`EXTREME_WEIGHT`], or over all when none is).
-fn pca_fit(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
-    #[cfg(target_arch = "x86_64")]
-    if blk.simd {
-        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
-        return unsafe { pca_fit_avx2(blk, region, r) };
-    }
-    pca_fit_body(blk, region, r)
-}
-
-/// [`pca_fit_body`] compiled for AVX2 (see [`Block::simd`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn pca_fit_avx2(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2] {
-    pca_fit_body(blk, region, r)
+lane_kernel! {
+    /// Principal-axis endpoints of the texels of region `r` (weighted by
+    /// [`texel_weight`]; the extremes over the texels of weight at least
+    /// [`EXTREME_WEIGHT`], or over all when none is).
+    fn pca_fit / pca_fit_avx2 = pca_fit_body(blk: &Block, region: &[u8; 16], r: u8) -> [[f32; 3]; 2]
 }
 
 #[inline(always)]
@@ -909,23 +901,11 @@ fn hsum16(x: &[f32; 16]) -> f32 {
     s[0]
 }
 
-/// Least-squares endpoints of every region given the indices of `c` (f64 solve, per
-/// channel, weighted by [`Block::w`]); a region and channel whose system is singular
-/// (all indices equal, or no weight) keeps its endpoints.
-fn ls_fit(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
-    #[cfg(target_arch = "x86_64")]
-    if blk.simd {
-        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
-        return unsafe { ls_fit_avx2(blk, c, mi) };
-    }
-    ls_fit_body(blk, c, mi)
-}
-
-/// [`ls_fit_body`] compiled for AVX2 (see [`Block::simd`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn ls_fit_avx2(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
-    ls_fit_body(blk, c, mi)
+lane_kernel! {
+    /// Least-squares endpoints of every region given the indices of `c` (f64 solve, per
+    /// channel, weighted by [`Block::w`]); a region and channel whose system is singular
+    /// (all indices equal, or no weight) keeps its endpoints.
+    fn ls_fit / ls_fit_avx2 = ls_fit_body(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit
 }
 
 #[inline(always)]
@@ -1175,27 +1155,15 @@ const IN0: [[f32; 32]; 16] = {
     m
 };
 
-/// Cheap estimate of how well each of the 32 partitions splits the block: per region,
-/// the weighted squared spread off the principal axis plus 1/49 of the spread along it
-/// (the error of 8 evenly spaced levels over a uniform spread), from the weighted
-/// moments of the targets (weighted by [`texel_weight`]; centred on the block's mean
-/// so that f32 holds the covariances).
-///
-/// The 32 partitions are in lanes (see [`Block::simd`]).
-fn partition_scores(blk: &Block) -> [f32; 32] {
-    #[cfg(target_arch = "x86_64")]
-    if blk.simd {
-        // SAFETY: `blk.simd` is set only where AVX2 and FMA were detected at run time.
-        return unsafe { partition_scores_avx2(blk) };
-    }
-    partition_scores_body(blk)
-}
-
-/// [`partition_scores_body`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn partition_scores_avx2(blk: &Block) -> [f32; 32] {
-    partition_scores_body(blk)
+lane_kernel! {
+    /// Cheap estimate of how well each of the 32 partitions splits the block: per region,
+    /// the weighted squared spread off the principal axis plus 1/49 of the spread along it
+    /// (the error of 8 evenly spaced levels over a uniform spread), from the weighted
+    /// moments of the targets (weighted by [`texel_weight`]; centred on the block's mean
+    /// so that f32 holds the covariances).
+    ///
+    /// The 32 partitions are in lanes (see [`Block::simd`]).
+    fn partition_scores / partition_scores_avx2 = partition_scores_body(blk: &Block) -> [f32; 32]
 }
 
 #[inline(always)]
