@@ -14,6 +14,8 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use half::f16;
 use probepack::bc6h::metrics::quality;
 use probepack::bc6h::{decode_surface, encode_surface, Bc6hProfile, Bc6hVariant, NonFinitePolicy};
+use probepack::envmap::{EnvMap, Layout};
+use std::path::Path;
 use std::time::Instant;
 
 struct Image {
@@ -40,13 +42,16 @@ fn load(name: &'static str) -> Image {
         "{}/../shared/data/probes/{name}",
         env!("CARGO_MANIFEST_DIR")
     );
-    let img = image::ImageReader::open(&path)
-        .unwrap_or_else(|e| panic!("{path}: {e}"))
-        .decode()
-        .unwrap_or_else(|e| panic!("{path}: {e}"))
-        .into_rgb32f();
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    let px: Vec<[f32; 3]> = img.pixels().map(|p| p.0).collect();
+    let (map, _) =
+        EnvMap::read(Path::new(&path), Default::default()).unwrap_or_else(|e| panic!("{e}"));
+    let Layout::LatLong {
+        width: w,
+        height: h,
+    } = map.layout()
+    else {
+        panic!("{path}: not a lat-long map");
+    };
+    let px = map.texels().to_vec();
     Image {
         name,
         w,

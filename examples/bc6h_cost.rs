@@ -7,6 +7,8 @@
 
 use probepack::bc6h::metrics::quality;
 use probepack::bc6h::{decode_surface, encode_surface, Bc6hProfile, Bc6hVariant, NonFinitePolicy};
+use probepack::envmap::{EnvMap, Layout};
+use std::path::Path;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -25,13 +27,12 @@ fn main() {
             "{}/../shared/data/probes/{name}",
             env!("CARGO_MANIFEST_DIR")
         );
-        let img = image::ImageReader::open(&path)
-            .unwrap_or_else(|e| panic!("{path}: {e}"))
-            .decode()
-            .unwrap_or_else(|e| panic!("{path}: {e}"))
-            .into_rgb32f();
-        let (w, h) = (img.width() as usize, img.height() as usize);
-        (w, h, img.pixels().map(|p| p.0).collect::<Vec<[f32; 3]>>())
+        let (map, _) =
+            EnvMap::read(Path::new(&path), Default::default()).unwrap_or_else(|e| panic!("{e}"));
+        let Layout::LatLong { width, height } = map.layout() else {
+            panic!("{path}: not a lat-long map");
+        };
+        (width, height, map.texels().to_vec())
     };
     let Some(profile) = profile else {
         println!("{w}x{h}");

@@ -524,14 +524,12 @@ fn load_hdr(name: &str) -> (usize, usize, Vec<[f32; 3]>) {
         "{}/../shared/data/probes/{name}",
         env!("CARGO_MANIFEST_DIR")
     );
-    let img = image::ImageReader::open(&path)
-        .unwrap_or_else(|e| panic!("{path}: {e}"))
-        .decode()
-        .unwrap_or_else(|e| panic!("{path}: {e}"))
-        .into_rgb32f();
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    let px = img.pixels().map(|p| p.0).collect();
-    (w, h, px)
+    let (map, _) = probepack::envmap::EnvMap::read(std::path::Path::new(&path), Default::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let probepack::envmap::Layout::LatLong { width, height } = map.layout() else {
+        panic!("{path}: not a lat-long map");
+    };
+    (width, height, map.texels().to_vec())
 }
 
 /// Test 4: the same bytes with one thread and with the global pool.

@@ -1504,13 +1504,12 @@ mod tests {
             "{}/../shared/data/probes/grace.hdr",
             env!("CARGO_MANIFEST_DIR")
         );
-        let img = image::ImageReader::open(&path)
-            .unwrap_or_else(|e| panic!("{path}: {e}"))
-            .decode()
-            .unwrap_or_else(|e| panic!("{path}: {e}"))
-            .into_rgb32f();
-        let w = img.width() as usize;
-        let px: Vec<[f32; 3]> = img.pixels().map(|p| p.0).collect();
+        let (map, _) = crate::envmap::EnvMap::read(std::path::Path::new(&path), Default::default())
+            .unwrap_or_else(|e| panic!("{e}"));
+        let crate::envmap::Layout::LatLong { width: w, .. } = map.layout() else {
+            panic!("{path}: not a lat-long map");
+        };
+        let px = map.texels();
         let mut blocks: Vec<([[u16; 3]; 16], bool)> = Vec::new();
         // A 64×64 crop through the bright middle of the map (Best is slow).
         let (x0, y0) = (96, 32);
