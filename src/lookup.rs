@@ -744,13 +744,12 @@ mod sse {
                 _mm_storeu_ps(wl.as_mut_ptr(), w.0);
                 for (i, &wk) in wl.iter().enumerate().take(n - 4 * c) {
                     let k = 4 * c + i;
+                    // In bounds: 3k + 4 <= 3n − 2 before the last; the last (k >= 1, as
+                    // n >= 2) ends at 3n.
                     let v = if k + 1 < n {
-                        // SAFETY: 3k + 4 <= 3n − 2 < p.len().
-                        _mm_loadu_ps(p.as_ptr().add(3 * k))
+                        triple(p, 3 * k)
                     } else {
-                        // SAFETY: n >= 2, so 3k − 1 >= 2; the load ends at 3n.
-                        let v = _mm_loadu_ps(p.as_ptr().add(3 * k - 1));
-                        _mm_shuffle_ps::<0b11_11_10_01>(v, v)
+                        triple_at_end(p, 3 * k)
                     };
                     acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(wk), v));
                 }
@@ -847,11 +846,13 @@ mod sse {
             let offs = &RBF_OFFS[signs & 63];
             for j in 0..6 {
                 let o = offs[j] as usize;
-                // SAFETY: every offset is at most 32 and `p` holds 36 values.
-                let mut v = _mm_loadu_ps(p.as_ptr().add(o));
-                if j == 4 {
-                    v = _mm_shuffle_ps::<0b11_11_10_01>(v, v);
-                }
+                // Every offset is at most 32 and `p` holds 36 values; pair 4's are
+                // one value early.
+                let v = if j == 4 {
+                    triple_at_end(p, o + 1)
+                } else {
+                    triple(p, o)
+                };
                 acc = _mm_add_ps(acc, _mm_mul_ps(ws[j], v));
             }
             rgb(acc)
@@ -869,13 +870,11 @@ mod sse {
         unsafe {
             let mut acc = _mm_setzero_ps();
             for k in 0..N - 1 {
-                // SAFETY: 3k + 4 <= 3N - 2 < M.
-                let v = _mm_loadu_ps(p.as_ptr().add(3 * k));
+                // 3k + 4 <= 3N - 2 < M.
+                let v = triple(p, 3 * k);
                 acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w[k]), v));
             }
-            // SAFETY: 3N - 4 + 4 = M.
-            let v = _mm_loadu_ps(p.as_ptr().add(3 * N - 4));
-            let v = _mm_shuffle_ps::<0b11_11_10_01>(v, v);
+            let v = triple_at_end(p, 3 * (N - 1));
             acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w[N - 1]), v));
             rgb(acc)
         }
@@ -886,17 +885,40 @@ mod sse {
     #[inline(always)]
     pub(super) fn cube(p: &[f32; 18], w: [f32; 3], k: [usize; 3]) -> [f32; 3] {
         unsafe {
-            // SAFETY: k[0] <= 1 and k[1] <= 3 end their loads by 3·3 + 4 = 13; k[2] is 4
-            // or 5, loaded from 3·k[2] − 1 <= 14, ending at 18.
-            let v0 = _mm_loadu_ps(p.as_ptr().add(3 * k[0]));
-            let v1 = _mm_loadu_ps(p.as_ptr().add(3 * k[1]));
-            let v2 = _mm_loadu_ps(p.as_ptr().add(3 * k[2] - 1));
-            let v2 = _mm_shuffle_ps::<0b11_11_10_01>(v2, v2);
+            // k[0] <= 1 and k[1] <= 3 end their loads by 3·3 + 4 = 13; k[2] is 4 or 5,
+            // loaded from 3·k[2] − 1 <= 14, ending at 18.
+            let v0 = triple(p, 3 * k[0]);
+            let v1 = triple(p, 3 * k[1]);
+            let v2 = triple_at_end(p, 3 * k[2]);
             let mut acc = _mm_add_ps(_mm_setzero_ps(), _mm_mul_ps(_mm_set1_ps(w[0]), v0));
             acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w[1]), v1));
             acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w[2]), v2));
             rgb(acc)
         }
+    }
+
+    /// `p[i..i + 3]` in lanes 0..3 (lane 3 is `p[i + 3]`).
+    ///
+    /// # Safety
+    /// `i + 4 <= p.len()`.
+    #[inline(always)]
+    unsafe fn triple(p: &[f32], i: usize) -> __m128 {
+        debug_assert!(i + 4 <= p.len());
+        // SAFETY: the caller's precondition.
+        unsafe { _mm_loadu_ps(p.as_ptr().add(i)) }
+    }
+
+    /// `p[i..i + 3]` in lanes 0..3 for a triple that may end the slice: loaded from
+    /// `i − 1` and shifted down one lane.
+    ///
+    /// # Safety
+    /// `1 <= i` and `i + 3 <= p.len()`.
+    #[inline(always)]
+    unsafe fn triple_at_end(p: &[f32], i: usize) -> __m128 {
+        debug_assert!(i >= 1 && i + 3 <= p.len());
+        // SAFETY: the caller's precondition.
+        let v = unsafe { _mm_loadu_ps(p.as_ptr().add(i - 1)) };
+        unsafe { _mm_shuffle_ps::<0b11_11_10_01>(v, v) }
     }
 
     /// The first three lanes.
