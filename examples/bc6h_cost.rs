@@ -4,6 +4,12 @@
 //! `valgrind --tool=callgrind target/release/examples/bc6h_cost grace.hdr default`
 //! and subtract the same run with profile `none` (only the image is loaded).
 //! Prints a hash of the output bytes (to check that a change keeps them) and the RMSLE.
+//! Profiles `intel-fast`, `intel-basic` and `intel-slow` run the peer instead.
+//!
+//! With a third argument ROUNDS it also times the encoder against intel_tex_2 `fast`
+//! on one thread: ROUNDS interleaved rounds of each, best of each (a quick, steady
+//! ratio on a loaded machine; the criterion bench `benches/bc6h.rs` is the record):
+//! `cargo run --release --example bc6h_cost -- volume64 default 20`.
 
 use probepack::bc6h::metrics::quality;
 use probepack::bc6h::{decode_surface, encode_surface, Bc6hProfile, Bc6hVariant, NonFinitePolicy};
@@ -18,8 +24,12 @@ fn main() {
         "default" => Some(Bc6hProfile::Default),
         "best" => Some(Bc6hProfile::Best),
         "none" => None,
-        p => panic!("profile {p}: fast, default, best or none"),
+        "intel-fast" | "intel-basic" | "intel-slow" => None,
+        p => {
+            panic!("profile {p}: fast, default, best, intel-fast, intel-basic, intel-slow or none")
+        }
     };
+    let intel = args.get(2).and_then(|s| s.strip_prefix("intel-"));
     let (w, h, px) = if name == "volume64" {
         volume()
     } else {
@@ -34,6 +44,31 @@ fn main() {
         };
         (width, height, map.texels().to_vec())
     };
+    // The peer's input: the same texels as RGBA f16, alpha 1.
+    let mut rgba = Vec::with_capacity(px.len() * 8);
+    for p in &px {
+        for v in [p[0], p[1], p[2], 1.0] {
+            rgba.extend_from_slice(&half::f16::from_f32(v).to_bits().to_le_bytes());
+        }
+    }
+    let peer = |settings: &str| {
+        let settings = match settings {
+            "fast" => intel_tex_2::bc6h::fast_settings(),
+            "basic" => intel_tex_2::bc6h::basic_settings(),
+            _ => intel_tex_2::bc6h::slow_settings(),
+        };
+        let surface = intel_tex_2::RgbaSurface {
+            data: &rgba,
+            width: w as u32,
+            height: h as u32,
+            stride: (w * 8) as u32,
+        };
+        intel_tex_2::bc6h::compress_blocks(&settings, &surface)
+    };
+    if let Some(settings) = intel {
+        report(w, h, &px, &peer(settings), "intel");
+        return;
+    }
     let Some(profile) = profile else {
         println!("{w}x{h}");
         return;
@@ -42,8 +77,8 @@ fn main() {
         .num_threads(1)
         .build()
         .unwrap();
-    let (blocks, _) = pool
-        .install(|| {
+    let ours = || {
+        pool.install(|| {
             encode_surface(
                 w,
                 h,
@@ -54,15 +89,40 @@ fn main() {
                 name,
             )
         })
-        .unwrap();
-    // FNV-1a over the output bytes.
+        .unwrap()
+        .0
+    };
+    report(w, h, &px, &ours(), &format!("{profile:?}"));
+    if let Some(rounds) = args.get(3) {
+        let rounds: usize = rounds.parse().expect("ROUNDS: a count");
+        let (mut best_ours, mut best_peer) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..rounds {
+            let t = std::time::Instant::now();
+            std::hint::black_box(ours());
+            best_ours = best_ours.min(t.elapsed().as_secs_f64());
+            let t = std::time::Instant::now();
+            std::hint::black_box(peer("fast"));
+            best_peer = best_peer.min(t.elapsed().as_secs_f64());
+        }
+        let mpix = (w * h) as f64 / 1e6;
+        println!(
+            "best of {rounds}: {profile:?} {:.2} Mpix/s, intel fast {:.2} Mpix/s, ratio {:.3}",
+            mpix / best_ours,
+            mpix / best_peer,
+            best_peer / best_ours
+        );
+    }
+}
+
+/// Prints the FNV-1a hash of `blocks` and their quality against `px`.
+fn report(w: usize, h: usize, px: &[[f32; 3]], blocks: &[u8], what: &str) {
     let hash = blocks.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
         (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
     });
-    let dec = decode_surface(w, h, &blocks, Bc6hVariant::Unsigned).unwrap();
-    let q = quality(w, h, &px, &dec).unwrap();
+    let dec = decode_surface(w, h, blocks, Bc6hVariant::Unsigned).unwrap();
+    let q = quality(w, h, px, &dec).unwrap();
     println!(
-        "{w}x{h} {profile:?} hash {hash:016x} RMSLE {:.5} RMSE log2 {:.4} worst block {:.3}",
+        "{w}x{h} {what} hash {hash:016x} RMSLE {:.5} RMSE log2 {:.4} worst block {:.3}",
         q.rmsle, q.rmse_log2, q.worst_block_rmse_log2
     );
 }
