@@ -257,7 +257,7 @@ pub struct Bc1Error {
 
 fn slices_of(width: u32, height: u32, texels: usize, what: &str) -> Result<usize> {
     let per = (width as usize).checked_mul(height as usize).unwrap_or(0);
-    if width == 0 || height == 0 || per == 0 || texels == 0 || texels % per != 0 {
+    if width == 0 || height == 0 || per == 0 || texels == 0 || !texels.is_multiple_of(per) {
         return Err(Error::input(
             what,
             "",
@@ -396,7 +396,7 @@ pub fn encode_bc1_surface(
 fn decode_u8(width: u32, height: u32, blocks: &[u8]) -> Result<Vec<[u8; 3]>> {
     let (w, h) = (width as usize, height as usize);
     let per_slice = bc1_bytes(width, height, 1);
-    if w == 0 || h == 0 || blocks.is_empty() || blocks.len() % per_slice != 0 {
+    if w == 0 || h == 0 || blocks.is_empty() || !blocks.len().is_multiple_of(per_slice) {
         return Err(Error::input(
             "<bc1 blocks>",
             "",

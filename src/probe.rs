@@ -392,7 +392,7 @@ impl ProbeSet {
                 format!("{}", convention.scale),
             )
         })?;
-        if coeffs.len() % coeffs_per_probe != 0 {
+        if !coeffs.len().is_multiple_of(coeffs_per_probe) {
             return Err(Error::input(
                 source,
                 format!("value {}", coeffs.len()),

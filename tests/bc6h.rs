@@ -194,7 +194,7 @@ fn structured_blocks(rng: &mut Rng, signed: bool) -> Vec<[[f32; 3]; 16]> {
         let gx = rng.unit() * 2.0 - 1.0;
         let gy = rng.unit() * 2.0 - 1.0;
         let tint = [rng.unit() + 0.2, rng.unit() + 0.2, rng.unit() + 0.2];
-        let sgn = if signed && rng.next() % 2 == 0 {
+        let sgn = if signed && rng.next().is_multiple_of(2) {
             -1.0
         } else {
             1.0
@@ -233,7 +233,11 @@ fn random_blocks(rng: &mut Rng, signed: bool) -> Vec<[[f32; 3]; 16]> {
             for t in b.iter_mut() {
                 for v in t.iter_mut() {
                     let m = 2f64.powf(level + 2.0 * rng.unit()) as f32;
-                    *v = if signed && rng.next() % 8 == 0 { -m } else { m };
+                    *v = if signed && rng.next().is_multiple_of(8) {
+                        -m
+                    } else {
+                        m
+                    };
                 }
             }
             b
@@ -808,7 +812,7 @@ fn smooth_blocks_error_relative_to_range() {
         for _ in 0..400 {
             let o = 10f64.powf(rng.unit() * 6.0 - 3.0);
             let s = 10f64.powf(rng.unit() * 6.0 - 3.0);
-            let sign = if var == Bc6hVariant::Signed && rng.next() % 2 == 0 {
+            let sign = if var == Bc6hVariant::Signed && rng.next().is_multiple_of(2) {
                 -1.0
             } else {
                 1.0
@@ -988,7 +992,7 @@ fn linear_measure_smooth_blocks_within_quantisation_step() {
         for _ in 0..300 {
             let j = (rng.unit() * 20.0) as i32 - 8; // 2^-8 ..= 2^11
             let lo = 2f64.powi(j);
-            let sign = if var == Bc6hVariant::Signed && rng.next() % 2 == 0 {
+            let sign = if var == Bc6hVariant::Signed && rng.next().is_multiple_of(2) {
                 -1.0
             } else {
                 1.0

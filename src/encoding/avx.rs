@@ -96,7 +96,7 @@ unsafe fn store_cols4(d: &mut [f32], n: usize, j: usize, c: [__m256; 4]) {
 #[inline]
 #[target_feature(enable = "avx")]
 unsafe fn stream_copy(s: &[f32], d: &mut [f32]) {
-    debug_assert!(s.len() == d.len() && d.as_ptr() as usize % 16 == 0);
+    debug_assert!(s.len() == d.len() && (d.as_ptr() as usize).is_multiple_of(16));
     for (a, b) in s.chunks_exact(4).zip(d.chunks_exact_mut(4)) {
         // SAFETY: `a` and `b` are 4-value slices; `b` is 16-byte aligned (`d` is, and `b`
         // starts a multiple of 16 bytes into it); AVX is enabled here.
@@ -125,7 +125,7 @@ pub(super) unsafe fn rgb_kernel<const NT: usize, const NF: usize>(
     let (ns, nd) = (3 * NF, 3 * NT);
     assert!(NF <= MAX && NT <= MAX);
     // Every 4-value group written starts at a multiple of 4 values from `dst`'s start.
-    let stream = stream && nd % 4 == 0 && dst.as_ptr() as usize % 16 == 0;
+    let stream = stream && nd % 4 == 0 && (dst.as_ptr() as usize).is_multiple_of(16);
     let mt = &mt[..NT * NF];
     // Target coefficients are done in blocks of at most 12 accumulators (they, the source
     // value and a broadcast weight fit the 16 registers); the last block may overlap the

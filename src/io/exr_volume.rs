@@ -33,7 +33,7 @@ struct Meta {
 }
 
 fn channel_names(cpp: usize) -> Vec<String> {
-    if cpp % 3 == 0 {
+    if cpp.is_multiple_of(3) {
         let w = if cpp / 3 > 100 { 3 } else { 2 };
         (0..cpp / 3)
             .flat_map(|j| ["R", "G", "B"].map(|c| format!("c{j:0w$}.{c}")))

@@ -62,7 +62,7 @@ pub fn encode_rgbe(v: [f32; 3]) -> [u8; 4] {
 
 /// Decodes an array of cubes: per cube, 6 faces of rgb `E/π`.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<[[f32; 3]; 6]>> {
-    if bytes.is_empty() || bytes.len() % CUBE_BYTES != 0 {
+    if bytes.is_empty() || !bytes.len().is_multiple_of(CUBE_BYTES) {
         return Err(Error::input(
             path,
             format!("byte {}", bytes.len()),
@@ -84,7 +84,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<[[f32; 3]; 6]>> {
 /// k < 9, exactly: hemisphere moments of the polynomial `Y_k = K_k P_k`.
 fn face_moments(face: usize) -> [f64; 9] {
     let axis = face / 2;
-    let sign = if face % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = if face.is_multiple_of(2) { 1.0 } else { -1.0 };
     let k = crate::probe::polynomial_constants();
     // Moments over the hemisphere {sign·n_a > 0} of n_a²·P_k, from
     // ∫_hemi n_a² = 2π/3, ∫_hemi n_a³ = π/2 (signed), ∫_hemi n_a⁴ = 2π/5,

@@ -101,7 +101,7 @@ pub fn encode_r11g11b10(v: [f32; 3]) -> u32 {
 
 /// Decodes voxel records into SH3 coefficients in Unreal's convention (interleaved rgb).
 pub fn decode(path: &Path, bytes: &[u8], swap_rb: bool) -> Result<Vec<f32>> {
-    if bytes.is_empty() || bytes.len() % VOXEL_BYTES != 0 {
+    if bytes.is_empty() || !bytes.len().is_multiple_of(VOXEL_BYTES) {
         return Err(Error::input(
             path,
             format!("byte {}", bytes.len()),

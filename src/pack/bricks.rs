@@ -58,7 +58,7 @@ impl BrickGrid {
     /// The bricks of `dims` with side `size`. Errors unless `size` is a multiple of 4 in
     /// `4..=MAX_BRICK` (whole texture blocks per brick).
     pub fn new(dims: [u32; 3], size: u32) -> Result<BrickGrid> {
-        if size < 4 || size % 4 != 0 || size > MAX_BRICK {
+        if size < 4 || !size.is_multiple_of(4) || size > MAX_BRICK {
             return Err(Error::input(
                 "<argument --per-brick>",
                 "",

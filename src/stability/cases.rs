@@ -499,7 +499,7 @@ pub fn rank_deficient_duplicate() -> CaseResult {
 /// stores derivative coefficients divided by `s`: the stored value is `c_deriv / s`.
 pub fn scaled_rgb_gram(s: f64) -> Mat {
     let g = gram(&b("ad-rgb"));
-    let f = |i: usize| if i % 3 == 0 { 1.0 } else { s };
+    let f = |i: usize| if i.is_multiple_of(3) { 1.0 } else { s };
     let mut m = (*g).clone();
     for i in 0..m.rows {
         for j in 0..m.cols {
@@ -599,7 +599,7 @@ pub fn rgb_derivative_scaling() -> CaseResult {
         .map(|d| basis.eval(&c, *d).abs())
         .fold(0.0, f64::max);
     for s in [s_opt, opt.s_low, 0.1, 10.0] {
-        let f = |i: usize| if i % 3 == 0 { 1.0 } else { s };
+        let f = |i: usize| if i.is_multiple_of(3) { 1.0 } else { s };
         let gs = scaled_rgb_gram(s);
         let rs: Vec<f64> = rhs.iter().enumerate().map(|(i, v)| v * f(i)).collect();
         let cs = SymSolver::new(&gs).inverse().mul_vec(&rs);
