@@ -70,8 +70,13 @@ pub fn pack(f: &Bc6hFields) -> [u8; 16] {
     w.put(mi.mode_value as u32, mi.mode_len as u32);
     for sg in mi.layout {
         let v = field_value(f, sg.field);
-        for bit in seg_bits(sg) {
-            w.put(v >> bit, 1);
+        if sg.first <= sg.last {
+            // Ascending: the run of bits in one step.
+            w.put(v >> sg.first, (sg.last - sg.first + 1) as u32);
+        } else {
+            for bit in seg_bits(sg) {
+                w.put(v >> bit, 1);
+            }
         }
     }
     let ib = mi.index_bits();
