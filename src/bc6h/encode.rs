@@ -32,10 +32,12 @@
 //! principal-axis and least-squares fits) hold the 16 texels (or the 32 partitions)
 //! in lanes, written as branch-free loops over fixed-size arrays that the compiler
 //! vectorises. They exist because the scalar per-texel search ran at ~0.1× intel_tex_2
-//! `fast`. Each is compiled twice, for baseline x86-64 and with AVX2 + FMA enabled
-//! (chosen at run time, see [`Block::simd`]); both are the same IEEE operations in the
-//! same order (no contraction into FMA, no `mul_add`, reductions in a fixed tree order),
-//! so the output is the same bytes on every CPU path (tested).
+//! `fast`. Each is compiled three times, for baseline x86-64, with AVX2 + FMA and with
+//! AVX-512 enabled (chosen at run time, see [`Isa`]); all are the same IEEE operations
+//! in the same order (no contraction into FMA, no `mul_add`, reductions in a fixed
+//! tree order), so the output is the same bytes on every CPU path (tested). The
+//! Default profile with the log measure runs instead in [`batch`], 16 blocks in lanes,
+//! which also vectorises the per-block and per-candidate steps.
 
 // Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
 // closer to the spec than zipped iterators.
@@ -46,9 +48,11 @@ use super::pack::{pack, unquantize, Bc6hFields};
 use super::{Bc6hMeasure, Bc6hProfile};
 use half::f16;
 
-/// `fn $name(blk, …) -> R` running `$body` (an `#[inline(always)]` lane kernel) compiled
-/// for AVX2+FMA when `blk.simd`, else in the portable (SSE2) compilation: the same
-/// source, so the same IEEE operations (see [`Block::simd`]).
+pub(crate) mod batch;
+
+/// `fn $name(blk, …) -> R` running `$body` (an `#[inline(always)]` lane kernel) in the
+/// compilation [`Block::isa`] names: AVX-512, AVX2+FMA, or the portable (SSE2) one. The
+/// same source, so the same IEEE operations (see [`Isa`]).
 macro_rules! lane_kernel {
     ($(#[$m:meta])* fn $name:ident / $avx:ident = $body:ident(
         $blk:ident: $bt:ty $(, $a:ident: $t:ty)* $(,)?
@@ -56,22 +60,50 @@ macro_rules! lane_kernel {
         $(#[$m])*
         fn $name($blk: $bt $(, $a: $t)*) -> $r {
             #[cfg(target_arch = "x86_64")]
-            if $blk.simd {
-                // SAFETY: `Block::simd` is set only where AVX2 and FMA were detected at
-                // run time.
-                return unsafe { $avx($blk $(, $a)*) };
+            match $blk.isa {
+                // SAFETY: `Block::isa` names an instruction set only where it was
+                // detected at run time.
+                Isa::Avx512 => return unsafe { $avx::wide($blk $(, $a)*) },
+                Isa::Avx2 => return unsafe { $avx::avx2($blk $(, $a)*) },
+                Isa::Portable => {}
             }
             $body($blk $(, $a)*)
         }
 
-        /// The AVX2+FMA compilation of the kernel (see [`lane_kernel`]).
-        $(#[$m])*
+        /// The AVX2+FMA and AVX-512 compilations of the kernel (see [`lane_kernel`]).
         #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
-        unsafe fn $avx($blk: $bt $(, $a: $t)*) -> $r {
-            $body($blk $(, $a)*)
+        mod $avx {
+            #[allow(unused_imports)]
+            use super::*;
+            $(#[$m])*
+            #[target_feature(enable = "avx2,fma")]
+            pub(super) unsafe fn avx2($blk: $bt $(, $a: $t)*) -> $r {
+                $body($blk $(, $a)*)
+            }
+            $(#[$m])*
+            #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+            pub(super) unsafe fn wide($blk: $bt $(, $a: $t)*) -> $r {
+                $body($blk $(, $a)*)
+            }
         }
     };
+}
+
+/// Which compilation of the lane kernels a block runs ([`Block::isa`]). The kernels
+/// hold the 16 texels (or 32 partitions) in lanes and gain from wide vectors, but the
+/// crate is built for baseline x86-64 (SSE2); so each is compiled three times and the
+/// widest the CPU has is chosen at run time. All three are the same source with the
+/// same IEEE operations in the same order (Rust does not contract `a * b + c` into an
+/// FMA, and the kernels use no `mul_add`), so the output does not depend on the CPU
+/// path (tested).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) enum Isa {
+    /// Baseline x86-64 (SSE2), or another architecture.
+    Portable,
+    /// AVX2 and FMA: 8 lanes of f32.
+    Avx2,
+    /// AVX-512 (F, BW, DQ, VL): 16 lanes, one vector per channel of a block.
+    Avx512,
 }
 
 /// How far below the block's median texel magnitude the error measure stops being
@@ -116,35 +148,38 @@ pub(crate) struct Block {
     /// (the profiles' thresholds keep their meaning). `None`: [`metric`].
     linear: Option<f32>,
     signed: bool,
-    /// Run the lane kernels ([`select`], ...) compiled for AVX2 and FMA (detected at run
-    /// time). Why two compilations: the kernels hold the 16 texels (or 32 partitions)
-    /// in lanes and gain from 8-lane vectors, but the crate is built for baseline
-    /// x86-64 (SSE2). Both are the same source with the same IEEE operations in the
-    /// same order (Rust does not contract `a * b + c` into an FMA, and the kernels use
-    /// no `mul_add`), so the output does not depend on the CPU path (tested).
-    simd: bool,
+    /// The compilation of the lane kernels ([`select`], ...) this block runs: the
+    /// widest the CPU has (the output is the same on every one, see [`Isa`]).
+    isa: Isa,
 }
 
-/// Whether this CPU runs the AVX2 compilation of the lane kernels ([`Block::simd`]).
-fn simd_available() -> bool {
+/// The widest compilation of the lane kernels this CPU runs ([`Isa`]).
+fn isa_available() -> Isa {
     #[cfg(test)]
-    if FORCE_SCALAR.with(|f| f.get()) {
-        return false;
+    if let Some(isa) = FORCE_ISA.with(|f| f.get()) {
+        return isa.min(detect_isa());
     }
+    detect_isa()
+}
+
+fn detect_isa() -> Isa {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx2") && has!("fma") {
+            if has!("avx512f") && has!("avx512bw") && has!("avx512dq") && has!("avx512vl") {
+                return Isa::Avx512;
+            }
+            return Isa::Avx2;
+        }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    Isa::Portable
 }
 
 #[cfg(test)]
 thread_local! {
-    /// Tests: blocks prepared on this thread take the portable path.
-    static FORCE_SCALAR: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// Tests: blocks prepared on this thread run at most this compilation.
+    static FORCE_ISA: std::cell::Cell<Option<Isa>> = const { std::cell::Cell::new(None) };
 }
 
 /// The error measure's value for signed half bits `h` (magnitude at most 0x7BFF) with
@@ -214,21 +249,31 @@ impl Block {
     /// From half-float bit patterns already sanitised for the variant (UF16: no sign
     /// bit, at most 0x7BFF; SF16: magnitude at most 0x7BFF).
     pub(crate) fn from_halfs(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
-        let simd = simd_available();
+        let isa = isa_available();
         #[cfg(target_arch = "x86_64")]
-        if simd {
-            // SAFETY: `simd` is true only where AVX2 and FMA were detected at run time.
-            return unsafe { from_halfs_avx2(bits, signed, measure) };
+        match isa {
+            // SAFETY: `isa` names an instruction set only where it was detected at run
+            // time.
+            Isa::Avx512 => return unsafe { from_halfs_wide(bits, signed, measure) },
+            Isa::Avx2 => return unsafe { from_halfs_avx2(bits, signed, measure) },
+            Isa::Portable => {}
         }
-        from_halfs_body(bits, signed, measure, simd)
+        from_halfs_body(bits, signed, measure, isa)
     }
 }
 
-/// [`from_halfs_body`] compiled for AVX2 (see [`Block::simd`]).
+/// [`from_halfs_body`] compiled for AVX2 (see [`Isa`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn from_halfs_avx2(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
-    from_halfs_body(bits, signed, measure, true)
+    from_halfs_body(bits, signed, measure, Isa::Avx2)
+}
+
+/// [`from_halfs_body`] compiled for AVX-512 (see [`Isa`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+unsafe fn from_halfs_wide(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
+    from_halfs_body(bits, signed, measure, Isa::Avx512)
 }
 
 /// The error domain's value of signed half bits `h` (magnitude at most 0x7BFF) without
@@ -254,7 +299,7 @@ fn gm_lane(h: i32, lin: bool, scale: f32, floor: f32, fb: i32) -> f32 {
 }
 
 #[inline(always)]
-fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, simd: bool) -> Block {
+fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, isa: Isa) -> Block {
     let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
     let mut u = [[0f32; 3]; 16];
     let mut hf = [[0f32; 3]; 16];
@@ -372,7 +417,7 @@ fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, si
         floor,
         linear,
         signed,
-        simd,
+        isa,
     }
 }
 
@@ -511,7 +556,7 @@ lane_kernel! {
     /// domain, ties to the lower index); anchors limited to the lower half when
     /// `restrict`. Returns the indices and the exact block error.
     ///
-    /// Exhaustive over the `n` entries, with the 16 texels in lanes: see [`Block::simd`]
+    /// Exhaustive over the `n` entries, with the 16 texels in lanes: see [`Isa`]
     /// for why there are two compilations of the same code.
     #[allow(clippy::too_many_arguments)]
     fn select / select_avx2 = select_body(
@@ -1162,7 +1207,7 @@ lane_kernel! {
     /// moments of the targets (weighted by [`texel_weight`]; centred on the block's mean
     /// so that f32 holds the covariances).
     ///
-    /// The 32 partitions are in lanes (see [`Block::simd`]).
+    /// The 32 partitions are in lanes (see [`Isa`]).
     fn partition_scores / partition_scores_avx2 = partition_scores_body(blk: &Block) -> [f32; 32]
 }
 
@@ -1279,8 +1324,29 @@ fn region_scores(s: &[[f32; 32]; 10]) -> [f32; 32] {
     out
 }
 
-/// Encodes one prepared block with `profile`.
+/// Blocks per task of a surface's encoding ([`encode_run`]): enough for the two-region
+/// search to gather full batches of the blocks that need it, few enough to spread over
+/// threads.
+pub(crate) const RUN: usize = 16 * batch::L;
+
+/// Encodes a run of prepared blocks (one variant and measure) with `profile`, in
+/// order: the Default profile with the log measure in lanes ([`batch`]), the others
+/// block by block. A block's bytes do not depend on the run it is in.
+pub(crate) fn encode_run(blks: &[Block], profile: Bc6hProfile) -> Vec<[u8; 16]> {
+    match blks.first() {
+        Some(b) if batch::applies(b, profile) => batch::encode_blocks(blks),
+        _ => blks.iter().map(|b| encode_one(b, profile)).collect(),
+    }
+}
+
+/// Encodes one prepared block with `profile` (as [`encode_run`]: the same bytes as in
+/// any run).
 pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
+    encode_run(std::slice::from_ref(blk), profile)[0]
+}
+
+/// The per-block search.
+fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
     let cfg = config(profile);
     // The two-region delta modes' search: `refine_two_delta` rounds.
     let cfg2 = Config {
@@ -1490,13 +1556,17 @@ mod tests {
     use super::*;
     use crate::bc6h::pack::{finish_unquantize, reference_decode, unpack};
 
-    /// The AVX2 compilation of the lane kernels and the portable one give the same
-    /// bytes (the portable path forced on this thread), on a crop of grace.hdr (UF16,
+    /// The AVX2 and AVX-512 compilations of the lane kernels (those this CPU has) and
+    /// the portable one give the same bytes (each path forced on this thread), on a crop of grace.hdr (UF16,
     /// and SF16 with a bias that makes about half the values negative) and on random
     /// bit patterns, for every profile and both measures.
     #[test]
     fn simd_and_portable_paths_give_the_same_bytes() {
-        if !simd_available() {
+        let wide: Vec<Isa> = [Isa::Avx2, Isa::Avx512]
+            .into_iter()
+            .filter(|&i| i <= detect_isa())
+            .collect();
+        if wide.is_empty() {
             eprintln!("no AVX2 and FMA here: only the portable path runs");
             return;
         }
@@ -1547,22 +1617,25 @@ mod tests {
             }
             blocks.push((bits, i % 2 == 1));
         }
-        let run = |bits: &[[u16; 3]; 16], signed, measure, profile, portable: bool| {
-            FORCE_SCALAR.with(|f| f.set(portable));
+        let run = |bits: &[[u16; 3]; 16], signed, measure, profile, isa: Isa| {
+            FORCE_ISA.with(|f| f.set(Some(isa)));
             let blk = Block::from_halfs(bits, signed, measure);
-            FORCE_SCALAR.with(|f| f.set(false));
-            assert_eq!(blk.simd, !portable);
+            FORCE_ISA.with(|f| f.set(None));
+            assert_eq!(blk.isa, isa);
             encode(&blk, profile)
         };
         for (bits, signed) in &blocks {
             let bits = bits.map(|t| t.map(|v| if *signed { v } else { v & 0x7FFF }));
             for measure in [Bc6hMeasure::Log, Bc6hMeasure::Linear] {
                 for profile in [Bc6hProfile::Fast, Bc6hProfile::Default, Bc6hProfile::Best] {
-                    assert_eq!(
-                        run(&bits, *signed, measure, profile, false),
-                        run(&bits, *signed, measure, profile, true),
-                        "{bits:?} signed {signed} {measure:?} {profile:?}"
-                    );
+                    let portable = run(&bits, *signed, measure, profile, Isa::Portable);
+                    for &isa in &wide {
+                        assert_eq!(
+                            run(&bits, *signed, measure, profile, isa),
+                            portable,
+                            "{bits:?} signed {signed} {measure:?} {profile:?} {isa:?}"
+                        );
+                    }
                 }
             }
         }

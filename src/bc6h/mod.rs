@@ -287,9 +287,9 @@ pub fn encode_surface_with(
         ));
     }
     let signed = is_signed(variant);
-    let rows: Vec<(Vec<u8>, Bc6hStats)> = (0..bh)
+    let rows: Vec<(Vec<[[u16; 3]; 16]>, Bc6hStats)> = (0..bh)
         .into_par_iter()
-        .map(|by| -> Result<(Vec<u8>, Bc6hStats)> {
+        .map(|by| -> Result<(Vec<[[u16; 3]; 16]>, Bc6hStats)> {
             let mut st = Bc6hStats::default();
             // Sanitise this block row's texels once (each texel counted once).
             let y0 = by * 4;
@@ -311,7 +311,7 @@ pub fn encode_surface_with(
                     }
                 }
             }
-            let mut out = Vec::with_capacity(bw * 16);
+            let mut out = Vec::with_capacity(bw);
             for bx in 0..bw {
                 let mut bits = [[0u16; 3]; 16];
                 for t in 0..16 {
@@ -319,22 +319,34 @@ pub fn encode_surface_with(
                     let dy = (t / 4).min(rows_here - 1);
                     bits[t] = halfs[dy * width + x];
                 }
-                let blk = encode::Block::from_halfs(&bits, signed, measure);
-                out.extend_from_slice(&encode::encode(&blk, profile));
+                out.push(bits);
             }
             st.blocks = bw as u64;
             Ok((out, st))
         })
         .collect::<Result<Vec<_>>>()?;
-    let mut blocks = Vec::with_capacity(n * 16);
+    let mut all = Vec::with_capacity(n);
     let mut stats = Bc6hStats::default();
     for (b, s) in rows {
-        blocks.extend_from_slice(&b);
+        all.extend_from_slice(&b);
         stats.blocks += s.blocks;
         stats.negatives_clamped += s.negatives_clamped;
         stats.above_max_clamped += s.above_max_clamped;
         stats.non_finite_zeroed += s.non_finite_zeroed;
     }
+    // Runs of blocks in raster order (a block's bytes do not depend on its run).
+    let encoded: Vec<Vec<[u8; 16]>> = all
+        .par_chunks(encode::RUN)
+        .map(|run| {
+            let blks: Vec<encode::Block> = run
+                .iter()
+                .map(|bits| encode::Block::from_halfs(bits, signed, measure))
+                .collect();
+            encode::encode_run(&blks, profile)
+        })
+        .collect();
+    let blocks: Vec<u8> = encoded.into_iter().flatten().flatten().collect();
+    debug_assert_eq!(blocks.len(), n * 16);
     Ok((blocks, stats))
 }
 

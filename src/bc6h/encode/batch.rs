@@ -1,0 +1,1281 @@
+//! The Default profile's search with [`L`] blocks in lanes (the log measure).
+//!
+//! Why: the per-block search holds a block's 16 texels in lanes, but everything that
+//! is done once per block or per candidate (principal-axis power steps, mode choice,
+//! endpoint quantisation, delta checks, anchor swaps, least-squares solves, partition
+//! ranking) is a chain of dependent scalar operations, and those chains set its speed
+//! (about a third of intel_tex_2 `fast`, which runs 16 blocks per AVX-512 vector). Here
+//! every per-block quantity is an array of [`L`] lanes, one block per lane, and every
+//! step is a loop over the lanes that the compiler vectorises; blocks that take
+//! different modes or partitions run the same code on different per-lane parameters.
+//!
+//! The search is [`super::encode`]'s Default (the same measure, the same exact palettes
+//! and the same decoder arithmetic), with exhaustive index selection: one region (the
+//! most precise one-region delta mode that fits the principal-axis fit, else mode 11
+//! and then the most precise delta mode that fits mode 11's refined fit), one
+//! least-squares round; when the error is above the profile's `good_enough`, the two
+//! best-ranked partitions, each with the most precise two-region delta mode that fits
+//! (else mode 10, refined, then the delta modes again), and one least-squares round for
+//! the best two-region candidate. A lane's result depends only on its own block (lanes
+//! never mix; padding lanes are discarded), and every compilation runs the same IEEE
+//! operations in the same order (sums over texels run in texel order within a lane), so
+//! the output is the same bytes on every CPU path and for every batch.
+
+use super::{
+    config, finish, gm_lane, pack, to_fields, Block, Cand, Isa, ANCHOR2, EXTREME_WEIGHT,
+    ONE_REGION_DELTA, PARTITIONS, TWO_REGION_DELTA,
+};
+use crate::bc6h::modes::mode;
+use crate::bc6h::Bc6hProfile;
+
+/// Blocks per batch: one AVX-512 vector of f32.
+pub(crate) const L: usize = 16;
+
+type F = [f32; L];
+type I = [i32; L];
+type M = [bool; L];
+/// Quantised endpoints in lanes: `[region][endpoint][channel]`.
+type EndsL = [[[I; 3]; 2]; 2];
+/// Continuous endpoints (interpolation domain) in lanes.
+type FitL = [[[F; 3]; 2]; 2];
+
+/// A block's targets, transposed: `[channel][texel][lane]`.
+struct Lanes {
+    /// Interpolation-domain targets ([`Block::u`]).
+    us: [[F; 16]; 3],
+    /// Error-domain targets ([`Block::g`]).
+    gs: [[F; 16]; 3],
+    /// Per-channel fitting weights ([`Block::w`]).
+    w: [[F; 16]; 3],
+    /// Texel weights ([`Block::tw`]).
+    tw: [F; 16],
+    /// The measure's floor and its bit pattern.
+    floor: F,
+    fb: I,
+    signed: bool,
+}
+
+/// One candidate per lane.
+#[derive(Clone, Copy)]
+struct CandL {
+    /// Block error (sum over texels, in texel order, of the squared error-domain
+    /// distance over the 3 channels).
+    err: F,
+    mode: I,
+    partition: I,
+    q: EndsL,
+    idx: [I; 16],
+}
+
+/// Per-lane mode parameters.
+#[derive(Clone, Copy)]
+struct ModeL {
+    number: I,
+    bits: I,
+    delta_bits: [I; 3],
+    transformed: M,
+}
+
+fn mode_lanes(m: &I) -> ModeL {
+    let mut p = ModeL {
+        number: *m,
+        bits: [0; L],
+        delta_bits: [[0; L]; 3],
+        transformed: [false; L],
+    };
+    for l in 0..L {
+        let mi = mode(m[l] as u8);
+        p.bits[l] = mi.ep_bits as i32;
+        for c in 0..3 {
+            p.delta_bits[c][l] = mi.delta_bits[c] as i32;
+        }
+        p.transformed[l] = mi.transformed;
+    }
+    p
+}
+
+/// Whether the batch runs here: the Default profile with the log measure (the other
+/// profiles and the linear measure keep the per-block search).
+pub(crate) fn applies(blk: &Block, profile: Bc6hProfile) -> bool {
+    profile == Bc6hProfile::Default && blk.linear.is_none()
+}
+
+/// Encodes `blks` (all [`applies`], one variant) with the Default profile: one 16-byte
+/// block each, in order. The one-region search runs on every [`L`] blocks; the blocks
+/// it leaves above the profile's `good_enough` are then gathered, [`L`] at a time, for
+/// the two-region search (so that blocks a region fits do not pay for it).
+pub(crate) fn encode_blocks(blks: &[Block]) -> Vec<[u8; 16]> {
+    search_blocks(blks)
+        .iter()
+        .map(|c| pack(&to_fields(c)))
+        .collect()
+}
+
+/// The chosen candidate of every block (see [`encode_blocks`]).
+fn search_blocks(blks: &[Block]) -> Vec<Cand> {
+    let good_enough = config(Bc6hProfile::Default).good_enough;
+    let all: Vec<usize> = (0..blks.len()).collect();
+    let mut cands: Vec<Cand> = Vec::with_capacity(blks.len());
+    for run in all.chunks(L) {
+        let ln = lanes(blks, run);
+        let best = phase(&ln, None, blks[0].isa);
+        cands.extend((0..run.len()).map(|l| cand_of(&best, l)));
+    }
+    let need: Vec<usize> = all
+        .into_iter()
+        .filter(|&i| cands[i].err > good_enough)
+        .collect();
+    for run in need.chunks(L) {
+        let ln = lanes(blks, run);
+        let one = cand_lanes(&cands, run);
+        let best = phase(&ln, Some(one), blks[0].isa);
+        for (l, &i) in run.iter().enumerate() {
+            cands[i] = cand_of(&best, l);
+        }
+    }
+    cands
+}
+
+/// The targets of `blks[run[l]]` in lane `l` (1..=L blocks; padding lanes repeat the
+/// last one, and their results are dropped).
+fn lanes(blks: &[Block], run: &[usize]) -> Lanes {
+    let pick = |l: usize| &blks[run[l.min(run.len() - 1)]];
+    Lanes {
+        us: std::array::from_fn(|c| {
+            std::array::from_fn(|t| std::array::from_fn(|l| pick(l).u[t][c]))
+        }),
+        gs: std::array::from_fn(|c| {
+            std::array::from_fn(|t| std::array::from_fn(|l| pick(l).g[t][c]))
+        }),
+        w: std::array::from_fn(|c| {
+            std::array::from_fn(|t| std::array::from_fn(|l| pick(l).w[t][c]))
+        }),
+        tw: std::array::from_fn(|t| std::array::from_fn(|l| pick(l).tw[t])),
+        floor: std::array::from_fn(|l| pick(l).floor),
+        fb: std::array::from_fn(|l| pick(l).floor.to_bits() as i32),
+        signed: blks[0].signed,
+    }
+}
+
+/// Lane `l` of `c`.
+fn cand_of(c: &CandL, l: usize) -> Cand {
+    Cand {
+        err: c.err[l] as f64,
+        mode: c.mode[l] as u8,
+        partition: c.partition[l] as u8,
+        q: std::array::from_fn(|r| {
+            std::array::from_fn(|e| std::array::from_fn(|ch| c.q[r][e][ch][l]))
+        }),
+        idx: std::array::from_fn(|t| c.idx[t][l] as u8),
+    }
+}
+
+/// `cands[run[l]]` in lane `l` (padding as [`lanes`]).
+fn cand_lanes(cands: &[Cand], run: &[usize]) -> CandL {
+    let pick = |l: usize| &cands[run[l.min(run.len() - 1)]];
+    CandL {
+        err: std::array::from_fn(|l| pick(l).err as f32),
+        mode: std::array::from_fn(|l| pick(l).mode as i32),
+        partition: std::array::from_fn(|l| pick(l).partition as i32),
+        q: std::array::from_fn(|r| {
+            std::array::from_fn(|e| {
+                std::array::from_fn(|ch| std::array::from_fn(|l| pick(l).q[r][e][ch]))
+            })
+        }),
+        idx: std::array::from_fn(|t| std::array::from_fn(|l| pick(l).idx[t] as i32)),
+    }
+}
+
+/// [`one_region`] (`prev` none) or [`two_regions`] over `prev`, in the compilation
+/// `isa` names.
+fn phase(ln: &Lanes, prev: Option<CandL>, isa: Isa) -> CandL {
+    #[cfg(target_arch = "x86_64")]
+    match isa {
+        // SAFETY: `isa` names an instruction set only where it was detected at run time.
+        Isa::Avx512 => return unsafe { phase_wide(ln, prev) },
+        Isa::Avx2 => return unsafe { phase_avx2(ln, prev) },
+        Isa::Portable => {}
+    }
+    let _ = isa;
+    phase_body(ln, prev)
+}
+
+#[inline(always)]
+fn phase_body(ln: &Lanes, prev: Option<CandL>) -> CandL {
+    match prev {
+        None => one_region(ln),
+        Some(best) => two_regions(ln, best),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn phase_avx2(ln: &Lanes, prev: Option<CandL>) -> CandL {
+    phase_body(ln, prev)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
+unsafe fn phase_wide(ln: &Lanes, prev: Option<CandL>) -> CandL {
+    phase_body(ln, prev)
+}
+
+/// The one-region search (see the module docs).
+#[inline(always)]
+fn one_region(ln: &Lanes) -> CandL {
+    let signed = ln.signed;
+    let all = [[1f32; L]; 16];
+    let zero_r1 = [[false; L]; 16];
+    let no_anchor = [16i32; L];
+    // One region.
+    let e = pca(ln, &all);
+    let fit1: FitL = [e, [[[0.0; L]; 3]; 2]];
+    let mut m = [11i32; L];
+    for &d in ONE_REGION_DELTA.iter().rev() {
+        let mp = mode_lanes(&[d as i32; L]);
+        let ok = deltas_fit(&quantize_rough(&fit1, &mp, signed), &mp, false);
+        for l in 0..L {
+            if ok[l] {
+                m[l] = d as i32;
+            }
+        }
+    }
+    let mp = mode_lanes(&m);
+    let mut best = evaluate::<16, false>(
+        ln,
+        &mp,
+        &[0; L],
+        &zero_r1,
+        &no_anchor,
+        &quantize(&fit1, &mp, signed),
+    );
+    let refined = ls_fit::<16, false>(ln, &best, &zero_r1, &mp);
+    let c = evaluate::<16, false>(
+        ln,
+        &mp,
+        &[0; L],
+        &zero_r1,
+        &no_anchor,
+        &quantize(&refined, &mp, signed),
+    );
+    keep_better(&mut best, &c, &[true; L]);
+    // No delta mode fitted the principal-axis fit: the most precise one that fits mode
+    // 11's refined endpoints.
+    let was11: M = std::array::from_fn(|l| m[l] == 11);
+    if was11.iter().any(|&b| b) {
+        let refined1 = ls_fit::<16, false>(ln, &best, &zero_r1, &mp);
+        let mut m2 = [0i32; L];
+        for &d in ONE_REGION_DELTA.iter().rev() {
+            let mp = mode_lanes(&[d as i32; L]);
+            let ok = deltas_fit(&quantize_rough(&refined1, &mp, signed), &mp, false);
+            for l in 0..L {
+                if ok[l] {
+                    m2[l] = d as i32;
+                }
+            }
+        }
+        let try2: M = std::array::from_fn(|l| was11[l] && m2[l] != 0);
+        if try2.iter().any(|&b| b) {
+            let m2 = std::array::from_fn(|l| if try2[l] { m2[l] } else { 14 });
+            let mp = mode_lanes(&m2);
+            let c = evaluate::<16, false>(
+                ln,
+                &mp,
+                &[0; L],
+                &zero_r1,
+                &no_anchor,
+                &quantize(&refined1, &mp, signed),
+            );
+            keep_better(&mut best, &c, &try2);
+        }
+    }
+    best
+}
+
+/// The two-region search for every lane, which then keeps what is better than `best`.
+#[inline(always)]
+fn two_regions(ln: &Lanes, mut best: CandL) -> CandL {
+    let signed = ln.signed;
+    let ranked = best_partitions(ln);
+    let mut best2: Option<CandL> = None;
+    for p in ranked {
+        let r1: [M; 16] =
+            std::array::from_fn(|t| std::array::from_fn(|l| PARTITIONS[p[l] as usize][t] == 1));
+        let anchor: I = std::array::from_fn(|l| ANCHOR2[p[l] as usize] as i32);
+        let in0: [F; 16] =
+            std::array::from_fn(|t| std::array::from_fn(|l| if r1[t][l] { 0.0 } else { 1.0 }));
+        let in1: [F; 16] =
+            std::array::from_fn(|t| std::array::from_fn(|l| if r1[t][l] { 1.0 } else { 0.0 }));
+        let fit: FitL = [pca(ln, &in0), pca(ln, &in1)];
+        let m = first_fit_two(&fit, signed);
+        let direct: M = std::array::from_fn(|l| m[l] == 10);
+        let mp = mode_lanes(&m);
+        let mut c = evaluate::<8, true>(ln, &mp, &p, &r1, &anchor, &quantize(&fit, &mp, signed));
+        if direct.iter().any(|&b| b) {
+            // Mode 10 refined, then the most precise delta mode that fits its refined
+            // endpoints.
+            let f10 = ls_fit::<8, true>(ln, &c, &r1, &mp);
+            let c10 = evaluate::<8, true>(ln, &mp, &p, &r1, &anchor, &quantize(&f10, &mp, signed));
+            keep_better(&mut c, &c10, &direct);
+            let f10b = ls_fit::<8, true>(ln, &c, &r1, &mp);
+            let m2 = first_fit_two(&f10b, signed);
+            let again: M = std::array::from_fn(|l| direct[l] && m2[l] != 10);
+            if again.iter().any(|&b| b) {
+                let mp2 = mode_lanes(&m2);
+                let c2 =
+                    evaluate::<8, true>(ln, &mp2, &p, &r1, &anchor, &quantize(&f10b, &mp2, signed));
+                keep_better(&mut c, &c2, &again);
+            }
+        }
+        match &mut best2 {
+            None => best2 = Some(c),
+            Some(b) => keep_better(b, &c, &[true; L]),
+        }
+    }
+    let mut b2 = best2.expect("two partitions ranked");
+    // One least-squares round for the best two-region candidate.
+    let r1: [M; 16] = std::array::from_fn(|t| {
+        std::array::from_fn(|l| PARTITIONS[b2.partition[l] as usize][t] == 1)
+    });
+    let anchor: I = std::array::from_fn(|l| ANCHOR2[b2.partition[l] as usize] as i32);
+    let mp = mode_lanes(&b2.mode);
+    let f = ls_fit::<8, true>(ln, &b2, &r1, &mp);
+    let c = evaluate::<8, true>(
+        ln,
+        &mp,
+        &b2.partition,
+        &r1,
+        &anchor,
+        &quantize(&f, &mp, signed),
+    );
+    keep_better(&mut b2, &c, &[true; L]);
+    keep_better(&mut best, &b2, &[true; L]);
+    best
+}
+
+/// The most precise two-region delta mode whose deltas fit `fit`, else mode 10.
+#[inline(always)]
+fn first_fit_two(fit: &FitL, signed: bool) -> I {
+    let mut m = [10i32; L];
+    for &d in TWO_REGION_DELTA.iter().rev() {
+        let mp = mode_lanes(&[d as i32; L]);
+        let ok = deltas_fit(&quantize_rough(fit, &mp, signed), &mp, true);
+        for l in 0..L {
+            if ok[l] {
+                m[l] = d as i32;
+            }
+        }
+    }
+    m
+}
+
+/// `best` takes `c` in the lanes of `mask` where `c` is strictly better.
+#[inline(always)]
+fn keep_better(best: &mut CandL, c: &CandL, mask: &M) {
+    let take: M = std::array::from_fn(|l| mask[l] && c.err[l] < best.err[l]);
+    if !take.iter().any(|&b| b) {
+        return;
+    }
+    for l in 0..L {
+        if take[l] {
+            best.err[l] = c.err[l];
+            best.mode[l] = c.mode[l];
+            best.partition[l] = c.partition[l];
+        }
+    }
+    for r in 0..2 {
+        for e in 0..2 {
+            for ch in 0..3 {
+                for l in 0..L {
+                    if take[l] {
+                        best.q[r][e][ch][l] = c.q[r][e][ch][l];
+                    }
+                }
+            }
+        }
+    }
+    for t in 0..16 {
+        for l in 0..L {
+            if take[l] {
+                best.idx[t][l] = c.idx[t][l];
+            }
+        }
+    }
+}
+
+/// Principal-axis endpoints of the texels with `inr` 1 (as [`super::pca_fit`], one
+/// block per lane).
+#[inline(always)]
+fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
+    let ew = EXTREME_WEIGHT;
+    let mut any = [false; L];
+    let mut heavy = [false; L];
+    let mut wts = [[0f32; L]; 16];
+    let mut n = [0f32; L];
+    let mut k = [0f32; L];
+    let mut mean = [[0f32; L]; 3];
+    let mut plain = [[0f32; L]; 3];
+    for t in 0..16 {
+        for l in 0..L {
+            let i = inr[t][l] > 0.0;
+            any[l] |= i;
+            heavy[l] |= i && ln.tw[t][l] >= ew;
+            wts[t][l] = ln.tw[t][l] * inr[t][l];
+            n[l] += wts[t][l];
+            k[l] += inr[t][l];
+        }
+        for c in 0..3 {
+            for l in 0..L {
+                mean[c][l] += wts[t][l] * ln.us[c][t][l];
+                plain[c][l] += inr[t][l] * ln.us[c][t][l];
+            }
+        }
+    }
+    for c in 0..3 {
+        for l in 0..L {
+            // All weights 0 (every texel of the region is 0): the plain mean.
+            mean[c][l] = if n[l] > 0.0 {
+                mean[c][l] / n[l]
+            } else {
+                plain[c][l] / k[l].max(1.0)
+            };
+        }
+    }
+    let mut d = [[[0f32; L]; 16]; 3];
+    for c in 0..3 {
+        for t in 0..16 {
+            for l in 0..L {
+                d[c][t][l] = ln.us[c][t][l] - mean[c][l];
+            }
+        }
+    }
+    // Covariance: c00 c01 c02 c11 c12 c22.
+    let pairs = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+    let mut cov = [[0f32; L]; 6];
+    for t in 0..16 {
+        for (s, &(i, j)) in pairs.iter().enumerate() {
+            for l in 0..L {
+                cov[s][l] += wts[t][l] * d[i][t][l] * d[j][t][l];
+            }
+        }
+    }
+    let [c00, c01, c02, c11, c12, c22] = cov;
+    let mut v = [[0f32; L]; 3];
+    for l in 0..L {
+        let (a, b, c) = if c00[l] >= c11[l] && c00[l] >= c22[l] {
+            (c00[l], c01[l], c02[l])
+        } else if c11[l] >= c22[l] {
+            (c01[l], c11[l], c12[l])
+        } else {
+            (c02[l], c12[l], c22[l])
+        };
+        v[0][l] = a;
+        v[1][l] = b;
+        v[2][l] = c;
+    }
+    let mut live = [true; L];
+    for _ in 0..4 {
+        for l in 0..L {
+            let w0 = c00[l] * v[0][l] + c01[l] * v[1][l] + c02[l] * v[2][l];
+            let w1 = c01[l] * v[0][l] + c11[l] * v[1][l] + c12[l] * v[2][l];
+            let w2 = c02[l] * v[0][l] + c12[l] * v[1][l] + c22[l] * v[2][l];
+            let norm = (w0 * w0 + w1 * w1 + w2 * w2).sqrt();
+            live[l] &= norm > 1e-20 && norm.is_finite();
+            let inv = 1.0 / if live[l] { norm } else { 1.0 };
+            if live[l] {
+                v[0][l] = w0 * inv;
+                v[1][l] = w1 * inv;
+                v[2][l] = w2 * inv;
+            }
+        }
+    }
+    let mut ok = [false; L];
+    for l in 0..L {
+        let norm = (v[0][l] * v[0][l] + v[1][l] * v[1][l] + v[2][l] * v[2][l]).sqrt();
+        ok[l] = norm > 1e-20 && norm.is_finite();
+        let inv = 1.0 / if ok[l] { norm } else { 1.0 };
+        for c in 0..3 {
+            v[c][l] = if ok[l] { v[c][l] * inv } else { 0.0 };
+        }
+    }
+    let mut lo = [f32::MAX; L];
+    let mut hi = [f32::MIN; L];
+    for t in 0..16 {
+        for l in 0..L {
+            let p = d[0][t][l] * v[0][l] + d[1][t][l] * v[1][l] + d[2][t][l] * v[2][l];
+            let counts = inr[t][l] > 0.0 && (!heavy[l] || ln.tw[t][l] >= ew);
+            if counts && p < lo[l] {
+                lo[l] = p;
+            }
+            if counts && p > hi[l] {
+                hi[l] = p;
+            }
+        }
+    }
+    let mut out = [[[0f32; L]; 3]; 2];
+    for c in 0..3 {
+        for l in 0..L {
+            let (a, b) = if ok[l] { (lo[l], hi[l]) } else { (0.0, 0.0) };
+            out[0][c][l] = if any[l] {
+                mean[c][l] + v[c][l] * a
+            } else {
+                0.0
+            };
+            out[1][c][l] = if any[l] {
+                mean[c][l] + v[c][l] * b
+            } else {
+                0.0
+            };
+        }
+    }
+    out
+}
+
+/// The interpolation-domain value of endpoint `q` at `bits` (as
+/// [`crate::bc6h::pack::unquantize`], without branches).
+#[inline(always)]
+fn unq(q: i32, bits: i32, signed: bool) -> i32 {
+    if !signed {
+        let v = (q.wrapping_shl(16).wrapping_add(0x8000)) >> bits;
+        let v = if q == (1 << bits) - 1 { 0xFFFF } else { v };
+        let v = if q == 0 { 0 } else { v };
+        if bits >= 15 {
+            q
+        } else {
+            v
+        }
+    } else {
+        let mag = q.abs();
+        let max = (1 << (bits - 1)) - 1;
+        let u = ((mag << 15) + 0x4000) >> (bits - 1);
+        let u = if mag >= max { 0x7FFF } else { u };
+        let u = if mag == 0 { 0 } else { u };
+        let u = if q < 0 { -u } else { u };
+        if bits >= 16 {
+            q
+        } else {
+            u
+        }
+    }
+}
+
+/// `x` limited to `[lo, hi]` (integers within ±2^31; NaN counts as 0), then truncated
+/// toward zero: `(x as i32).clamp(lo, hi)`, in a form that vectorises (Rust's
+/// saturating `as` does not: LLVM runs it lane by lane).
+#[inline(always)]
+fn trunc_clamped(x: f32, lo: f32, hi: f32) -> i32 {
+    let x = if x.is_nan() { 0.0 } else { x };
+    let x = if x >= lo { x } else { lo };
+    let x = if x <= hi { x } else { hi };
+    // SAFETY: `x` is finite and within `[lo, hi]`, which i32 holds.
+    unsafe { x.to_int_unchecked::<i32>() }
+}
+
+/// Round half away from zero (as [`super::round`], for |x| < 2^31).
+#[inline(always)]
+fn round(x: f32) -> f32 {
+    let t = x.abs() + 0.5;
+    // Above 2^23 every f32 is an integer.
+    let r = if t >= 8_388_608.0 {
+        x.abs()
+    } else {
+        trunc_clamped(t, 0.0, 8_388_608.0) as f32
+    };
+    r.copysign(x)
+}
+
+/// The endpoint of `bits` precision whose unquantised value is nearest `u` (as
+/// [`super::quantize_lanes`]: the bin, then the neighbour below, then above, when
+/// strictly nearer).
+#[inline(always)]
+fn quant_one(u: f32, bits: i32, signed: bool) -> i32 {
+    let best3 = |q0: i32, max: i32, x: f32| {
+        let cost = |q: i32| (unq(q, bits, signed) as f32 - x).abs();
+        let c0 = cost(q0);
+        let cm = if q0 > 0 { cost(q0 - 1) } else { f32::INFINITY };
+        let cp = if q0 < max {
+            cost(q0 + 1)
+        } else {
+            f32::INFINITY
+        };
+        let (b, bc) = if cm < c0 { (q0 - 1, cm) } else { (q0, c0) };
+        if cp < bc {
+            q0 + 1
+        } else {
+            b
+        }
+    };
+    if !signed {
+        let max = (1i32 << bits) - 1;
+        let scale = (1i32 << bits) as f32 * (1.0 / 65536.0);
+        let q0 = trunc_clamped(u * scale, 0.0, max as f32);
+        let near = best3(q0, max, u);
+        let direct = trunc_clamped(round(u), 0.0, max as f32);
+        if bits >= 15 {
+            direct
+        } else {
+            near
+        }
+    } else {
+        let max = (1i32 << (bits - 1)) - 1;
+        let scale = (1i32 << (bits - 1)) as f32 * (1.0 / 32768.0);
+        let mag = u.abs();
+        let m0 = trunc_clamped(mag * scale, 0.0, max as f32);
+        // `best3` compares unsigned magnitudes: the signed unquantisation of a
+        // non-negative value is its magnitude's.
+        let m = best3(m0, max, mag);
+        let near = if u < 0.0 { -m } else { m };
+        let direct = trunc_clamped(round(u), -32767.0, 32767.0);
+        if bits >= 16 {
+            direct
+        } else {
+            near
+        }
+    }
+}
+
+/// Nearest quantisation of every endpoint (the second region's zero when one region
+/// is used: its values are ignored).
+#[inline(always)]
+fn quantize(fit: &FitL, mp: &ModeL, signed: bool) -> EndsL {
+    let mut q = [[[[0i32; L]; 3]; 2]; 2];
+    for r in 0..2 {
+        for e in 0..2 {
+            for c in 0..3 {
+                for l in 0..L {
+                    q[r][e][c][l] = quant_one(fit[r][e][c][l], mp.bits[l], signed);
+                }
+            }
+        }
+    }
+    q
+}
+
+/// The bin of every endpoint (as [`super::quantize_fit_rough`]): only to test whether
+/// a mode's deltas fit.
+#[inline(always)]
+fn quantize_rough(fit: &FitL, mp: &ModeL, signed: bool) -> EndsL {
+    let mut q = [[[[0i32; L]; 3]; 2]; 2];
+    for r in 0..2 {
+        for e in 0..2 {
+            for c in 0..3 {
+                for l in 0..L {
+                    let bits = mp.bits[l];
+                    let (lo, hi, scale) = if !signed {
+                        (
+                            0,
+                            (1i32 << bits) - 1,
+                            (1i32 << bits) as f32 * (1.0 / 65536.0),
+                        )
+                    } else {
+                        let max = (1i32 << (bits - 1)) - 1;
+                        (-max, max, (1i32 << (bits - 1)) as f32 * (1.0 / 32768.0))
+                    };
+                    q[r][e][c][l] = trunc_clamped(fit[r][e][c][l] * scale, lo as f32, hi as f32);
+                }
+            }
+        }
+    }
+    q
+}
+
+/// `diff` reduced modulo `2^bits` into `[-2^(bits-1), 2^(bits-1))`.
+#[inline(always)]
+fn wrap(diff: i32, bits: i32) -> i32 {
+    let m = 1i32 << bits;
+    ((diff + (m >> 1)) & (m - 1)) - (m >> 1)
+}
+
+/// Per lane: every delta fits its field, or the mode stores no deltas.
+#[inline(always)]
+fn deltas_fit(q: &EndsL, mp: &ModeL, two: bool) -> M {
+    let mut ok = [true; L];
+    let others: &[(usize, usize)] = if two {
+        &[(0, 1), (1, 0), (1, 1)]
+    } else {
+        &[(0, 1)]
+    };
+    for c in 0..3 {
+        for &(r, e) in others {
+            for l in 0..L {
+                let half = 1i32 << (mp.delta_bits[c][l] - 1);
+                let d = wrap(q[r][e][c][l] - q[0][0][c][l], mp.bits[l]);
+                ok[l] &= d >= -half && d < half;
+            }
+        }
+    }
+    std::array::from_fn(|l| ok[l] || !mp.transformed[l])
+}
+
+/// Moves every endpoint whose delta does not fit toward the base endpoint until it does
+/// (as [`super::clamp_deltas`]), in the transformed lanes.
+#[inline(always)]
+fn clamp_deltas(q: &mut EndsL, mp: &ModeL, two: bool) {
+    let others: &[(usize, usize)] = if two {
+        &[(0, 1), (1, 0), (1, 1)]
+    } else {
+        &[(0, 1)]
+    };
+    for c in 0..3 {
+        for &(r, e) in others {
+            for l in 0..L {
+                let half = 1i32 << (mp.delta_bits[c][l] - 1);
+                let base = q[0][0][c][l];
+                let v = q[r][e][c][l];
+                let d = wrap(v - base, mp.bits[l]);
+                let bad = mp.transformed[l] && (d < -half || d >= half);
+                q[r][e][c][l] = if bad {
+                    base + (v - base).clamp(-half, half - 1)
+                } else {
+                    v
+                };
+            }
+        }
+    }
+}
+
+/// The palette's interpolation weight of index `k` of `N` (`round(64 k / (N - 1))`,
+/// the spec's tables).
+#[inline(always)]
+fn weight_of<const N: usize>(k: i32) -> i32 {
+    let n1 = N as i32 - 1;
+    (64 * k + n1 / 2) / n1
+}
+
+/// The error-domain values of every palette entry of region `r`'s endpoints.
+#[inline(always)]
+fn palette_g<const N: usize>(ln: &Lanes, q: &[[I; 3]; 2], bits: &I) -> [[F; 3]; N] {
+    let signed = ln.signed;
+    let mut out = [[[0f32; L]; 3]; N];
+    for c in 0..3 {
+        let mut a = [0i32; L];
+        let mut b = [0i32; L];
+        for l in 0..L {
+            a[l] = unq(q[0][c][l], bits[l], signed);
+            b[l] = unq(q[1][c][l], bits[l], signed);
+        }
+        for k in 0..N {
+            let w = weight_of::<N>(k as i32);
+            for l in 0..L {
+                let v = finish((a[l] * (64 - w) + b[l] * w + 32) >> 6, signed);
+                out[k][c][l] = gm_lane(v, false, 1.0, ln.floor[l], ln.fb[l]);
+            }
+        }
+    }
+    out
+}
+
+/// Every texel's nearest palette entry (ties to the lower index), below `lim[t]`, and
+/// the block error.
+#[inline(always)]
+fn select<const N: usize, const TWO: bool>(
+    ln: &Lanes,
+    pg: &[[[F; 3]; N]; 2],
+    r1: &[M; 16],
+    lim: &[I; 16],
+) -> ([I; 16], F) {
+    let mut idx = [[0i32; L]; 16];
+    let mut err = [0f32; L];
+    for t in 0..16 {
+        let mut bd = [f32::MAX; L];
+        let mut bk = [0i32; L];
+        for k in 0..N {
+            for l in 0..L {
+                let pick = |c: usize| {
+                    if TWO && r1[t][l] {
+                        pg[1][k][c][l]
+                    } else {
+                        pg[0][k][c][l]
+                    }
+                };
+                let (p0, p1, p2) = (pick(0), pick(1), pick(2));
+                let g0 = ln.gs[0][t][l];
+                let g1 = ln.gs[1][t][l];
+                let g2 = ln.gs[2][t][l];
+                let d = (p0 - g0) * (p0 - g0) + (p1 - g1) * (p1 - g1) + (p2 - g2) * (p2 - g2);
+                let better = d < bd[l] && (k as i32) < lim[t][l];
+                bd[l] = if better { d } else { bd[l] };
+                bk[l] = if better { k as i32 } else { bk[l] };
+            }
+        }
+        idx[t] = bk;
+        for l in 0..L {
+            err[l] += bd[l];
+        }
+    }
+    (idx, err)
+}
+
+/// Full evaluation of quantised endpoints `q`: index selection, anchor swaps, delta
+/// check (clamp and re-select with the anchors in the lower half where needed), exact
+/// error (as [`super::evaluate`]). `N`: 16 (one region) or 8 (two).
+#[inline(always)]
+fn evaluate<const N: usize, const TWO: bool>(
+    ln: &Lanes,
+    mp: &ModeL,
+    partition: &I,
+    r1: &[M; 16],
+    anchor1: &I,
+    q: &EndsL,
+) -> CandL {
+    let mut q = *q;
+    let pg = [
+        palette_g::<N>(ln, &q[0], &mp.bits),
+        if TWO {
+            palette_g::<N>(ln, &q[1], &mp.bits)
+        } else {
+            [[[0.0; L]; 3]; N]
+        },
+    ];
+    let (mut idx, mut err) = select::<N, TWO>(ln, &pg, r1, &[[N as i32; L]; 16]);
+    // Anchor swaps: region 0's anchor is texel 0; region 1's is `anchor1`.
+    let half = (N / 2) as i32;
+    let mut at1 = [0i32; L];
+    if TWO {
+        for t in 0..16 {
+            for l in 0..L {
+                if anchor1[l] == t as i32 {
+                    at1[l] = idx[t][l];
+                }
+            }
+        }
+    }
+    let swap0: M = std::array::from_fn(|l| idx[0][l] >= half);
+    let swap1: M = std::array::from_fn(|l| TWO && at1[l] >= half);
+    for c in 0..3 {
+        for l in 0..L {
+            if swap0[l] {
+                let a = q[0][0][c][l];
+                q[0][0][c][l] = q[0][1][c][l];
+                q[0][1][c][l] = a;
+            }
+            if swap1[l] {
+                let a = q[1][0][c][l];
+                q[1][0][c][l] = q[1][1][c][l];
+                q[1][1][c][l] = a;
+            }
+        }
+    }
+    for t in 0..16 {
+        for l in 0..L {
+            let s = if TWO && r1[t][l] { swap1[l] } else { swap0[l] };
+            if s {
+                idx[t][l] = N as i32 - 1 - idx[t][l];
+            }
+        }
+    }
+    let fits = deltas_fit(&q, mp, TWO);
+    if fits.iter().any(|&f| !f) {
+        clamp_deltas(&mut q, mp, TWO);
+        let mut lim = [[N as i32; L]; 16];
+        lim[0] = [half; L];
+        if TWO {
+            for t in 0..16 {
+                for l in 0..L {
+                    if anchor1[l] == t as i32 {
+                        lim[t][l] = half;
+                    }
+                }
+            }
+        }
+        let pg = [
+            palette_g::<N>(ln, &q[0], &mp.bits),
+            if TWO {
+                palette_g::<N>(ln, &q[1], &mp.bits)
+            } else {
+                [[[0.0; L]; 3]; N]
+            },
+        ];
+        let (i2, e2) = select::<N, TWO>(ln, &pg, r1, &lim);
+        for l in 0..L {
+            if !fits[l] {
+                err[l] = e2[l];
+            }
+        }
+        for t in 0..16 {
+            for l in 0..L {
+                if !fits[l] {
+                    idx[t][l] = i2[t][l];
+                }
+            }
+        }
+    }
+    CandL {
+        err,
+        mode: mp.number,
+        partition: if TWO { *partition } else { [0; L] },
+        q,
+        idx,
+    }
+}
+
+/// Weighted least-squares endpoints of every region for the indices of `c` (f64 sums
+/// in texel order, per channel, weighted by [`Block::w`]); a region and channel whose
+/// system is singular keeps its endpoints (as [`super::ls_fit`]).
+#[inline(always)]
+fn ls_fit<const N: usize, const TWO: bool>(
+    ln: &Lanes,
+    c: &CandL,
+    r1: &[M; 16],
+    mp: &ModeL,
+) -> FitL {
+    let signed = ln.signed;
+    let mut fit = [[[[0f32; L]; 3]; 2]; 2];
+    for r in 0..2 {
+        for e in 0..2 {
+            for ch in 0..3 {
+                for l in 0..L {
+                    fit[r][e][ch][l] = unq(c.q[r][e][ch][l], mp.bits[l], signed) as f32;
+                }
+            }
+        }
+    }
+    let regions = if TWO { 2 } else { 1 };
+    for ch in 0..3 {
+        // aa, ab, bb, ax, bx per region.
+        let mut s = [[[0f64; L]; 5]; 2];
+        for t in 0..16 {
+            for l in 0..L {
+                let b = weight_of::<N>(c.idx[t][l]) as f64 / 64.0;
+                let a = 1.0 - b;
+                let wt = ln.w[ch][t][l] as f64;
+                let x = ln.us[ch][t][l] as f64;
+                let in1 = TWO && r1[t][l];
+                let (w0, w1) = if in1 { (0.0, wt) } else { (wt, 0.0) };
+                s[0][0][l] += w0 * a * a;
+                s[0][1][l] += w0 * a * b;
+                s[0][2][l] += w0 * b * b;
+                s[0][3][l] += w0 * a * x;
+                s[0][4][l] += w0 * b * x;
+                if TWO {
+                    s[1][0][l] += w1 * a * a;
+                    s[1][1][l] += w1 * a * b;
+                    s[1][2][l] += w1 * b * b;
+                    s[1][3][l] += w1 * a * x;
+                    s[1][4][l] += w1 * b * x;
+                }
+            }
+        }
+        for r in 0..regions {
+            for l in 0..L {
+                let [aa, ab, bb, ax, bx] =
+                    [s[r][0][l], s[r][1][l], s[r][2][l], s[r][3][l], s[r][4][l]];
+                let det = aa * bb - ab * ab;
+                let singular = det.is_nan() || det <= 1e-9 * (aa * bb).max(1e-30);
+                let inv = 1.0 / if singular { 1.0 } else { det };
+                if !singular {
+                    fit[r][0][ch][l] = ((bb * ax - ab * bx) * inv) as f32;
+                    fit[r][1][ch][l] = ((aa * bx - ab * ax) * inv) as f32;
+                }
+            }
+        }
+    }
+    fit
+}
+
+/// Region-0 membership of every texel in every partition (1 or 0).
+const IN0: [[f32; 32]; 16] = super::IN0;
+
+/// The two partitions ranked best per lane by [`super::partition_scores`]'s estimate
+/// (ties to the lower partition number).
+#[inline(always)]
+fn best_partitions(ln: &Lanes) -> [I; 2] {
+    let mut mean = [[0f32; L]; 3];
+    for c in 0..3 {
+        for t in 0..16 {
+            for l in 0..L {
+                mean[c][l] += ln.us[c][t][l];
+            }
+        }
+        for l in 0..L {
+            mean[c][l] *= 1.0 / 16.0;
+        }
+    }
+    // Per texel: w·u (3), the 6 distinct w·u·u, w.
+    let mut mom = [[[0f32; L]; 10]; 16];
+    let mut total = [[0f32; L]; 10];
+    for t in 0..16 {
+        for l in 0..L {
+            let w = ln.tw[t][l];
+            let u = [
+                ln.us[0][t][l] - mean[0][l],
+                ln.us[1][t][l] - mean[1][l],
+                ln.us[2][t][l] - mean[2][l],
+            ];
+            let m = [
+                w * u[0],
+                w * u[1],
+                w * u[2],
+                w * u[0] * u[0],
+                w * u[0] * u[1],
+                w * u[0] * u[2],
+                w * u[1] * u[1],
+                w * u[1] * u[2],
+                w * u[2] * u[2],
+                w,
+            ];
+            for k in 0..10 {
+                mom[t][k][l] = m[k];
+                total[k][l] += m[k];
+            }
+        }
+    }
+    let mut best = [[0i32; L]; 2];
+    let mut bs = [[f32::MAX; L]; 2];
+    for p in 0..32 {
+        let mut s0 = [[0f32; L]; 10];
+        for t in 0..16 {
+            let f = IN0[t][p];
+            for k in 0..10 {
+                for l in 0..L {
+                    s0[k][l] += mom[t][k][l] * f;
+                }
+            }
+        }
+        let mut s1 = [[0f32; L]; 10];
+        for k in 0..10 {
+            for l in 0..L {
+                s1[k][l] = total[k][l] - s0[k][l];
+            }
+        }
+        let a = region_score(&s0);
+        let b = region_score(&s1);
+        for l in 0..L {
+            let sc = a[l] + b[l];
+            if sc < bs[0][l] {
+                bs[1][l] = bs[0][l];
+                best[1][l] = best[0][l];
+                bs[0][l] = sc;
+                best[0][l] = p as i32;
+            } else if sc < bs[1][l] {
+                bs[1][l] = sc;
+                best[1][l] = p as i32;
+            }
+        }
+    }
+    best
+}
+
+/// One region's residual estimate from its weighted moments (as
+/// [`super::region_scores`]).
+#[inline(always)]
+fn region_score(s: &[F; 10]) -> F {
+    let mut out = [0f32; L];
+    for l in 0..L {
+        let n = s[9][l];
+        let some = n > 1e-12;
+        let inv = 1.0 / if some { n } else { 1.0 };
+        let (s0, s1, s2) = (s[0][l], s[1][l], s[2][l]);
+        let c00 = s[3][l] - s0 * s0 * inv;
+        let c01 = s[4][l] - s0 * s1 * inv;
+        let c02 = s[5][l] - s0 * s2 * inv;
+        let c11 = s[6][l] - s1 * s1 * inv;
+        let c12 = s[7][l] - s1 * s2 * inv;
+        let c22 = s[8][l] - s2 * s2 * inv;
+        let trace = c00 + c11 + c22;
+        let spread = some && trace > 0.0;
+        let it = 1.0 / if spread { trace } else { 1.0 };
+        let (c00, c01, c02) = (c00 * it, c01 * it, c02 * it);
+        let (c11, c12, c22) = (c11 * it, c12 * it, c22 * it);
+        let (v0, v1, v2) = if c00 >= c11 && c00 >= c22 {
+            (c00, c01, c02)
+        } else if c11 >= c22 {
+            (c01, c11, c12)
+        } else {
+            (c02, c12, c22)
+        };
+        let w0 = c00 * v0 + c01 * v1 + c02 * v2;
+        let w1 = c01 * v0 + c11 * v1 + c12 * v2;
+        let w2 = c02 * v0 + c12 * v1 + c22 * v2;
+        let x0 = c00 * w0 + c01 * w1 + c02 * w2;
+        let x1 = c01 * w0 + c11 * w1 + c12 * w2;
+        let x2 = c02 * w0 + c12 * w1 + c22 * w2;
+        let ww = w0 * w0 + w1 * w1 + w2 * w2;
+        let wx = w0 * x0 + w1 * x1 + w2 * x2;
+        let lambda = if ww > 0.0 {
+            (wx / if ww > 0.0 { ww } else { 1.0 }).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        out[l] = if spread {
+            trace * ((1.0 - lambda) + lambda * (1.0 / 49.0))
+        } else {
+            0.0
+        };
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bc6h::modes::{WEIGHTS3, WEIGHTS4};
+
+    #[test]
+    fn weight_formula_is_the_spec_tables() {
+        for k in 0..16 {
+            assert_eq!(weight_of::<16>(k), WEIGHTS4[k as usize]);
+        }
+        for k in 0..8 {
+            assert_eq!(weight_of::<8>(k), WEIGHTS3[k as usize]);
+        }
+    }
+
+    #[test]
+    fn unquantize_matches_the_decoder() {
+        for signed in [false, true] {
+            for bits in [6, 7, 8, 9, 10, 11, 12, 16] {
+                let (lo, hi) = if signed {
+                    (-(1 << (bits - 1)) + 1, (1 << (bits - 1)) - 1)
+                } else {
+                    (0, (1 << bits) - 1)
+                };
+                for q in lo..=hi {
+                    assert_eq!(
+                        unq(q, bits, signed),
+                        crate::bc6h::pack::unquantize(q, bits as u32, signed),
+                        "q {q} bits {bits} signed {signed}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn quantize_matches_the_per_block_search() {
+        let mut s = 7u64;
+        for signed in [false, true] {
+            for bits in [6, 7, 8, 9, 10, 11, 12, 16] {
+                for _ in 0..2000 {
+                    s ^= s << 13;
+                    s ^= s >> 7;
+                    s ^= s << 17;
+                    let u = if signed {
+                        (s % 65535) as f32 - 32767.0
+                    } else {
+                        (s % 65536) as f32
+                    } + ((s >> 20) % 1000) as f32 / 1000.0;
+                    assert_eq!(
+                        quant_one(u, bits, signed),
+                        super::super::quantize(u, bits as u32, signed),
+                        "u {u} bits {bits} signed {signed}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Test blocks: slices of the bench's smooth synthetic volume (log10 of each
+    /// channel a smooth function spanning -3..3), `n` blocks, UF16 or SF16 (shifted so
+    /// that about a third of the values are negative).
+    fn volume_blocks(n: usize, signed: bool) -> Vec<Block> {
+        let mut out = Vec::with_capacity(n);
+        for b in 0..n {
+            let (bx, by, z) = (b % 16, (b / 16) % 16, b / 256);
+            let mut bits = [[0u16; 3]; 16];
+            for t in 0..16 {
+                let (x, y) = (bx * 4 + t % 4, by * 4 + t / 4);
+                let (fx, fy, fz) = (x as f64 / 63.0, y as f64 / 63.0, z as f64 / 63.0);
+                for c in 0..3 {
+                    let ph = c as f64 * 2.1;
+                    let s = ((fx * 2.0 + fy * 1.3 + fz * 0.7 + 0.2 * c as f64)
+                        * std::f64::consts::PI
+                        + ph)
+                        .sin()
+                        * ((fy * 1.1 - fz * 1.7) * std::f64::consts::PI + ph).cos();
+                    let v = 10f64.powf(3.0 * s) as f32;
+                    let v = if signed { v - 0.5 } else { v };
+                    bits[t][c] = half::f16::from_f32(v).to_bits();
+                }
+            }
+            out.push(Block::from_halfs(
+                &bits,
+                signed,
+                crate::bc6h::Bc6hMeasure::Log,
+            ));
+        }
+        out
+    }
+
+    /// The block's error in the encoder's measure, from the reference decode of `enc`.
+    fn decoded_error(blk: &Block, enc: &[u8; 16]) -> f64 {
+        let f = crate::bc6h::pack::unpack(enc).expect("a valid block");
+        let d = crate::bc6h::pack::reference_decode(&f, blk.signed);
+        let mut e = 0f64;
+        for t in 0..16 {
+            for c in 0..3 {
+                let v = d[t][c];
+                let h = if blk.signed && v & 0x8000 != 0 {
+                    -((v & 0x7FFF) as i32)
+                } else {
+                    v as i32
+                };
+                let x = (blk.gm(h) - blk.g[t][c]) as f64;
+                e += x * x;
+            }
+        }
+        e
+    }
+
+    /// Relative difference allowed between the search's own block error (f32 sums) and
+    /// the error recomputed from the decoded block (f64 sums of the same f32 terms).
+    const SUM_ROUNDING: f64 = 1e-5;
+
+    /// The error the search believes it chose is the error the decoder gives: every
+    /// palette, anchor swap, delta clamp and mode's fields agree with the reference
+    /// decoder (UF16 and SF16).
+    #[test]
+    fn predicted_error_is_the_decoded_error() {
+        for signed in [false, true] {
+            let blks = volume_blocks(512, signed);
+            let cands = search_blocks(&blks);
+            for (i, (b, c)) in blks.iter().zip(&cands).enumerate() {
+                let e = decoded_error(b, &pack(&to_fields(c)));
+                assert!(
+                    (e - c.err).abs() <= SUM_ROUNDING * e.max(1.0),
+                    "block {i} signed {signed} mode {}: predicted {} decoded {e}",
+                    c.mode,
+                    c.err
+                );
+            }
+        }
+    }
+
+    /// A block's bytes do not depend on the blocks it is searched with: alone, in runs
+    /// of other sizes and offsets.
+    #[test]
+    fn bytes_do_not_depend_on_the_run() {
+        let blks = volume_blocks(200, false);
+        let whole = encode_blocks(&blks);
+        for i in [0, 17, 99, 199] {
+            assert_eq!(encode_blocks(&blks[i..=i])[0], whole[i], "block {i} alone");
+        }
+        let tail = encode_blocks(&blks[37..]);
+        assert_eq!(&tail[..], &whole[37..]);
+    }
+
+    /// Allowed excess of the batch search's total error over the per-block Default
+    /// search's: the two make different (exhaustive vs nearest-3 index) choices, and
+    /// neither may be much worse (measured: the batch 2.3% lower on the volume).
+    const VS_PER_BLOCK: f64 = 1.01;
+
+    /// The search in lanes is at least as good, in the encoder's own measure, as the
+    /// per-block Default search it replaces (an independent implementation of the
+    /// same search), UF16 and SF16.
+    #[test]
+    fn no_worse_than_the_per_block_search() {
+        for signed in [false, true] {
+            let blks = volume_blocks(768, signed);
+            let ours = encode_blocks(&blks);
+            let (mut a, mut b) = (0f64, 0f64);
+            for (blk, enc) in blks.iter().zip(&ours) {
+                a += decoded_error(blk, enc);
+                b += decoded_error(blk, &super::super::encode_one(blk, Bc6hProfile::Default));
+            }
+            assert!(
+                a <= b * VS_PER_BLOCK,
+                "signed {signed}: batch {a} per-block {b}"
+            );
+        }
+    }
+}
