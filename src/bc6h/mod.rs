@@ -71,6 +71,7 @@ pub mod pack;
 
 use crate::error::{Error, Location, Result};
 use half::f16;
+use half::slice::HalfFloatSliceExt;
 use rayon::prelude::*;
 
 /// Which BC6H format: `DXGI_FORMAT_BC6H_UF16` or `_SF16`.
@@ -141,8 +142,13 @@ fn to_half_bits(v: f32, variant: Bc6hVariant) -> u16 {
         Bc6hVariant::Unsigned => v.clamp(0.0, HALF_MAX),
         Bc6hVariant::Signed => v.clamp(-HALF_MAX, HALF_MAX),
     };
-    let b = f16::from_f32(v).to_bits();
-    // -0.0 has no meaning for UF16 (no sign bit).
+    half_bits(f16::from_f32(v), variant)
+}
+
+/// The bits of `h` as the variant stores them (-0.0 has no meaning for UF16, which has
+/// no sign bit).
+fn half_bits(h: f16, variant: Bc6hVariant) -> u16 {
+    let b = h.to_bits();
     if variant == Bc6hVariant::Unsigned {
         b & 0x7FFF
     } else {
@@ -194,13 +200,14 @@ fn block_count(width: usize, height: usize) -> Option<(usize, usize, usize)> {
     Some((bw, bh, n))
 }
 
-/// Sanitises one channel value; `Err` carries the non-finite name.
+/// Sanitises one channel value: finite and in the variant's range (counted in `st`);
+/// `Err` carries the non-finite name.
 fn sanitize(
     v: f32,
     variant: Bc6hVariant,
     policy: NonFinitePolicy,
     st: &mut Bc6hStats,
-) -> std::result::Result<u16, &'static str> {
+) -> std::result::Result<f32, &'static str> {
     let v = if !v.is_finite() {
         if policy == NonFinitePolicy::Error {
             return Err(if v.is_nan() {
@@ -227,7 +234,7 @@ fn sanitize(
         }
         _ => v,
     };
-    Ok(to_half_bits(v, variant))
+    Ok(v)
 }
 
 /// Encodes a `width × height` surface of linear RGB texels (row-major) into BC6H
@@ -294,13 +301,13 @@ pub fn encode_surface_with(
             // Sanitise this block row's texels once (each texel counted once).
             let y0 = by * 4;
             let rows_here = (height - y0).min(4);
-            let mut halfs = vec![[0u16; 3]; rows_here * width];
+            let mut vals = vec![0f32; rows_here * width * 3];
             for dy in 0..rows_here {
                 let y = y0 + dy;
                 for x in 0..width {
                     let src = &rgb[y * width + x];
                     for c in 0..3 {
-                        halfs[dy * width + x][c] = sanitize(src[c], variant, policy, &mut st)
+                        vals[(dy * width + x) * 3 + c] = sanitize(src[c], variant, policy, &mut st)
                             .map_err(|found| Error::NonFinite {
                                 at: Location::new(
                                     what,
@@ -311,6 +318,14 @@ pub fn encode_surface_with(
                     }
                 }
             }
+            // The whole rows at once (vector conversions where the CPU has them; the
+            // same correctly rounded values as `f16::from_f32`).
+            let mut hv = vec![f16::ZERO; vals.len()];
+            hv.convert_from_f32_slice(&vals);
+            let halfs: Vec<[u16; 3]> = hv
+                .chunks_exact(3)
+                .map(|t| [0, 1, 2].map(|c| half_bits(t[c], variant)))
+                .collect();
             let mut out = Vec::with_capacity(bw);
             for bx in 0..bw {
                 let mut bits = [[0u16; 3]; 16];
@@ -345,7 +360,12 @@ pub fn encode_surface_with(
             encode::encode_run(&blks, profile)
         })
         .collect();
-    let blocks: Vec<u8> = encoded.into_iter().flatten().flatten().collect();
+    let mut blocks = Vec::with_capacity(n * 16);
+    for run in &encoded {
+        for b in run {
+            blocks.extend_from_slice(b);
+        }
+    }
     debug_assert_eq!(blocks.len(), n * 16);
     Ok((blocks, stats))
 }

@@ -228,7 +228,7 @@ fn one_region(ln: &Lanes) -> CandL {
     let zero_r1 = [[false; L]; 16];
     let no_anchor = [16i32; L];
     // One region.
-    let e = pca(ln, &all);
+    let e = orient(ln, pca(ln, &all), &[0; L]);
     let fit1: FitL = [e, [[[0.0; L]; 3]; 2]];
     let mut m = [11i32; L];
     for &d in ONE_REGION_DELTA.iter().rev() {
@@ -306,7 +306,10 @@ fn two_regions(ln: &Lanes, mut best: CandL) -> CandL {
             std::array::from_fn(|t| std::array::from_fn(|l| if r1[t][l] { 0.0 } else { 1.0 }));
         let in1: [F; 16] =
             std::array::from_fn(|t| std::array::from_fn(|l| if r1[t][l] { 1.0 } else { 0.0 }));
-        let fit: FitL = [pca(ln, &in0), pca(ln, &in1)];
+        let fit: FitL = [
+            orient(ln, pca(ln, &in0), &[0; L]),
+            orient(ln, pca(ln, &in1), &anchor),
+        ];
         let m = first_fit_two(&fit, signed);
         let direct: M = std::array::from_fn(|l| m[l] == 10);
         let mp = mode_lanes(&m);
@@ -526,6 +529,40 @@ fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
             } else {
                 0.0
             };
+        }
+    }
+    out
+}
+
+/// `ends` ordered so that the texel `anchor` projects nearer the first: its index
+/// will then be in the palette's lower half, so the decoder's anchor rule rarely swaps
+/// the quantised endpoints after index selection, and the delta check made on the fit
+/// (against the first endpoint of region 0, the base) holds for the block as stored.
+#[inline(always)]
+fn orient(ln: &Lanes, ends: [[F; 3]; 2], anchor: &I) -> [[F; 3]; 2] {
+    let mut x = [[0f32; L]; 3];
+    for t in 0..16 {
+        for c in 0..3 {
+            for l in 0..L {
+                if anchor[l] == t as i32 {
+                    x[c][l] = ln.us[c][t][l];
+                }
+            }
+        }
+    }
+    let mut out = ends;
+    for l in 0..L {
+        let mut dd = 0f32;
+        let mut dx = 0f32;
+        for c in 0..3 {
+            let d = ends[1][c][l] - ends[0][c][l];
+            dd += d * d;
+            dx += d * (x[c][l] - ends[0][c][l]);
+        }
+        let swap = dx + dx > dd;
+        for c in 0..3 {
+            out[0][c][l] = if swap { ends[1][c][l] } else { ends[0][c][l] };
+            out[1][c][l] = if swap { ends[0][c][l] } else { ends[1][c][l] };
         }
     }
     out
@@ -765,18 +802,28 @@ fn palette_g<const N: usize>(ln: &Lanes, q: &[[I; 3]; 2], bits: &I) -> [[F; 3]; 
     out
 }
 
-/// Every texel's nearest palette entry (ties to the lower index), below `lim[t]`, and
-/// the block error.
+/// Every texel's nearest palette entry (ties to the lower index) and the block error;
+/// with `RESTRICT`, the anchors (texel 0, and `anchor1` for region 1) only in the
+/// palette's lower half. The distance uses fused multiply-adds (`mul_add`: one
+/// rounding, the same value on every path).
 #[inline(always)]
-fn select<const N: usize, const TWO: bool>(
+fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
     ln: &Lanes,
     pg: &[[[F; 3]; N]; 2],
     r1: &[M; 16],
-    lim: &[I; 16],
+    anchor1: &I,
 ) -> ([I; 16], F) {
     let mut idx = [[0i32; L]; 16];
     let mut err = [0f32; L];
     for t in 0..16 {
+        let mut lim = [N as i32; L];
+        if RESTRICT {
+            for l in 0..L {
+                if t == 0 || (TWO && anchor1[l] == t as i32) {
+                    lim[l] = (N / 2) as i32;
+                }
+            }
+        }
         let mut bd = [f32::MAX; L];
         let mut bk = [0i32; L];
         for k in 0..N {
@@ -788,12 +835,11 @@ fn select<const N: usize, const TWO: bool>(
                         pg[0][k][c][l]
                     }
                 };
-                let (p0, p1, p2) = (pick(0), pick(1), pick(2));
-                let g0 = ln.gs[0][t][l];
-                let g1 = ln.gs[1][t][l];
-                let g2 = ln.gs[2][t][l];
-                let d = (p0 - g0) * (p0 - g0) + (p1 - g1) * (p1 - g1) + (p2 - g2) * (p2 - g2);
-                let better = d < bd[l] && (k as i32) < lim[t][l];
+                let d0 = pick(0) - ln.gs[0][t][l];
+                let d1 = pick(1) - ln.gs[1][t][l];
+                let d2 = pick(2) - ln.gs[2][t][l];
+                let d = d0.mul_add(d0, d1.mul_add(d1, d2 * d2));
+                let better = d < bd[l] && (!RESTRICT || (k as i32) < lim[l]);
                 bd[l] = if better { d } else { bd[l] };
                 bk[l] = if better { k as i32 } else { bk[l] };
             }
@@ -827,7 +873,7 @@ fn evaluate<const N: usize, const TWO: bool>(
             [[[0.0; L]; 3]; N]
         },
     ];
-    let (mut idx, mut err) = select::<N, TWO>(ln, &pg, r1, &[[N as i32; L]; 16]);
+    let (mut idx, mut err) = select::<N, TWO, false>(ln, &pg, r1, anchor1);
     // Anchor swaps: region 0's anchor is texel 0; region 1's is `anchor1`.
     let half = (N / 2) as i32;
     let mut at1 = [0i32; L];
@@ -867,17 +913,6 @@ fn evaluate<const N: usize, const TWO: bool>(
     let fits = deltas_fit(&q, mp, TWO);
     if fits.iter().any(|&f| !f) {
         clamp_deltas(&mut q, mp, TWO);
-        let mut lim = [[N as i32; L]; 16];
-        lim[0] = [half; L];
-        if TWO {
-            for t in 0..16 {
-                for l in 0..L {
-                    if anchor1[l] == t as i32 {
-                        lim[t][l] = half;
-                    }
-                }
-            }
-        }
         let pg = [
             palette_g::<N>(ln, &q[0], &mp.bits),
             if TWO {
@@ -886,7 +921,7 @@ fn evaluate<const N: usize, const TWO: bool>(
                 [[[0.0; L]; 3]; N]
             },
         ];
-        let (i2, e2) = select::<N, TWO>(ln, &pg, r1, &lim);
+        let (i2, e2) = select::<N, TWO, true>(ln, &pg, r1, anchor1);
         for l in 0..L {
             if !fits[l] {
                 err[l] = e2[l];
@@ -973,9 +1008,6 @@ fn ls_fit<const N: usize, const TWO: bool>(
     fit
 }
 
-/// Region-0 membership of every texel in every partition (1 or 0).
-const IN0: [[f32; 32]; 16] = super::IN0;
-
 /// The two partitions ranked best per lane by [`super::partition_scores`]'s estimate
 /// (ties to the lower partition number).
 #[inline(always)]
@@ -1023,12 +1055,15 @@ fn best_partitions(ln: &Lanes) -> [I; 2] {
     let mut best = [[0i32; L]; 2];
     let mut bs = [[f32::MAX; L]; 2];
     for p in 0..32 {
+        // Region 0's sums, in texel order (its texels only: the others add 0).
         let mut s0 = [[0f32; L]; 10];
         for t in 0..16 {
-            let f = IN0[t][p];
+            if PARTITIONS[p][t] != 0 {
+                continue;
+            }
             for k in 0..10 {
                 for l in 0..L {
-                    s0[k][l] += mom[t][k][l] * f;
+                    s0[k][l] += mom[t][k][l];
                 }
             }
         }
