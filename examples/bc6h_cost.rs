@@ -1,5 +1,6 @@
-//! Encodes one shared HDR map (or `volume64`, the bench's synthetic volume) with BC6H (UF16) for a fixed instruction-count measurement
-//! (no timing):
+//! Encodes one shared HDR map (or `volume64` or `room-lobes`, the bench's synthetic
+//! volume and the room's `ad-rbf` lobe textures) with BC6H (UF16) for a fixed
+//! instruction-count measurement:
 //! `cargo build --release --example bc6h_cost` then
 //! `valgrind --tool=callgrind target/release/examples/bc6h_cost grace.hdr default`
 //! and subtract the same run with profile `none` (only the image is loaded).
@@ -32,6 +33,8 @@ fn main() {
     let intel = args.get(2).and_then(|s| s.strip_prefix("intel-"));
     let (w, h, px) = if name == "volume64" {
         volume()
+    } else if name == "room-lobes" {
+        room_lobes()
     } else {
         let path = format!(
             "{}/../shared/data/probes/{name}",
@@ -151,4 +154,37 @@ fn volume() -> (usize, usize, Vec<[f32; 3]>) {
         }
     }
     (n, n * n, px)
+}
+
+/// The bench's room lobe textures (`benches/bc6h.rs`, `room_lobes`): the 12 `ad-rbf`
+/// lobes of the room volume, each channel shifted by its minimum, slices stacked
+/// vertically, padded to a width of 20.
+fn room_lobes() -> (usize, usize, Vec<[f32; 3]>) {
+    let room = format!("{}/fixtures/room/room.json", env!("CARGO_MANIFEST_DIR"));
+    let l = probepack::io::read(Path::new(&room), None, &Default::default()).unwrap();
+    let sh3 = probepack::encoding::Encoding::from_name("sh3").unwrap();
+    let rbf = probepack::encoding::Encoding::from_name("ad-rbf").unwrap();
+    let src = &l.data.set().coeffs;
+    let n = src.len() / 27;
+    let mut c = vec![0.0f32; n * 36];
+    probepack::encoding::Converter::new(&sh3, &rbf).apply_many_f32(src, &mut c);
+    let (w, pw) = (18usize, 20usize);
+    let mut px = Vec::new();
+    for k in 0..12 {
+        let lobe: Vec<[f32; 3]> = (0..n)
+            .map(|p| [0, 1, 2].map(|ch| c[p * 36 + 3 * k + ch]))
+            .collect();
+        let min = [0, 1, 2].map(|ch| {
+            lobe.iter()
+                .fold(f32::INFINITY, |m, t| m.min(t[ch]))
+                .min(0.0)
+        });
+        for row in lobe.chunks(w) {
+            for x in 0..pw {
+                let t = row[x.min(w - 1)];
+                px.push([0, 1, 2].map(|ch| t[ch] - min[ch]));
+            }
+        }
+    }
+    (pw, px.len() / pw, px)
 }

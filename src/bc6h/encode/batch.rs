@@ -25,7 +25,7 @@ use super::{
     config, finish, gm_lane, pack, to_fields, Block, Cand, Isa, ANCHOR2, EXTREME_WEIGHT,
     ONE_REGION_DELTA, PARTITIONS, TWO_REGION_DELTA,
 };
-use crate::bc6h::modes::mode;
+use crate::bc6h::modes::{mode, ModeInfo};
 use crate::bc6h::Bc6hProfile;
 
 /// Blocks per batch: one AVX-512 vector of f32.
@@ -77,21 +77,13 @@ struct ModeL {
 }
 
 fn mode_lanes(m: &I) -> ModeL {
-    let mut p = ModeL {
+    let mi: [&ModeInfo; L] = std::array::from_fn(|l| mode(m[l] as u8));
+    ModeL {
         number: *m,
-        bits: [0; L],
-        delta_bits: [[0; L]; 3],
-        transformed: [false; L],
-    };
-    for l in 0..L {
-        let mi = mode(m[l] as u8);
-        p.bits[l] = mi.ep_bits as i32;
-        for c in 0..3 {
-            p.delta_bits[c][l] = mi.delta_bits[c] as i32;
-        }
-        p.transformed[l] = mi.transformed;
+        bits: std::array::from_fn(|l| mi[l].ep_bits as i32),
+        delta_bits: std::array::from_fn(|c| std::array::from_fn(|l| mi[l].delta_bits[c] as i32)),
+        transformed: std::array::from_fn(|l| mi[l].transformed),
     }
-    p
 }
 
 /// Whether the batch runs here: the Default profile with the log measure (the other
@@ -444,14 +436,9 @@ fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
             };
         }
     }
-    let mut d = [[[0f32; L]; 16]; 3];
-    for c in 0..3 {
-        for t in 0..16 {
-            for l in 0..L {
-                d[c][t][l] = ln.us[c][t][l] - mean[c][l];
-            }
-        }
-    }
+    let d: [[F; 16]; 3] = std::array::from_fn(|c| {
+        std::array::from_fn(|t| std::array::from_fn(|l| ln.us[c][t][l] - mean[c][l]))
+    });
     // Covariance: c00 c01 c02 c11 c12 c22.
     let pairs = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
     let mut cov = [[0f32; L]; 6];
@@ -809,7 +796,8 @@ fn palette_g<const N: usize>(ln: &Lanes, q: &[[I; 3]; 2], bits: &I) -> [[F; 3]; 
 #[inline(always)]
 fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
     ln: &Lanes,
-    pg: &[[[F; 3]; N]; 2],
+    pg0: &[[F; 3]; N],
+    pg1: &[[F; 3]; N],
     r1: &[M; 16],
     anchor1: &I,
 ) -> ([I; 16], F) {
@@ -830,9 +818,9 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
             for l in 0..L {
                 let pick = |c: usize| {
                     if TWO && r1[t][l] {
-                        pg[1][k][c][l]
+                        pg1[k][c][l]
                     } else {
-                        pg[0][k][c][l]
+                        pg0[k][c][l]
                     }
                 };
                 let d0 = pick(0) - ln.gs[0][t][l];
@@ -852,6 +840,24 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
     (idx, err)
 }
 
+/// [`select`] on the palettes of `q` (region 1's only with `TWO`).
+#[inline(always)]
+fn palettes_select<const N: usize, const TWO: bool, const RESTRICT: bool>(
+    ln: &Lanes,
+    q: &EndsL,
+    bits: &I,
+    r1: &[M; 16],
+    anchor1: &I,
+) -> ([I; 16], F) {
+    let pg0 = palette_g::<N>(ln, &q[0], bits);
+    if TWO {
+        let pg1 = palette_g::<N>(ln, &q[1], bits);
+        select::<N, TWO, RESTRICT>(ln, &pg0, &pg1, r1, anchor1)
+    } else {
+        select::<N, TWO, RESTRICT>(ln, &pg0, &pg0, r1, anchor1)
+    }
+}
+
 /// Full evaluation of quantised endpoints `q`: index selection, anchor swaps, delta
 /// check (clamp and re-select with the anchors in the lower half where needed), exact
 /// error (as [`super::evaluate`]). `N`: 16 (one region) or 8 (two).
@@ -865,15 +871,7 @@ fn evaluate<const N: usize, const TWO: bool>(
     q: &EndsL,
 ) -> CandL {
     let mut q = *q;
-    let pg = [
-        palette_g::<N>(ln, &q[0], &mp.bits),
-        if TWO {
-            palette_g::<N>(ln, &q[1], &mp.bits)
-        } else {
-            [[[0.0; L]; 3]; N]
-        },
-    ];
-    let (mut idx, mut err) = select::<N, TWO, false>(ln, &pg, r1, anchor1);
+    let (mut idx, mut err) = palettes_select::<N, TWO, false>(ln, &q, &mp.bits, r1, anchor1);
     // Anchor swaps: region 0's anchor is texel 0; region 1's is `anchor1`.
     let half = (N / 2) as i32;
     let mut at1 = [0i32; L];
@@ -913,15 +911,7 @@ fn evaluate<const N: usize, const TWO: bool>(
     let fits = deltas_fit(&q, mp, TWO);
     if fits.iter().any(|&f| !f) {
         clamp_deltas(&mut q, mp, TWO);
-        let pg = [
-            palette_g::<N>(ln, &q[0], &mp.bits),
-            if TWO {
-                palette_g::<N>(ln, &q[1], &mp.bits)
-            } else {
-                [[[0.0; L]; 3]; N]
-            },
-        ];
-        let (i2, e2) = select::<N, TWO, true>(ln, &pg, r1, anchor1);
+        let (i2, e2) = palettes_select::<N, TWO, true>(ln, &q, &mp.bits, r1, anchor1);
         for l in 0..L {
             if !fits[l] {
                 err[l] = e2[l];
