@@ -151,10 +151,12 @@ pub(crate) struct Block {
     /// The compilation of the lane kernels ([`select`], ...) this block runs: the
     /// widest the CPU has (the output is the same on every one, see [`Isa`]).
     isa: Isa,
+    /// The half bits the block was prepared from.
+    bits: [[u16; 3]; 16],
 }
 
 /// The widest compilation of the lane kernels this CPU runs ([`Isa`]).
-fn isa_available() -> Isa {
+pub(crate) fn isa_available() -> Isa {
     #[cfg(test)]
     if let Some(isa) = FORCE_ISA.with(|f| f.get()) {
         return isa.min(detect_isa());
@@ -230,6 +232,15 @@ impl Block {
         match self.linear {
             Some(s) => linear_value(h, s),
             None => metric(h, self.floor),
+        }
+    }
+
+    /// The measure the block was prepared for.
+    fn measure(&self) -> Bc6hMeasure {
+        if self.linear.is_some() {
+            Bc6hMeasure::Linear
+        } else {
+            Bc6hMeasure::Log
         }
     }
 
@@ -418,6 +429,7 @@ fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, is
         linear,
         signed,
         isa,
+        bits: *bits,
     }
 }
 
@@ -1334,7 +1346,10 @@ pub(crate) const RUN: usize = 16 * batch::L;
 /// block by block. A block's bytes do not depend on the run it is in.
 pub(crate) fn encode_run(blks: &[Block], profile: Bc6hProfile) -> Vec<[u8; 16]> {
     match blks.first() {
-        Some(b) if batch::applies(b, profile) => batch::encode_blocks(blks),
+        Some(b) if batch::applies(profile, b.measure()) => {
+            let bits: Vec<[[u16; 3]; 16]> = blks.iter().map(|b| b.bits).collect();
+            batch::encode_bits(&bits, b.signed, b.isa)
+        }
         _ => blks.iter().map(|b| encode_one(b, profile)).collect(),
     }
 }

@@ -350,9 +350,13 @@ pub fn encode_surface_with(
         stats.non_finite_zeroed += s.non_finite_zeroed;
     }
     // Runs of blocks in raster order (a block's bytes do not depend on its run).
+    let isa = encode::isa_available();
     let encoded: Vec<Vec<[u8; 16]>> = all
         .par_chunks(encode::RUN)
         .map(|run| {
+            if encode::batch::applies(profile, measure) {
+                return encode::batch::encode_bits(run, signed, isa);
+            }
             let blks: Vec<encode::Block> = run
                 .iter()
                 .map(|bits| encode::Block::from_halfs(bits, signed, measure))

@@ -22,11 +22,11 @@
 //! the output is the same bytes on every CPU path and for every batch.
 
 use super::{
-    config, finish, gm_lane, pack, to_fields, Block, Cand, Isa, ANCHOR2, EXTREME_WEIGHT,
-    ONE_REGION_DELTA, PARTITIONS, TWO_REGION_DELTA,
+    config, finish, gm_lane, pack, to_fields, Cand, Isa, ANCHOR2, EXTREME_WEIGHT, ONE_REGION_DELTA,
+    PARTITIONS, TWO_REGION_DELTA,
 };
 use crate::bc6h::modes::{mode, ModeInfo};
-use crate::bc6h::Bc6hProfile;
+use crate::bc6h::{Bc6hMeasure, Bc6hProfile};
 
 /// Blocks per batch: one AVX-512 vector of f32.
 pub(crate) const L: usize = 16;
@@ -41,13 +41,13 @@ type FitL = [[[F; 3]; 2]; 2];
 
 /// A block's targets, transposed: `[channel][texel][lane]`.
 struct Lanes {
-    /// Interpolation-domain targets ([`Block::u`]).
+    /// Interpolation-domain targets ([`super::Block::u`]).
     us: [[F; 16]; 3],
-    /// Error-domain targets ([`Block::g`]).
+    /// Error-domain targets ([`super::Block::g`]).
     gs: [[F; 16]; 3],
-    /// Per-channel fitting weights ([`Block::w`]).
+    /// Per-channel fitting weights ([`super::Block::w`]).
     w: [[F; 16]; 3],
-    /// Texel weights ([`Block::tw`]).
+    /// Texel weights ([`super::Block::tw`]).
     tw: [F; 16],
     /// The measure's floor and its bit pattern.
     floor: F,
@@ -88,39 +88,44 @@ fn mode_lanes(m: &I) -> ModeL {
 
 /// Whether the batch runs here: the Default profile with the log measure (the other
 /// profiles and the linear measure keep the per-block search).
-pub(crate) fn applies(blk: &Block, profile: Bc6hProfile) -> bool {
-    profile == Bc6hProfile::Default && blk.linear.is_none()
+pub(crate) fn applies(profile: Bc6hProfile, measure: Bc6hMeasure) -> bool {
+    profile == Bc6hProfile::Default && measure == Bc6hMeasure::Log
 }
 
-/// Encodes `blks` (all [`applies`], one variant) with the Default profile: one 16-byte
-/// block each, in order. The one-region search runs on every [`L`] blocks; the blocks
-/// it leaves above the profile's `good_enough` are then gathered, [`L`] at a time, for
-/// the two-region search (so that blocks a region fits do not pay for it).
-pub(crate) fn encode_blocks(blks: &[Block]) -> Vec<[u8; 16]> {
-    search_blocks(blks)
+/// Encodes blocks given as half bits (sanitised for the variant, as for
+/// [`super::Block::from_halfs`]) with the Default profile and the log measure: one 16-byte
+/// block each, in order, on the compilation `isa` names. The one-region search runs on
+/// every [`L`] blocks; the blocks it leaves above the profile's `good_enough` are then
+/// gathered, [`L`] at a time, for the two-region search (so that blocks a region fits
+/// do not pay for it).
+pub(crate) fn encode_bits(bits: &[[[u16; 3]; 16]], signed: bool, isa: Isa) -> Vec<[u8; 16]> {
+    search_bits(bits, signed, isa)
         .iter()
         .map(|c| pack(&to_fields(c)))
         .collect()
 }
 
-/// The chosen candidate of every block (see [`encode_blocks`]).
-fn search_blocks(blks: &[Block]) -> Vec<Cand> {
+/// The chosen candidate of every block (see [`encode_bits`]).
+fn search_bits(bits: &[[[u16; 3]; 16]], signed: bool, isa: Isa) -> Vec<Cand> {
     let good_enough = config(Bc6hProfile::Default).good_enough;
-    let all: Vec<usize> = (0..blks.len()).collect();
-    let mut cands: Vec<Cand> = Vec::with_capacity(blks.len());
+    let all: Vec<usize> = (0..bits.len()).collect();
+    let mut cands: Vec<Cand> = Vec::with_capacity(bits.len());
+    // Blocks whose run went on to two regions at once (every lane needed them).
+    let mut done = vec![false; bits.len()];
     for run in all.chunks(L) {
-        let ln = lanes(blks, run);
-        let best = phase(&ln, None, blks[0].isa);
+        let (best, both) = phase(&gather(bits, run), signed, None, isa);
         cands.extend((0..run.len()).map(|l| cand_of(&best, l)));
+        for &i in run {
+            done[i] = both;
+        }
     }
     let need: Vec<usize> = all
         .into_iter()
-        .filter(|&i| cands[i].err > good_enough)
+        .filter(|&i| !done[i] && cands[i].err > good_enough)
         .collect();
     for run in need.chunks(L) {
-        let ln = lanes(blks, run);
         let one = cand_lanes(&cands, run);
-        let best = phase(&ln, Some(one), blks[0].isa);
+        let (best, _) = phase(&gather(bits, run), signed, Some(one), isa);
         for (l, &i) in run.iter().enumerate() {
             cands[i] = cand_of(&best, l);
         }
@@ -128,24 +133,140 @@ fn search_blocks(blks: &[Block]) -> Vec<Cand> {
     cands
 }
 
-/// The targets of `blks[run[l]]` in lane `l` (1..=L blocks; padding lanes repeat the
-/// last one, and their results are dropped).
-fn lanes(blks: &[Block], run: &[usize]) -> Lanes {
-    let pick = |l: usize| &blks[run[l.min(run.len() - 1)]];
+/// The half bits of `bits[run[l]]` in lane `l`, `[texel][channel][lane]` (1..=L
+/// blocks; padding lanes repeat the last one, and their results are dropped).
+fn gather(bits: &[[[u16; 3]; 16]], run: &[usize]) -> [[[u16; L]; 3]; 16] {
+    let mut out = [[[0u16; L]; 3]; 16];
+    for l in 0..L {
+        let b = &bits[run[l.min(run.len() - 1)]];
+        for t in 0..16 {
+            for c in 0..3 {
+                out[t][c][l] = b[t][c];
+            }
+        }
+    }
+    out
+}
+
+/// The targets of every lane's block, as [`super::Block::from_halfs`] prepares them for the
+/// log measure (the same operations, one block per lane; tested against it).
+#[inline(always)]
+fn lanes_from_bits(bits: &[[[u16; L]; 3]; 16], signed: bool) -> Lanes {
+    let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
+    let mut us = [[[0f32; L]; 16]; 3];
+    let mut hi = [[[0i32; L]; 16]; 3];
+    let mut mags = [[0i32; L]; 16];
+    for t in 0..16 {
+        for c in 0..3 {
+            for l in 0..L {
+                let b = bits[t][c][l] as i32;
+                let mag = (b & 0x7FFF).min(0x7BFF);
+                mags[t][l] = mags[t][l].max(mag);
+                let v = if signed && b & 0x8000 != 0 { -mag } else { mag };
+                hi[c][t][l] = v;
+                let uv = (mag as f32 + 0.5) * scale;
+                us[c][t][l] = if v == 0 {
+                    0.0
+                } else if v < 0 {
+                    -uv
+                } else {
+                    uv
+                };
+            }
+        }
+    }
+    // The median texel magnitude, the 8th smallest: the value with at most 7 below it
+    // and at least 8 at or below it.
+    let mut median_bits = [0i32; L];
+    for t in 0..16 {
+        let mut lt = [0i32; L];
+        let mut le = [0i32; L];
+        for j in 0..16 {
+            for l in 0..L {
+                lt[l] += (mags[j][l] < mags[t][l]) as i32;
+                le[l] += (mags[j][l] <= mags[t][l]) as i32;
+            }
+        }
+        for l in 0..L {
+            if lt[l] <= 7 && le[l] >= 8 {
+                median_bits[l] = mags[t][l];
+            }
+        }
+    }
+    let mut floor = [0f32; L];
+    let mut fb = [0i32; L];
+    let mut h_floor = [0f32; L];
+    let stops = (-super::FLOOR_STOPS as f32).exp2();
+    for l in 0..L {
+        let m = median_bits[l];
+        let median = if m >= 0x400 {
+            f32::from_bits(((m << 13) + (112 << 23)) as u32)
+        } else {
+            m as f32 * (1.0 / 16_777_216.0)
+        };
+        floor[l] = (median * stops).max(super::MIN_FLOOR);
+        fb[l] = floor[l].to_bits() as i32;
+        // The floor's half bits: the median's exponent lowered by FLOOR_STOPS when
+        // that stays normal, else the least normal half (`MIN_FLOOR`).
+        let stop_bits = super::FLOOR_STOPS << 10;
+        h_floor[l] = if m >= 0x400 + stop_bits {
+            (m - stop_bits) as f32
+        } else {
+            0x400 as f32
+        };
+    }
+    let mut gs = [[[0f32; L]; 16]; 3];
+    let mut dominant = [0f32; L];
+    for t in 0..16 {
+        for c in 0..3 {
+            for l in 0..L {
+                gs[c][t][l] = gm_lane(hi[c][t][l], false, 1.0, floor[l], fb[l]);
+                dominant[l] += hi[c][t][l] as f32;
+            }
+        }
+    }
+    let h_med: F = std::array::from_fn(|l| median_bits[l] as f32);
+    let g_med: F = std::array::from_fn(|l| gm_lane(median_bits[l], false, 1.0, floor[l], fb[l]));
+    let mut w = [[[0f32; L]; 16]; 3];
+    let mut tw = [[0f32; L]; 16];
+    for t in 0..16 {
+        for c in 0..3 {
+            for l in 0..L {
+                // As `from_halfs_body`: the squared secant of the measure between the
+                // target and the median level (of the target's sign, or the block's
+                // dominant sign below the floor).
+                let h = hi[c][t][l] as f32;
+                let neg = if h.abs() >= h_floor[l] {
+                    h < 0.0
+                } else {
+                    dominant[l] < 0.0
+                };
+                let (r, gr) = if neg {
+                    (-h_med[l], -g_med[l])
+                } else {
+                    (h_med[l], g_med[l])
+                };
+                let d = h - r;
+                let sl = if d.abs() >= 1.0 {
+                    (gs[c][t][l] - gr) / if d.abs() >= 1.0 { d } else { 1.0 }
+                } else {
+                    1.0
+                };
+                w[c][t][l] = sl * sl;
+            }
+        }
+        for l in 0..L {
+            tw[t][l] = (w[0][t][l] + w[1][t][l] + w[2][t][l]) * (1.0 / 3.0);
+        }
+    }
     Lanes {
-        us: std::array::from_fn(|c| {
-            std::array::from_fn(|t| std::array::from_fn(|l| pick(l).u[t][c]))
-        }),
-        gs: std::array::from_fn(|c| {
-            std::array::from_fn(|t| std::array::from_fn(|l| pick(l).g[t][c]))
-        }),
-        w: std::array::from_fn(|c| {
-            std::array::from_fn(|t| std::array::from_fn(|l| pick(l).w[t][c]))
-        }),
-        tw: std::array::from_fn(|t| std::array::from_fn(|l| pick(l).tw[t])),
-        floor: std::array::from_fn(|l| pick(l).floor),
-        fb: std::array::from_fn(|l| pick(l).floor.to_bits() as i32),
-        signed: blks[0].signed,
+        us,
+        gs,
+        w,
+        tw,
+        floor,
+        fb,
+        signed,
     }
 }
 
@@ -178,38 +299,51 @@ fn cand_lanes(cands: &[Cand], run: &[usize]) -> CandL {
     }
 }
 
-/// [`one_region`] (`prev` none) or [`two_regions`] over `prev`, in the compilation
-/// `isa` names.
-fn phase(ln: &Lanes, prev: Option<CandL>, isa: Isa) -> CandL {
+/// A phase's candidates, and whether the two-region search ran on every lane.
+type Phase = (CandL, bool);
+
+/// On the blocks `bits`, in the compilation `isa` names: [`two_regions`] over `prev`;
+/// or, `prev` none, [`one_region`], followed at once by [`two_regions`] (and `true`)
+/// when every lane is above the profile's `good_enough`.
+fn phase(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>, isa: Isa) -> Phase {
     #[cfg(target_arch = "x86_64")]
     match isa {
         // SAFETY: `isa` names an instruction set only where it was detected at run time.
-        Isa::Avx512 => return unsafe { phase_wide(ln, prev) },
-        Isa::Avx2 => return unsafe { phase_avx2(ln, prev) },
+        Isa::Avx512 => return unsafe { phase_wide(bits, signed, prev) },
+        Isa::Avx2 => return unsafe { phase_avx2(bits, signed, prev) },
         Isa::Portable => {}
     }
     let _ = isa;
-    phase_body(ln, prev)
+    phase_body(bits, signed, prev)
 }
 
 #[inline(always)]
-fn phase_body(ln: &Lanes, prev: Option<CandL>) -> CandL {
+fn phase_body(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>) -> Phase {
+    let ln = lanes_from_bits(bits, signed);
     match prev {
-        None => one_region(ln),
-        Some(best) => two_regions(ln, best),
+        None => {
+            let best = one_region(&ln);
+            let good_enough = config(Bc6hProfile::Default).good_enough;
+            if best.err.iter().all(|&e| e as f64 > good_enough) {
+                (two_regions(&ln, best), true)
+            } else {
+                (best, false)
+            }
+        }
+        Some(best) => (two_regions(&ln, best), false),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn phase_avx2(ln: &Lanes, prev: Option<CandL>) -> CandL {
-    phase_body(ln, prev)
+unsafe fn phase_avx2(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>) -> Phase {
+    phase_body(bits, signed, prev)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
-unsafe fn phase_wide(ln: &Lanes, prev: Option<CandL>) -> CandL {
-    phase_body(ln, prev)
+unsafe fn phase_wide(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>) -> Phase {
+    phase_body(bits, signed, prev)
 }
 
 /// The one-region search (see the module docs).
@@ -935,7 +1069,7 @@ fn evaluate<const N: usize, const TWO: bool>(
 }
 
 /// Weighted least-squares endpoints of every region for the indices of `c` (f64 sums
-/// in texel order, per channel, weighted by [`Block::w`]); a region and channel whose
+/// in texel order, per channel, weighted by [`super::Block::w`]); a region and channel whose
 /// system is singular keeps its endpoints (as [`super::ls_fit`]).
 #[inline(always)]
 fn ls_fit<const N: usize, const TWO: bool>(
@@ -1133,6 +1267,7 @@ fn region_score(s: &[F; 10]) -> F {
 
 #[cfg(test)]
 mod tests {
+    use super::super::{detect_isa, Block};
     use super::*;
     use crate::bc6h::modes::{WEIGHTS3, WEIGHTS4};
 
@@ -1191,9 +1326,9 @@ mod tests {
     }
 
     /// Test blocks: slices of the bench's smooth synthetic volume (log10 of each
-    /// channel a smooth function spanning -3..3), `n` blocks, UF16 or SF16 (shifted so
-    /// that about a third of the values are negative).
-    fn volume_blocks(n: usize, signed: bool) -> Vec<Block> {
+    /// channel a smooth function spanning -3..3), `n` blocks of half bits, UF16 or SF16
+    /// (shifted so that about a third of the values are negative).
+    fn volume_bits(n: usize, signed: bool) -> Vec<[[u16; 3]; 16]> {
         let mut out = Vec::with_capacity(n);
         for b in 0..n {
             let (bx, by, z) = (b % 16, (b / 16) % 16, b / 256);
@@ -1210,16 +1345,63 @@ mod tests {
                         * ((fy * 1.1 - fz * 1.7) * std::f64::consts::PI + ph).cos();
                     let v = 10f64.powf(3.0 * s) as f32;
                     let v = if signed { v - 0.5 } else { v };
-                    bits[t][c] = half::f16::from_f32(v).to_bits();
+                    let h = half::f16::from_f32(v).to_bits();
+                    bits[t][c] = if signed { h } else { h & 0x7FFF };
                 }
             }
-            out.push(Block::from_halfs(
-                &bits,
-                signed,
-                crate::bc6h::Bc6hMeasure::Log,
-            ));
+            out.push(bits);
         }
         out
+    }
+
+    fn prepared(bits: &[[[u16; 3]; 16]], signed: bool) -> Vec<Block> {
+        bits.iter()
+            .map(|b| Block::from_halfs(b, signed, crate::bc6h::Bc6hMeasure::Log))
+            .collect()
+    }
+
+    /// The lanes' targets, weights and floors are exactly what the per-block
+    /// preparation computes, block by block (volume blocks, random bit patterns).
+    #[test]
+    fn lanes_match_the_block_preparation() {
+        let mut s = 3u64;
+        for signed in [false, true] {
+            let mut bits = volume_bits(32, signed);
+            for _ in 0..32 {
+                let mut b = [[0u16; 3]; 16];
+                for v in b.iter_mut().flatten() {
+                    s ^= s << 13;
+                    s ^= s >> 7;
+                    s ^= s << 17;
+                    *v = (s % 0x7C00) as u16 | if signed { (s >> 40) as u16 & 0x8000 } else { 0 };
+                }
+                bits.push(b);
+            }
+            let blks = prepared(&bits, signed);
+            for run in (0..bits.len()).collect::<Vec<_>>().chunks(L) {
+                let ln = lanes_from_bits(&gather(&bits, run), signed);
+                for (l, &i) in run.iter().enumerate() {
+                    let b = &blks[i];
+                    assert_eq!(ln.floor[l].to_bits(), b.floor.to_bits(), "block {i} floor");
+                    for t in 0..16 {
+                        assert_eq!(ln.tw[t][l].to_bits(), b.tw[t].to_bits(), "block {i} tw {t}");
+                        for c in 0..3 {
+                            assert_eq!(
+                                ln.us[c][t][l].to_bits(),
+                                b.u[t][c].to_bits(),
+                                "block {i} u"
+                            );
+                            assert_eq!(
+                                ln.gs[c][t][l].to_bits(),
+                                b.g[t][c].to_bits(),
+                                "block {i} g"
+                            );
+                            assert_eq!(ln.w[c][t][l].to_bits(), b.w[t][c].to_bits(), "block {i} w");
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// The block's error in the encoder's measure, from the reference decode of `enc`.
@@ -1252,8 +1434,9 @@ mod tests {
     #[test]
     fn predicted_error_is_the_decoded_error() {
         for signed in [false, true] {
-            let blks = volume_blocks(512, signed);
-            let cands = search_blocks(&blks);
+            let bits = volume_bits(512, signed);
+            let blks = prepared(&bits, signed);
+            let cands = search_bits(&bits, signed, detect_isa());
             for (i, (b, c)) in blks.iter().zip(&cands).enumerate() {
                 let e = decoded_error(b, &pack(&to_fields(c)));
                 assert!(
@@ -1270,12 +1453,17 @@ mod tests {
     /// of other sizes and offsets.
     #[test]
     fn bytes_do_not_depend_on_the_run() {
-        let blks = volume_blocks(200, false);
-        let whole = encode_blocks(&blks);
+        let bits = volume_bits(200, false);
+        let isa = detect_isa();
+        let whole = encode_bits(&bits, false, isa);
         for i in [0, 17, 99, 199] {
-            assert_eq!(encode_blocks(&blks[i..=i])[0], whole[i], "block {i} alone");
+            assert_eq!(
+                encode_bits(&bits[i..=i], false, isa)[0],
+                whole[i],
+                "block {i} alone"
+            );
         }
-        let tail = encode_blocks(&blks[37..]);
+        let tail = encode_bits(&bits[37..], false, isa);
         assert_eq!(&tail[..], &whole[37..]);
     }
 
@@ -1290,8 +1478,9 @@ mod tests {
     #[test]
     fn no_worse_than_the_per_block_search() {
         for signed in [false, true] {
-            let blks = volume_blocks(768, signed);
-            let ours = encode_blocks(&blks);
+            let bits = volume_bits(768, signed);
+            let blks = prepared(&bits, signed);
+            let ours = encode_bits(&bits, signed, detect_isa());
             let (mut a, mut b) = (0f64, 0f64);
             for (blk, enc) in blks.iter().zip(&ours) {
                 a += decoded_error(blk, enc);
