@@ -35,9 +35,9 @@
 //! `fast`. Each is compiled three times, for baseline x86-64, with AVX2 + FMA and with
 //! AVX-512 enabled (chosen at run time, see [`Isa`]); all are the same IEEE operations
 //! in the same order (no contraction into FMA, no `mul_add`, reductions in a fixed
-//! tree order), so the output is the same bytes on every CPU path (tested). The
-//! Default profile with the log measure runs instead in [`batch`], 16 blocks in lanes,
-//! which also vectorises the per-block and per-candidate steps.
+//! tree order), so the output is the same bytes on every CPU path (tested). The Fast
+//! and Default profiles with the log measure run instead in [`batch`], 16 blocks in
+//! lanes, which also vectorises the per-block and per-candidate steps.
 
 // Texel (0..16) and channel (0..3) loops index several arrays at once; indices read
 // closer to the spec than zipped iterators.
@@ -1342,13 +1342,13 @@ fn region_scores(s: &[[f32; 32]; 10]) -> [f32; 32] {
 pub(crate) const RUN: usize = 16 * batch::L;
 
 /// Encodes a run of prepared blocks (one variant and measure) with `profile`, in
-/// order: the Default profile with the log measure in lanes ([`batch`]), the others
-/// block by block. A block's bytes do not depend on the run it is in.
+/// order: Fast and Default with the log measure in lanes ([`batch`]), the others block
+/// by block. A block's bytes do not depend on the run it is in.
 pub(crate) fn encode_run(blks: &[Block], profile: Bc6hProfile) -> Vec<[u8; 16]> {
     match blks.first() {
         Some(b) if batch::applies(profile, b.measure()) => {
             let bits: Vec<[[u16; 3]; 16]> = blks.iter().map(|b| b.bits).collect();
-            batch::encode_bits(&bits, b.signed, b.isa)
+            batch::encode_bits(&bits, b.signed, profile, b.isa)
         }
         _ => blks.iter().map(|b| encode_one(b, profile)).collect(),
     }

@@ -48,14 +48,18 @@
 //!   half-ulps RMS (~0.03 stops).
 //! - `Best`: all 14 modes, all 32 partitions, up to four refinements.
 //!
-//! Index search: `Fast` and `Default` choose each texel's index among the three
-//! palette entries nearest its projection on the line through the palette's ends in
-//! half-bit space (the nearest in the error domain among those), `Best` among all of
-//! them. The index search runs with the 16 texels in SIMD lanes and the two-region
-//! partitions are ranked with the 32 partitions in lanes; these kernels (and the fits
-//! and endpoint quantisation) exist twice, for baseline x86-64 and for AVX2 + FMA
-//! (chosen at run time), from the same source with the same IEEE operations in the
-//! same order, so the bytes do not depend on the CPU (a unit test compares the two).
+//! Index search: with the log measure, `Fast` and `Default` choose each texel's index
+//! among all palette entries (the nearest in the error domain); with the linear
+//! measure, among the three entries nearest its projection on the line through the
+//! palette's ends in half-bit space; `Best` among all of them.
+//!
+//! Speed: with the log measure, `Fast` and `Default` search 16 blocks at once, one per
+//! SIMD lane (`encode::batch`; the blocks that one region leaves above the threshold
+//! are gathered for the two-region search); the linear measure and `Best` search block
+//! by block, with the 16 texels (or 32 partitions) in lanes. Every kernel exists for
+//! baseline x86-64, AVX2 + FMA and AVX-512 (chosen at run time), from the same source
+//! with the same IEEE operations in the same order, so the bytes do not depend on the
+//! CPU, the thread count, or which blocks share a batch (unit tests compare them).
 
 //! Decoding uses `bcdec_rs`, which matches the spec bit for bit (tested against
 //! [`pack::reference_decode`]).
@@ -355,7 +359,7 @@ pub fn encode_surface_with(
         .par_chunks(encode::RUN)
         .map(|run| {
             if encode::batch::applies(profile, measure) {
-                return encode::batch::encode_bits(run, signed, isa);
+                return encode::batch::encode_bits(run, signed, profile, isa);
             }
             let blks: Vec<encode::Block> = run
                 .iter()

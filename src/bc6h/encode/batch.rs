@@ -1,4 +1,4 @@
-//! The Default profile's search with [`L`] blocks in lanes (the log measure).
+//! The Fast and Default profiles' search with [`L`] blocks in lanes (the log measure).
 //!
 //! Why: the per-block search holds a block's 16 texels in lanes, but everything that
 //! is done once per block or per candidate (principal-axis power steps, mode choice,
@@ -9,17 +9,22 @@
 //! step is a loop over the lanes that the compiler vectorises; blocks that take
 //! different modes or partitions run the same code on different per-lane parameters.
 //!
-//! The search is [`super::encode`]'s Default (the same measure, the same exact palettes
-//! and the same decoder arithmetic), with exhaustive index selection: one region (the
-//! most precise one-region delta mode that fits the principal-axis fit, else mode 11
-//! and then the most precise delta mode that fits mode 11's refined fit), one
-//! least-squares round; when the error is above the profile's `good_enough`, the two
-//! best-ranked partitions, each with the most precise two-region delta mode that fits
-//! (else mode 10, refined, then the delta modes again), and one least-squares round for
-//! the best two-region candidate. A lane's result depends only on its own block (lanes
-//! never mix; padding lanes are discarded), and every compilation runs the same IEEE
-//! operations in the same order (sums over texels run in texel order within a lane), so
-//! the output is the same bytes on every CPU path and for every batch.
+//! The search is [`super::encode`]'s (the same measure, the same exact palettes and the
+//! same decoder arithmetic), with exhaustive index selection and with each fit ordered
+//! so that its anchor texel projects nearer the first endpoint (the delta check made on
+//! the fit then holds after index selection, which otherwise swaps the endpoints of
+//! about half the blocks). One region (Fast stops here): the most precise one-region
+//! delta mode that fits the principal-axis fit, else mode 11 and then the most precise
+//! delta mode that fits mode 11's refined fit; one least-squares round. Default, when
+//! the error is above its `good_enough`: the two best-ranked partitions, each with the
+//! most precise two-region delta mode that fits (else mode 10, refined, then the delta
+//! modes again), and one least-squares round for the best two-region candidate.
+//!
+//! A lane's result depends only on its own block (lanes never mix; padding lanes are
+//! discarded), and every compilation runs the same IEEE operations in the same order
+//! (sums over texels run in texel order within a lane; the distances use `mul_add`,
+//! one rounding on every path), so the output is the same bytes on every CPU path and
+//! for every batch (tested).
 
 use super::{
     config, finish, gm_lane, pack, to_fields, Cand, Isa, ANCHOR2, EXTREME_WEIGHT, ONE_REGION_DELTA,
@@ -76,6 +81,18 @@ struct ModeL {
     transformed: M,
 }
 
+/// Mode `m` in every lane.
+#[inline(always)]
+fn mode_uniform(m: u8) -> ModeL {
+    let mi = mode(m);
+    ModeL {
+        number: [m as i32; L],
+        bits: [mi.ep_bits as i32; L],
+        delta_bits: mi.delta_bits.map(|b| [b as i32; L]),
+        transformed: [mi.transformed; L],
+    }
+}
+
 fn mode_lanes(m: &I) -> ModeL {
     let mi: [&ModeInfo; L] = std::array::from_fn(|l| mode(m[l] as u8));
     ModeL {
@@ -89,7 +106,7 @@ fn mode_lanes(m: &I) -> ModeL {
 /// Whether the batch runs here: the Default profile with the log measure (the other
 /// profiles and the linear measure keep the per-block search).
 pub(crate) fn applies(profile: Bc6hProfile, measure: Bc6hMeasure) -> bool {
-    profile == Bc6hProfile::Default && measure == Bc6hMeasure::Log
+    profile != Bc6hProfile::Best && measure == Bc6hMeasure::Log
 }
 
 /// Encodes blocks given as half bits (sanitised for the variant, as for
@@ -98,22 +115,28 @@ pub(crate) fn applies(profile: Bc6hProfile, measure: Bc6hMeasure) -> bool {
 /// every [`L`] blocks; the blocks it leaves above the profile's `good_enough` are then
 /// gathered, [`L`] at a time, for the two-region search (so that blocks a region fits
 /// do not pay for it).
-pub(crate) fn encode_bits(bits: &[[[u16; 3]; 16]], signed: bool, isa: Isa) -> Vec<[u8; 16]> {
-    search_bits(bits, signed, isa)
+pub(crate) fn encode_bits(
+    bits: &[[[u16; 3]; 16]],
+    signed: bool,
+    profile: Bc6hProfile,
+    isa: Isa,
+) -> Vec<[u8; 16]> {
+    search_bits(bits, signed, profile, isa)
         .iter()
         .map(|c| pack(&to_fields(c)))
         .collect()
 }
 
 /// The chosen candidate of every block (see [`encode_bits`]).
-fn search_bits(bits: &[[[u16; 3]; 16]], signed: bool, isa: Isa) -> Vec<Cand> {
+fn search_bits(bits: &[[[u16; 3]; 16]], signed: bool, profile: Bc6hProfile, isa: Isa) -> Vec<Cand> {
     let good_enough = config(Bc6hProfile::Default).good_enough;
+    let two = profile == Bc6hProfile::Default;
     let all: Vec<usize> = (0..bits.len()).collect();
     let mut cands: Vec<Cand> = Vec::with_capacity(bits.len());
     // Blocks whose run went on to two regions at once (every lane needed them).
     let mut done = vec![false; bits.len()];
     for run in all.chunks(L) {
-        let (best, both) = phase(&gather(bits, run), signed, None, isa);
+        let (best, both) = phase(&gather(bits, run), signed, None, two, isa);
         cands.extend((0..run.len()).map(|l| cand_of(&best, l)));
         for &i in run {
             done[i] = both;
@@ -121,11 +144,11 @@ fn search_bits(bits: &[[[u16; 3]; 16]], signed: bool, isa: Isa) -> Vec<Cand> {
     }
     let need: Vec<usize> = all
         .into_iter()
-        .filter(|&i| !done[i] && cands[i].err > good_enough)
+        .filter(|&i| two && !done[i] && cands[i].err > good_enough)
         .collect();
     for run in need.chunks(L) {
         let one = cand_lanes(&cands, run);
-        let (best, _) = phase(&gather(bits, run), signed, Some(one), isa);
+        let (best, _) = phase(&gather(bits, run), signed, Some(one), two, isa);
         for (l, &i) in run.iter().enumerate() {
             cands[i] = cand_of(&best, l);
         }
@@ -283,7 +306,7 @@ fn cand_of(c: &CandL, l: usize) -> Cand {
     }
 }
 
-/// `cands[run[l]]` in lane `l` (padding as [`lanes`]).
+/// `cands[run[l]]` in lane `l` (padding as [`gather`]).
 fn cand_lanes(cands: &[Cand], run: &[usize]) -> CandL {
     let pick = |l: usize| &cands[run[l.min(run.len() - 1)]];
     CandL {
@@ -304,27 +327,33 @@ type Phase = (CandL, bool);
 
 /// On the blocks `bits`, in the compilation `isa` names: [`two_regions`] over `prev`;
 /// or, `prev` none, [`one_region`], followed at once by [`two_regions`] (and `true`)
-/// when every lane is above the profile's `good_enough`.
-fn phase(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>, isa: Isa) -> Phase {
+/// when `two` and every lane is above the Default profile's `good_enough`.
+fn phase(
+    bits: &[[[u16; L]; 3]; 16],
+    signed: bool,
+    prev: Option<CandL>,
+    two: bool,
+    isa: Isa,
+) -> Phase {
     #[cfg(target_arch = "x86_64")]
     match isa {
         // SAFETY: `isa` names an instruction set only where it was detected at run time.
-        Isa::Avx512 => return unsafe { phase_wide(bits, signed, prev) },
-        Isa::Avx2 => return unsafe { phase_avx2(bits, signed, prev) },
+        Isa::Avx512 => return unsafe { phase_wide(bits, signed, prev, two) },
+        Isa::Avx2 => return unsafe { phase_avx2(bits, signed, prev, two) },
         Isa::Portable => {}
     }
     let _ = isa;
-    phase_body(bits, signed, prev)
+    phase_body(bits, signed, prev, two)
 }
 
 #[inline(always)]
-fn phase_body(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>) -> Phase {
+fn phase_body(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>, two: bool) -> Phase {
     let ln = lanes_from_bits(bits, signed);
     match prev {
         None => {
             let best = one_region(&ln);
             let good_enough = config(Bc6hProfile::Default).good_enough;
-            if best.err.iter().all(|&e| e as f64 > good_enough) {
+            if two && best.err.iter().all(|&e| e as f64 > good_enough) {
                 (two_regions(&ln, best), true)
             } else {
                 (best, false)
@@ -336,14 +365,24 @@ fn phase_body(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>) -> 
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn phase_avx2(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>) -> Phase {
-    phase_body(bits, signed, prev)
+unsafe fn phase_avx2(
+    bits: &[[[u16; L]; 3]; 16],
+    signed: bool,
+    prev: Option<CandL>,
+    two: bool,
+) -> Phase {
+    phase_body(bits, signed, prev, two)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
-unsafe fn phase_wide(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>) -> Phase {
-    phase_body(bits, signed, prev)
+unsafe fn phase_wide(
+    bits: &[[[u16; L]; 3]; 16],
+    signed: bool,
+    prev: Option<CandL>,
+    two: bool,
+) -> Phase {
+    phase_body(bits, signed, prev, two)
 }
 
 /// The one-region search (see the module docs).
@@ -358,7 +397,7 @@ fn one_region(ln: &Lanes) -> CandL {
     let fit1: FitL = [e, [[[0.0; L]; 3]; 2]];
     let mut m = [11i32; L];
     for &d in ONE_REGION_DELTA.iter().rev() {
-        let mp = mode_lanes(&[d as i32; L]);
+        let mp = mode_uniform(d);
         let ok = deltas_fit(&quantize_rough(&fit1, &mp, signed), &mp, false);
         for l in 0..L {
             if ok[l] {
@@ -392,7 +431,7 @@ fn one_region(ln: &Lanes) -> CandL {
         let refined1 = ls_fit::<16, false>(ln, &best, &zero_r1, &mp);
         let mut m2 = [0i32; L];
         for &d in ONE_REGION_DELTA.iter().rev() {
-            let mp = mode_lanes(&[d as i32; L]);
+            let mp = mode_uniform(d);
             let ok = deltas_fit(&quantize_rough(&refined1, &mp, signed), &mp, false);
             for l in 0..L {
                 if ok[l] {
@@ -487,7 +526,7 @@ fn two_regions(ln: &Lanes, mut best: CandL) -> CandL {
 fn first_fit_two(fit: &FitL, signed: bool) -> I {
     let mut m = [10i32; L];
     for &d in TWO_REGION_DELTA.iter().rev() {
-        let mp = mode_lanes(&[d as i32; L]);
+        let mp = mode_uniform(d);
         let ok = deltas_fit(&quantize_rough(fit, &mp, signed), &mp, true);
         for l in 0..L {
             if ok[l] {
@@ -896,8 +935,12 @@ fn clamp_deltas(q: &mut EndsL, mp: &ModeL, two: bool) {
 /// the spec's tables).
 #[inline(always)]
 fn weight_of<const N: usize>(k: i32) -> i32 {
-    let n1 = N as i32 - 1;
-    (64 * k + n1 / 2) / n1
+    // `(64 k + (N - 1) / 2) / (N - 1)` without an integer division: the exact quotient
+    // of `64 k + (N - 1) / 2 + 1/2` lies at least `1 / (2 (N - 1))` from an integer,
+    // far more than the product's rounding error, so truncating it is exact (tested).
+    let n1 = (N - 1) as f32;
+    let x = (64 * k) as f32 + ((N as i32 - 1) / 2) as f32 + 0.5;
+    trunc_clamped(x * (1.0 / n1), 0.0, 64.0)
 }
 
 /// The error-domain values of every palette entry of region `r`'s endpoints.
@@ -1436,7 +1479,7 @@ mod tests {
         for signed in [false, true] {
             let bits = volume_bits(512, signed);
             let blks = prepared(&bits, signed);
-            let cands = search_bits(&bits, signed, detect_isa());
+            let cands = search_bits(&bits, signed, Bc6hProfile::Default, detect_isa());
             for (i, (b, c)) in blks.iter().zip(&cands).enumerate() {
                 let e = decoded_error(b, &pack(&to_fields(c)));
                 assert!(
@@ -1455,15 +1498,15 @@ mod tests {
     fn bytes_do_not_depend_on_the_run() {
         let bits = volume_bits(200, false);
         let isa = detect_isa();
-        let whole = encode_bits(&bits, false, isa);
+        let whole = encode_bits(&bits, false, Bc6hProfile::Default, isa);
         for i in [0, 17, 99, 199] {
             assert_eq!(
-                encode_bits(&bits[i..=i], false, isa)[0],
+                encode_bits(&bits[i..=i], false, Bc6hProfile::Default, isa)[0],
                 whole[i],
                 "block {i} alone"
             );
         }
-        let tail = encode_bits(&bits[37..], false, isa);
+        let tail = encode_bits(&bits[37..], false, Bc6hProfile::Default, isa);
         assert_eq!(&tail[..], &whole[37..]);
     }
 
@@ -1480,7 +1523,7 @@ mod tests {
         for signed in [false, true] {
             let bits = volume_bits(768, signed);
             let blks = prepared(&bits, signed);
-            let ours = encode_bits(&bits, signed, detect_isa());
+            let ours = encode_bits(&bits, signed, Bc6hProfile::Default, detect_isa());
             let (mut a, mut b) = (0f64, 0f64);
             for (blk, enc) in blks.iter().zip(&ours) {
                 a += decoded_error(blk, enc);
