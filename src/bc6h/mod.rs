@@ -48,10 +48,10 @@
 //!   half-ulps RMS (~0.03 stops).
 //! - `Best`: all 14 modes, all 32 partitions, up to four refinements.
 //!
-//! Index search: with the log measure, `Fast` and `Default` choose each texel's index
-//! among all palette entries (the nearest in the error domain); with the linear
-//! measure, among the three entries nearest its projection on the line through the
-//! palette's ends in half-bit space; `Best` among all of them.
+//! Index search: `Fast` and `Default` choose each texel's index among the three
+//! palette entries nearest its projection on the line through the palette's ends in
+//! half-bit space (the nearest in the error domain among those), `Best` among all of
+//! them.
 //!
 //! Speed: with the log measure, `Fast` and `Default` search 16 blocks at once, one per
 //! SIMD lane (`encode::batch`; the blocks that one region leaves above the threshold

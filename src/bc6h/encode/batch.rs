@@ -10,8 +10,9 @@
 //! different modes or partitions run the same code on different per-lane parameters.
 //!
 //! The search is [`super::encode`]'s (the same measure, the same exact palettes and the
-//! same decoder arithmetic), with exhaustive index selection and with each fit ordered
-//! so that its anchor texel projects nearer the first endpoint (the delta check made on
+//! same decoder arithmetic, the same index search among the 3 entries nearest each
+//! texel's projection), with each fit ordered so that its anchor texel projects nearer
+//! the first endpoint (the delta check made on
 //! the fit then holds after index selection, which otherwise swaps the endpoints of
 //! about half the blocks). One region (Fast stops here): the most precise one-region
 //! delta mode that fits the principal-axis fit, else mode 11 and then the most precise
@@ -46,6 +47,8 @@ type FitL = [[[F; 3]; 2]; 2];
 
 /// A block's targets, transposed: `[channel][texel][lane]`.
 struct Lanes {
+    /// Half-bit targets as signed integers ([`super::Block::hf`]).
+    hs: [[F; 16]; 3],
     /// Interpolation-domain targets ([`super::Block::u`]).
     us: [[F; 16]; 3],
     /// Error-domain targets ([`super::Block::g`]).
@@ -283,6 +286,7 @@ fn lanes_from_bits(bits: &[[[u16; L]; 3]; 16], signed: bool) -> Lanes {
         }
     }
     Lanes {
+        hs: std::array::from_fn(|c| std::array::from_fn(|t| hi[c][t].map(|v| v as f32))),
         us,
         gs,
         w,
@@ -966,18 +970,55 @@ fn palette_g<const N: usize>(ln: &Lanes, q: &[[I; 3]; 2], bits: &I) -> [[F; 3]; 
     out
 }
 
-/// Every texel's nearest palette entry (ties to the lower index) and the block error;
-/// with `RESTRICT`, the anchors (texel 0, and `anchor1` for region 1) only in the
+/// A palette's line in half-bit space: the first entry, and the direction to the last
+/// scaled so that projections step by 1 per index.
+type Line = ([F; 3], [F; 3]);
+
+/// [`Line`] of the palette of endpoints `q` (as the per-block search's `select_n`).
+#[inline(always)]
+fn palette_line<const N: usize>(q: &[[I; 3]; 2], bits: &I, signed: bool) -> Line {
+    let mut o = [[0f32; L]; 3];
+    let mut d = [[0f32; L]; 3];
+    let mut l2 = [0f32; L];
+    for c in 0..3 {
+        for l in 0..L {
+            // Weight 0 and 64: the endpoints themselves.
+            let p0 = finish(unq(q[0][c][l], bits[l], signed), signed) as f32;
+            let p1 = finish(unq(q[1][c][l], bits[l], signed), signed) as f32;
+            o[c][l] = p0;
+            d[c][l] = p1 - p0;
+            l2[l] += d[c][l] * d[c][l];
+        }
+    }
+    for l in 0..L {
+        let s = if l2[l] > 0.0 {
+            (N - 1) as f32 / l2[l]
+        } else {
+            0.0
+        };
+        for c in 0..3 {
+            d[c][l] *= s;
+        }
+    }
+    (o, d)
+}
+
+/// Every texel's nearest palette entry (in the error domain, ties to the lower index)
+/// among the 3 nearest its projection on the palette's [`Line`] (as the per-block
+/// search: a texel far below its block's level may not take an entry far from its own
+/// level in half-bit space, which the floored measure would allow), and the block
+/// error; with `RESTRICT`, the anchors (texel 0, and `anchor1` for region 1) only in the
 /// palette's lower half. The distance uses fused multiply-adds (`mul_add`: one
 /// rounding, the same value on every path).
 #[inline(always)]
 fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
     ln: &Lanes,
-    pg0: &[[F; 3]; N],
-    pg1: &[[F; 3]; N],
+    pg: [&[[F; 3]; N]; 2],
+    line: [&Line; 2],
     r1: &[M; 16],
     anchor1: &I,
 ) -> ([I; 16], F) {
+    let [pg0, pg1] = pg;
     let mut idx = [[0i32; L]; 16];
     let mut err = [0f32; L];
     for t in 0..16 {
@@ -988,6 +1029,19 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
                     lim[l] = (N / 2) as i32;
                 }
             }
+        }
+        // Only the 3 entries nearest the texel's projection on its palette's line.
+        let mut lo = [0i32; L];
+        let mut hi = [0i32; L];
+        for l in 0..L {
+            let r = (TWO && r1[t][l]) as usize;
+            let (o, d) = (&line[r].0, &line[r].1);
+            let proj = (ln.hs[0][t][l] - o[0][l]) * d[0][l]
+                + (ln.hs[1][t][l] - o[1][l]) * d[1][l]
+                + (ln.hs[2][t][l] - o[2][l]) * d[2][l];
+            let k0 = trunc_clamped(proj + 0.5, 0.0, (lim[l] - 1) as f32);
+            lo[l] = k0 - 1;
+            hi[l] = k0 + 1;
         }
         let mut bd = [f32::MAX; L];
         let mut bk = [0i32; L];
@@ -1004,9 +1058,10 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
                 let d1 = pick(1) - ln.gs[1][t][l];
                 let d2 = pick(2) - ln.gs[2][t][l];
                 let d = d0.mul_add(d0, d1.mul_add(d1, d2 * d2));
-                let better = d < bd[l] && (!RESTRICT || (k as i32) < lim[l]);
+                let k = k as i32;
+                let better = d < bd[l] && (!RESTRICT || k < lim[l]) && k >= lo[l] && k <= hi[l];
                 bd[l] = if better { d } else { bd[l] };
-                bk[l] = if better { k as i32 } else { bk[l] };
+                bk[l] = if better { k } else { bk[l] };
             }
         }
         idx[t] = bk;
@@ -1027,11 +1082,13 @@ fn palettes_select<const N: usize, const TWO: bool, const RESTRICT: bool>(
     anchor1: &I,
 ) -> ([I; 16], F) {
     let pg0 = palette_g::<N>(ln, &q[0], bits);
+    let l0 = palette_line::<N>(&q[0], bits, ln.signed);
     if TWO {
         let pg1 = palette_g::<N>(ln, &q[1], bits);
-        select::<N, TWO, RESTRICT>(ln, &pg0, &pg1, r1, anchor1)
+        let l1 = palette_line::<N>(&q[1], bits, ln.signed);
+        select::<N, TWO, RESTRICT>(ln, [&pg0, &pg1], [&l0, &l1], r1, anchor1)
     } else {
-        select::<N, TWO, RESTRICT>(ln, &pg0, &pg0, r1, anchor1)
+        select::<N, TWO, RESTRICT>(ln, [&pg0, &pg0], [&l0, &l0], r1, anchor1)
     }
 }
 
@@ -1511,8 +1568,8 @@ mod tests {
     }
 
     /// Allowed excess of the batch search's total error over the per-block Default
-    /// search's: the two make different (exhaustive vs nearest-3 index) choices, and
-    /// neither may be much worse (measured: the batch 2.3% lower on the volume).
+    /// search's: the two orient their fits differently, and neither may be much worse
+    /// (measured: the batch 5.4% lower UF16, 0.2% lower SF16).
     const VS_PER_BLOCK: f64 = 1.01;
 
     /// The search in lanes is at least as good, in the encoder's own measure, as the
@@ -1529,6 +1586,10 @@ mod tests {
                 a += decoded_error(blk, enc);
                 b += decoded_error(blk, &super::super::encode_one(blk, Bc6hProfile::Default));
             }
+            eprintln!(
+                "signed {signed}: batch / per-block total error {:.4}",
+                a / b
+            );
             assert!(
                 a <= b * VS_PER_BLOCK,
                 "signed {signed}: batch {a} per-block {b}"
