@@ -17,6 +17,9 @@ use probepack::bc6h::{decode_surface, encode_surface, Bc6hProfile, Bc6hVariant, 
 use probepack::envmap::{EnvMap, Layout};
 use std::path::Path;
 
+#[path = "../benches/common/bc6h_inputs.rs"]
+mod inputs;
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let name = args.get(1).map_or("grace.hdr", |s| s.as_str());
@@ -32,9 +35,9 @@ fn main() {
     };
     let intel = args.get(2).and_then(|s| s.strip_prefix("intel-"));
     let (w, h, px) = if name == "volume64" {
-        volume()
+        inputs::volume()
     } else if name == "room-lobes" {
-        room_lobes()
+        inputs::room_lobes()
     } else {
         let path = format!(
             "{}/../shared/data/probes/{name}",
@@ -128,63 +131,4 @@ fn report(w: usize, h: usize, px: &[[f32; 3]], blocks: &[u8], what: &str) {
         "{w}x{h} {what} hash {hash:016x} RMSLE {:.5} RMSE log2 {:.4} worst block {:.3}",
         q.rmsle, q.rmse_log2, q.worst_block_rmse_log2
     );
-}
-
-/// The bench's synthetic volume (`benches/bc6h.rs`, `volume`): 64 slices of 64×64,
-/// log10 of each channel a smooth function spanning -3..3, stacked vertically.
-fn volume() -> (usize, usize, Vec<[f32; 3]>) {
-    let n = 64;
-    let mut px = Vec::with_capacity(n * n * n);
-    for z in 0..n {
-        for y in 0..n {
-            for x in 0..n {
-                let (fx, fy, fz) = (x as f64 / 63.0, y as f64 / 63.0, z as f64 / 63.0);
-                let mut p = [0f32; 3];
-                for (c, v) in p.iter_mut().enumerate() {
-                    let ph = c as f64 * 2.1;
-                    let s = ((fx * 2.0 + fy * 1.3 + fz * 0.7 + 0.2 * c as f64)
-                        * std::f64::consts::PI
-                        + ph)
-                        .sin()
-                        * ((fy * 1.1 - fz * 1.7) * std::f64::consts::PI + ph).cos();
-                    *v = 10f64.powf(3.0 * s) as f32;
-                }
-                px.push(p);
-            }
-        }
-    }
-    (n, n * n, px)
-}
-
-/// The bench's room lobe textures (`benches/bc6h.rs`, `room_lobes`): the 12 `ad-rbf`
-/// lobes of the room volume, each channel shifted by its minimum, slices stacked
-/// vertically, padded to a width of 20.
-fn room_lobes() -> (usize, usize, Vec<[f32; 3]>) {
-    let room = format!("{}/fixtures/room/room.json", env!("CARGO_MANIFEST_DIR"));
-    let l = probepack::io::read(Path::new(&room), None, &Default::default()).unwrap();
-    let sh3 = probepack::encoding::Encoding::from_name("sh3").unwrap();
-    let rbf = probepack::encoding::Encoding::from_name("ad-rbf").unwrap();
-    let src = &l.data.set().coeffs;
-    let n = src.len() / 27;
-    let mut c = vec![0.0f32; n * 36];
-    probepack::encoding::Converter::new(&sh3, &rbf).apply_many_f32(src, &mut c);
-    let (w, pw) = (18usize, 20usize);
-    let mut px = Vec::new();
-    for k in 0..12 {
-        let lobe: Vec<[f32; 3]> = (0..n)
-            .map(|p| [0, 1, 2].map(|ch| c[p * 36 + 3 * k + ch]))
-            .collect();
-        let min = [0, 1, 2].map(|ch| {
-            lobe.iter()
-                .fold(f32::INFINITY, |m, t| m.min(t[ch]))
-                .min(0.0)
-        });
-        for row in lobe.chunks(w) {
-            for x in 0..pw {
-                let t = row[x.min(w - 1)];
-                px.push([0, 1, 2].map(|ch| t[ch] - min[ch]));
-            }
-        }
-    }
-    (pw, px.len() / pw, px)
 }
