@@ -1292,48 +1292,56 @@ fn partition_scores_body(blk: &Block) -> [f32; 32] {
 fn region_scores(s: &[[f32; 32]; 10]) -> [f32; 32] {
     let mut out = [0f32; 32];
     for p in 0..32 {
-        let n = s[9][p];
-        let some = n > 1e-12;
-        let inv = 1.0 / if some { n } else { 1.0 };
-        let (s0, s1, s2) = (s[0][p], s[1][p], s[2][p]);
-        let c00 = s[3][p] - s0 * s0 * inv;
-        let c01 = s[4][p] - s0 * s1 * inv;
-        let c02 = s[5][p] - s0 * s2 * inv;
-        let c11 = s[6][p] - s1 * s1 * inv;
-        let c12 = s[7][p] - s1 * s2 * inv;
-        let c22 = s[8][p] - s2 * s2 * inv;
-        let trace = c00 + c11 + c22;
-        let spread = some && trace > 0.0;
-        let it = 1.0 / if spread { trace } else { 1.0 };
-        let (c00, c01, c02) = (c00 * it, c01 * it, c02 * it);
-        let (c11, c12, c22) = (c11 * it, c12 * it, c22 * it);
-        let (v0, v1, v2) = if c00 >= c11 && c00 >= c22 {
-            (c00, c01, c02)
-        } else if c11 >= c22 {
-            (c01, c11, c12)
-        } else {
-            (c02, c12, c22)
-        };
-        let w0 = c00 * v0 + c01 * v1 + c02 * v2;
-        let w1 = c01 * v0 + c11 * v1 + c12 * v2;
-        let w2 = c02 * v0 + c12 * v1 + c22 * v2;
-        let x0 = c00 * w0 + c01 * w1 + c02 * w2;
-        let x1 = c01 * w0 + c11 * w1 + c12 * w2;
-        let x2 = c02 * w0 + c12 * w1 + c22 * w2;
-        let ww = w0 * w0 + w1 * w1 + w2 * w2;
-        let wx = w0 * x0 + w1 * x1 + w2 * x2;
-        let lambda = if ww > 0.0 {
-            (wx / if ww > 0.0 { ww } else { 1.0 }).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        out[p] = if spread {
-            trace * ((1.0 - lambda) + lambda * (1.0 / 49.0))
-        } else {
-            0.0
-        };
+        out[p] = region_residual(|k| s[k][p]);
     }
     out
+}
+
+/// One region's residual estimate (see [`region_scores`]) from its weighted moments
+/// `s(k)` (sums of `w·u` (3), the 6 distinct `w·u·u`, and `w`), without branches, so
+/// that it runs in the lanes of its caller's loop.
+#[inline(always)]
+pub(crate) fn region_residual(s: impl Fn(usize) -> f32) -> f32 {
+    let n = s(9);
+    let some = n > 1e-12;
+    let inv = 1.0 / if some { n } else { 1.0 };
+    let (s0, s1, s2) = (s(0), s(1), s(2));
+    let c00 = s(3) - s0 * s0 * inv;
+    let c01 = s(4) - s0 * s1 * inv;
+    let c02 = s(5) - s0 * s2 * inv;
+    let c11 = s(6) - s1 * s1 * inv;
+    let c12 = s(7) - s1 * s2 * inv;
+    let c22 = s(8) - s2 * s2 * inv;
+    let trace = c00 + c11 + c22;
+    let spread = some && trace > 0.0;
+    let it = 1.0 / if spread { trace } else { 1.0 };
+    let (c00, c01, c02) = (c00 * it, c01 * it, c02 * it);
+    let (c11, c12, c22) = (c11 * it, c12 * it, c22 * it);
+    let (v0, v1, v2) = if c00 >= c11 && c00 >= c22 {
+        (c00, c01, c02)
+    } else if c11 >= c22 {
+        (c01, c11, c12)
+    } else {
+        (c02, c12, c22)
+    };
+    let w0 = c00 * v0 + c01 * v1 + c02 * v2;
+    let w1 = c01 * v0 + c11 * v1 + c12 * v2;
+    let w2 = c02 * v0 + c12 * v1 + c22 * v2;
+    let x0 = c00 * w0 + c01 * w1 + c02 * w2;
+    let x1 = c01 * w0 + c11 * w1 + c12 * w2;
+    let x2 = c02 * w0 + c12 * w1 + c22 * w2;
+    let ww = w0 * w0 + w1 * w1 + w2 * w2;
+    let wx = w0 * x0 + w1 * x1 + w2 * x2;
+    let lambda = if ww > 0.0 {
+        (wx / if ww > 0.0 { ww } else { 1.0 }).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    if spread {
+        trace * ((1.0 - lambda) + lambda * (1.0 / 49.0))
+    } else {
+        0.0
+    }
 }
 
 /// Blocks per task of a surface's encoding ([`encode_run`]): enough for the two-region
