@@ -429,10 +429,10 @@ fn one_region(ln: &Lanes) -> CandL {
     );
     keep_better(&mut best, &c, &[true; L]);
     // No delta mode fitted the principal-axis fit: the most precise one that fits mode
-    // 11's refined endpoints.
+    // 11's least-squares endpoints (those of its refinement round).
     let was11: M = std::array::from_fn(|l| m[l] == 11);
     if was11.iter().any(|&b| b) {
-        let refined1 = ls_fit::<16, false>(ln, &best, &zero_r1, &mp);
+        let refined1 = refined;
         let mut m2 = [0i32; L];
         for &d in ONE_REGION_DELTA.iter().rev() {
             let mp = mode_uniform(d);
@@ -1043,9 +1043,12 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
             lo[l] = k0 - 1;
             hi[l] = k0 + 1;
         }
+        // The entries any lane's window reaches (the others cannot be chosen).
+        let k_lo = lo.iter().fold(N as i32, |m, &v| m.min(v)).max(0) as usize;
+        let k_hi = hi.iter().fold(0, |m, &v| m.max(v)).min(N as i32 - 1) as usize;
         let mut bd = [f32::MAX; L];
         let mut bk = [0i32; L];
-        for k in 0..N {
+        for k in k_lo..=k_hi {
             for l in 0..L {
                 let pick = |c: usize| {
                     if TWO && r1[t][l] {
