@@ -72,7 +72,8 @@ struct CandL {
     mode: I,
     partition: I,
     q: EndsL,
-    idx: [I; 16],
+    /// Texel indices (at most 15), bytes to keep the candidate small to copy.
+    idx: [[u8; L]; 16],
 }
 
 /// Per-lane mode parameters.
@@ -306,7 +307,7 @@ fn cand_of(c: &CandL, l: usize) -> Cand {
         q: std::array::from_fn(|r| {
             std::array::from_fn(|e| std::array::from_fn(|ch| c.q[r][e][ch][l]))
         }),
-        idx: std::array::from_fn(|t| c.idx[t][l] as u8),
+        idx: std::array::from_fn(|t| c.idx[t][l]),
     }
 }
 
@@ -322,7 +323,7 @@ fn cand_lanes(cands: &[Cand], run: &[usize]) -> CandL {
                 std::array::from_fn(|ch| std::array::from_fn(|l| pick(l).q[r][e][ch]))
             })
         }),
-        idx: std::array::from_fn(|t| std::array::from_fn(|l| pick(l).idx[t] as i32)),
+        idx: std::array::from_fn(|t| std::array::from_fn(|l| pick(l).idx[t])),
     }
 }
 
@@ -1017,9 +1018,9 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
     line: [&Line; 2],
     r1: &[M; 16],
     anchor1: &I,
-) -> ([I; 16], F) {
+) -> ([[u8; L]; 16], F) {
     let [pg0, pg1] = pg;
-    let mut idx = [[0i32; L]; 16];
+    let mut idx = [[0u8; L]; 16];
     let mut err = [0f32; L];
     for t in 0..16 {
         let mut lim = [N as i32; L];
@@ -1067,7 +1068,7 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
                 bk[l] = if better { k } else { bk[l] };
             }
         }
-        idx[t] = bk;
+        idx[t] = bk.map(|k| k as u8);
         for l in 0..L {
             err[l] += bd[l];
         }
@@ -1083,7 +1084,7 @@ fn palettes_select<const N: usize, const TWO: bool, const RESTRICT: bool>(
     bits: &I,
     r1: &[M; 16],
     anchor1: &I,
-) -> ([I; 16], F) {
+) -> ([[u8; L]; 16], F) {
     let pg0 = palette_g::<N>(ln, &q[0], bits);
     let l0 = palette_line::<N>(&q[0], bits, ln.signed);
     if TWO {
@@ -1116,12 +1117,12 @@ fn evaluate<const N: usize, const TWO: bool>(
         for t in 0..16 {
             for l in 0..L {
                 if anchor1[l] == t as i32 {
-                    at1[l] = idx[t][l];
+                    at1[l] = idx[t][l] as i32;
                 }
             }
         }
     }
-    let swap0: M = std::array::from_fn(|l| idx[0][l] >= half);
+    let swap0: M = std::array::from_fn(|l| idx[0][l] as i32 >= half);
     let swap1: M = std::array::from_fn(|l| TWO && at1[l] >= half);
     for c in 0..3 {
         for l in 0..L {
@@ -1141,7 +1142,7 @@ fn evaluate<const N: usize, const TWO: bool>(
         for l in 0..L {
             let s = if TWO && r1[t][l] { swap1[l] } else { swap0[l] };
             if s {
-                idx[t][l] = N as i32 - 1 - idx[t][l];
+                idx[t][l] = (N - 1) as u8 - idx[t][l];
             }
         }
     }
@@ -1198,7 +1199,7 @@ fn ls_fit<const N: usize, const TWO: bool>(
         let mut s = [[[0f64; L]; 5]; 2];
         for t in 0..16 {
             for l in 0..L {
-                let b = weight_of::<N>(c.idx[t][l]) as f64 / 64.0;
+                let b = weight_of::<N>(c.idx[t][l] as i32) as f64 / 64.0;
                 let a = 1.0 - b;
                 let wt = ln.w[ch][t][l] as f64;
                 let x = ln.us[ch][t][l] as f64;
