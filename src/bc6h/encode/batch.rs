@@ -600,7 +600,15 @@ fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
         for c in 0..3 {
             for l in 0..L {
                 mean[c][l] += wts[t][l] * ln.us[c][t][l];
-                plain[c][l] += inr[t][l] * ln.us[c][t][l];
+            }
+        }
+    }
+    if n.iter().any(|&v| v <= 0.0) {
+        for t in 0..16 {
+            for c in 0..3 {
+                for l in 0..L {
+                    plain[c][l] += inr[t][l] * ln.us[c][t][l];
+                }
             }
         }
     }
