@@ -1242,18 +1242,7 @@ fn partition_scores_body(blk: &Block) -> [f32; 32] {
             blk.u[t][1] - mean[1],
             blk.u[t][2] - mean[2],
         ];
-        mom[t] = [
-            w * u[0],
-            w * u[1],
-            w * u[2],
-            w * u[0] * u[0],
-            w * u[0] * u[1],
-            w * u[0] * u[2],
-            w * u[1] * u[1],
-            w * u[1] * u[2],
-            w * u[2] * u[2],
-            w,
-        ];
+        mom[t] = moments(w, u);
         for k in 0..10 {
             total[k] += mom[t][k];
         }
@@ -1282,6 +1271,24 @@ fn partition_scores_body(blk: &Block) -> [f32; 32] {
         out[p] = a[p] + b[p];
     }
     out
+}
+
+/// One texel's weighted moments for the partition ranking: `w·u` (3), the 6 distinct
+/// `w·u·u`, and `w` (`u` centred on the block's mean).
+#[inline(always)]
+pub(crate) fn moments(w: f32, u: [f32; 3]) -> [f32; 10] {
+    [
+        w * u[0],
+        w * u[1],
+        w * u[2],
+        w * u[0] * u[0],
+        w * u[0] * u[1],
+        w * u[0] * u[2],
+        w * u[1] * u[1],
+        w * u[1] * u[2],
+        w * u[2] * u[2],
+        w,
+    ]
 }
 
 /// Weighted moments `s[k][p]` (sums, the weight sum last) of one region of each

@@ -1270,18 +1270,7 @@ fn best_partitions(ln: &Lanes) -> [I; 2] {
                 ln.us[1][t][l] - mean[1][l],
                 ln.us[2][t][l] - mean[2][l],
             ];
-            let m = [
-                w * u[0],
-                w * u[1],
-                w * u[2],
-                w * u[0] * u[0],
-                w * u[0] * u[1],
-                w * u[0] * u[2],
-                w * u[1] * u[1],
-                w * u[1] * u[2],
-                w * u[2] * u[2],
-                w,
-            ];
+            let m = super::moments(w, u);
             for k in 0..10 {
                 mom[t][k][l] = m[k];
                 total[k][l] += m[k];
