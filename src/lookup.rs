@@ -18,7 +18,7 @@
 //! triple (or a face's three slots) in one SSE vector (SSE2 is part of the target), so
 //! each weighted term is one multiply and one add for all three channels, in the same
 //! order as the per-channel code; elsewhere the per-channel code runs. SG lobes use
-//! [`exp_neg`] (not libm's `exp`) on every path, four lobes per SSE step for one
+//! `exp_neg` (not libm's `exp`) on every path, four lobes per SSE step for one
 //! direction. SH of orders other than 2 and 3 has no fast path: its batch runs the
 //! one-direction code.
 

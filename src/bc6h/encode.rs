@@ -1061,7 +1061,7 @@ fn quantize_fit_rough(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
     q
 }
 
-/// [`quantize`] of every endpoint of `fit` the mode has (the others 0).
+/// The nearest quantisation ([`quantize_lanes`]) of every endpoint of `fit` the mode has (the others 0).
 fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
     let bits = mi.ep_bits as u32;
     let flat: [f32; 12] = [
@@ -1091,8 +1091,9 @@ fn quantize_fit(fit: &Fit, mi: &ModeInfo, signed: bool) -> Ends {
     q
 }
 
-/// [`quantize`] of 12 values, in lanes without branches: the same operations and
-/// choices (the bin, then the neighbour below, then above, when strictly nearer).
+/// The endpoint of `bits` precision whose unquantised value is nearest each of 12
+/// values, in lanes without branches (the bin, then the neighbour below, then above,
+/// when strictly nearer).
 #[inline(always)]
 fn quantize_lanes(u: &[f32; 12], bits: u32, signed: bool) -> [i32; 12] {
     let mut out = [0i32; 12];
@@ -1145,7 +1146,7 @@ fn quantize_lanes(u: &[f32; 12], bits: u32, signed: bool) -> [i32; 12] {
     out
 }
 
-/// [`best_of`] without branches (a neighbour out of range costs infinity).
+/// The best of `q0` and its two neighbours by `cost`, without branches (a neighbour out of range costs infinity).
 #[inline(always)]
 fn best_of_lane(q0: i32, max: i32, cost: impl Fn(i32) -> f32) -> i32 {
     let c0 = cost(q0);
