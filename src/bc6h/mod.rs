@@ -161,7 +161,9 @@ fn half_bits(h: f16, variant: Bc6hVariant) -> u16 {
 }
 
 /// Encodes one 4×4 block (texels row-major). `px` must be finite and in range for the
-/// variant (see the module docs).
+/// variant (see the module docs). The same bytes as the block gets in any surface; for
+/// many blocks, [`encode_surface`] is much faster (Fast and Default search 16 blocks
+/// at once, and one block alone costs what 16 do).
 pub fn encode_block(px: &[[f32; 3]; 16], variant: Bc6hVariant, profile: Bc6hProfile) -> [u8; 16] {
     encode_block_with(px, variant, profile, Bc6hMeasure::Log)
 }
