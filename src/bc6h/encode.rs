@@ -48,26 +48,32 @@ use super::pack::{pack, unquantize, Bc6hFields};
 use super::{Bc6hMeasure, Bc6hProfile};
 use half::f16;
 
-pub(crate) mod batch;
-
 /// `fn $name(blk, …) -> R` running `$body` (an `#[inline(always)]` lane kernel) in the
-/// compilation [`Block::isa`] names: AVX-512, AVX2+FMA, or the portable (SSE2) one. The
-/// same source, so the same IEEE operations (see [`Isa`]).
+/// compilation [`Block::isa`] names (or the `isa = …` expression given after the
+/// signature): AVX-512, AVX2+FMA, or the portable (SSE2) one. The same source, so the
+/// same IEEE operations (see [`Isa`]).
 macro_rules! lane_kernel {
     ($(#[$m:meta])* fn $name:ident / $avx:ident = $body:ident(
         $blk:ident: $bt:ty $(, $a:ident: $t:ty)* $(,)?
     ) -> $r:ty) => {
+        lane_kernel! {
+            $(#[$m])* fn $name / $avx = $body($blk: $bt $(, $a: $t)*) -> $r; isa = $blk.isa
+        }
+    };
+    ($(#[$m:meta])* fn $name:ident / $avx:ident = $body:ident(
+        $($a:ident: $t:ty),* $(,)?
+    ) -> $r:ty; isa = $isa:expr) => {
         $(#[$m])*
-        fn $name($blk: $bt $(, $a: $t)*) -> $r {
+        fn $name($($a: $t),*) -> $r {
             #[cfg(target_arch = "x86_64")]
-            match $blk.isa {
-                // SAFETY: `Block::isa` names an instruction set only where it was
-                // detected at run time.
-                Isa::Avx512 => return unsafe { $avx::wide($blk $(, $a)*) },
-                Isa::Avx2 => return unsafe { $avx::avx2($blk $(, $a)*) },
+            match $isa {
+                // SAFETY: an `Isa` names an instruction set only where it was detected
+                // at run time.
+                Isa::Avx512 => return unsafe { $avx::wide($($a),*) },
+                Isa::Avx2 => return unsafe { $avx::avx2($($a),*) },
                 Isa::Portable => {}
             }
-            $body($blk $(, $a)*)
+            $body($($a),*)
         }
 
         /// The AVX2+FMA and AVX-512 compilations of the kernel (see [`lane_kernel`]).
@@ -77,17 +83,19 @@ macro_rules! lane_kernel {
             use super::*;
             $(#[$m])*
             #[target_feature(enable = "avx2,fma")]
-            pub(super) unsafe fn avx2($blk: $bt $(, $a: $t)*) -> $r {
-                $body($blk $(, $a)*)
+            pub(super) unsafe fn avx2($($a: $t),*) -> $r {
+                $body($($a),*)
             }
             $(#[$m])*
             #[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
-            pub(super) unsafe fn wide($blk: $bt $(, $a: $t)*) -> $r {
-                $body($blk $(, $a)*)
+            pub(super) unsafe fn wide($($a: $t),*) -> $r {
+                $body($($a),*)
             }
         }
     };
 }
+
+pub(crate) mod batch;
 
 /// Which compilation of the lane kernels a block runs ([`Block::isa`]). The kernels
 /// hold the 16 texels (or 32 partitions) in lanes and gain from wide vectors, but the
@@ -151,8 +159,6 @@ pub(crate) struct Block {
     /// The compilation of the lane kernels ([`select`], ...) this block runs: the
     /// widest the CPU has (the output is the same on every one, see [`Isa`]).
     isa: Isa,
-    /// The half bits the block was prepared from.
-    bits: [[u16; 3]; 16],
 }
 
 /// The widest compilation of the lane kernels this CPU runs ([`Isa`]).
@@ -260,31 +266,33 @@ impl Block {
     /// From half-float bit patterns already sanitised for the variant (UF16: no sign
     /// bit, at most 0x7BFF; SF16: magnitude at most 0x7BFF).
     pub(crate) fn from_halfs(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
-        let isa = isa_available();
-        #[cfg(target_arch = "x86_64")]
-        match isa {
-            // SAFETY: `isa` names an instruction set only where it was detected at run
-            // time.
-            Isa::Avx512 => return unsafe { from_halfs_wide(bits, signed, measure) },
-            Isa::Avx2 => return unsafe { from_halfs_avx2(bits, signed, measure) },
-            Isa::Portable => {}
-        }
-        from_halfs_body(bits, signed, measure, isa)
+        prepare(bits, signed, measure, isa_available())
+    }
+
+    /// The half bits the block was prepared from (magnitudes at most 0x7BFF; a
+    /// negative zero comes back as +0, which prepares the same).
+    fn bits(&self) -> [[u16; 3]; 16] {
+        self.hf.map(|t| {
+            t.map(|h| {
+                let v = h as i32;
+                if v < 0 {
+                    0x8000 | (-v) as u16
+                } else {
+                    v as u16
+                }
+            })
+        })
     }
 }
 
-/// [`from_halfs_body`] compiled for AVX2 (see [`Isa`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn from_halfs_avx2(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
-    from_halfs_body(bits, signed, measure, Isa::Avx2)
-}
-
-/// [`from_halfs_body`] compiled for AVX-512 (see [`Isa`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,avx512f,avx512bw,avx512dq,avx512vl")]
-unsafe fn from_halfs_wide(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
-    from_halfs_body(bits, signed, measure, Isa::Avx512)
+lane_kernel! {
+    /// [`from_halfs_body`] in the compilation `isa` names.
+    fn prepare / prepare_isa = from_halfs_body(
+        bits: &[[u16; 3]; 16],
+        signed: bool,
+        measure: Bc6hMeasure,
+        isa: Isa,
+    ) -> Block; isa = isa
 }
 
 /// The error domain's value of signed half bits `h` (magnitude at most 0x7BFF) without
@@ -429,7 +437,6 @@ fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, is
         linear,
         signed,
         isa,
-        bits: *bits,
     }
 }
 
@@ -547,20 +554,12 @@ fn finish(v: i32, signed: bool) -> i32 {
 /// every index (the first `weights.len()`; the rest repeat the last endpoint).
 #[inline(always)]
 fn palette(q: &[[i32; 3]; 2], bits: u32, signed: bool, weights: &[i32]) -> [[i32; 3]; 16] {
-    let mut w16 = [64i32; 16];
-    w16[..weights.len()].copy_from_slice(weights);
-    let (mut a, mut b) = ([0i32; 3], [0i32; 3]);
-    for c in 0..3 {
-        a[c] = unquantize(q[0][c], bits, signed);
-        b[c] = unquantize(q[1][c], bits, signed);
+    if weights.len() == 16 {
+        return palette_n(q, bits, signed, &WEIGHTS4);
     }
-    let mut pal = [[0i32; 3]; 16];
-    for k in 0..16 {
-        for c in 0..3 {
-            pal[k][c] = finish((a[c] * (64 - w16[k]) + b[c] * w16[k] + 32) >> 6, signed);
-        }
-    }
-    pal
+    let p8 = palette_n(q, bits, signed, &WEIGHTS3);
+    // Weight 64 is the last entry's: the second endpoint.
+    std::array::from_fn(|k| p8[k.min(7)])
 }
 
 lane_kernel! {
@@ -1363,7 +1362,7 @@ pub(crate) const RUN: usize = 16 * batch::L;
 pub(crate) fn encode_run(blks: &[Block], profile: Bc6hProfile) -> Vec<[u8; 16]> {
     match blks.first() {
         Some(b) if batch::applies(profile, b.measure()) => {
-            let bits: Vec<[[u16; 3]; 16]> = blks.iter().map(|b| b.bits).collect();
+            let bits: Vec<[[u16; 3]; 16]> = blks.iter().map(Block::bits).collect();
             batch::encode_bits(&bits, b.signed, profile, b.isa)
         }
         _ => blks.iter().map(|b| encode_one(b, profile)).collect(),
