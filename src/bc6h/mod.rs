@@ -310,6 +310,22 @@ pub fn encode_surface_with(
             let mut vals = vec![0f32; rows_here * width * 3];
             for dy in 0..rows_here {
                 let y = y0 + dy;
+                let dst = &mut vals[dy * width * 3..(dy + 1) * width * 3];
+                for (d, s) in dst
+                    .chunks_exact_mut(3)
+                    .zip(&rgb[y * width..(y + 1) * width])
+                {
+                    d.copy_from_slice(s);
+                }
+                // A row that needs nothing (finite, in range; the usual case) is kept as it
+                // is, checked in one vectorisable pass; `sanitize` leaves such values alone.
+                let unsigned = variant == Bc6hVariant::Unsigned;
+                let clean = dst.iter().fold(true, |ok, &v| {
+                    ok & (v.abs() <= HALF_MAX) & (!unsigned | (v >= 0.0))
+                });
+                if clean {
+                    continue;
+                }
                 for x in 0..width {
                     let src = &rgb[y * width + x];
                     for c in 0..3 {

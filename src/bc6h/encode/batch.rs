@@ -354,18 +354,20 @@ fn phase(
 #[inline(always)]
 fn phase_body(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>, two: bool) -> Phase {
     let ln = lanes_from_bits(bits, signed);
-    match prev {
+    // One call site of `two_regions`: it is inlined, and two call sites doubled the
+    // compiled search (64k instructions to 32k in the AVX-512 compilation).
+    let (best, at_once) = match prev {
         None => {
             let best = one_region(&ln);
             let good_enough = config(Bc6hProfile::Default).good_enough;
-            if two && best.err.iter().all(|&e| e as f64 > good_enough) {
-                (two_regions(&ln, best), true)
-            } else {
-                (best, false)
+            if !(two && best.err.iter().all(|&e| e as f64 > good_enough)) {
+                return (best, false);
             }
+            (best, true)
         }
-        Some(best) => (two_regions(&ln, best), false),
-    }
+        Some(best) => (best, false),
+    };
+    (two_regions(&ln, best), at_once)
 }
 
 #[cfg(target_arch = "x86_64")]
