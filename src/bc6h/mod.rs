@@ -319,9 +319,8 @@ pub fn encode_surface_with(
                 }
                 // A row that needs nothing (finite, in range; the usual case) is kept as it
                 // is, checked in one vectorisable pass; `sanitize` leaves such values alone.
-                let unsigned = variant == Bc6hVariant::Unsigned;
                 let clean = dst.iter().fold(true, |ok, &v| {
-                    ok & (v.abs() <= HALF_MAX) & (!unsigned | (v >= 0.0))
+                    ok & (v.abs() <= HALF_MAX) & (signed | (v >= 0.0))
                 });
                 if clean {
                     continue;
