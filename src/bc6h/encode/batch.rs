@@ -551,29 +551,28 @@ fn keep_better(best: &mut CandL, c: &CandL, mask: &M) {
     if !take.iter().any(|&b| b) {
         return;
     }
+    // Selects, not conditional stores: the compiler keeps these loops in vectors
+    // (conditional stores became a branch per lane).
     for l in 0..L {
-        if take[l] {
-            best.err[l] = c.err[l];
-            best.mode[l] = c.mode[l];
-            best.partition[l] = c.partition[l];
-        }
+        let k = take[l];
+        best.err[l] = if k { c.err[l] } else { best.err[l] };
+        best.mode[l] = if k { c.mode[l] } else { best.mode[l] };
+        best.partition[l] = if k { c.partition[l] } else { best.partition[l] };
     }
     for r in 0..2 {
         for e in 0..2 {
             for ch in 0..3 {
                 for l in 0..L {
-                    if take[l] {
-                        best.q[r][e][ch][l] = c.q[r][e][ch][l];
-                    }
+                    let (b, n) = (best.q[r][e][ch][l], c.q[r][e][ch][l]);
+                    best.q[r][e][ch][l] = if take[l] { n } else { b };
                 }
             }
         }
     }
     for t in 0..16 {
         for l in 0..L {
-            if take[l] {
-                best.idx[t][l] = c.idx[t][l];
-            }
+            let (b, n) = (best.idx[t][l], c.idx[t][l]);
+            best.idx[t][l] = if take[l] { n } else { b };
         }
     }
 }
@@ -719,9 +718,11 @@ fn orient(ln: &Lanes, ends: [[F; 3]; 2], anchor: &I) -> [[F; 3]; 2] {
     for t in 0..16 {
         for c in 0..3 {
             for l in 0..L {
-                if anchor[l] == t as i32 {
-                    x[c][l] = ln.us[c][t][l];
-                }
+                x[c][l] = if anchor[l] == t as i32 {
+                    ln.us[c][t][l]
+                } else {
+                    x[c][l]
+                };
             }
         }
     }
@@ -1036,9 +1037,11 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
         let mut lim = [N as i32; L];
         if RESTRICT {
             for l in 0..L {
-                if t == 0 || (TWO && anchor1[l] == t as i32) {
-                    lim[l] = (N / 2) as i32;
-                }
+                lim[l] = if t == 0 || (TWO && anchor1[l] == t as i32) {
+                    (N / 2) as i32
+                } else {
+                    N as i32
+                };
             }
         }
         // Only the 3 entries nearest the texel's projection on its palette's line.
@@ -1126,9 +1129,11 @@ fn evaluate<const N: usize, const TWO: bool>(
     if TWO {
         for t in 0..16 {
             for l in 0..L {
-                if anchor1[l] == t as i32 {
-                    at1[l] = idx[t][l] as i32;
-                }
+                at1[l] = if anchor1[l] == t as i32 {
+                    idx[t][l] as i32
+                } else {
+                    at1[l]
+                };
             }
         }
     }
@@ -1136,24 +1141,19 @@ fn evaluate<const N: usize, const TWO: bool>(
     let swap1: M = std::array::from_fn(|l| TWO && at1[l] >= half);
     for c in 0..3 {
         for l in 0..L {
-            if swap0[l] {
-                let a = q[0][0][c][l];
-                q[0][0][c][l] = q[0][1][c][l];
-                q[0][1][c][l] = a;
-            }
-            if swap1[l] {
-                let a = q[1][0][c][l];
-                q[1][0][c][l] = q[1][1][c][l];
-                q[1][1][c][l] = a;
-            }
+            let (a, b) = (q[0][0][c][l], q[0][1][c][l]);
+            q[0][0][c][l] = if swap0[l] { b } else { a };
+            q[0][1][c][l] = if swap0[l] { a } else { b };
+            let (a, b) = (q[1][0][c][l], q[1][1][c][l]);
+            q[1][0][c][l] = if swap1[l] { b } else { a };
+            q[1][1][c][l] = if swap1[l] { a } else { b };
         }
     }
+    // `N - 1 - i` is `i ^ (N - 1)` for `i < N`: an exclusive or, kept in vectors.
     for t in 0..16 {
         for l in 0..L {
             let s = if TWO && r1[t][l] { swap1[l] } else { swap0[l] };
-            if s {
-                idx[t][l] = (N - 1) as u8 - idx[t][l];
-            }
+            idx[t][l] ^= if s { (N - 1) as u8 } else { 0 };
         }
     }
     let fits = deltas_fit(&q, mp, TWO);
@@ -1161,15 +1161,11 @@ fn evaluate<const N: usize, const TWO: bool>(
         clamp_deltas(&mut q, mp, TWO);
         let (i2, e2) = palettes_select::<N, TWO, true>(ln, &q, &mp.bits, r1, anchor1);
         for l in 0..L {
-            if !fits[l] {
-                err[l] = e2[l];
-            }
+            err[l] = if fits[l] { err[l] } else { e2[l] };
         }
         for t in 0..16 {
             for l in 0..L {
-                if !fits[l] {
-                    idx[t][l] = i2[t][l];
-                }
+                idx[t][l] = if fits[l] { idx[t][l] } else { i2[t][l] };
             }
         }
     }
