@@ -553,12 +553,15 @@ fn keep_better(best: &mut CandL, c: &CandL, mask: &M) {
     }
     // Selects, not conditional stores: the compiler keeps these loops in vectors
     // (conditional stores became a branch per lane).
-    for l in 0..L {
-        let k = take[l];
-        best.err[l] = if k { c.err[l] } else { best.err[l] };
-        best.mode[l] = if k { c.mode[l] } else { best.mode[l] };
-        best.partition[l] = if k { c.partition[l] } else { best.partition[l] };
-    }
+    best.err = std::array::from_fn(|l| if take[l] { c.err[l] } else { best.err[l] });
+    best.mode = std::array::from_fn(|l| if take[l] { c.mode[l] } else { best.mode[l] });
+    best.partition = std::array::from_fn(|l| {
+        if take[l] {
+            c.partition[l]
+        } else {
+            best.partition[l]
+        }
+    });
     for r in 0..2 {
         for e in 0..2 {
             for ch in 0..3 {
@@ -1047,12 +1050,25 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
         // Only the 3 entries nearest the texel's projection on its palette's line.
         let mut lo = [0i32; L];
         let mut hi = [0i32; L];
+        // Both regions' values are computed and one is selected: choosing the region's
+        // table first compiled to gathers (a load through a selected address).
         for l in 0..L {
-            let r = (TWO && r1[t][l]) as usize;
-            let (o, d) = (&line[r].0, &line[r].1);
-            let proj = (ln.hs[0][t][l] - o[0][l]) * d[0][l]
-                + (ln.hs[1][t][l] - o[1][l]) * d[1][l]
-                + (ln.hs[2][t][l] - o[2][l]) * d[2][l];
+            let on = |(o, d): &Line| {
+                (ln.hs[0][t][l] - o[0][l]) * d[0][l]
+                    + (ln.hs[1][t][l] - o[1][l]) * d[1][l]
+                    + (ln.hs[2][t][l] - o[2][l]) * d[2][l]
+            };
+            let p0 = on(line[0]);
+            let proj = if TWO {
+                let p1 = on(line[1]);
+                if r1[t][l] {
+                    p1
+                } else {
+                    p0
+                }
+            } else {
+                p0
+            };
             let k0 = trunc_clamped(proj + 0.5, 0.0, (lim[l] - 1) as f32);
             lo[l] = k0 - 1;
             hi[l] = k0 + 1;
@@ -1064,17 +1080,23 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
         let mut bk = [0i32; L];
         for k in k_lo..=k_hi {
             for l in 0..L {
-                let pick = |c: usize| {
-                    if TWO && r1[t][l] {
-                        pg1[k][c][l]
-                    } else {
-                        pg0[k][c][l]
-                    }
+                let dist = |pg: &[[F; 3]; N]| {
+                    let d0 = pg[k][0][l] - ln.gs[0][t][l];
+                    let d1 = pg[k][1][l] - ln.gs[1][t][l];
+                    let d2 = pg[k][2][l] - ln.gs[2][t][l];
+                    d0.mul_add(d0, d1.mul_add(d1, d2 * d2))
                 };
-                let d0 = pick(0) - ln.gs[0][t][l];
-                let d1 = pick(1) - ln.gs[1][t][l];
-                let d2 = pick(2) - ln.gs[2][t][l];
-                let d = d0.mul_add(d0, d1.mul_add(d1, d2 * d2));
+                let da = dist(pg0);
+                let d = if TWO {
+                    let db = dist(pg1);
+                    if r1[t][l] {
+                        db
+                    } else {
+                        da
+                    }
+                } else {
+                    da
+                };
                 let k = k as i32;
                 let better = d < bd[l] && (!RESTRICT || k < lim[l]) && k >= lo[l] && k <= hi[l];
                 bd[l] = if better { d } else { bd[l] };
@@ -1127,13 +1149,11 @@ fn evaluate<const N: usize, const TWO: bool>(
     let half = (N / 2) as i32;
     let mut at1 = [0i32; L];
     if TWO {
+        // Region 1's anchor index, `idx[anchor1][·]`, as a sum of masked terms (a
+        // select here compiled to a branch per lane).
         for t in 0..16 {
             for l in 0..L {
-                at1[l] = if anchor1[l] == t as i32 {
-                    idx[t][l] as i32
-                } else {
-                    at1[l]
-                };
+                at1[l] |= idx[t][l] as i32 & -((anchor1[l] == t as i32) as i32);
             }
         }
     }
@@ -1189,16 +1209,10 @@ fn ls_fit<const N: usize, const TWO: bool>(
     mp: &ModeL,
 ) -> FitL {
     let signed = ln.signed;
-    let mut fit = [[[[0f32; L]; 3]; 2]; 2];
-    for r in 0..2 {
-        for e in 0..2 {
-            for ch in 0..3 {
-                for l in 0..L {
-                    fit[r][e][ch][l] = unq(c.q[r][e][ch][l], mp.bits[l], signed) as f32;
-                }
-            }
-        }
-    }
+    // One lane array at a time (as a nest of loops over the lanes innermost, the
+    // compiler ran it across regions and channels with gathers).
+    let lanes = |q: &I| -> F { std::array::from_fn(|l| unq(q[l], mp.bits[l], signed) as f32) };
+    let mut fit: FitL = c.q.map(|r| r.map(|e| e.map(|q| lanes(&q))));
     let regions = if TWO { 2 } else { 1 };
     for ch in 0..3 {
         // aa, ab, bb, ax, bx per region.
