@@ -1160,13 +1160,18 @@ fn evaluate<const N: usize, const TWO: bool>(
     let swap0: M = std::array::from_fn(|l| idx[0][l] as i32 >= half);
     let swap1: M = std::array::from_fn(|l| TWO && at1[l] >= half);
     for c in 0..3 {
+        // A masked exclusive-or swap: no per-lane branch (as `if swap { swap }`), and
+        // not the pair of selects `q0 = if s { q1 } else { q0 }; q1 = if s { q0 } else
+        // { q1 }`, which the AVX2 compilation got wrong (rustc 1.95: channels 1 and 2 of
+        // the second endpoint took the first's; caught by
+        // `simd_and_portable_paths_give_the_same_bytes`).
         for l in 0..L {
-            let (a, b) = (q[0][0][c][l], q[0][1][c][l]);
-            q[0][0][c][l] = if swap0[l] { b } else { a };
-            q[0][1][c][l] = if swap0[l] { a } else { b };
-            let (a, b) = (q[1][0][c][l], q[1][1][c][l]);
-            q[1][0][c][l] = if swap1[l] { b } else { a };
-            q[1][1][c][l] = if swap1[l] { a } else { b };
+            let d = (q[0][0][c][l] ^ q[0][1][c][l]) & -(swap0[l] as i32);
+            q[0][0][c][l] ^= d;
+            q[0][1][c][l] ^= d;
+            let d = (q[1][0][c][l] ^ q[1][1][c][l]) & -(swap1[l] as i32);
+            q[1][0][c][l] ^= d;
+            q[1][1][c][l] ^= d;
         }
     }
     // `N - 1 - i` is `i ^ (N - 1)` for `i < N`: an exclusive or, kept in vectors.
