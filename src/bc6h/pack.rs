@@ -79,15 +79,21 @@ pub fn pack(f: &Bc6hFields) -> [u8; 16] {
             }
         }
     }
+    // The indices, gathered in one word (at most 63 bits) and stored at once.
     let ib = mi.index_bits();
+    let mut word = 0u64;
+    let mut n = 0;
     for (t, &ix) in f.indices.iter().enumerate() {
-        let n = if is_anchor(mi, f.partition, t) {
+        let b = if is_anchor(mi, f.partition, t) {
             ib - 1
         } else {
             ib
         };
-        w.put(ix as u32, n);
+        word |= (ix as u64 & ((1 << b) - 1)) << n;
+        n += b;
     }
+    w.bits |= (word as u128) << w.pos;
+    w.pos += n;
     debug_assert_eq!(w.pos, 128);
     w.bits.to_le_bytes()
 }

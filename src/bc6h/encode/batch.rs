@@ -551,23 +551,23 @@ fn keep_better(best: &mut CandL, c: &CandL, mask: &M) {
     if !take.iter().any(|&b| b) {
         return;
     }
-    // Selects, not conditional stores: the compiler keeps these loops in vectors
-    // (conditional stores became a branch per lane).
-    best.err = std::array::from_fn(|l| if take[l] { c.err[l] } else { best.err[l] });
-    best.mode = std::array::from_fn(|l| if take[l] { c.mode[l] } else { best.mode[l] });
-    best.partition = std::array::from_fn(|l| {
-        if take[l] {
-            c.partition[l]
-        } else {
-            best.partition[l]
-        }
-    });
+    // Bit blends under lane masks: as `if take { c } else { best }` the compiler
+    // merged the two reads into one through a chosen address, lane by lane (scalar
+    // code); as `if take { best = c }`, a branch per lane.
+    let m: I = std::array::from_fn(|l| -(take[l] as i32));
+    for l in 0..L {
+        let f = |b: f32, n: f32| {
+            f32::from_bits(blend(b.to_bits() as i32, n.to_bits() as i32, m[l]) as u32)
+        };
+        best.err[l] = f(best.err[l], c.err[l]);
+        best.mode[l] = blend(best.mode[l], c.mode[l], m[l]);
+        best.partition[l] = blend(best.partition[l], c.partition[l], m[l]);
+    }
     for r in 0..2 {
         for e in 0..2 {
             for ch in 0..3 {
                 for l in 0..L {
-                    let (b, n) = (best.q[r][e][ch][l], c.q[r][e][ch][l]);
-                    best.q[r][e][ch][l] = if take[l] { n } else { b };
+                    best.q[r][e][ch][l] = blend(best.q[r][e][ch][l], c.q[r][e][ch][l], m[l]);
                 }
             }
         }
@@ -575,9 +575,15 @@ fn keep_better(best: &mut CandL, c: &CandL, mask: &M) {
     for t in 0..16 {
         for l in 0..L {
             let (b, n) = (best.idx[t][l], c.idx[t][l]);
-            best.idx[t][l] = if take[l] { n } else { b };
+            best.idx[t][l] = b ^ ((b ^ n) & m[l] as u8);
         }
     }
+}
+
+/// `n` where the lane mask `m` is all ones, `b` where it is zero.
+#[inline(always)]
+fn blend(b: i32, n: i32, m: i32) -> i32 {
+    b ^ ((b ^ n) & m)
 }
 
 /// Principal-axis endpoints of the texels with `inr` 1 (as [`super::pca_fit`], one
@@ -717,18 +723,10 @@ fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
 /// (against the first endpoint of region 0, the base) holds for the block as stored.
 #[inline(always)]
 fn orient(ln: &Lanes, ends: [[F; 3]; 2], anchor: &I) -> [[F; 3]; 2] {
-    let mut x = [[0f32; L]; 3];
-    for t in 0..16 {
-        for c in 0..3 {
-            for l in 0..L {
-                x[c][l] = if anchor[l] == t as i32 {
-                    ln.us[c][t][l]
-                } else {
-                    x[c][l]
-                };
-            }
-        }
-    }
+    // The anchor texel's value, read at its index (`anchor` < 16; a scan over the
+    // texels compiled to a chain of scalar reads through chosen addresses).
+    let x: [F; 3] =
+        std::array::from_fn(|c| std::array::from_fn(|l| ln.us[c][anchor[l] as usize & 15][l]));
     let mut out = ends;
     for l in 0..L {
         let mut dd = 0f32;
