@@ -1076,25 +1076,23 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
         let k_hi = hi.iter().fold(0, |m, &v| m.max(v)).min(N as i32 - 1) as usize;
         let mut bd = [f32::MAX; L];
         let mut bk = [0i32; L];
+        // Region 1's entries where the texel is in region 1, by a bit blend (as a
+        // select, reading one of the two tables compiled to gathers).
+        let m: I = std::array::from_fn(|l| -((TWO && r1[t][l]) as i32));
         for k in k_lo..=k_hi {
             for l in 0..L {
-                let dist = |pg: &[[F; 3]; N]| {
-                    let d0 = pg[k][0][l] - ln.gs[0][t][l];
-                    let d1 = pg[k][1][l] - ln.gs[1][t][l];
-                    let d2 = pg[k][2][l] - ln.gs[2][t][l];
-                    d0.mul_add(d0, d1.mul_add(d1, d2 * d2))
-                };
-                let da = dist(pg0);
-                let d = if TWO {
-                    let db = dist(pg1);
-                    if r1[t][l] {
-                        db
+                let pick = |c: usize| {
+                    if TWO {
+                        let (a, b) = (pg0[k][c][l].to_bits() as i32, pg1[k][c][l].to_bits() as i32);
+                        f32::from_bits(blend(a, b, m[l]) as u32)
                     } else {
-                        da
+                        pg0[k][c][l]
                     }
-                } else {
-                    da
                 };
+                let d0 = pick(0) - ln.gs[0][t][l];
+                let d1 = pick(1) - ln.gs[1][t][l];
+                let d2 = pick(2) - ln.gs[2][t][l];
+                let d = d0.mul_add(d0, d1.mul_add(d1, d2 * d2));
                 let k = k as i32;
                 let better = d < bd[l] && (!RESTRICT || k < lim[l]) && k >= lo[l] && k <= hi[l];
                 bd[l] = if better { d } else { bd[l] };
