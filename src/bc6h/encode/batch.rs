@@ -556,10 +556,7 @@ fn keep_better(best: &mut CandL, c: &CandL, mask: &M) {
     // code); as `if take { best = c }`, a branch per lane.
     let m: I = std::array::from_fn(|l| -(take[l] as i32));
     for l in 0..L {
-        let f = |b: f32, n: f32| {
-            f32::from_bits(blend(b.to_bits() as i32, n.to_bits() as i32, m[l]) as u32)
-        };
-        best.err[l] = f(best.err[l], c.err[l]);
+        best.err[l] = blend_f(best.err[l], c.err[l], m[l]);
         best.mode[l] = blend(best.mode[l], c.mode[l], m[l]);
         best.partition[l] = blend(best.partition[l], c.partition[l], m[l]);
     }
@@ -584,6 +581,12 @@ fn keep_better(best: &mut CandL, c: &CandL, mask: &M) {
 #[inline(always)]
 fn blend(b: i32, n: i32, m: i32) -> i32 {
     b ^ ((b ^ n) & m)
+}
+
+/// [`blend`] on the bits of an `f32`.
+#[inline(always)]
+fn blend_f(b: f32, n: f32, m: i32) -> f32 {
+    f32::from_bits(blend(b.to_bits() as i32, n.to_bits() as i32, m) as u32)
 }
 
 /// Principal-axis endpoints of the texels with `inr` 1 (as [`super::pca_fit`], one
@@ -1083,8 +1086,7 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
             for l in 0..L {
                 let pick = |c: usize| {
                     if TWO {
-                        let (a, b) = (pg0[k][c][l].to_bits() as i32, pg1[k][c][l].to_bits() as i32);
-                        f32::from_bits(blend(a, b, m[l]) as u32)
+                        blend_f(pg0[k][c][l], pg1[k][c][l], m[l])
                     } else {
                         pg0[k][c][l]
                     }
