@@ -21,6 +21,12 @@
 //! most precise two-region delta mode that fits (else mode 10, refined, then the delta
 //! modes again), and one least-squares round for the best two-region candidate.
 //!
+//! Per-lane choices are written as selects of computed values, bit blends under lane
+//! masks ([`blend`]) or exclusive ors: a conditional store (`if c { a[l] = b }`)
+//! compiled to a branch per lane, and a choice between two values read from memory to
+//! a gather or to scalar reads through a chosen address (`formats/bc6h.md`, "what the
+//! compiler made of the lane search").
+//!
 //! A lane's result depends only on its own block (lanes never mix; padding lanes are
 //! discarded), and every compilation runs the same IEEE operations in the same order
 //! (sums over texels run in texel order within a lane; the distances use `mul_add`,
