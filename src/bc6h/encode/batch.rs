@@ -677,11 +677,10 @@ fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
             let norm = (w0 * w0 + w1 * w1 + w2 * w2).sqrt();
             live[l] &= norm > 1e-20 && norm.is_finite();
             let inv = 1.0 / if live[l] { norm } else { 1.0 };
-            if live[l] {
-                v[0][l] = w0 * inv;
-                v[1][l] = w1 * inv;
-                v[2][l] = w2 * inv;
-            }
+            let keep = -(live[l] as i32);
+            v[0][l] = blend_f(v[0][l], w0 * inv, keep);
+            v[1][l] = blend_f(v[1][l], w1 * inv, keep);
+            v[2][l] = blend_f(v[2][l], w2 * inv, keep);
         }
     }
     let mut ok = [false; L];
@@ -699,12 +698,12 @@ fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
         for l in 0..L {
             let p = d[0][t][l] * v[0][l] + d[1][t][l] * v[1][l] + d[2][t][l] * v[2][l];
             let counts = inr[t][l] > 0.0 && (!heavy[l] || ln.tw[t][l] >= ew);
-            if counts && p < lo[l] {
-                lo[l] = p;
-            }
-            if counts && p > hi[l] {
-                hi[l] = p;
-            }
+            // As `if counts && p < lo { lo = p }`, written so that it compiles to
+            // `vminps`/`vmaxps` (a short dependency chain through the texels).
+            let pl = if counts { p } else { f32::MAX };
+            let ph = if counts { p } else { f32::MIN };
+            lo[l] = if pl < lo[l] { pl } else { lo[l] };
+            hi[l] = if ph > hi[l] { ph } else { hi[l] };
         }
     }
     let mut out = [[[0f32; L]; 3]; 2];
@@ -947,11 +946,7 @@ fn clamp_deltas(q: &mut EndsL, mp: &ModeL, two: bool) {
                 let v = q[r][e][c][l];
                 let d = wrap(v - base, mp.bits[l]);
                 let bad = mp.transformed[l] && (d < -half || d >= half);
-                q[r][e][c][l] = if bad {
-                    base + (v - base).clamp(-half, half - 1)
-                } else {
-                    v
-                };
+                q[r][e][c][l] = blend(v, base + (v - base).clamp(-half, half - 1), -(bad as i32));
             }
         }
     }
@@ -1103,8 +1098,9 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
                 let d = d0.mul_add(d0, d1.mul_add(d1, d2 * d2));
                 let k = k as i32;
                 let better = d < bd[l] && (!RESTRICT || k < lim[l]) && k >= lo[l] && k <= hi[l];
-                bd[l] = if better { d } else { bd[l] };
-                bk[l] = if better { k } else { bk[l] };
+                let mk = -(better as i32);
+                bd[l] = blend_f(bd[l], d, mk);
+                bk[l] = blend(bk[l], k, mk);
             }
         }
         idx[t] = bk.map(|k| k as u8);
@@ -1255,10 +1251,11 @@ fn ls_fit<const N: usize, const TWO: bool>(
                 let det = aa * bb - ab * ab;
                 let singular = det.is_nan() || det <= 1e-9 * (aa * bb).max(1e-30);
                 let inv = 1.0 / if singular { 1.0 } else { det };
-                if !singular {
-                    fit[r][0][ch][l] = ((bb * ax - ab * bx) * inv) as f32;
-                    fit[r][1][ch][l] = ((aa * bx - ab * ax) * inv) as f32;
-                }
+                let ok = -(!singular as i32);
+                fit[r][0][ch][l] =
+                    blend_f(fit[r][0][ch][l], ((bb * ax - ab * bx) * inv) as f32, ok);
+                fit[r][1][ch][l] =
+                    blend_f(fit[r][1][ch][l], ((aa * bx - ab * ax) * inv) as f32, ok);
             }
         }
     }
@@ -1323,15 +1320,14 @@ fn best_partitions(ln: &Lanes) -> [I; 2] {
         let b = region_score(&s1);
         for l in 0..L {
             let sc = a[l] + b[l];
-            if sc < bs[0][l] {
-                bs[1][l] = bs[0][l];
-                best[1][l] = best[0][l];
-                bs[0][l] = sc;
-                best[0][l] = p as i32;
-            } else if sc < bs[1][l] {
-                bs[1][l] = sc;
-                best[1][l] = p as i32;
-            }
+            let first = sc < bs[0][l];
+            let second = !first && sc < bs[1][l];
+            let (m0, m1) = (-(first as i32), -(second as i32));
+            // Where `first`, entry 0 moves down to 1; where `second`, `sc` enters at 1.
+            bs[1][l] = blend_f(blend_f(bs[1][l], bs[0][l], m0), sc, m1);
+            best[1][l] = blend(blend(best[1][l], best[0][l], m0), p as i32, m1);
+            bs[0][l] = blend_f(bs[0][l], sc, m0);
+            best[0][l] = blend(best[0][l], p as i32, m0);
         }
     }
     best
