@@ -1083,7 +1083,7 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
         // Region 1's entries where the texel is in region 1, by a bit blend (as a
         // select, reading one of the two tables compiled to gathers).
         let m: I = std::array::from_fn(|l| -((TWO && r1[t][l]) as i32));
-        for k in k_lo..=k_hi {
+        for k in k_lo..k_hi + 1 {
             for l in 0..L {
                 let pick = |c: usize| {
                     if TWO {
