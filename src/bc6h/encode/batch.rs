@@ -208,24 +208,31 @@ fn lanes_from_bits(bits: &[[[u16; L]; 3]; 16], signed: bool) -> Lanes {
             }
         }
     }
-    // The median texel magnitude, the 8th smallest: the value with at most 7 below it
-    // and at least 8 at or below it.
-    let mut median_bits = [0i32; L];
-    for t in 0..16 {
-        let mut lt = [0i32; L];
-        let mut le = [0i32; L];
-        for j in 0..16 {
-            for l in 0..L {
-                lt[l] += (mags[j][l] < mags[t][l]) as i32;
-                le[l] += (mags[j][l] <= mags[t][l]) as i32;
+    // The median texel magnitude, the 8th smallest: element 7 of the magnitudes sorted
+    // by a bitonic network (80 compare-exchanges, each a lane min and max; counting,
+    // for every texel, the texels below it took 512 compares).
+    let mut sorted = mags;
+    let mut k = 2;
+    while k <= 16 {
+        let mut j = k / 2;
+        while j > 0 {
+            for i in 0..16 {
+                let p = i ^ j;
+                if p > i {
+                    let up = i & k == 0;
+                    for l in 0..L {
+                        let (a, b) = (sorted[i][l], sorted[p][l]);
+                        let (lo, hi) = (a.min(b), a.max(b));
+                        sorted[i][l] = if up { lo } else { hi };
+                        sorted[p][l] = if up { hi } else { lo };
+                    }
+                }
             }
+            j /= 2;
         }
-        for l in 0..L {
-            if lt[l] <= 7 && le[l] >= 8 {
-                median_bits[l] = mags[t][l];
-            }
-        }
+        k *= 2;
     }
+    let median_bits = sorted[7];
     let mut floor = [0f32; L];
     let mut fb = [0i32; L];
     let mut h_floor = [0f32; L];
@@ -492,9 +499,12 @@ fn two_regions(ln: &Lanes, mut best: CandL) -> CandL {
         let direct: M = std::array::from_fn(|l| m[l] == 10);
         let mp = mode_lanes(&m);
         let mut c = evaluate::<8, true>(ln, &mp, &p, &r1, &anchor, &quantize(&fit, &mp, signed));
-        if direct.iter().any(|&b| b) {
-            // Mode 10 refined, then the most precise delta mode that fits its refined
-            // endpoints.
+        // Signed blocks: mode 10 refined, then the most precise delta mode that fits its
+        // refined endpoints (a block crossing zero, whose fit spans more than the
+        // measure wants). Unsigned blocks leave mode 10 to the refinement of the best
+        // candidate below: the follow-up cost 8% of grace's instructions for no better
+        // RMSLE on any of the bench's images.
+        if signed && direct.iter().any(|&b| b) {
             let f10 = ls_fit::<8, true>(ln, &c, &r1, &mp);
             let c10 = evaluate::<8, true>(ln, &mp, &p, &r1, &anchor, &quantize(&f10, &mp, signed));
             keep_better(&mut c, &c10, &direct);
