@@ -484,9 +484,7 @@ fn two_regions(ln: &Lanes, mut best: CandL) -> CandL {
     let ranked = best_partitions(ln);
     let mut best2: Option<CandL> = None;
     for p in ranked {
-        let r1: [M; 16] =
-            std::array::from_fn(|t| std::array::from_fn(|l| PARTITIONS[p[l] as usize][t] == 1));
-        let anchor: I = std::array::from_fn(|l| ANCHOR2[p[l] as usize] as i32);
+        let (r1, anchor) = regions_of(&p);
         let in0: [F; 16] =
             std::array::from_fn(|t| std::array::from_fn(|l| if r1[t][l] { 0.0 } else { 1.0 }));
         let in1: [F; 16] =
@@ -525,10 +523,7 @@ fn two_regions(ln: &Lanes, mut best: CandL) -> CandL {
     }
     let mut b2 = best2.expect("two partitions ranked");
     // One least-squares round for the best two-region candidate.
-    let r1: [M; 16] = std::array::from_fn(|t| {
-        std::array::from_fn(|l| PARTITIONS[b2.partition[l] as usize][t] == 1)
-    });
-    let anchor: I = std::array::from_fn(|l| ANCHOR2[b2.partition[l] as usize] as i32);
+    let (r1, anchor) = regions_of(&b2.partition);
     let mp = mode_lanes(&b2.mode);
     let f = ls_fit::<8, true>(ln, &b2, &r1, &mp);
     let c = evaluate::<8, true>(
@@ -543,6 +538,43 @@ fn two_regions(ln: &Lanes, mut best: CandL) -> CandL {
     keep_better(&mut best, &b2, &[true; L]);
     best
 }
+
+/// Every lane's partition `p` as region 1's texels (`r1[t][l]`) and region 1's anchor
+/// texel. Loops, not `std::array::from_fn`: that was not inlined here, and ran as
+/// baseline x86-64 code behind a call, outside the kernels' target features.
+#[inline(always)]
+fn regions_of(p: &I) -> ([M; 16], I) {
+    let mut bits = [0i32; L];
+    let mut anchor = [0i32; L];
+    for l in 0..L {
+        bits[l] = PARTITION_BITS[p[l] as usize & 31] as i32;
+        anchor[l] = ANCHOR2[p[l] as usize & 31] as i32;
+    }
+    let mut r1 = [[false; L]; 16];
+    for t in 0..16 {
+        for l in 0..L {
+            r1[t][l] = (bits[l] >> t) & 1 != 0;
+        }
+    }
+    (r1, anchor)
+}
+
+/// [`PARTITIONS`] as bit masks of region 1's texels (bit `t` for texel `t`).
+const PARTITION_BITS: [u16; 32] = {
+    let mut out = [0u16; 32];
+    let mut p = 0;
+    while p < 32 {
+        let mut t = 0;
+        while t < 16 {
+            if PARTITIONS[p][t] == 1 {
+                out[p] |= 1 << t;
+            }
+            t += 1;
+        }
+        p += 1;
+    }
+    out
+};
 
 /// The most precise two-region delta mode whose deltas fit `fit`, else mode 10.
 #[inline(always)]
@@ -743,8 +775,12 @@ fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
 fn orient(ln: &Lanes, ends: [[F; 3]; 2], anchor: &I) -> [[F; 3]; 2] {
     // The anchor texel's value, read at its index (`anchor` < 16; a scan over the
     // texels compiled to a chain of scalar reads through chosen addresses).
-    let x: [F; 3] =
-        std::array::from_fn(|c| std::array::from_fn(|l| ln.us[c][anchor[l] as usize & 15][l]));
+    let mut x = [[0f32; L]; 3];
+    for c in 0..3 {
+        for l in 0..L {
+            x[c][l] = ln.us[c][anchor[l] as usize & 15][l];
+        }
+    }
     let mut out = ends;
     for l in 0..L {
         let mut dd = 0f32;
@@ -821,22 +857,9 @@ fn round(x: f32) -> f32 {
 /// strictly nearer).
 #[inline(always)]
 fn quant_one(u: f32, bits: i32, signed: bool) -> i32 {
-    let best3 = |q0: i32, max: i32, x: f32| {
-        let cost = |q: i32| (unq(q, bits, signed) as f32 - x).abs();
-        let c0 = cost(q0);
-        let cm = if q0 > 0 { cost(q0 - 1) } else { f32::INFINITY };
-        let cp = if q0 < max {
-            cost(q0 + 1)
-        } else {
-            f32::INFINITY
-        };
-        let (b, bc) = if cm < c0 { (q0 - 1, cm) } else { (q0, c0) };
-        if cp < bc {
-            q0 + 1
-        } else {
-            b
-        }
-    };
+    // A function, not a closure: a closure called from both branches is not always
+    // inlined, and then runs behind a call outside the kernels' target features.
+    let best3 = |q0: i32, max: i32, x: f32| best3(q0, max, x, bits, signed);
     if !signed {
         let max = (1i32 << bits) - 1;
         let scale = (1i32 << bits) as f32 * (1.0 / 65536.0);
@@ -863,6 +886,26 @@ fn quant_one(u: f32, bits: i32, signed: bool) -> i32 {
         } else {
             near
         }
+    }
+}
+
+/// Of `q0 - 1`, `q0`, `q0 + 1` (within `0..=max`), the endpoint whose unquantised value
+/// is nearest `x`: `q0` unless a neighbour is strictly nearer (below first).
+#[inline(always)]
+fn best3(q0: i32, max: i32, x: f32, bits: i32, signed: bool) -> i32 {
+    let cost = |q: i32| (unq(q, bits, signed) as f32 - x).abs();
+    let c0 = cost(q0);
+    let cm = if q0 > 0 { cost(q0 - 1) } else { f32::INFINITY };
+    let cp = if q0 < max {
+        cost(q0 + 1)
+    } else {
+        f32::INFINITY
+    };
+    let (b, bc) = if cm < c0 { (q0 - 1, cm) } else { (q0, c0) };
+    if cp < bc {
+        q0 + 1
+    } else {
+        b
     }
 }
 
