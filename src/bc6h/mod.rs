@@ -311,12 +311,7 @@ pub fn encode_surface_with(
             for dy in 0..rows_here {
                 let y = y0 + dy;
                 let dst = &mut vals[dy * width * 3..(dy + 1) * width * 3];
-                for (d, s) in dst
-                    .chunks_exact_mut(3)
-                    .zip(&rgb[y * width..(y + 1) * width])
-                {
-                    d.copy_from_slice(s);
-                }
+                dst.copy_from_slice(rgb[y * width..(y + 1) * width].as_flattened());
                 // A row that needs nothing (finite, in range; the usual case) is kept as it
                 // is, checked in one vectorisable pass; `sanitize` leaves such values alone.
                 let clean = dst.iter().fold(true, |ok, &v| {

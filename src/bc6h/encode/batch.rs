@@ -188,6 +188,7 @@ fn lanes_from_bits(bits: &[[[u16; L]; 3]; 16], signed: bool) -> Lanes {
     let scale = if signed { 32.0 / 31.0 } else { 64.0 / 31.0 };
     let mut us = [[[0f32; L]; 16]; 3];
     let mut hi = [[[0i32; L]; 16]; 3];
+    let mut hs = [[[0f32; L]; 16]; 3];
     let mut mags = [[0i32; L]; 16];
     for t in 0..16 {
         for c in 0..3 {
@@ -197,6 +198,7 @@ fn lanes_from_bits(bits: &[[[u16; L]; 3]; 16], signed: bool) -> Lanes {
                 mags[t][l] = mags[t][l].max(mag);
                 let v = if signed && b & 0x8000 != 0 { -mag } else { mag };
                 hi[c][t][l] = v;
+                hs[c][t][l] = v as f32;
                 let uv = (mag as f32 + 0.5) * scale;
                 us[c][t][l] = if v == 0 {
                     0.0
@@ -300,7 +302,7 @@ fn lanes_from_bits(bits: &[[[u16; L]; 3]; 16], signed: bool) -> Lanes {
         }
     }
     Lanes {
-        hs: std::array::from_fn(|c| std::array::from_fn(|t| hi[c][t].map(|v| v as f32))),
+        hs,
         us,
         gs,
         w,
@@ -683,16 +685,17 @@ fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
             };
         }
     }
-    let d: [[F; 16]; 3] = std::array::from_fn(|c| {
-        std::array::from_fn(|t| std::array::from_fn(|l| ln.us[c][t][l] - mean[c][l]))
-    });
+    // The texels about the mean, `ln.us[c][t][l] - mean[c][l]`, computed where used (as
+    // an array built by nested `std::array::from_fn` it was not inlined; as a loop nest
+    // the compiler ran it across texels with gathers).
+    let d = |c: usize, t: usize, l: usize| ln.us[c][t][l] - mean[c][l];
     // Covariance: c00 c01 c02 c11 c12 c22.
     let pairs = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
     let mut cov = [[0f32; L]; 6];
     for t in 0..16 {
         for (s, &(i, j)) in pairs.iter().enumerate() {
             for l in 0..L {
-                cov[s][l] += wts[t][l] * d[i][t][l] * d[j][t][l];
+                cov[s][l] += wts[t][l] * d(i, t, l) * d(j, t, l);
             }
         }
     }
@@ -738,7 +741,7 @@ fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
     let mut hi = [f32::MIN; L];
     for t in 0..16 {
         for l in 0..L {
-            let p = d[0][t][l] * v[0][l] + d[1][t][l] * v[1][l] + d[2][t][l] * v[2][l];
+            let p = d(0, t, l) * v[0][l] + d(1, t, l) * v[1][l] + d(2, t, l) * v[2][l];
             let counts = inr[t][l] > 0.0 && (!heavy[l] || ln.tw[t][l] >= ew);
             // As `if counts && p < lo { lo = p }`, written so that it compiles to
             // `vminps`/`vmaxps` (a short dependency chain through the texels).
@@ -825,6 +828,16 @@ fn unq(q: i32, bits: i32, signed: bool) -> i32 {
             u
         }
     }
+}
+
+/// [`unq`] of every lane, as `f32`.
+#[inline(always)]
+fn unq_f32(q: &I, bits: &I, signed: bool) -> F {
+    let mut out = [0f32; L];
+    for l in 0..L {
+        out[l] = unq(q[l], bits[l], signed) as f32;
+    }
+    out
 }
 
 /// `x` limited to `[lo, hi]` (integers within ±2^31; NaN counts as 0), then truncated
@@ -1268,9 +1281,16 @@ fn ls_fit<const N: usize, const TWO: bool>(
 ) -> FitL {
     let signed = ln.signed;
     // One lane array at a time (as a nest of loops over the lanes innermost, the
-    // compiler ran it across regions and channels with gathers).
-    let lanes = |q: &I| -> F { std::array::from_fn(|l| unq(q[l], mp.bits[l], signed) as f32) };
-    let mut fit: FitL = c.q.map(|r| r.map(|e| e.map(|q| lanes(&q))));
+    // compiler ran it across regions and channels with gathers; as the arrays' `map`,
+    // it was not inlined).
+    let mut fit: FitL = [[[[0f32; L]; 3]; 2]; 2];
+    for r in 0..2 {
+        for e in 0..2 {
+            for ch in 0..3 {
+                fit[r][e][ch] = unq_f32(&c.q[r][e][ch], &mp.bits, signed);
+            }
+        }
+    }
     let regions = if TWO { 2 } else { 1 };
     for ch in 0..3 {
         // aa, ab, bb, ax, bx per region.
