@@ -597,6 +597,9 @@ fn first_fit_two(fit: &FitL, signed: bool) -> I {
 /// `best` takes `c` in the lanes of `mask` where `c` is strictly better.
 #[inline(always)]
 fn keep_better(best: &mut CandL, c: &CandL, mask: &M) {
+    // Built by `std::array::from_fn`, which the compiler leaves out of line here: with
+    // `take` opaque the blends below stay full stores (inlined, they became masked
+    // stores, which the next candidate's reads cannot be forwarded from; 0.97x).
     let take: M = std::array::from_fn(|l| mask[l] && c.err[l] < best.err[l]);
     if !take.iter().any(|&b| b) {
         return;
