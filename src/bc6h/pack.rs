@@ -29,6 +29,7 @@ pub struct Bc6hFields {
 }
 
 /// Whether texel `t` is an anchor for `mode`/`partition` (its index has one bit less).
+#[inline(always)]
 pub fn is_anchor(mi: &ModeInfo, partition: u8, t: usize) -> bool {
     t == 0 || (mi.two_region && t == ANCHOR2[(partition & 31) as usize] as usize)
 }
@@ -39,6 +40,7 @@ struct Writer {
 }
 
 impl Writer {
+    #[inline(always)]
     fn put(&mut self, value: u32, n: u32) {
         let v = (value as u128) & ((1u128 << n) - 1);
         self.bits |= v << self.pos;
@@ -47,12 +49,14 @@ impl Writer {
 }
 
 /// The field bits of `sg`, in stream order.
+#[inline(always)]
 fn seg_bits(sg: &Seg) -> impl Iterator<Item = u8> {
     let (first, last) = (sg.first, sg.last);
     let n = first.abs_diff(last) + 1;
     (0..n).map(move |k| if first <= last { first + k } else { first - k })
 }
 
+#[inline(always)]
 fn field_value(f: &Bc6hFields, field: u8) -> u32 {
     if field == D {
         f.partition as u32
@@ -65,20 +69,72 @@ fn field_value(f: &Bc6hFields, field: u8) -> u32 {
 /// index's top bit is dropped (the caller must keep it clear, as [`unpack`] returns 0
 /// there).
 pub fn pack(f: &Bc6hFields) -> [u8; 16] {
-    let mi = mode(f.mode);
+    // One copy of the packer per mode, whose layout is then a constant: its segments
+    // unroll to constant shifts and masks (the loop over a layout read at run time cost
+    // ~1,000 instructions a block, a tenth of the batch search's time). Tested against
+    // `pack_with` for every mode.
+    match f.mode.clamp(1, 14) {
+        1 => pack_known::<0>(f),
+        2 => pack_known::<1>(f),
+        3 => pack_known::<2>(f),
+        4 => pack_known::<3>(f),
+        5 => pack_known::<4>(f),
+        6 => pack_known::<5>(f),
+        7 => pack_known::<6>(f),
+        8 => pack_known::<7>(f),
+        9 => pack_known::<8>(f),
+        10 => pack_known::<9>(f),
+        11 => pack_known::<10>(f),
+        12 => pack_known::<11>(f),
+        13 => pack_known::<12>(f),
+        _ => pack_known::<13>(f),
+    }
+}
+
+/// [`pack_with`] for `MODES[M]`, its layout's segments written out one by one (at most
+/// [`MAX_SEGMENTS`]) so that each is a constant.
+#[inline(always)]
+fn pack_known<const M: usize>(f: &Bc6hFields) -> [u8; 16] {
+    let mi: &'static ModeInfo = const { &MODES[M] };
+    let layout: &'static [Seg] = const {
+        assert!(MODES[M].layout.len() <= MAX_SEGMENTS);
+        MODES[M].layout
+    };
     let mut w = Writer { bits: 0, pos: 0 };
     w.put(mi.mode_value as u32, mi.mode_len as u32);
-    for sg in mi.layout {
-        let v = field_value(f, sg.field);
-        if sg.first <= sg.last {
-            // Ascending: the run of bits in one step.
-            w.put(v >> sg.first, (sg.last - sg.first + 1) as u32);
-        } else {
-            for bit in seg_bits(sg) {
-                w.put(v >> bit, 1);
-            }
+    macro_rules! segments {
+        ($($i:literal)*) => {
+            $(
+                if $i < layout.len() {
+                    put_segment(&mut w, f, &layout[$i]);
+                }
+            )*
+        };
+    }
+    segments!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23);
+    put_indices(&mut w, mi, f)
+}
+
+/// The most segments of any mode's layout (mode 2's and mode 10's).
+const MAX_SEGMENTS: usize = 24;
+
+/// Appends segment `sg` of its field's value.
+#[inline(always)]
+fn put_segment(w: &mut Writer, f: &Bc6hFields, sg: &Seg) {
+    let v = field_value(f, sg.field);
+    if sg.first <= sg.last {
+        // Ascending: the run of bits in one step.
+        w.put(v >> sg.first, (sg.last - sg.first + 1) as u32);
+    } else {
+        for bit in seg_bits(sg) {
+            w.put(v >> bit, 1);
         }
     }
+}
+
+/// Appends the texel indices and returns the block's bytes.
+#[inline(always)]
+fn put_indices(w: &mut Writer, mi: &ModeInfo, f: &Bc6hFields) -> [u8; 16] {
     // The indices, gathered in one word (at most 63 bits) and stored at once.
     let ib = mi.index_bits();
     let mut word = 0u64;
@@ -96,6 +152,18 @@ pub fn pack(f: &Bc6hFields) -> [u8; 16] {
     w.pos += n;
     debug_assert_eq!(w.pos, 128);
     w.bits.to_le_bytes()
+}
+
+/// [`pack`] with the mode's layout `mi` (`mode(f.mode)`), read at run time: the
+/// reference for the per-mode copies.
+#[cfg(test)]
+fn pack_with(mi: &ModeInfo, f: &Bc6hFields) -> [u8; 16] {
+    let mut w = Writer { bits: 0, pos: 0 };
+    w.put(mi.mode_value as u32, mi.mode_len as u32);
+    for sg in mi.layout {
+        put_segment(&mut w, f, sg);
+    }
+    put_indices(&mut w, mi, f)
 }
 
 /// Unpacks a block; `None` for the four reserved mode values.
@@ -250,4 +318,44 @@ pub fn reference_decode(f: &Bc6hFields, signed: bool) -> [[u16; 3]; 16] {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The per-mode copies of the packer (constant layouts) against the packer reading
+    /// the layout at run time, on random fields of every mode.
+    #[test]
+    fn per_mode_packers_match_the_general_one() {
+        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        let mut rnd = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        for m in 1..=14u8 {
+            let mi = mode(m);
+            for _ in 0..200 {
+                let mut f = Bc6hFields {
+                    mode: m,
+                    partition: if mi.two_region { (rnd() % 32) as u8 } else { 0 },
+                    ..Default::default()
+                };
+                for e in 0..mi.endpoints() {
+                    for c in 0..3 {
+                        let width = mi.field_width((e * 3 + c) as u8);
+                        f.endpoints[e][c] = (rnd() & ((1 << width) - 1)) as u16;
+                    }
+                }
+                for t in 0..16 {
+                    let b = mi.index_bits() - is_anchor(mi, f.partition, t) as u32;
+                    f.indices[t] = (rnd() & ((1 << b) - 1)) as u8;
+                }
+                assert_eq!(pack(&f), pack_with(mi, &f), "mode {m}");
+                assert_eq!(unpack(&pack(&f)), Some(f), "mode {m}");
+            }
+        }
+    }
 }
