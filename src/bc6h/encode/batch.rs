@@ -18,14 +18,25 @@
 //! delta mode that fits the principal-axis fit, else mode 11 and then the most precise
 //! delta mode that fits mode 11's refined fit; one least-squares round. Default, when
 //! the error is above its `good_enough`: the two best-ranked partitions, each with the
-//! most precise two-region delta mode that fits (else mode 10, refined, then the delta
-//! modes again), and one least-squares round for the best two-region candidate.
+//! most precise two-region delta mode that fits (else mode 10; for SF16, refined, then
+//! the delta modes again), and one least-squares round for the best two-region
+//! candidate.
 //!
 //! Per-lane choices are written as selects of computed values, bit blends under lane
 //! masks ([`blend`]) or exclusive ors: a conditional store (`if c { a[l] = b }`)
 //! compiled to a branch per lane, and a choice between two values read from memory to
 //! a gather or to scalar reads through a chosen address (`formats/bc6h.md`, "what the
-//! compiler made of the lane search").
+//! compiler made of the lane search"). A running minimum or best-so-far carried through
+//! a loop must stay in registers: as `if c { x } else { best }` (and, where the compiler
+//! saw through the mask, as a bit blend) it became a masked store to the stack, which
+//! the next iteration's read waits for (store forwarding fails on masked stores); a
+//! minimum is written `if p < lo { p } else { lo }` (`vminps`). `objdump -d` of
+//! `phase_wide` for `vmovups …{%k}` to the stack finds them.
+//! Where `std::array::from_fn`, an array's `map` or a closure called from two places
+//! was left out of line (a `call` in `objdump -d` of `phase_wide`), it ran as baseline
+//! x86-64 code outside the kernels' target features; those are written as loops or
+//! `#[inline(always)]` functions. [`keep_better`]'s lane mask is left out of line on
+//! purpose (`formats/bc6h.md`, "session 7").
 //!
 //! A lane's result depends only on its own block (lanes never mix; padding lanes are
 //! discarded), and every compilation runs the same IEEE operations in the same order
