@@ -917,23 +917,10 @@ fn quant_one(u: f32, bits: i32, signed: bool) -> i32 {
 }
 
 /// Of `q0 - 1`, `q0`, `q0 + 1` (within `0..=max`), the endpoint whose unquantised value
-/// is nearest `x`: `q0` unless a neighbour is strictly nearer (below first).
+/// is nearest `x` ([`super::best_of_lane`]: `q0` unless a neighbour is strictly nearer).
 #[inline(always)]
 fn best3(q0: i32, max: i32, x: f32, bits: i32, signed: bool) -> i32 {
-    let cost = |q: i32| (unq(q, bits, signed) as f32 - x).abs();
-    let c0 = cost(q0);
-    let cm = if q0 > 0 { cost(q0 - 1) } else { f32::INFINITY };
-    let cp = if q0 < max {
-        cost(q0 + 1)
-    } else {
-        f32::INFINITY
-    };
-    let (b, bc) = if cm < c0 { (q0 - 1, cm) } else { (q0, c0) };
-    if cp < bc {
-        q0 + 1
-    } else {
-        b
-    }
+    super::best_of_lane(q0, max, |q| (unq(q, bits, signed) as f32 - x).abs())
 }
 
 /// Nearest quantisation of every endpoint (the second region's zero when one region
