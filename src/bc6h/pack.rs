@@ -91,7 +91,7 @@ pub fn pack(f: &Bc6hFields) -> [u8; 16] {
     }
 }
 
-/// [`pack_with`] for `MODES[M]`, its layout's segments written out one by one (at most
+/// [`pack`] for `MODES[M]`, its layout's segments written out one by one (at most
 /// [`MAX_SEGMENTS`]) so that each is a constant.
 #[inline(always)]
 fn pack_known<const M: usize>(f: &Bc6hFields) -> [u8; 16] {
