@@ -73,27 +73,29 @@ pub fn pack(f: &Bc6hFields) -> [u8; 16] {
     // unroll to constant shifts and masks (the loop over a layout read at run time cost
     // ~1,000 instructions a block, a tenth of the batch search's time). Tested against
     // `pack_with` for every mode.
-    match f.mode.clamp(1, 14) {
-        1 => pack_known::<0>(f),
-        2 => pack_known::<1>(f),
-        3 => pack_known::<2>(f),
-        4 => pack_known::<3>(f),
-        5 => pack_known::<4>(f),
-        6 => pack_known::<5>(f),
-        7 => pack_known::<6>(f),
-        8 => pack_known::<7>(f),
-        9 => pack_known::<8>(f),
-        10 => pack_known::<9>(f),
-        11 => pack_known::<10>(f),
-        12 => pack_known::<11>(f),
-        13 => pack_known::<12>(f),
-        _ => pack_known::<13>(f),
-    }
+    PACKERS[(f.mode.clamp(1, 14) - 1) as usize](f)
 }
+
+/// [`pack_known`] for every mode, in mode order.
+const PACKERS: [fn(&Bc6hFields) -> [u8; 16]; 14] = [
+    pack_known::<0>,
+    pack_known::<1>,
+    pack_known::<2>,
+    pack_known::<3>,
+    pack_known::<4>,
+    pack_known::<5>,
+    pack_known::<6>,
+    pack_known::<7>,
+    pack_known::<8>,
+    pack_known::<9>,
+    pack_known::<10>,
+    pack_known::<11>,
+    pack_known::<12>,
+    pack_known::<13>,
+];
 
 /// [`pack`] for `MODES[M]`, its layout's segments written out one by one (at most
 /// [`MAX_SEGMENTS`]) so that each is a constant.
-#[inline(always)]
 fn pack_known<const M: usize>(f: &Bc6hFields) -> [u8; 16] {
     let mi: &'static ModeInfo = const { &MODES[M] };
     let layout: &'static [Seg] = const {

@@ -884,14 +884,11 @@ fn round(x: f32) -> f32 {
 /// strictly nearer).
 #[inline(always)]
 fn quant_one(u: f32, bits: i32, signed: bool) -> i32 {
-    // A function, not a closure: a closure called from both branches is not always
-    // inlined, and then runs behind a call outside the kernels' target features.
-    let best3 = |q0: i32, max: i32, x: f32| best3(q0, max, x, bits, signed);
     if !signed {
         let max = (1i32 << bits) - 1;
         let scale = (1i32 << bits) as f32 * (1.0 / 65536.0);
         let q0 = trunc_clamped(u * scale, 0.0, max as f32);
-        let near = best3(q0, max, u);
+        let near = best3(q0, max, u, bits, signed);
         let direct = trunc_clamped(round(u), 0.0, max as f32);
         if bits >= 15 {
             direct
@@ -905,7 +902,7 @@ fn quant_one(u: f32, bits: i32, signed: bool) -> i32 {
         let m0 = trunc_clamped(mag * scale, 0.0, max as f32);
         // `best3` compares unsigned magnitudes: the signed unquantisation of a
         // non-negative value is its magnitude's.
-        let m = best3(m0, max, mag);
+        let m = best3(m0, max, mag, bits, signed);
         let near = if u < 0.0 { -m } else { m };
         let direct = trunc_clamped(round(u), -32767.0, 32767.0);
         if bits >= 16 {
@@ -918,6 +915,9 @@ fn quant_one(u: f32, bits: i32, signed: bool) -> i32 {
 
 /// Of `q0 - 1`, `q0`, `q0 + 1` (within `0..=max`), the endpoint whose unquantised value
 /// is nearest `x` ([`super::best_of_lane`]: `q0` unless a neighbour is strictly nearer).
+/// A function, not a closure in [`quant_one`]: a closure called from both of its
+/// branches was not always inlined, and then ran behind a call outside the kernels'
+/// target features.
 #[inline(always)]
 fn best3(q0: i32, max: i32, x: f32, bits: i32, signed: bool) -> i32 {
     super::best_of_lane(q0, max, |q| (unq(q, bits, signed) as f32 - x).abs())
