@@ -9,7 +9,9 @@
 //!
 //! With a third argument ROUNDS it also times the encoder against intel_tex_2 `fast`
 //! on one thread: ROUNDS interleaved rounds of each, best of each (a quick, steady
-//! ratio on a loaded machine; the criterion bench `benches/bc6h.rs` is the record):
+//! ratio on a loaded machine; the criterion bench `benches/bc6h.rs` is the record), and
+//! the median and quartiles of the per-round ratios (steadier than the best when the
+//! load from neighbours comes and goes):
 //! `cargo run --release --example bc6h_cost -- volume64 default 20`.
 
 use probepack::bc6h::metrics::quality;
@@ -102,20 +104,32 @@ fn main() {
     if let Some(rounds) = args.get(3) {
         let rounds: usize = rounds.parse().expect("ROUNDS: a count");
         let (mut best_ours, mut best_peer) = (f64::INFINITY, f64::INFINITY);
+        let mut ratios = Vec::with_capacity(rounds);
         for _ in 0..rounds {
             let t = std::time::Instant::now();
             std::hint::black_box(ours());
-            best_ours = best_ours.min(t.elapsed().as_secs_f64());
+            let a = t.elapsed().as_secs_f64();
             let t = std::time::Instant::now();
             std::hint::black_box(peer("fast"));
-            best_peer = best_peer.min(t.elapsed().as_secs_f64());
+            let b = t.elapsed().as_secs_f64();
+            best_ours = best_ours.min(a);
+            best_peer = best_peer.min(b);
+            ratios.push(b / a);
         }
+        ratios.sort_by(f64::total_cmp);
+        let q = |f: f64| ratios[((ratios.len() - 1) as f64 * f).round() as usize];
         let mpix = (w * h) as f64 / 1e6;
         println!(
             "best of {rounds}: {profile:?} {:.2} Mpix/s, intel fast {:.2} Mpix/s, ratio {:.3}",
             mpix / best_ours,
             mpix / best_peer,
             best_peer / best_ours
+        );
+        println!(
+            "per-round ratio: median {:.3}, quartiles {:.3} {:.3}",
+            q(0.5),
+            q(0.25),
+            q(0.75)
         );
     }
 }

@@ -479,6 +479,10 @@ struct Config {
     /// Skip the two-region search when the best one-region error is at most this
     /// (sum over the block's 48 values of squared half-bit error).
     good_enough: f64,
+    /// With the log measure, refine the one-region candidate only where its error
+    /// before refinement is within `good_enough` (the blocks that stay one-region);
+    /// the others go on to the two-region search unrefined.
+    refine_one_within: bool,
 }
 
 fn config(p: Bc6hProfile) -> Config {
@@ -492,6 +496,7 @@ fn config(p: Bc6hProfile) -> Config {
             refine_two_delta: 1,
             delta_first: true,
             good_enough: 0.0,
+            refine_one_within: false,
         },
         Bc6hProfile::Default => Config {
             all_one_region: false,
@@ -505,6 +510,11 @@ fn config(p: Bc6hProfile) -> Config {
             // (measured on grace, pisa, uffizi, volume64: RMSLE +0.1..0.6% against
             // 2 half-ulps, for 15% fewer instructions).
             good_enough: 48.0 * 1024.0,
+            // The blocks that go on to two regions skip the one-region refinement:
+            // 7.7% fewer instructions on volume64 (0.6% on grace, where more blocks
+            // then go on to two regions), RMSLE -0.1% (volume64) to +2.4% (grace),
+            // still 12% under intel_tex_2 basic's on grace (formats/bc6h.md).
+            refine_one_within: true,
         },
         Bc6hProfile::Best => Config {
             all_one_region: true,
@@ -515,6 +525,7 @@ fn config(p: Bc6hProfile) -> Config {
             refine_two_delta: 4,
             delta_first: false,
             good_enough: 0.0,
+            refine_one_within: false,
         },
     }
 }
@@ -1166,13 +1177,20 @@ fn best_of_lane(q0: i32, max: i32, cost: impl Fn(i32) -> f32) -> i32 {
 /// Fits mode `m` on `partition` from the continuous endpoints `fit`, refining.
 fn try_mode(blk: &Block, m: u8, partition: u8, fit: &Fit, cfg: &Config) -> Cand {
     let mi = mode(m);
-    let mut best = evaluate(
+    let best = evaluate(
         blk,
         mi,
         partition,
         quantize_fit(fit, mi, blk.signed),
         cfg.exhaustive,
     );
+    refined(blk, best, partition, cfg)
+}
+
+/// `best` after up to `cfg.refine` least-squares rounds (each kept while it lowers the
+/// error).
+fn refined(blk: &Block, mut best: Cand, partition: u8, cfg: &Config) -> Cand {
+    let mi = mode(best.mode);
     for _ in 0..cfg.refine {
         if best.err == 0.0 {
             break;
@@ -1392,13 +1410,21 @@ fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
     } else {
         None
     };
+    // Refinement of the one-region candidates, or (`refine_one_within`, log measure)
+    // none until the one-region search is done. (With the linear measure, skipping it
+    // left an SF16 block of `tests/pack.rs` 1.5× the error.)
+    let within = cfg.refine_one_within && blk.measure() == Bc6hMeasure::Log;
+    let cfg1 = Config {
+        refine: if within { 0 } else { cfg.refine },
+        ..config(profile)
+    };
     let mut best;
     let mut tried = false;
     if let Some(&m) = first_delta {
-        best = try_mode(blk, m, 0, &fit1, &cfg);
+        best = try_mode(blk, m, 0, &fit1, &cfg1);
         tried = true;
     } else {
-        best = try_mode(blk, 11, 0, &fit1, &cfg);
+        best = try_mode(blk, 11, 0, &fit1, &cfg1);
     }
     for &m in &ONE_REGION_DELTA {
         if tried {
@@ -1409,7 +1435,7 @@ fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
         }
         let mi = mode(m);
         if cfg.all_one_region || deltas_fit(mi, &quantize_fit_rough(&fit1, mi, blk.signed)) {
-            let c = try_mode(blk, m, 0, &fit1, &cfg);
+            let c = try_mode(blk, m, 0, &fit1, &cfg1);
             tried = true;
             if c.err < best.err {
                 best = c;
@@ -1427,11 +1453,14 @@ fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
         let fits =
             |&&m: &&u8| deltas_fit(mode(m), &quantize_fit_rough(&fit11, mode(m), blk.signed));
         if let Some(&m) = ONE_REGION_DELTA.iter().find(fits) {
-            let c = try_mode(blk, m, 0, &fit11, &cfg);
+            let c = try_mode(blk, m, 0, &fit11, &cfg1);
             if c.err < best.err {
                 best = c;
             }
         }
+    }
+    if within && best.err <= cfg.good_enough {
+        best = refined(blk, best, 0, &cfg);
     }
     if cfg.partitions > 0 && best.err > cfg.good_enough {
         let mut order = [(0f32, 0u8); 32];
@@ -1500,26 +1529,8 @@ fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
         }
         // When the search refined the delta modes less: `refine` rounds for the best
         // two-region candidate.
-        let mi = mode(best.mode);
-        if cfg.refine_two_delta < cfg.refine && mi.two_region {
-            for _ in 0..cfg.refine {
-                if best.err == 0.0 {
-                    break;
-                }
-                let f = ls_fit(blk, &best, mi);
-                let c = evaluate(
-                    blk,
-                    mi,
-                    best.partition,
-                    quantize_fit(&f, mi, blk.signed),
-                    cfg.exhaustive,
-                );
-                if c.err < best.err {
-                    best = c;
-                } else {
-                    break;
-                }
-            }
+        if cfg.refine_two_delta < cfg.refine && mode(best.mode).two_region {
+            best = refined(blk, best, best.partition, &cfg);
         }
     }
     pack(&to_fields(&best))

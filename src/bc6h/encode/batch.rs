@@ -384,7 +384,7 @@ fn phase_body(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>, two
     // compiled search (64k instructions to 32k in the AVX-512 compilation).
     let (best, at_once) = match prev {
         None => {
-            let best = one_region(&ln);
+            let best = one_region(&ln, two);
             let good_enough = config(Bc6hProfile::Default).good_enough;
             if !(two && best.err.iter().all(|&e| e as f64 > good_enough)) {
                 return (best, false);
@@ -418,9 +418,12 @@ unsafe fn phase_wide(
     phase_body(bits, signed, prev, two)
 }
 
-/// The one-region search (see the module docs).
+/// The one-region search (see the module docs). With `two` (Default), the
+/// least-squares round runs only on the blocks whose principal-axis candidate is
+/// within the profile's `good_enough`, those that stay one-region: the others go on to
+/// the two-region search unrefined (see `Config::refine_one_within`).
 #[inline(always)]
-fn one_region(ln: &Lanes) -> CandL {
+fn one_region(ln: &Lanes, two: bool) -> CandL {
     let signed = ln.signed;
     let all = [[1f32; L]; 16];
     let zero_r1 = [[false; L]; 16];
@@ -447,19 +450,26 @@ fn one_region(ln: &Lanes) -> CandL {
         &no_anchor,
         &quantize(&fit1, &mp, signed),
     );
+    let good_enough = config(Bc6hProfile::Default).good_enough;
+    let stays: M = std::array::from_fn(|l| !two || best.err[l] as f64 <= good_enough);
+    let was11: M = std::array::from_fn(|l| m[l] == 11);
+    if !stays.iter().any(|&b| b) && !was11.iter().any(|&b| b) {
+        return best;
+    }
     let refined = ls_fit::<16, false>(ln, &best, &zero_r1, &mp);
-    let c = evaluate::<16, false>(
-        ln,
-        &mp,
-        &[0; L],
-        &zero_r1,
-        &no_anchor,
-        &quantize(&refined, &mp, signed),
-    );
-    keep_better(&mut best, &c, &[true; L]);
+    if stays.iter().any(|&b| b) {
+        let c = evaluate::<16, false>(
+            ln,
+            &mp,
+            &[0; L],
+            &zero_r1,
+            &no_anchor,
+            &quantize(&refined, &mp, signed),
+        );
+        keep_better(&mut best, &c, &stays);
+    }
     // No delta mode fitted the principal-axis fit: the most precise one that fits mode
     // 11's least-squares endpoints (those of its refinement round).
-    let was11: M = std::array::from_fn(|l| m[l] == 11);
     if was11.iter().any(|&b| b) {
         let refined1 = refined;
         let mut m2 = [0i32; L];
