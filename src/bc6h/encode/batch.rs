@@ -11,7 +11,7 @@
 //!
 //! The search is [`super::encode`]'s (the same measure, the same exact palettes and the
 //! same decoder arithmetic, the same index search among the 3 entries nearest each
-//! texel's projection), with each fit ordered so that its anchor texel projects nearer
+//! texel's projection, narrowed to the 2 either side of it for UF16), with each fit ordered so that its anchor texel projects nearer
 //! the first endpoint (the delta check made on
 //! the fit then holds after index selection, which otherwise swaps the endpoints of
 //! about half the blocks). One region (Fast stops here): the most precise one-region
@@ -1098,12 +1098,13 @@ fn palette_line<const N: usize>(q: &[[I; 3]; 2], bits: &I, signed: bool) -> Line
 }
 
 /// Every texel's nearest palette entry (in the error domain, ties to the lower index)
-/// among the 3 nearest its projection on the palette's [`Line`] (as the per-block
-/// search: a texel far below its block's level may not take an entry far from its own
-/// level in half-bit space, which the floored measure would allow), and the block
-/// error; with `RESTRICT`, the anchors (texel 0, and `anchor1` for region 1) only in the
-/// palette's lower half. The distance uses fused multiply-adds (`mul_add`: one
-/// rounding, the same value on every path).
+/// among those nearest its projection on the palette's [`Line`] (the 2 either side
+/// of it for UF16, the 3 nearest for SF16; the per-block search takes 3: a texel far
+/// below its block's level may not take an entry far from its own level in half-bit
+/// space, which the floored measure would allow), and the block error; with
+/// `RESTRICT`, the anchors (texel 0, and `anchor1` for region 1) only in the palette's
+/// lower half. The distance uses fused multiply-adds (`mul_add`: one rounding, the
+/// same value on every path).
 #[inline(always)]
 fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
     ln: &Lanes,
@@ -1113,6 +1114,11 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
     anchor1: &I,
 ) -> ([[u8; L]; 16], F) {
     let [pg0, pg1] = pg;
+    // UF16: the two entries either side of the projection; SF16: the three nearest it
+    // (about zero, where the measure is linear and half bits are not, the nearest in
+    // the error domain can be two steps from the projection; two entries cost SF16
+    // 3.9% more total error on `no_worse_than_the_per_block_search`'s blocks).
+    let (round_up, below) = if ln.signed { (0.5, 1) } else { (0.0, 0) };
     let mut idx = [[0u8; L]; 16];
     let mut err = [0f32; L];
     for t in 0..16 {
@@ -1126,7 +1132,7 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
                 };
             }
         }
-        // Only the 3 entries nearest the texel's projection on its palette's line.
+        // Only the entries nearest the texel's projection on its palette's line.
         let mut lo = [0i32; L];
         let mut hi = [0i32; L];
         // Both regions' values are computed and one is selected: choosing the region's
@@ -1148,8 +1154,8 @@ fn select<const N: usize, const TWO: bool, const RESTRICT: bool>(
             } else {
                 p0
             };
-            let k0 = trunc_clamped(proj + 0.5, 0.0, (lim[l] - 1) as f32);
-            lo[l] = k0 - 1;
+            let k0 = trunc_clamped(proj + round_up, 0.0, (lim[l] - 1) as f32);
+            lo[l] = k0 - below;
             hi[l] = k0 + 1;
         }
         // The entries any lane's window reaches (the others cannot be chosen).
