@@ -723,7 +723,18 @@ fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
             }
         }
     }
-    let [c00, c01, c02, c11, c12, c22] = cov;
+    // The covariance scaled by its trace (eigenvalues in [0, 1]), so that four power
+    // steps need no normalisation between them (a square root and a division each
+    // had been a chain of latencies through the steps).
+    let mut cs = cov;
+    for l in 0..L {
+        let tr = cov[0][l] + cov[3][l] + cov[5][l];
+        let it = 1.0 / if tr > 0.0 && tr.is_finite() { tr } else { 1.0 };
+        for s in 0..6 {
+            cs[s][l] = cov[s][l] * it;
+        }
+    }
+    let [c00, c01, c02, c11, c12, c22] = cs;
     let mut v = [[0f32; L]; 3];
     for l in 0..L {
         let (a, b, c) = if c00[l] >= c11[l] && c00[l] >= c22[l] {
@@ -737,19 +748,14 @@ fn pca(ln: &Lanes, inr: &[F; 16]) -> [[F; 3]; 2] {
         v[1][l] = b;
         v[2][l] = c;
     }
-    let mut live = [true; L];
     for _ in 0..4 {
         for l in 0..L {
             let w0 = c00[l] * v[0][l] + c01[l] * v[1][l] + c02[l] * v[2][l];
             let w1 = c01[l] * v[0][l] + c11[l] * v[1][l] + c12[l] * v[2][l];
             let w2 = c02[l] * v[0][l] + c12[l] * v[1][l] + c22[l] * v[2][l];
-            let norm = (w0 * w0 + w1 * w1 + w2 * w2).sqrt();
-            live[l] &= norm > 1e-20 && norm.is_finite();
-            let inv = 1.0 / if live[l] { norm } else { 1.0 };
-            let keep = -(live[l] as i32);
-            v[0][l] = blend_f(v[0][l], w0 * inv, keep);
-            v[1][l] = blend_f(v[1][l], w1 * inv, keep);
-            v[2][l] = blend_f(v[2][l], w2 * inv, keep);
+            v[0][l] = w0;
+            v[1][l] = w1;
+            v[2][l] = w2;
         }
     }
     let mut ok = [false; L];
