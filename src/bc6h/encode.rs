@@ -479,9 +479,10 @@ struct Config {
     /// Skip the two-region search when the best one-region error is at most this
     /// (sum over the block's 48 values of squared half-bit error).
     good_enough: f64,
-    /// With the log measure, refine the one-region candidate only where its error
-    /// before refinement is within `good_enough` (the blocks that stay one-region);
-    /// the others go on to the two-region search unrefined.
+    /// With the log measure, refine the one-region candidate (and look for a delta
+    /// mode fitting mode 11's refined endpoints) only where its error before
+    /// refinement is within `good_enough` (the blocks that stay one-region); the
+    /// others go on to the two-region search unrefined.
     refine_one_within: bool,
 }
 
@@ -510,10 +511,11 @@ fn config(p: Bc6hProfile) -> Config {
             // (measured on grace, pisa, uffizi, volume64: RMSLE +0.1..0.6% against
             // 2 half-ulps, for 15% fewer instructions).
             good_enough: 48.0 * 1024.0,
-            // The blocks that go on to two regions skip the one-region refinement:
-            // 7.7% fewer instructions on volume64 (0.6% on grace, where more blocks
-            // then go on to two regions), RMSLE -0.1% (volume64) to +2.4% (grace),
-            // still 12% under intel_tex_2 basic's on grace (formats/bc6h.md).
+            // The blocks that go on to two regions skip the one-region refinement and
+            // mode 11's follow-up: 13.6% fewer instructions on volume64 (1.9% on
+            // grace, where more blocks then go on to two regions), RMSLE -0.1%
+            // (volume64) to +2.4% (grace), still 12% under intel_tex_2 basic's on
+            // grace (formats/bc6h.md).
             refine_one_within: true,
         },
         Bc6hProfile::Best => Config {
@@ -1445,10 +1447,11 @@ fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
             }
         }
     }
-    if !tried && best.err > 0.0 {
+    if !tried && best.err > 0.0 && (!within || best.err <= cfg.good_enough) {
         // No delta mode fits the principal-axis fit, whose extremes can span much more
         // than the fit the error measure wants (texels below the floor weigh little):
-        // the most precise one that fits mode 11's refined endpoints, if any.
+        // the most precise one that fits mode 11's refined endpoints, if any (with
+        // `refine_one_within`, only for the blocks that stay one-region).
         let fit11 = ls_fit(blk, &best, mode(11));
         let fits =
             |&&m: &&u8| deltas_fit(mode(m), &quantize_fit_rough(&fit11, mode(m), blk.signed));

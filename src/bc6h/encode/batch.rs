@@ -419,9 +419,10 @@ unsafe fn phase_wide(
 }
 
 /// The one-region search (see the module docs). With `two` (Default), the
-/// least-squares round runs only on the blocks whose principal-axis candidate is
-/// within the profile's `good_enough`, those that stay one-region: the others go on to
-/// the two-region search unrefined (see `Config::refine_one_within`).
+/// least-squares round and mode 11's follow-up run only on the blocks whose
+/// principal-axis candidate is within the profile's `good_enough`, those that stay
+/// one-region: the others go on to the two-region search unrefined (see
+/// `Config::refine_one_within`).
 #[inline(always)]
 fn one_region(ln: &Lanes, two: bool) -> CandL {
     let signed = ln.signed;
@@ -452,22 +453,20 @@ fn one_region(ln: &Lanes, two: bool) -> CandL {
     );
     let good_enough = config(Bc6hProfile::Default).good_enough;
     let stays: M = std::array::from_fn(|l| !two || best.err[l] as f64 <= good_enough);
-    let was11: M = std::array::from_fn(|l| m[l] == 11);
-    if !stays.iter().any(|&b| b) && !was11.iter().any(|&b| b) {
+    if !stays.iter().any(|&b| b) {
         return best;
     }
+    let was11: M = std::array::from_fn(|l| m[l] == 11 && stays[l]);
     let refined = ls_fit::<16, false>(ln, &best, &zero_r1, &mp);
-    if stays.iter().any(|&b| b) {
-        let c = evaluate::<16, false>(
-            ln,
-            &mp,
-            &[0; L],
-            &zero_r1,
-            &no_anchor,
-            &quantize(&refined, &mp, signed),
-        );
-        keep_better(&mut best, &c, &stays);
-    }
+    let c = evaluate::<16, false>(
+        ln,
+        &mp,
+        &[0; L],
+        &zero_r1,
+        &no_anchor,
+        &quantize(&refined, &mp, signed),
+    );
+    keep_better(&mut best, &c, &stays);
     // No delta mode fitted the principal-axis fit: the most precise one that fits mode
     // 11's least-squares endpoints (those of its refinement round).
     if was11.iter().any(|&b| b) {
