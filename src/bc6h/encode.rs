@@ -1312,9 +1312,10 @@ pub(crate) fn moments(w: f32, u: [f32; 3]) -> [f32; 10] {
 }
 
 /// Weighted moments `s[k][p]` (sums, the weight sum last) of one region of each
-/// partition `p` → residual estimate. The covariance is scaled by its trace, then two
-/// power steps from the row of the largest diagonal entry and the Rayleigh quotient
-/// give a lower bound on the largest eigenvalue, close for these 3×3 matrices.
+/// partition `p` → residual estimate. The covariance is scaled by the power of two
+/// nearest its trace, then two power steps from the row of the largest diagonal entry
+/// and the Rayleigh quotient give a lower bound on the largest eigenvalue, close for
+/// these 3×3 matrices.
 #[inline(always)]
 fn region_scores(s: &[[f32; 32]; 10]) -> [f32; 32] {
     let mut out = [0f32; 32];
@@ -1341,7 +1342,12 @@ pub(crate) fn region_residual(s: impl Fn(usize) -> f32) -> f32 {
     let c22 = s(8) - s2 * s2 * inv;
     let trace = c00 + c11 + c22;
     let spread = some && trace > 0.0;
-    let it = 1.0 / if spread { trace } else { 1.0 };
+    // Scaled by 2^-e for the trace's binary exponent e (kept in the normal range), so
+    // that the scaled trace `trace · it` lies in [1, 2): exact, and no division (as
+    // `1 / trace`, a third division per region, 3.5% of Default's time on volume64
+    // and grace, measured in one process against the division).
+    let e = ((trace.to_bits() >> 23) & 0xFF).clamp(1, 253);
+    let it = f32::from_bits((254 - e) << 23);
     let (c00, c01, c02) = (c00 * it, c01 * it, c02 * it);
     let (c11, c12, c22) = (c11 * it, c12 * it, c22 * it);
     let (v0, v1, v2) = if c00 >= c11 && c00 >= c22 {
@@ -1359,8 +1365,9 @@ pub(crate) fn region_residual(s: impl Fn(usize) -> f32) -> f32 {
     let x2 = c02 * w0 + c12 * w1 + c22 * w2;
     let ww = w0 * w0 + w1 * w1 + w2 * w2;
     let wx = w0 * x0 + w1 * x1 + w2 * x2;
+    // The largest eigenvalue's share of the trace.
     let lambda = if ww > 0.0 {
-        (wx / if ww > 0.0 { ww } else { 1.0 }).clamp(0.0, 1.0)
+        (wx / if ww > 0.0 { ww * (trace * it) } else { 1.0 }).clamp(0.0, 1.0)
     } else {
         0.0
     };
@@ -1599,6 +1606,78 @@ fn predicted_decode(f: &Bc6hFields, signed: bool) -> [[u16; 3]; 16] {
 mod tests {
     use super::*;
     use crate::bc6h::pack::{finish_unquantize, reference_decode, unpack};
+
+    /// `region_residual` against the exact value from the covariance's eigenvalues
+    /// (f64, nalgebra): `trace − (48/49) λ_max`. Power steps give a lower bound on
+    /// `λ_max`, so the estimate is never below the exact residual (within f32
+    /// rounding), and is close above it for the regions a block gives (points along a
+    /// line with scatter).
+    #[test]
+    fn region_residual_is_the_eigenvalue_residual() {
+        // f32 moments about the block mean and f32 covariances: relative to the trace.
+        const ROUNDING: f64 = 1e-4;
+        // Two power steps from the largest diagonal row converge slowly where the two
+        // largest eigenvalues are close (a region with as much scatter as spread,
+        // where the estimate matters least). Measured above the exact value, as
+        // fractions of the trace: median 1e-5, 90th percentile 0.0056, worst 0.15.
+        const TYPICAL: f64 = 0.01;
+        const WORST: f64 = 0.2;
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut worst = 0f64;
+        let mut gaps = Vec::new();
+        for case in 0..2000 {
+            let n = 2 + case % 15;
+            let scale = 10f64.powf(rnd() * 6.0 - 2.0);
+            let dir = [rnd() - 0.5, rnd() - 0.5, rnd() - 0.5];
+            let scatter = rnd() * rnd();
+            let mut m = [0f32; 10];
+            let mut exact = [[0f64; 3]; 3];
+            let mut pts = Vec::new();
+            for _ in 0..n {
+                let t = rnd() - 0.5;
+                let u: [f64; 3] =
+                    std::array::from_fn(|c| scale * (t * dir[c] + scatter * (rnd() - 0.5)));
+                let w = 0.1 + rnd();
+                pts.push((w, u));
+                let mm = moments(w as f32, u.map(|v| v as f32));
+                for k in 0..10 {
+                    m[k] += mm[k];
+                }
+            }
+            let wsum: f64 = pts.iter().map(|p| p.0).sum();
+            let mean: [f64; 3] =
+                std::array::from_fn(|c| pts.iter().map(|p| p.0 * p.1[c]).sum::<f64>() / wsum);
+            for (w, u) in &pts {
+                for i in 0..3 {
+                    for j in 0..3 {
+                        exact[i][j] += w * (u[i] - mean[i]) * (u[j] - mean[j]);
+                    }
+                }
+            }
+            let mat = nalgebra::Matrix3::from_fn(|i, j| exact[i][j]);
+            let eig = nalgebra::SymmetricEigen::new(mat).eigenvalues;
+            let trace = mat.trace();
+            let want = trace - 48.0 / 49.0 * eig.max();
+            let got = region_residual(|k| m[k]) as f64;
+            assert!(
+                got >= want - ROUNDING * trace,
+                "case {case}: {got} below the exact {want} (trace {trace})"
+            );
+            worst = worst.max((got - want) / trace);
+            gaps.push((got - want) / trace);
+        }
+        gaps.sort_by(f64::total_cmp);
+        let p90 = gaps[gaps.len() * 9 / 10];
+        eprintln!("region_residual above the exact value: 90th percentile {p90:.5}, worst {worst:.5} of the trace");
+        assert!(p90 <= TYPICAL, "90th percentile {p90}");
+        assert!(worst <= WORST, "worst {worst}");
+    }
 
     /// The AVX2 and AVX-512 compilations of the lane kernels (those this CPU has) and
     /// the portable one give the same bytes (each path forced on this thread), on a crop of grace.hdr (UF16,
