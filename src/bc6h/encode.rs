@@ -1344,8 +1344,8 @@ pub(crate) fn region_residual(s: impl Fn(usize) -> f32) -> f32 {
     let spread = some && trace > 0.0;
     // Scaled by 2^-e for the trace's binary exponent e (kept in the normal range), so
     // that the scaled trace `trace · it` lies in [1, 2): exact, and no division (as
-    // `1 / trace`, a third division per region, 3.5% of Default's time on volume64
-    // and grace, measured in one process against the division).
+    // `1 / trace`, a third division per region: Default 1-2% faster on volume64 and
+    // grace, measured in one process against the division, in alternating order).
     let e = ((trace.to_bits() >> 23) & 0xFF).clamp(1, 253);
     let it = f32::from_bits((254 - e) << 23);
     let (c00, c01, c02) = (c00 * it, c01 * it, c02 * it);
