@@ -484,6 +484,9 @@ struct Config {
     /// refinement is within `good_enough` (the blocks that stay one-region); the
     /// others go on to the two-region search unrefined.
     refine_one_within: bool,
+    /// With the log measure, refine the best two-region candidate of UF16 blocks
+    /// (where `refine_two_delta < refine`); SF16 blocks always are.
+    refine_two_unsigned: bool,
 }
 
 fn config(p: Bc6hProfile) -> Config {
@@ -498,6 +501,7 @@ fn config(p: Bc6hProfile) -> Config {
             delta_first: true,
             good_enough: 0.0,
             refine_one_within: false,
+            refine_two_unsigned: true,
         },
         Bc6hProfile::Default => Config {
             all_one_region: false,
@@ -517,6 +521,12 @@ fn config(p: Bc6hProfile) -> Config {
             // (volume64) to +2.4% (grace), still 12% under intel_tex_2 basic's on
             // grace (formats/bc6h.md).
             refine_one_within: true,
+            // UF16 takes its best two-region candidate unrefined: 15% fewer
+            // instructions on volume64 and 10% on grace, Default 12-18% faster, RMSLE
+            // +1.5% (pisa) to +3.8% (grace), still under intel_tex_2 basic's on every
+            // image of the bench (formats/bc6h.md, session 8). SF16 keeps the round
+            // (the zero-crossing blocks of the tests need it).
+            refine_two_unsigned: false,
         },
         Bc6hProfile::Best => Config {
             all_one_region: true,
@@ -528,6 +538,7 @@ fn config(p: Bc6hProfile) -> Config {
             delta_first: false,
             good_enough: 0.0,
             refine_one_within: false,
+            refine_two_unsigned: true,
         },
     }
 }
@@ -1539,7 +1550,8 @@ fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
         }
         // When the search refined the delta modes less: `refine` rounds for the best
         // two-region candidate.
-        if cfg.refine_two_delta < cfg.refine && mode(best.mode).two_region {
+        let skip = !cfg.refine_two_unsigned && blk.measure() == Bc6hMeasure::Log && !blk.signed;
+        if cfg.refine_two_delta < cfg.refine && mode(best.mode).two_region && !skip {
             best = refined(blk, best, best.partition, &cfg);
         }
     }

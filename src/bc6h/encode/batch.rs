@@ -11,16 +11,17 @@
 //!
 //! The search is [`super::encode`]'s (the same measure, the same exact palettes and the
 //! same decoder arithmetic, the same index search among the 3 entries nearest each
-//! texel's projection, narrowed to the 2 either side of it for UF16), with each fit ordered so that its anchor texel projects nearer
-//! the first endpoint (the delta check made on
-//! the fit then holds after index selection, which otherwise swaps the endpoints of
-//! about half the blocks). One region (Fast stops here): the most precise one-region
-//! delta mode that fits the principal-axis fit, else mode 11 and then the most precise
-//! delta mode that fits mode 11's refined fit; one least-squares round. Default, when
-//! the error is above its `good_enough`: the two best-ranked partitions, each with the
-//! most precise two-region delta mode that fits (else mode 10; for SF16, refined, then
-//! the delta modes again), and one least-squares round for the best two-region
-//! candidate.
+//! texel's projection, narrowed to the 2 either side of it for UF16), with each fit
+//! ordered so that its anchor texel projects nearer the first endpoint (the delta check
+//! made on the fit then holds after index selection, which otherwise swaps the
+//! endpoints of about half the blocks). One region (Fast stops here): the most precise
+//! one-region delta mode that fits the principal-axis fit, else mode 11 and then the
+//! most precise delta mode that fits mode 11's refined fit; one least-squares round
+//! (Default: only for the blocks within its `good_enough`, which stay one-region).
+//! Default, when the error is above its `good_enough`: the two best-ranked partitions,
+//! each with the most precise two-region delta mode that fits (else mode 10; for SF16,
+//! refined, then the delta modes again), and, for SF16, one least-squares round for
+//! the best two-region candidate.
 //!
 //! Per-lane choices are written as selects of computed values, bit blends under lane
 //! masks ([`blend`]) or exclusive ors: a conditional store (`if c { a[l] = b }`)
@@ -544,19 +545,22 @@ fn two_regions(ln: &Lanes, mut best: CandL) -> CandL {
         }
     }
     let mut b2 = best2.expect("two partitions ranked");
-    // One least-squares round for the best two-region candidate.
-    let (r1, anchor) = regions_of(&b2.partition);
-    let mp = mode_lanes(&b2.mode);
-    let f = ls_fit::<8, true>(ln, &b2, &r1, &mp);
-    let c = evaluate::<8, true>(
-        ln,
-        &mp,
-        &b2.partition,
-        &r1,
-        &anchor,
-        &quantize(&f, &mp, signed),
-    );
-    keep_better(&mut b2, &c, &[true; L]);
+    // SF16: one least-squares round for the best two-region candidate. UF16 takes it
+    // unrefined (see `Config::refine_two_unsigned`).
+    if signed {
+        let (r1, anchor) = regions_of(&b2.partition);
+        let mp = mode_lanes(&b2.mode);
+        let f = ls_fit::<8, true>(ln, &b2, &r1, &mp);
+        let c = evaluate::<8, true>(
+            ln,
+            &mp,
+            &b2.partition,
+            &r1,
+            &anchor,
+            &quantize(&f, &mp, signed),
+        );
+        keep_better(&mut b2, &c, &[true; L]);
+    }
     keep_better(&mut best, &b2, &[true; L]);
     best
 }
