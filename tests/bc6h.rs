@@ -652,7 +652,8 @@ fn quality_vs_intel_on_grace() {
     // measured worst 0.95 Best, 0.86 Default.
     const WORST_BLOCK: f64 = 1.0;
     // The floor trades log2 accuracy of such texels for absolute accuracy (RMSLE): the
-    // overall RMSE log2 stays within 5% of intel basic's (measured +0.7% Default).
+    // overall RMSE log2 stays within 5% of intel basic's (measured +3.1% Default: 0.0886
+    // against 0.0859, since Default takes UF16 two-region candidates unrefined).
     const LOG2_VS_INTEL: f64 = 1.05;
     assert!(
         default.rmse_log2 <= LOG2_VS_INTEL * i_basic.rmse_log2,
