@@ -42,16 +42,20 @@
 //!   refined endpoints, only when none does), plus the two partitions a cheap
 //!   principal-axis estimate ranks best, each with the most precise two-region delta
 //!   mode whose deltas fit (else mode 10, then the most precise delta mode that fits
-//!   mode 10's refined endpoints); one refinement, except that the two-region delta
-//!   modes are compared unrefined and only the best two-region candidate is refined.
-//!   The two-region search is skipped when one region is already within ~32
-//!   half-ulps RMS (~0.03 stops).
+//!   mode 10's refined endpoints). The two-region search is skipped when one region
+//!   is already within ~32 half-ulps RMS (~0.03 stops); those blocks get one
+//!   refinement. With the log measure the blocks that go on to two regions skip the
+//!   one-region refinement and mode 11's follow-up, the two-region candidates are
+//!   compared unrefined, and only SF16 refines the best of them (UF16 takes it
+//!   unrefined: 12-18% faster for RMSLE +1.5-3.8%, `formats/bc6h.md`); with the
+//!   linear measure the one-region candidates and the best two-region candidate are
+//!   refined once (the two-region delta modes compared unrefined).
 //! - `Best`: all 14 modes, all 32 partitions, up to four refinements.
 //!
 //! Index search: `Fast` and `Default` choose each texel's index among the three
 //! palette entries nearest its projection on the line through the palette's ends in
-//! half-bit space (the nearest in the error domain among those), `Best` among all of
-//! them.
+//! half-bit space (the nearest in the error domain among those; for UF16 with the log
+//! measure, among the two either side of the projection), `Best` among all of them.
 //!
 //! Speed: with the log measure, `Fast` and `Default` search 16 blocks at once, one per
 //! SIMD lane (`encode::batch`; the blocks that one region leaves above the threshold
