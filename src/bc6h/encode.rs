@@ -458,6 +458,7 @@ struct Cand {
 }
 
 /// Search settings of a profile.
+#[derive(Clone, Copy)]
 struct Config {
     /// Try every one-region mode (else 11 and the most precise delta mode that fits).
     all_one_region: bool,
@@ -479,17 +480,20 @@ struct Config {
     /// Skip the two-region search when the best one-region error is at most this
     /// (sum over the block's 48 values of squared half-bit error).
     good_enough: f64,
-    /// With the log measure, refine the one-region candidate (and look for a delta
-    /// mode fitting mode 11's refined endpoints) only where its error before
-    /// refinement is within `good_enough` (the blocks that stay one-region); the
-    /// others go on to the two-region search unrefined.
+    /// Refine the one-region candidate (and look for a delta mode fitting mode 11's
+    /// refined endpoints) only where its error before refinement is within
+    /// `good_enough` (the blocks that stay one-region); the others go on to the
+    /// two-region search unrefined.
     refine_one_within: bool,
-    /// With the log measure, refine the best two-region candidate of UF16 blocks
-    /// (where `refine_two_delta < refine`); SF16 blocks always are.
+    /// Refine the best two-region candidate of UF16 blocks (where `refine_two_delta <
+    /// refine`); SF16 blocks always are.
     refine_two_unsigned: bool,
 }
 
-fn config(p: Bc6hProfile) -> Config {
+/// The settings of profile `p` with `measure` (the batch search, [`batch`], reads
+/// those of the log measure).
+fn config(p: Bc6hProfile, measure: Bc6hMeasure) -> Config {
+    let log = measure == Bc6hMeasure::Log;
     match p {
         Bc6hProfile::Fast => Config {
             all_one_region: false,
@@ -515,18 +519,19 @@ fn config(p: Bc6hProfile) -> Config {
             // (measured on grace, pisa, uffizi, volume64: RMSLE +0.1..0.6% against
             // 2 half-ulps, for 15% fewer instructions).
             good_enough: 48.0 * 1024.0,
-            // The blocks that go on to two regions skip the one-region refinement and
-            // mode 11's follow-up: 13.6% fewer instructions on volume64 (1.9% on
-            // grace, where more blocks then go on to two regions), RMSLE -0.1%
-            // (volume64) to +2.4% (grace), still 12% under intel_tex_2 basic's on
-            // grace (formats/bc6h.md).
-            refine_one_within: true,
-            // UF16 takes its best two-region candidate unrefined: 15% fewer
-            // instructions on volume64 and 10% on grace, Default 12-18% faster, RMSLE
-            // +1.5% (pisa) to +3.8% (grace), still under intel_tex_2 basic's on every
-            // image of the bench (formats/bc6h.md, session 8). SF16 keeps the round
-            // (the zero-crossing blocks of the tests need it).
-            refine_two_unsigned: false,
+            // Log measure: the blocks that go on to two regions skip the one-region
+            // refinement and mode 11's follow-up: 13.6% fewer instructions on
+            // volume64 (1.9% on grace, where more blocks then go on to two regions),
+            // RMSLE -0.1% (volume64) to +2.4% (grace), still 12% under intel_tex_2
+            // basic's on grace (formats/bc6h.md). (With the linear measure, skipping
+            // it left an SF16 block of `tests/pack.rs` 1.5× the error.)
+            refine_one_within: log,
+            // Log measure: UF16 takes its best two-region candidate unrefined: 15%
+            // fewer instructions on volume64 and 10% on grace, Default 12-18% faster,
+            // RMSLE +1.5% (pisa) to +3.8% (grace), still under intel_tex_2 basic's on
+            // every image of the bench (formats/bc6h.md, session 8). SF16 keeps the
+            // round (the zero-crossing blocks of the tests need it).
+            refine_two_unsigned: !log,
         },
         Bc6hProfile::Best => Config {
             all_one_region: true,
@@ -1415,11 +1420,11 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
 
 /// The per-block search.
 fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
-    let cfg = config(profile);
+    let cfg = config(profile, blk.measure());
     // The two-region delta modes' search: `refine_two_delta` rounds.
     let cfg2 = Config {
         refine: cfg.refine_two_delta,
-        ..config(profile)
+        ..cfg
     };
     let one = [0u8; 16];
     let e1 = pca_fit(blk, &one, 0);
@@ -1430,13 +1435,12 @@ fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
     } else {
         None
     };
-    // Refinement of the one-region candidates, or (`refine_one_within`, log measure)
-    // none until the one-region search is done. (With the linear measure, skipping it
-    // left an SF16 block of `tests/pack.rs` 1.5× the error.)
-    let within = cfg.refine_one_within && blk.measure() == Bc6hMeasure::Log;
+    // Refinement of the one-region candidates, or (`refine_one_within`) none until the
+    // one-region search is done.
+    let within = cfg.refine_one_within;
     let cfg1 = Config {
         refine: if within { 0 } else { cfg.refine },
-        ..config(profile)
+        ..cfg
     };
     let mut best;
     let mut tried = false;
@@ -1550,8 +1554,8 @@ fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
         }
         // When the search refined the delta modes less: `refine` rounds for the best
         // two-region candidate.
-        let skip = !cfg.refine_two_unsigned && blk.measure() == Bc6hMeasure::Log && !blk.signed;
-        if cfg.refine_two_delta < cfg.refine && mode(best.mode).two_region && !skip {
+        let refine_best = cfg.refine_two_unsigned || blk.signed;
+        if cfg.refine_two_delta < cfg.refine && mode(best.mode).two_region && refine_best {
             best = refined(blk, best, best.partition, &cfg);
         }
     }
@@ -1935,7 +1939,7 @@ mod tests {
                     Bc6hMeasure::Linear
                 };
                 let blk = Block::from_halfs(&bits, signed, measure);
-                let cfg = config(Bc6hProfile::Default);
+                let cfg = config(Bc6hProfile::Default, measure);
                 for m in 1..=14u8 {
                     let mi = mode(m);
                     let p = (rnd() % 32) as u8;

@@ -151,7 +151,7 @@ pub(crate) fn encode_bits(
 
 /// The chosen candidate of every block (see [`encode_bits`]).
 fn search_bits(bits: &[[[u16; 3]; 16]], signed: bool, profile: Bc6hProfile, isa: Isa) -> Vec<Cand> {
-    let good_enough = config(Bc6hProfile::Default).good_enough;
+    let good_enough = config(Bc6hProfile::Default, Bc6hMeasure::Log).good_enough;
     let two = profile == Bc6hProfile::Default;
     let all: Vec<usize> = (0..bits.len()).collect();
     let mut cands: Vec<Cand> = Vec::with_capacity(bits.len());
@@ -386,7 +386,7 @@ fn phase_body(bits: &[[[u16; L]; 3]; 16], signed: bool, prev: Option<CandL>, two
     let (best, at_once) = match prev {
         None => {
             let best = one_region(&ln, two);
-            let good_enough = config(Bc6hProfile::Default).good_enough;
+            let good_enough = config(Bc6hProfile::Default, Bc6hMeasure::Log).good_enough;
             if !(two && best.err.iter().all(|&e| e as f64 > good_enough)) {
                 return (best, false);
             }
@@ -422,8 +422,8 @@ unsafe fn phase_wide(
 /// The one-region search (see the module docs). With `two` (Default), the
 /// least-squares round and mode 11's follow-up run only on the blocks whose
 /// principal-axis candidate is within the profile's `good_enough`, those that stay
-/// one-region: the others go on to the two-region search unrefined (see
-/// `Config::refine_one_within`).
+/// one-region: the others go on to the two-region search unrefined
+/// (`Config::refine_one_within`).
 #[inline(always)]
 fn one_region(ln: &Lanes, two: bool) -> CandL {
     let signed = ln.signed;
@@ -452,8 +452,9 @@ fn one_region(ln: &Lanes, two: bool) -> CandL {
         &no_anchor,
         &quantize(&fit1, &mp, signed),
     );
-    let good_enough = config(Bc6hProfile::Default).good_enough;
-    let stays: M = std::array::from_fn(|l| !two || best.err[l] as f64 <= good_enough);
+    let cfg = config(Bc6hProfile::Default, Bc6hMeasure::Log);
+    let within = two && cfg.refine_one_within;
+    let stays: M = std::array::from_fn(|l| !within || best.err[l] as f64 <= cfg.good_enough);
     if !stays.iter().any(|&b| b) {
         return best;
     }
@@ -545,9 +546,9 @@ fn two_regions(ln: &Lanes, mut best: CandL) -> CandL {
         }
     }
     let mut b2 = best2.expect("two partitions ranked");
-    // SF16: one least-squares round for the best two-region candidate. UF16 takes it
-    // unrefined (see `Config::refine_two_unsigned`).
-    if signed {
+    // One least-squares round for the best two-region candidate: SF16 always, UF16
+    // only with `Config::refine_two_unsigned` (not Default's with the log measure).
+    if signed || config(Bc6hProfile::Default, Bc6hMeasure::Log).refine_two_unsigned {
         let (r1, anchor) = regions_of(&b2.partition);
         let mp = mode_lanes(&b2.mode);
         let f = ls_fit::<8, true>(ln, &b2, &r1, &mp);
