@@ -8,7 +8,8 @@
 //! - [`encoding`]: RGB and YCoCg encodings built on the bases;
 //! - [`table`]: the SH-reproduction metric;
 //! - [`bc6h`], [`bc1`], [`container`]: GPU texture codecs and files;
-//! - [`envmap`], [`probe`], [`io`]: data in and out.
+//! - [`envmap`], [`probe`], [`io`]: data in and out;
+//! - [`shader`]: the lookup shaders of packed volumes (WGSL, translated by naga).
 
 pub mod basis;
 pub mod bc1;
@@ -32,6 +33,7 @@ pub mod projection;
 pub mod quadrature;
 pub mod report;
 pub mod sh;
+pub mod shader;
 pub mod stability;
 pub mod table;
 pub mod texture;

@@ -130,6 +130,30 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Print the lookup shader of a packed layout (WGSL, or HLSL/GLSL/MSL translated by naga), validated by naga.
+    Shader {
+        /// Encoding (as for `pack`).
+        #[arg(long, required_unless_present = "manifest")]
+        encoding: Option<String>,
+        /// Texture format (as for `pack`).
+        #[arg(long, required_unless_present = "manifest")]
+        texture: Option<String>,
+        /// BC1 transfer: linear or sqrt (default linear).
+        #[arg(long)]
+        transfer: Option<String>,
+        /// The single-chroma layout (one scalar field times a chroma).
+        #[arg(long)]
+        mono: bool,
+        /// The per-brick layout (no shader reads it yet: an error).
+        #[arg(long)]
+        per_brick: bool,
+        /// Take encoding, texture, transfer and layout from a manifest written by `pack`.
+        #[arg(long)]
+        manifest: Option<PathBuf>,
+        /// Output language: wgsl, hlsl, glsl, msl.
+        #[arg(long, default_value = "wgsl")]
+        lang: String,
+    },
     /// Report error against run time for candidate encodings x storages; writes a table, JSON, CSV, Markdown, an SVG plot and PNG heat maps.
     Report {
         /// Input: probe data in any format `convert` reads, or an HDR environment map (.hdr, .exr lat-long or cross).
@@ -550,6 +574,26 @@ fn run() -> Result<()> {
             if !v.pass {
                 std::process::exit(1);
             }
+        }
+        Cmd::Shader {
+            encoding,
+            texture,
+            transfer,
+            mono,
+            per_brick,
+            manifest,
+            lang,
+        } => {
+            let req = probepack::shader::ShaderRequest {
+                manifest,
+                encoding,
+                texture,
+                transfer,
+                mono,
+                per_brick,
+                lang,
+            };
+            print!("{}", probepack::shader::command_source(&req)?);
         }
         Cmd::Report {
             input,

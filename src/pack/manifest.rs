@@ -115,6 +115,11 @@ pub struct Manifest {
     /// brick names its own encoding.
     #[serde(default)]
     pub bricks: Option<super::bricks::BrickManifest>,
+    /// The shader entry that reads this volume (`formats/shaders.md`; `probepack shader
+    /// --manifest` prints it): `ENCODING/STORAGE[-sqrt][/mono]`. `null` for a per-brick
+    /// volume and absent in manifests written before shaders were shipped.
+    #[serde(default)]
+    pub shader: Option<String>,
 }
 
 impl Manifest {
@@ -252,6 +257,13 @@ pub fn write_packed(
         });
     }
     let validity = write_validity(dir, stem, meta.valid.as_deref())?;
+    // Textures left out as constants carry the identity map; the written ones say
+    // which transfer the volume uses.
+    let transfer = textures
+        .iter()
+        .find(|t| t.texture.is_some())
+        .map_or(Transfer::Linear, |t| t.map.transfer);
+    let shader = crate::shader::entry_name(encoding, storage, transfer, meta.mono_chroma.is_some());
     let m = Manifest {
         probepack_manifest: MANIFEST_VERSION,
         encoding: encoding.name().into(),
@@ -276,6 +288,7 @@ pub fn write_packed(
         left_out: None,
         budget: None,
         bricks: None,
+        shader: Some(shader),
     };
     let path = dir.join(format!("{stem}.json"));
     write_manifest(&path, &m)?;

@@ -580,6 +580,7 @@ fn pack_file_bricks(
         left_out: Some(left_out),
         budget: None,
         bricks: Some(bm),
+        shader: None,
     };
     let path = dir.join(format!("{stem}.json"));
     write_manifest(&path, &m)?;

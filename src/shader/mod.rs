@@ -1,0 +1,354 @@
+//! Lookup shaders for packed probe volumes (`formats/shaders.md`).
+//!
+//! One description — the packed layout ([`crate::pack::layout`], or the single-chroma
+//! layout of [`crate::pack::pipeline::prepare`]), the encoding's weight functions and
+//! the storage's value mapping — generates WGSL text: a function
+//! `probe_lookup(position, normal) -> vec3<f32>`, the bindings it reads, and a compute
+//! entry point `probe_lookup_batch` that runs it over a buffer of queries (the tests run
+//! exactly that on a GPU API). [`ShaderSpec::source`] validates the text with `naga` and
+//! translates it to HLSL, GLSL or MSL.
+//!
+//! Texel addressing: `u = clamp((p − origin)/spacing, 0, dims − 1)` in texels, sampled at
+//! `(u + ½)/allocated_size`, so the filter only ever blends logical texels (never the
+//! padding of BC blocks, whose allocated width and height are multiples of 4). Value
+//! mapping per texture: `decoded = T⁻¹(filtered)·scale + bias` (T⁻¹(s) = s² for BC1 with
+//! the √ transfer): for the linear map this equals the trilinear blend of the decoded
+//! texels, because the filter weights sum to 1. A texture that `pack` left out because
+//! it is constant is bound as any texture (a 1×1×1 zero texture) with scale 0 and
+//! bias = the constant.
+
+mod translate;
+mod wgsl;
+
+use crate::bc1::Transfer;
+use crate::encoding::{ColorSpace, Encoding};
+use crate::error::{Error, Result};
+use crate::pack::manifest::Manifest;
+use crate::pack::{Storage, TextureSlot};
+use std::path::Path;
+
+pub use translate::Lang;
+
+/// Bind group of the volume (sampler, uniform block, one texture per slot).
+pub const VOLUME_GROUP: u32 = 0;
+/// Binding of the sampler (linear min/mag, nearest mip, clamp to edge).
+pub const SAMPLER_BINDING: u32 = 0;
+/// Binding of the `ProbeVolume` uniform block.
+pub const UNIFORM_BINDING: u32 = 1;
+/// Binding of the first texture; texture k (manifest order) is at `TEXTURE_BINDING0 + k`.
+pub const TEXTURE_BINDING0: u32 = 2;
+/// Bind group of the batch entry point's buffers (queries, results, count).
+pub const BATCH_GROUP: u32 = 1;
+/// Workgroup size of `probe_lookup_batch`.
+pub const BATCH_WORKGROUP: u32 = 64;
+/// f32 values of the uniform block before the per-texture maps (origin, 1/spacing,
+/// last texel, 1/allocated size, chroma: one vec4 each).
+pub const UNIFORM_HEADER_FLOATS: usize = 20;
+/// f32 values per texture in the uniform block (scale vec4, bias vec4).
+pub const UNIFORM_FLOATS_PER_TEXTURE: usize = 8;
+
+/// Which shader reads a packed volume: encoding, storage (with BC1's transfer) and
+/// whether the volume is single-chroma (one scalar field times a chroma).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShaderSpec {
+    encoding: Encoding,
+    storage: Storage,
+    transfer: Transfer,
+    mono: bool,
+    slots: Vec<TextureSlot>,
+}
+
+/// The single-chroma layout of `enc` (the one `pack` writes for a grey or one-tint
+/// scene), if the encoding has one.
+fn mono_slots(enc: &Encoding) -> Option<Vec<TextureSlot>> {
+    // A single grey probe is single-chroma for every RGB interleaved encoding; the
+    // layout is the one `pack` derives, by the same code.
+    let grey = vec![1.0f32; enc.coeffs_per_probe()];
+    let p = crate::pack::pipeline::prepare(enc, &grey, [1, 1, 1], None);
+    p.chroma.map(|_| p.slots)
+}
+
+impl ShaderSpec {
+    /// The shader of `encoding` packed in `storage` (`transfer` must be linear except for
+    /// BC1), in the full layout or (`mono`) the single-chroma one.
+    pub fn new(encoding: &str, storage: Storage, transfer: Transfer, mono: bool) -> Result<Self> {
+        let enc = Encoding::from_name(encoding)?;
+        if transfer != Transfer::Linear && storage != Storage::Bc1 {
+            return Err(Error::input(
+                "<argument --transfer>",
+                "",
+                "linear (only bc1 has a sqrt transfer)",
+                format!("{} with {}", transfer.name(), storage.name()),
+            ));
+        }
+        let slots = if mono {
+            mono_slots(&enc).ok_or_else(|| {
+                Error::Unsupported(format!(
+                    "no shader for a single-chroma {} volume: pack writes that layout only for RGB encodings",
+                    enc.name()
+                ))
+            })?
+        } else {
+            crate::pack::layout(&enc)
+        };
+        Ok(ShaderSpec {
+            encoding: enc,
+            storage,
+            transfer,
+            mono,
+            slots,
+        })
+    }
+
+    /// The shader that reads the volume of manifest `m` (read from `path`). An error
+    /// naming what is missing when its layout has no shader: a per-brick volume, mixed
+    /// transfers, or textures that are not the layout `pack` writes for its encoding.
+    pub fn from_manifest(m: &Manifest, path: &Path) -> Result<Self> {
+        if m.bricks.is_some() {
+            return Err(Error::input(
+                path,
+                "bricks",
+                "a per-volume layout (no shader reads per-brick volumes yet)",
+                "a per-brick volume",
+            ));
+        }
+        let storage = Storage::from_name(&m.storage)
+            .map_err(|_| Error::input(path, "storage", "a storage with a shader", &m.storage))?;
+        // Textures left out as constants carry the identity map; the written ones say
+        // which transfer the volume uses.
+        let written = || {
+            m.textures
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| t.file.is_some())
+        };
+        let transfer = match written().next() {
+            Some((_, t)) => Transfer::from_name(&t.transfer)?,
+            None => Transfer::Linear,
+        };
+        for (i, t) in written() {
+            if t.transfer != transfer.name() {
+                return Err(Error::input(
+                    path,
+                    format!("textures[{i}].transfer"),
+                    format!("{} (one transfer per volume)", transfer.name()),
+                    &t.transfer,
+                ));
+            }
+        }
+        let spec = ShaderSpec::new(&m.encoding, storage, transfer, m.mono_chroma.is_some())?;
+        if m.textures.len() != spec.slots.len() {
+            return Err(Error::input(
+                path,
+                "textures",
+                format!(
+                    "the {} textures of the {} layout",
+                    spec.slots.len(),
+                    spec.entry()
+                ),
+                format!("{} textures", m.textures.len()),
+            ));
+        }
+        for (i, (t, s)) in m.textures.iter().zip(&spec.slots).enumerate() {
+            if t.slot.name != s.name || t.slot.channels != s.channels {
+                return Err(Error::input(
+                    path,
+                    format!("textures[{i}]"),
+                    format!(
+                        "texture {} with channels {:?} (layout {})",
+                        s.name,
+                        s.channels,
+                        spec.entry()
+                    ),
+                    format!("{} with channels {:?}", t.slot.name, t.slot.channels),
+                ));
+            }
+        }
+        Ok(spec)
+    }
+
+    /// The shader entry's name, as the manifest's `shader` field records it:
+    /// `ENCODING/STORAGE[-sqrt][/mono]` (e.g. `ad-rbf/bc6h`, `sh3/bc1-sqrt/mono`).
+    pub fn entry(&self) -> String {
+        entry_name(&self.encoding, self.storage, self.transfer, self.mono)
+    }
+
+    /// The encoding.
+    pub fn encoding(&self) -> &Encoding {
+        &self.encoding
+    }
+
+    /// The textures in binding order (texture k at [`TEXTURE_BINDING0`] + k).
+    pub fn textures(&self) -> &[TextureSlot] {
+        &self.slots
+    }
+
+    /// Whether the volume is single-chroma.
+    pub fn mono(&self) -> bool {
+        self.mono
+    }
+
+    /// The BC1 transfer (linear for every other storage).
+    pub fn transfer(&self) -> Transfer {
+        self.transfer
+    }
+
+    /// The WGSL source (not validated; [`ShaderSpec::source`] validates).
+    pub fn wgsl(&self) -> String {
+        wgsl::generate(self)
+    }
+
+    /// The shader in `lang`, validated by `naga` (WGSL is parsed and validated too).
+    pub fn source(&self, lang: Lang) -> Result<String> {
+        translate::translate(&self.wgsl(), lang, &self.entry())
+    }
+}
+
+/// The manifest's `shader` entry for a volume of `encoding` in `storage` with
+/// `transfer`, single-chroma or not (see [`ShaderSpec::entry`]).
+pub fn entry_name(encoding: &Encoding, storage: Storage, transfer: Transfer, mono: bool) -> String {
+    let t = if transfer == Transfer::Sqrt {
+        "-sqrt"
+    } else {
+        ""
+    };
+    let m = if mono { "/mono" } else { "" };
+    format!("{}/{}{t}{m}", encoding.name(), storage.name())
+}
+
+/// The size a GPU texture of `dims` texels in `storage` is created at: BC formats round
+/// width and height up to whole 4×4 blocks (the file's blocks cover them), other
+/// formats are `dims`.
+pub fn allocated_size(storage: Storage, dims: [u32; 3]) -> [u32; 3] {
+    match storage {
+        Storage::Bc1 | Storage::Bc6h | Storage::Bc6hSigned => {
+            [dims[0].div_ceil(4) * 4, dims[1].div_ceil(4) * 4, dims[2]]
+        }
+        Storage::Rgba16f | Storage::Rgba32f => dims,
+    }
+}
+
+/// The `ProbeVolume` uniform block of manifest `m` as f32 values (std140 layout:
+/// 5 vec4 then a scale and a bias vec4 per texture), for textures created at
+/// [`allocated_size`]. A texture left out as constant gets scale 0 and its constant as
+/// bias; bind any texture there (a 1×1×1 zero texture).
+pub fn uniform_values(m: &Manifest) -> Result<Vec<f32>> {
+    let storage = Storage::from_name(&m.storage)?;
+    let alloc = allocated_size(storage, m.dims);
+    let mut v =
+        Vec::with_capacity(UNIFORM_HEADER_FLOATS + UNIFORM_FLOATS_PER_TEXTURE * m.textures.len());
+    v.extend(m.origin);
+    v.push(0.0);
+    v.extend(m.spacing.map(|s| 1.0 / s));
+    v.push(0.0);
+    v.extend(m.dims.map(|d| (d - 1) as f32));
+    v.push(0.0);
+    v.extend(alloc.map(|d| 1.0 / d as f32));
+    v.push(0.0);
+    v.extend(m.mono_chroma.unwrap_or([1.0; 3]));
+    v.push(0.0);
+    for t in &m.textures {
+        let (scale, bias) = match t.constant {
+            Some(c) if t.file.is_none() => ([0.0; 3], c),
+            _ => (t.scale, t.bias),
+        };
+        v.extend(scale);
+        v.push(0.0);
+        v.extend(bias);
+        v.push(0.0);
+    }
+    Ok(v)
+}
+
+/// What `probepack shader` was asked for.
+#[derive(Debug, Clone, Default)]
+pub struct ShaderRequest {
+    /// A manifest written by `pack`: its layout decides (the flags below must be unset).
+    pub manifest: Option<std::path::PathBuf>,
+    /// Encoding name.
+    pub encoding: Option<String>,
+    /// Storage name (`bc6h`, `bc6h-signed`, `bc1`, `rgba16f`, `rgba32f`).
+    pub texture: Option<String>,
+    /// BC1 transfer name (`linear`, `sqrt`).
+    pub transfer: Option<String>,
+    /// The single-chroma layout.
+    pub mono: bool,
+    /// The per-brick layout.
+    pub per_brick: bool,
+    /// Output language name.
+    pub lang: String,
+}
+
+/// The shader text `probepack shader` prints for `req`, validated by naga. Errors name
+/// what is missing: an unknown language, a layout without a shader (per-brick), a
+/// manifest whose textures are not a layout `pack` writes.
+pub fn command_source(req: &ShaderRequest) -> Result<String> {
+    let lang = Lang::from_name(&req.lang)?;
+    if req.per_brick {
+        return Err(Error::Unsupported(
+            "no shader reads per-brick volumes yet (--per-brick): shaders exist for the per-volume layouts".into(),
+        ));
+    }
+    let spec = match &req.manifest {
+        Some(p) => {
+            if req.encoding.is_some() || req.texture.is_some() || req.transfer.is_some() || req.mono
+            {
+                return Err(Error::input(
+                    "<argument --manifest>",
+                    "",
+                    "either --manifest or --encoding/--texture/--transfer/--mono",
+                    "both",
+                ));
+            }
+            ShaderSpec::from_manifest(&Manifest::read(p)?, p)?
+        }
+        None => {
+            let missing = |f: &str| {
+                Error::input(
+                    format!("<argument {f}>"),
+                    "",
+                    format!("{f} (or --manifest)"),
+                    "nothing",
+                )
+            };
+            let enc = req
+                .encoding
+                .as_deref()
+                .ok_or_else(|| missing("--encoding"))?;
+            let tex = req.texture.as_deref().ok_or_else(|| missing("--texture"))?;
+            let transfer = Transfer::from_name(req.transfer.as_deref().unwrap_or("linear"))?;
+            ShaderSpec::new(enc, Storage::from_name(tex)?, transfer, req.mono)?
+        }
+    };
+    spec.source(lang)
+}
+
+/// Whether an encoding's colour space mixes channels (YCoCg) — the shader then ends
+/// with the YCoCg → RGB matrix.
+fn mixes(enc: &Encoding) -> bool {
+    enc.space() == ColorSpace::YCoCg
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn entry_names_and_errors() {
+        let s = ShaderSpec::new("ad-rbf", Storage::Bc6h, Transfer::Linear, false).unwrap();
+        assert_eq!(s.entry(), "ad-rbf/bc6h");
+        assert_eq!(s.textures().len(), 12);
+        let m = ShaderSpec::new("sh3", Storage::Bc1, Transfer::Sqrt, true).unwrap();
+        assert_eq!(m.entry(), "sh3/bc1-sqrt/mono");
+        // 9 scalar coefficients, three per texture.
+        assert_eq!(m.textures().len(), 3);
+        assert!(ShaderSpec::new("ad-ycocg", Storage::Bc6h, Transfer::Linear, true).is_err());
+        assert!(ShaderSpec::new("sh3", Storage::Bc6h, Transfer::Sqrt, false).is_err());
+        assert_eq!(
+            allocated_size(Storage::Bc1, [18, 10, 18]),
+            [20, 12, 18],
+            "BC width and height round up to blocks"
+        );
+        assert_eq!(allocated_size(Storage::Rgba16f, [18, 10, 18]), [18, 10, 18]);
+    }
+}
