@@ -34,7 +34,9 @@ fn ident(b: &Basis) -> String {
 }
 
 /// Icosahedron tables (vertex triples, dual rows, Bézier edge constants) and the face
-/// lookup, shared by the face-based weight functions.
+/// lookup, shared by the face-based weight functions. Tables indexed at run time are
+/// `var<private>`, not `const`: naga's SPIR-V output copies a `const` array into a local
+/// one at every run-time-indexed access.
 fn ico_tables(out: &mut String, bezier: bool) {
     let g = ico::geometry();
     let phi = ico::PHI;
@@ -42,12 +44,18 @@ fn ico_tables(out: &mut String, bezier: bool) {
         out,
         "// Icosahedron faces (spec order): vertex triples and dual rows N_i (b_i = d·N_i)."
     );
-    let _ = writeln!(out, "const ICO_FACE_V = array<vec3<u32>, 20>(");
+    let _ = writeln!(
+        out,
+        "var<private> ICO_FACE_V: array<vec3<u32>, 20> = array<vec3<u32>, 20>("
+    );
     for f in ico::FACES {
         let _ = writeln!(out, "    vec3<u32>({}u, {}u, {}u),", f[0], f[1], f[2]);
     }
     let _ = writeln!(out, ");");
-    let _ = writeln!(out, "const ICO_FACE_N = array<mat3x3<f32>, 20>(");
+    let _ = writeln!(
+        out,
+        "var<private> ICO_FACE_N: array<mat3x3<f32>, 20> = array<mat3x3<f32>, 20>("
+    );
     for n in &g.dual {
         let _ = writeln!(
             out,
@@ -66,7 +74,10 @@ fn ico_tables(out: &mut String, bezier: bool) {
             out,
             "// Bézier edge constants per face and local vertex (index 3·face + a)."
         );
-        let _ = writeln!(out, "const ICO_BEZIER_T = array<vec4<f32>, 60>(");
+        let _ = writeln!(
+            out,
+            "var<private> ICO_BEZIER_T: array<vec4<f32>, 60> = array<vec4<f32>, 60>("
+        );
         for tri in ico::FACES {
             for a in 0..3 {
                 let va = g.vertices[tri[a]];
@@ -218,8 +229,8 @@ fn weights_{name}(d: vec3<f32>) -> array<f32, 6> {{
         Kind::Sg { axes, lambda } => {
             let _ = writeln!(
                 out,
-                "const SG_AXES_{} = array<vec3<f32>, {n}>(",
-                name.to_uppercase()
+                "var<private> SG_AXES_{u}: array<vec3<f32>, {n}> = array<vec3<f32>, {n}>(",
+                u = name.to_uppercase()
             );
             for a in axes {
                 let _ = writeln!(out, "    {},", vec3_lit(*a));
@@ -247,8 +258,8 @@ fn weights_{name}(d: vec3<f32>) -> array<f32, {n}> {{
             let g = ico::geometry();
             let _ = writeln!(
                 out,
-                "const ICO_VERTS_{} = array<vec3<f32>, 12>(",
-                name.to_uppercase()
+                "var<private> ICO_VERTS_{u}: array<vec3<f32>, 12> = array<vec3<f32>, 12>(",
+                u = name.to_uppercase()
             );
             for v in &g.vertices {
                 let _ = writeln!(out, "    {},", vec3_lit(*v));
