@@ -360,6 +360,16 @@ pub fn convert_file(
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
+    // PPVOL to PPVOL streams a run of probes at a time (same bytes, bounded memory).
+    if ext != "hdr" {
+        if let Some(h) = crate::stream::streamable(input, kind, opts)? {
+            let to = Encoding::from_name(opts.to.as_deref().unwrap_or(&h.encoding))?;
+            if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+            }
+            return crate::stream::convert_ppvol(input, &h, output, &to, opts, progress);
+        }
+    }
     let (loaded, from_format) = if ext == "hdr" && opts.from.is_none() {
         (envmap_probe(input, opts)?, "hdr".to_string())
     } else {

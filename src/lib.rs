@@ -11,6 +11,7 @@
 //! - [`envmap`], [`probe`], [`io`]: data in and out.
 
 pub mod basis;
+pub mod batch;
 pub mod bc1;
 pub mod bc6h;
 pub mod budget;
@@ -33,6 +34,7 @@ pub mod quadrature;
 pub mod report;
 pub mod sh;
 pub mod stability;
+pub mod stream;
 pub mod table;
 pub mod texture;
 pub mod validate;

@@ -177,6 +177,20 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Run the jobs of a jobs file (formats/batch.md) on all cores, each as its own process, skipping unchanged jobs (content-addressed cache); exit 1 if any job failed.
+    Batch {
+        /// The jobs file (JSON).
+        jobs: PathBuf,
+        /// Jobs at a time (default: the number of cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run every job, neither reading nor writing the cache.
+        #[arg(long)]
+        no_cache: bool,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
 }
 
 fn parse_orders(s: &str) -> Result<Vec<usize>> {
@@ -672,6 +686,108 @@ fn run() -> Result<()> {
                 print!("{}", probepack::table::render_text(&rows, cumulative));
             }
         }
+        Cmd::Batch {
+            jobs,
+            threads,
+            no_cache,
+            quiet,
+        } => run_batch(&jobs, threads, no_cache, quiet)?,
+    }
+    Ok(())
+}
+
+/// `probepack batch`: each job runs as a child process of this executable, one rayon
+/// thread per job when several run at once (the bytes do not depend on it).
+fn run_batch(
+    jobs_file: &std::path::Path,
+    threads: Option<usize>,
+    no_cache: bool,
+    quiet: bool,
+) -> Result<()> {
+    use probepack::batch::{self, BatchOptions, Outcome};
+    if threads == Some(0) {
+        anyhow::bail!("--threads: expected at least 1 job at a time, found 0");
+    }
+    let jobs = batch::load(jobs_file)?;
+    let exe = std::env::current_exe().context("locating the probepack executable")?;
+    let tool = batch::file_digest(&exe)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = threads.unwrap_or(cores);
+    let per_job = (cores / threads.min(jobs.jobs.len()).max(1)).max(1);
+    let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new(jobs.jobs.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} jobs {elapsed} {msg}")
+                .expect("a valid template"),
+        );
+        b
+    });
+    let run_one = |job: &batch::Job| -> std::result::Result<(), String> {
+        let out = std::process::Command::new(&exe)
+            .args(job.command_line())
+            .env("RAYON_NUM_THREADS", per_job.to_string())
+            .stdin(std::process::Stdio::null())
+            .output()
+            .map_err(|e| format!("could not start {}: {e}", exe.display()))?;
+        if out.status.success() {
+            Ok(())
+        } else {
+            let err = String::from_utf8_lossy(&out.stderr).trim().to_string();
+            Err(match out.status.code() {
+                Some(c) => format!("exit {c}: {err}"),
+                None => format!("killed by a signal: {err}"),
+            })
+        }
+    };
+    let done = |r: &batch::JobResult| {
+        if let Some(b) = &bar {
+            b.set_message(r.name.clone());
+            b.inc(1);
+        }
+    };
+    let opts = BatchOptions {
+        threads,
+        use_cache: !no_cache,
+    };
+    let results = batch::run(&jobs, &tool, opts, &run_one, &done);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let width = results
+        .iter()
+        .map(|r| r.name.len())
+        .max()
+        .unwrap_or(0)
+        .max(3);
+    println!("{:width$}  {:>6}  {:>8}", "job", "status", "seconds");
+    let mut failed = 0;
+    for r in &results {
+        let status = match &r.outcome {
+            Outcome::Ran => "ran",
+            Outcome::Cached => "cached",
+            Outcome::Failed(_) => "FAILED",
+        };
+        println!("{:width$}  {status:>6}  {:>8.3}", r.name, r.seconds);
+        if let Outcome::Failed(e) = &r.outcome {
+            failed += 1;
+            for line in e.lines() {
+                println!("{:width$}    {line}", "");
+            }
+        }
+    }
+    let cached = results
+        .iter()
+        .filter(|r| r.outcome == Outcome::Cached)
+        .count();
+    println!(
+        "{} jobs: {} ran, {cached} cached, {failed} failed",
+        results.len(),
+        results.len() - cached - failed
+    );
+    if failed > 0 {
+        use std::io::Write;
+        std::io::stdout().flush()?;
+        std::process::exit(1);
     }
     Ok(())
 }

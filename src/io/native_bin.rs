@@ -29,93 +29,52 @@ const FLAG_POSITIONS: u32 = 2;
 pub fn encode(data: &ProbeData, half: bool) -> Result<Vec<u8>> {
     let set = data.set();
     let count = set.probe_count();
-    let name = set.encoding.as_bytes();
-    if name.len() >= NAME_BYTES || !set.encoding.is_ascii() {
-        return Err(Error::Unsupported(format!(
-            "encoding name '{}' longer than {} ASCII bytes",
-            set.encoding,
-            NAME_BYTES - 1
-        )));
-    }
-    let (mut flags, dims, origin, spacing, axis, valid): (u32, _, _, _, _, Vec<bool>) = match data {
-        ProbeData::Set(_) => (
-            0,
-            [0u32; 3],
-            [0f32; 3],
-            [0f32; 3],
-            AxisOrder::Xyz,
-            vec![true; count],
-        ),
-        ProbeData::Volume(v) => (
-            FLAG_VOLUME,
-            v.dims,
-            v.origin,
-            v.spacing,
-            v.axis_order,
-            v.valid.clone(),
-        ),
-    };
-    if set.positions.is_some() {
-        flags |= FLAG_POSITIONS;
-    }
-    let c = &set.convention;
-    let mut b = Vec::with_capacity(HEADER_BYTES as usize + count * set.coeffs_per_probe * 4);
-    b.extend_from_slice(&MAGIC);
-    b.extend_from_slice(&VERSION.to_le_bytes());
-    b.extend_from_slice(&HEADER_BYTES.to_le_bytes());
-    b.extend_from_slice(&flags.to_le_bytes());
-    for d in dims {
-        b.extend_from_slice(&d.to_le_bytes());
-    }
-    for v in origin.iter().chain(spacing.iter()) {
-        b.extend_from_slice(&v.to_le_bytes());
-    }
-    b.extend_from_slice(&c.scale.to_le_bytes());
-    let mut nm = [0u8; NAME_BYTES];
-    nm[..name.len()].copy_from_slice(name);
-    b.extend_from_slice(&nm);
-    b.push(match axis {
-        AxisOrder::Xyz => 0,
-        AxisOrder::Zyx => 1,
-    });
-    b.push(half as u8);
-    b.push((c.signal == Signal::Irradiance) as u8);
-    b.push(c.cs_phase as u8);
-    b.push((c.frame.up == UpAxis::Z) as u8);
-    b.push((c.frame.handedness == Handedness::Left) as u8);
-    b.push((c.basis == BasisScale::Polynomial) as u8);
-    b.push(0);
-    b.extend_from_slice(&(set.coeffs_per_probe as u32).to_le_bytes());
-    b.extend_from_slice(&(count as u64).to_le_bytes());
-    b.resize(HEADER_BYTES as usize, 0);
-    let mut mask = vec![0u8; count.div_ceil(8)];
-    for (i, v) in valid.iter().enumerate() {
-        if *v {
-            mask[i / 8] |= 1 << (i % 8);
-        }
-    }
-    b.extend_from_slice(&mask);
-    for (i, v) in set.coeffs.iter().enumerate() {
-        if half {
-            let h = half::f16::from_f32(*v);
-            if !h.is_finite() {
-                return Err(Error::Unsupported(format!(
-                    "value {v} (probe {}, coefficient {}) outside the f16 range",
-                    i / set.coeffs_per_probe,
-                    i % set.coeffs_per_probe
-                )));
+    check_name(&set.encoding)?;
+    let header = header_of(data, half);
+    let mut b = header.to_bytes();
+    b.reserve(count.div_ceil(8) + count * set.coeffs_per_probe * 4);
+    let mask_at = b.len();
+    b.resize(mask_at + count.div_ceil(8), 0);
+    let mask = &mut b[mask_at..];
+    match data {
+        ProbeData::Set(_) => (0..count).for_each(|i| mask[i / 8] |= 1 << (i % 8)),
+        ProbeData::Volume(v) => {
+            for (i, ok) in v.valid.iter().enumerate() {
+                if *ok {
+                    mask[i / 8] |= 1 << (i % 8);
+                }
             }
-            b.extend_from_slice(&h.to_bits().to_le_bytes());
-        } else {
-            b.extend_from_slice(&v.to_le_bytes());
         }
     }
+    push_payload(&mut b, &set.coeffs, set.coeffs_per_probe, 0, half)?;
     if let Some(ps) = &set.positions {
         for v in ps.as_flattened() {
             b.extend_from_slice(&v.to_le_bytes());
         }
     }
     Ok(b)
+}
+
+/// The header that [`encode`] writes for `data`.
+pub fn header_of(data: &ProbeData, half: bool) -> Header {
+    let set = data.set();
+    let (is_volume, dims, origin, spacing, axis) = match data {
+        ProbeData::Set(_) => (false, [0u32; 3], [0f32; 3], [0f32; 3], AxisOrder::Xyz),
+        ProbeData::Volume(v) => (true, v.dims, v.origin, v.spacing, v.axis_order),
+    };
+    Header {
+        is_volume,
+        has_positions: set.positions.is_some(),
+        dims,
+        origin,
+        spacing,
+        encoding: set.encoding.clone(),
+        axis,
+        half,
+        convention: set.convention,
+        coeffs_per_probe: set.coeffs_per_probe,
+        count: set.probe_count(),
+    }
 }
 
 /// Writes `data` to `path` atomically.
@@ -138,9 +97,156 @@ fn flag_byte(c: &mut Cursor, what: &str, max: u8) -> Result<u8> {
     Ok(v)
 }
 
-/// Reads a `PPVOL` file (content `bytes`, named `path` in errors). The probes keep
-/// their stored convention (also returned as `source`).
-pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
+/// The fixed header of a `PPVOL` file, checked against the file's length: every
+/// section size below is known to fit in the file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Header {
+    /// Grid fields are meaningful (bit 0 of the flags).
+    pub is_volume: bool,
+    /// Positions follow the payload (bit 1 of the flags).
+    pub has_positions: bool,
+    /// Grid size (0 for a probe set).
+    pub dims: [u32; 3],
+    /// World position of probe (0, 0, 0).
+    pub origin: [f32; 3],
+    /// Distance between neighbouring probes.
+    pub spacing: [f32; 3],
+    /// Encoding name as stored.
+    pub encoding: String,
+    /// Order of probes in the flat arrays.
+    pub axis: AxisOrder,
+    /// Payload stored as f16.
+    pub half: bool,
+    /// The stored convention.
+    pub convention: Convention,
+    /// Values per probe (at least 1).
+    pub coeffs_per_probe: usize,
+    /// Probes.
+    pub count: usize,
+}
+
+impl Header {
+    /// Bytes of the validity mask.
+    pub fn mask_bytes(&self) -> usize {
+        self.count.div_ceil(8)
+    }
+
+    /// Bytes per stored value (2 or 4).
+    pub fn value_bytes(&self) -> usize {
+        if self.half {
+            2
+        } else {
+            4
+        }
+    }
+
+    /// The 128 header bytes.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let c = &self.convention;
+        let mut flags = 0u32;
+        if self.is_volume {
+            flags |= FLAG_VOLUME;
+        }
+        if self.has_positions {
+            flags |= FLAG_POSITIONS;
+        }
+        let mut b = Vec::with_capacity(HEADER_BYTES as usize);
+        b.extend_from_slice(&MAGIC);
+        b.extend_from_slice(&VERSION.to_le_bytes());
+        b.extend_from_slice(&HEADER_BYTES.to_le_bytes());
+        b.extend_from_slice(&flags.to_le_bytes());
+        for d in self.dims {
+            b.extend_from_slice(&d.to_le_bytes());
+        }
+        for v in self.origin.iter().chain(self.spacing.iter()) {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b.extend_from_slice(&c.scale.to_le_bytes());
+        let name = self.encoding.as_bytes();
+        let mut nm = [0u8; NAME_BYTES];
+        nm[..name.len()].copy_from_slice(name);
+        b.extend_from_slice(&nm);
+        b.push(match self.axis {
+            AxisOrder::Xyz => 0,
+            AxisOrder::Zyx => 1,
+        });
+        b.push(self.half as u8);
+        b.push((c.signal == Signal::Irradiance) as u8);
+        b.push(c.cs_phase as u8);
+        b.push((c.frame.up == UpAxis::Z) as u8);
+        b.push((c.frame.handedness == Handedness::Left) as u8);
+        b.push((c.basis == BasisScale::Polynomial) as u8);
+        b.push(0);
+        b.extend_from_slice(&(self.coeffs_per_probe as u32).to_le_bytes());
+        b.extend_from_slice(&(self.count as u64).to_le_bytes());
+        b.resize(HEADER_BYTES as usize, 0);
+        b
+    }
+}
+
+/// Checks that `name` fits the header's encoding field.
+fn check_name(name: &str) -> Result<()> {
+    if name.len() >= NAME_BYTES || !name.is_ascii() {
+        return Err(Error::Unsupported(format!(
+            "encoding name '{}' longer than {} ASCII bytes",
+            name,
+            NAME_BYTES - 1
+        )));
+    }
+    Ok(())
+}
+
+/// Appends probe-major `coeffs` (`per_probe` values each) as f32, or as f16 when `half`
+/// (an error names the value's probe, counted from `first_probe`, if it is outside the
+/// f16 range).
+pub(crate) fn push_payload(
+    b: &mut Vec<u8>,
+    coeffs: &[f32],
+    per_probe: usize,
+    first_probe: usize,
+    half: bool,
+) -> Result<()> {
+    b.reserve(coeffs.len() * if half { 2 } else { 4 });
+    if !half {
+        for v in coeffs {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        return Ok(());
+    }
+    for (i, v) in coeffs.iter().enumerate() {
+        let h = half::f16::from_f32(*v);
+        if !h.is_finite() {
+            return Err(Error::Unsupported(format!(
+                "value {v} (probe {}, coefficient {}) outside the f16 range",
+                first_probe + i / per_probe,
+                i % per_probe
+            )));
+        }
+        b.extend_from_slice(&h.to_bits().to_le_bytes());
+    }
+    Ok(())
+}
+
+/// Decodes stored payload bytes (f32 or f16, little-endian) to f32.
+pub(crate) fn decode_payload(raw: &[u8], half: bool, out: &mut Vec<f32>) {
+    out.clear();
+    if half {
+        out.extend(
+            raw.chunks_exact(2)
+                .map(|b| half::f16::from_bits(u16::from_le_bytes([b[0], b[1]])).to_f32()),
+        );
+    } else {
+        out.extend(
+            raw.chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+        );
+    }
+}
+
+/// Parses and checks the header at the start of `bytes` (the first up to 128 bytes of a
+/// file of `file_len` bytes named `path`): every field is range-checked and every
+/// section size is computed (64-bit, overflow-checked) and compared with `file_len`.
+pub fn parse_header(path: &Path, bytes: &[u8], file_len: u64) -> Result<Header> {
     let mut c = Cursor::new(path, bytes);
     let magic = c.take(8, "magic")?;
     if magic != MAGIC {
@@ -173,9 +279,9 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
     if bytes.len() < HEADER_BYTES as usize {
         return Err(Error::input(
             path,
-            format!("byte {}", bytes.len()),
+            format!("byte {file_len}"),
             format!("a {HEADER_BYTES}-byte header"),
-            format!("a {}-byte file", bytes.len()),
+            format!("a {file_len}-byte file"),
         ));
     }
     let flags = c.u32("flags")?;
@@ -270,48 +376,21 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
             .checked_add(q)
     });
     match total {
-        Some(t) if t == bytes.len() as u64 => {}
+        Some(t) if t == file_len => {}
         _ => {
             return Err(Error::input(
                 path,
-                format!("byte {}", bytes.len()),
+                format!("byte {file_len}"),
                 match total {
                     Some(t) => format!(
                         "a file of {t} bytes ({count} probes × {cpp} values × {elem} bytes + mask + header)"
                     ),
                     None => format!("a representable size for {count} probes × {cpp} values"),
                 },
-                format!("{} bytes", bytes.len()),
+                format!("{file_len} bytes"),
             ))
         }
     }
-    // Now every size is known to fit in the file (so in memory).
-    let count = count as usize;
-    let cpp = cpp as usize;
-    let mask = c.take(mask_len as usize, "validity mask")?;
-    let valid: Vec<bool> = (0..count)
-        .map(|i| mask[i / 8] & (1 << (i % 8)) != 0)
-        .collect();
-    let raw = c.take(count * cpp * elem as usize, "payload")?;
-    let coeffs: Vec<f32> = if half {
-        raw.chunks_exact(2)
-            .map(|b| half::f16::from_bits(u16::from_le_bytes([b[0], b[1]])).to_f32())
-            .collect()
-    } else {
-        raw.chunks_exact(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect()
-    };
-    let positions = if flags & FLAG_POSITIONS != 0 {
-        let raw = c.take(count * 12, "positions")?;
-        let f: Vec<f32> = raw
-            .chunks_exact(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect();
-        Some(f.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect())
-    } else {
-        None
-    };
     let convention = Convention {
         signal: if signal == 1 {
             Signal::Irradiance
@@ -334,35 +413,73 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
             BasisScale::Orthonormal
         },
     };
-    let (set, replaced) = ProbeSet::new_checked(
+    // The sizes fit in the file, so in memory.
+    Ok(Header {
+        is_volume,
+        has_positions: flags & FLAG_POSITIONS != 0,
+        dims,
+        origin,
+        spacing,
         encoding,
+        axis: if axis == 1 {
+            AxisOrder::Zyx
+        } else {
+            AxisOrder::Xyz
+        },
+        half,
         convention,
+        coeffs_per_probe: cpp as usize,
+        count: count as usize,
+    })
+}
+
+/// Reads a `PPVOL` file (content `bytes`, named `path` in errors). The probes keep
+/// their stored convention (also returned as `source`).
+pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
+    let h = parse_header(
+        path,
+        &bytes[..bytes.len().min(HEADER_BYTES as usize)],
+        bytes.len() as u64,
+    )?;
+    let mut c = Cursor::new(path, bytes);
+    c.pos = HEADER_BYTES as usize;
+    let (count, cpp) = (h.count, h.coeffs_per_probe);
+    let mask = c.take(h.mask_bytes(), "validity mask")?;
+    let valid: Vec<bool> = (0..count)
+        .map(|i| mask[i / 8] & (1 << (i % 8)) != 0)
+        .collect();
+    let raw = c.take(count * cpp * h.value_bytes(), "payload")?;
+    let mut coeffs = Vec::new();
+    decode_payload(raw, h.half, &mut coeffs);
+    let positions = if h.has_positions {
+        let raw = c.take(count * 12, "positions")?;
+        let f: Vec<f32> = raw
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        Some(f.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect())
+    } else {
+        None
+    };
+    let (set, replaced) = ProbeSet::new_checked(
+        h.encoding.clone(),
+        h.convention,
         coeffs,
         cpp,
         positions,
         path,
         opts.non_finite,
     )?;
-    let data = if is_volume {
+    let data = if h.is_volume {
         ProbeData::Volume(ProbeVolume::new(
-            set,
-            dims,
-            origin,
-            spacing,
-            if axis == 1 {
-                AxisOrder::Zyx
-            } else {
-                AxisOrder::Xyz
-            },
-            valid,
-            path,
+            set, h.dims, h.origin, h.spacing, h.axis, valid, path,
         )?)
     } else {
         ProbeData::Set(set)
     };
     Ok(Loaded {
         data,
-        source: convention,
+        source: h.convention,
         replaced_non_finite: replaced,
     })
 }
