@@ -95,6 +95,17 @@ pub(crate) fn convert_ppvol_runs(
     if h.is_volume {
         check_grid(input, h)?;
     }
+    // The per-set checks of the in-memory reader (encoding known, values per probe,
+    // convention), on no probes: they depend on the header alone.
+    ProbeSet::new_checked(
+        h.encoding.clone(),
+        h.convention,
+        Vec::new(),
+        h.coeffs_per_probe,
+        None,
+        input,
+        NonFinitePolicy::Reject,
+    )?;
     let in_probe_bytes = h.coeffs_per_probe * h.value_bytes();
     let run_probes = (run_bytes / in_probe_bytes).max(1);
     let policy = opts.read.non_finite;
@@ -116,6 +127,7 @@ pub(crate) fn convert_ppvol_runs(
     let written = crate::fsio::write_atomic_with(output, |w| {
         let mut first = 0usize;
         let mut raw = Vec::new();
+        let mut spare = Vec::new();
         let mut vals = Vec::new();
         let mut bytes = Vec::new();
         // The run being converted is read ahead of the next one on another thread.
@@ -129,7 +141,7 @@ pub(crate) fn convert_ppvol_runs(
             while first < h.count {
                 let n = run_probes.min(h.count - first);
                 let next = first + n;
-                let mut next_raw = Vec::new();
+                let mut next_raw = std::mem::take(&mut spare);
                 let (converted, ahead) = std::thread::scope(|s| {
                     let ahead = (next < h.count).then(|| {
                         let rr = &mut r;
@@ -167,7 +179,7 @@ pub(crate) fn convert_ppvol_runs(
                     half,
                 )?;
                 w.write_all(&bytes).map_err(|e| Error::io(output, e))?;
-                raw = next_raw;
+                spare = std::mem::replace(&mut raw, next_raw);
                 first = next;
             }
             if h.has_positions {
@@ -236,16 +248,14 @@ fn convert_run(
             }
         }
     }
-    let set = ProbeSet::new_checked(
-        h.encoding.clone(),
-        h.convention,
-        std::mem::take(vals),
-        cpp,
-        None,
-        input,
-        NonFinitePolicy::Reject,
-    )?
-    .0;
+    // The metadata was checked once by `convert_ppvol_runs`, the values just above.
+    let set = ProbeSet {
+        encoding: h.encoding.clone(),
+        convention: h.convention,
+        coeffs: std::mem::take(vals),
+        coeffs_per_probe: cpp,
+        positions: None,
+    };
     let (data, conv) = crate::convert::convert_data(ProbeData::Set(set), to, progress)?;
     let ProbeData::Set(set) = data else {
         unreachable!("a probe set converts to a probe set")

@@ -206,40 +206,43 @@ pub(crate) fn push_payload(
     first_probe: usize,
     half: bool,
 ) -> Result<()> {
-    b.reserve(coeffs.len() * if half { 2 } else { 4 });
+    let at = b.len();
     if !half {
-        for v in coeffs {
-            b.extend_from_slice(&v.to_le_bytes());
+        // Sized once and filled in place: a loop the compiler vectorises.
+        b.resize(at + 4 * coeffs.len(), 0);
+        for (d, v) in b[at..].chunks_exact_mut(4).zip(coeffs) {
+            d.copy_from_slice(&v.to_le_bytes());
         }
         return Ok(());
     }
-    for (i, v) in coeffs.iter().enumerate() {
+    b.resize(at + 2 * coeffs.len(), 0);
+    for (i, (d, v)) in b[at..].chunks_exact_mut(2).zip(coeffs).enumerate() {
         let h = half::f16::from_f32(*v);
         if !h.is_finite() {
+            b.truncate(at);
             return Err(Error::Unsupported(format!(
                 "value {v} (probe {}, coefficient {}) outside the f16 range",
                 first_probe + i / per_probe,
                 i % per_probe
             )));
         }
-        b.extend_from_slice(&h.to_bits().to_le_bytes());
+        d.copy_from_slice(&h.to_bits().to_le_bytes());
     }
     Ok(())
 }
 
 /// Decodes stored payload bytes (f32 or f16, little-endian) to f32.
 pub(crate) fn decode_payload(raw: &[u8], half: bool, out: &mut Vec<f32>) {
-    out.clear();
+    let elem = if half { 2 } else { 4 };
+    out.resize(raw.len() / elem, 0.0);
     if half {
-        out.extend(
-            raw.chunks_exact(2)
-                .map(|b| half::f16::from_bits(u16::from_le_bytes([b[0], b[1]])).to_f32()),
-        );
+        for (v, b) in out.iter_mut().zip(raw.chunks_exact(2)) {
+            *v = half::f16::from_bits(u16::from_le_bytes([b[0], b[1]])).to_f32();
+        }
     } else {
-        out.extend(
-            raw.chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
-        );
+        for (v, b) in out.iter_mut().zip(raw.chunks_exact(4)) {
+            *v = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        }
     }
 }
 
