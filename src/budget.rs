@@ -10,17 +10,17 @@
 //! lookup (deterministic; the measured lookup time is recorded beside it).
 
 use crate::error::{Error, Result};
-use crate::metrics::{Stat, Summary};
+use crate::metrics::{Metric, Statistic, Summary};
 use serde::{Deserialize, Serialize};
 
 /// One limit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Limit {
-    /// Metric name (`rel-rmse`, …).
-    pub metric: String,
-    /// `mean`, `p95` or `max`.
-    pub stat: String,
-    /// Largest accepted value.
+    /// The metric.
+    pub metric: Metric,
+    /// The statistic over probes.
+    pub stat: Statistic,
+    /// Largest accepted value (finite, non-negative).
     pub value: f64,
 }
 
@@ -30,16 +30,6 @@ pub struct Budget {
     /// The limits.
     pub limits: Vec<Limit>,
 }
-
-const METRICS: [&str; 6] = [
-    "rel-rmse",
-    "rmse",
-    "max-abs",
-    "smape",
-    "rmsle",
-    "negative-fraction",
-];
-const STATS: [&str; 3] = ["mean", "p95", "max"];
 
 impl Budget {
     /// Parses `METRIC-STAT=VALUE[,…]`.
@@ -52,15 +42,17 @@ impl Budget {
             })?;
             let (metric, stat) = key
                 .rsplit_once('-')
-                .filter(|(m, st)| METRICS.contains(m) && STATS.contains(st))
+                .and_then(|(m, st)| {
+                    Some((m.parse::<Metric>().ok()?, st.parse::<Statistic>().ok()?))
+                })
                 .ok_or_else(|| {
                     Error::input(
                         arg,
                         part,
                         format!(
                             "a metric of {} and a statistic of {}",
-                            METRICS.join("/"),
-                            STATS.join("/")
+                            Metric::ALL.map(Metric::name).join("/"),
+                            Statistic::ALL.map(Statistic::name).join("/")
                         ),
                         key,
                     )
@@ -71,8 +63,8 @@ impl Budget {
                 .filter(|v: &f64| v.is_finite() && *v >= 0.0)
                 .ok_or_else(|| Error::input(arg, part, "a finite, non-negative number", val))?;
             limits.push(Limit {
-                metric: metric.into(),
-                stat: stat.into(),
+                metric,
+                stat,
                 value,
             });
         }
@@ -84,19 +76,7 @@ impl Budget {
 
     /// The measured value of `limit` in `s`.
     pub fn measured(limit: &Limit, s: &Summary) -> f64 {
-        let st: &Stat = match limit.metric.as_str() {
-            "rel-rmse" => &s.rel_rmse,
-            "rmse" => &s.rmse,
-            "max-abs" => &s.max_abs,
-            "smape" => &s.smape,
-            "rmsle" => &s.rmsle,
-            _ => &s.negative_fraction,
-        };
-        match limit.stat.as_str() {
-            "mean" => st.mean,
-            "p95" => st.p95,
-            _ => st.max,
-        }
+        limit.stat.of(limit.metric.stat(s))
     }
 
     /// True when every limit holds for `s`.
@@ -217,11 +197,15 @@ mod tests {
     fn parses_budgets_and_rejects_nonsense() {
         let b = Budget::parse("rel-rmse-p95=0.02, negative-fraction-max=0").unwrap();
         assert_eq!(b.limits.len(), 2);
-        assert_eq!(b.limits[1].metric, "negative-fraction");
+        assert_eq!(b.limits[1].metric, Metric::NegativeFraction);
+        assert_eq!(b.limits[1].stat, Statistic::Max);
         for bad in [
             "rel-rmse=0.1",
             "foo-p95=1",
             "rel-rmse-p50=1",
+            "rel_rmse-p95=1",
+            "negative-fractions-max=1",
+            "rel-rmse-p95=inf",
             "rel-rmse-p95=-1",
             "rel-rmse-p95=nan",
             "",

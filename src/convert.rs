@@ -345,6 +345,8 @@ pub fn convert_file(
     opts: &ConvertOptions,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<ConvertReport> {
+    crate::fsio::ensure_not_input(input, output)?;
+    crate::fsio::output_target(output)?;
     let kind = match opts.to_format.or_else(|| output_kind(output)) {
         Some(k) => k,
         None => {

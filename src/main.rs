@@ -51,7 +51,7 @@ enum Cmd {
         /// Replace NaN/Inf input values with 0 and count them (default: an error).
         #[arg(long)]
         sanitize: bool,
-        /// No progress bar.
+        /// No progress bar and no summary (errors are still printed).
         #[arg(long, short)]
         quiet: bool,
     },
@@ -83,8 +83,8 @@ enum Cmd {
         /// Name stem of the written files (default: the input's file stem).
         #[arg(long)]
         name: Option<String>,
-        /// Directions per probe for the error measurement.
-        #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS)]
+        /// Directions per probe for the error measurement (1 to 2^20).
+        #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS, value_parser = parse_directions)]
         directions: usize,
         /// Replace NaN/Inf input values with 0 and count them (default: an error).
         #[arg(long)]
@@ -98,7 +98,7 @@ enum Cmd {
         /// With --budget: choose per brick of N×N×N probes (N a multiple of 4; default 4, bricks share boundary probes) instead of per volume; constant bricks are stored as one value.
         #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "4")]
         per_brick: Option<u32>,
-        /// No progress bar.
+        /// No progress bar and no summary (errors are still printed).
         #[arg(long, short)]
         quiet: bool,
     },
@@ -112,23 +112,29 @@ enum Cmd {
         #[arg(long)]
         from: Option<String>,
         /// Largest relative RMSE (RMSE over the mean reference).
-        #[arg(long)]
+        #[arg(long, value_parser = parse_threshold)]
         max_rel_rmse: Option<f64>,
         /// Largest absolute error.
-        #[arg(long)]
+        #[arg(long, value_parser = parse_threshold)]
         max_abs: Option<f64>,
         /// Largest fraction of directions with a negative reconstruction.
-        #[arg(long)]
+        #[arg(long, value_parser = parse_threshold)]
         max_negative_fraction: Option<f64>,
         /// Apply the thresholds to every probe (the maximum over probes) instead of the mean.
         #[arg(long)]
         per_probe: bool,
-        /// Directions per probe.
-        #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS)]
+        /// Directions per probe (1 to 2^20).
+        #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS, value_parser = parse_directions)]
         directions: usize,
         /// Print the JSON summary on stdout.
         #[arg(long)]
         json: bool,
+        /// Replace NaN/Inf input values with 0 (as `pack --sanitize` did).
+        #[arg(long)]
+        sanitize: bool,
+        /// Print nothing on stderr but errors (the exit code says the verdict).
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Report error against run time for candidate encodings x storages; writes a table, JSON, CSV, Markdown, an SVG plot and PNG heat maps.
     Report {
@@ -146,8 +152,8 @@ enum Cmd {
         /// Candidate storages (default: rgba32f, rgba16f, bc6h, bc6h-signed, bc1).
         #[arg(long, value_delimiter = ',')]
         storages: Vec<String>,
-        /// Directions per probe.
-        #[arg(long, default_value_t = 512)]
+        /// Directions per probe (1 to 2^20).
+        #[arg(long, default_value_t = 512, value_parser = parse_directions)]
         directions: usize,
         /// BC6H profile for the report: fast, default, best.
         #[arg(long, default_value = "fast")]
@@ -155,6 +161,12 @@ enum Cmd {
         /// Print the JSON report on stdout instead of the table.
         #[arg(long)]
         json: bool,
+        /// Replace NaN/Inf input values with 0 and count them (default: an error).
+        #[arg(long)]
+        sanitize: bool,
+        /// No progress bar and no table (the files are still written; --json still prints).
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Run the numerical-stability battery (stiff and extreme cases); exit 1 if any fails.
     Check {
@@ -177,6 +189,35 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// Reader options of `--sanitize`.
+fn read_options(sanitize: bool) -> probepack::io::ReadOptions {
+    probepack::io::ReadOptions {
+        non_finite: if sanitize {
+            probepack::probe::NonFinitePolicy::Zero
+        } else {
+            probepack::probe::NonFinitePolicy::Reject
+        },
+        ..Default::default()
+    }
+}
+
+/// `--directions`: a count in `metrics::DIRECTIONS_RANGE` (0 would measure nothing).
+fn parse_directions(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .parse()
+        .map_err(|_| format!("expected a whole number of directions, found '{s}'"))?;
+    probepack::metrics::check_directions("--directions", n).map_err(|e| e.to_string())
+}
+
+/// A threshold: finite and non-negative (NaN or a negative value would switch the
+/// check off or make it fail whatever the files hold).
+fn parse_threshold(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("expected a number, found '{s}'"))?;
+    probepack::metrics::check_threshold("threshold", v).map_err(|e| e.to_string())
 }
 
 fn parse_orders(s: &str) -> Result<Vec<usize>> {
@@ -238,6 +279,7 @@ fn report_out(
     output: &std::path::Path,
     opts: &probepack::report::ReportOptions,
     json: bool,
+    quiet: bool,
 ) -> Result<()> {
     let name = input
         .file_name()
@@ -247,14 +289,22 @@ fn report_out(
     let files = probepack::report::write_outputs(output, &r)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
-    } else {
+    } else if !quiet {
         print!("{}", probepack::report::render_text(&r));
     }
-    eprintln!("wrote {} files into {}", files.len(), output.display());
+    if !quiet {
+        eprintln!("wrote {} files into {}", files.len(), output.display());
+    }
     Ok(())
 }
 
 fn main() {
+    // SIGINT, SIGTERM and SIGHUP remove this run's temporary files and folders (its
+    // outputs stay as they were before the run) and exit 130.
+    let _ = ctrlc::set_handler(|| {
+        probepack::fsio::remove_temporaries();
+        std::process::exit(130);
+    });
     if let Err(e) = run() {
         // The chain, without causes that the message before already quotes.
         let mut msg = String::new();
@@ -317,13 +367,16 @@ fn run() -> Result<()> {
             let bar = Progress::new(quiet, "converting");
             let report = probepack::convert::convert_file(&input, &output, &opts, &|n| bar.inc(n))?;
             bar.finish();
-            for (what, c) in [
-                ("dering", report.dering),
-                ("non-negative refit", report.nonnegative),
+            if quiet {
+                return Ok(());
+            }
+            for (what, unit, c) in [
+                ("dering", "probe channels", report.dering),
+                ("non-negative refit", "probes", report.nonnegative),
             ] {
                 if let Some(c) = c {
                     eprintln!(
-                        "{what}: {} changed, RMS change mean {:.3e} max {:.3e}; minimum {:.3e} -> {:.3e}",
+                        "{what}: {} {unit} changed, RMS change mean {:.3e} max {:.3e}; minimum {:.3e} -> {:.3e}",
                         c.changed, c.mean_rms_change, c.max_rms_change, c.min_before, c.min_after
                     );
                 }
@@ -441,15 +494,29 @@ fn run() -> Result<()> {
                 })?;
             bar.finish();
             let e = m.error.as_ref().context("no error summary")?;
+            if quiet {
+                return Ok(());
+            }
             eprintln!(
-                "{}: {} textures ({} {}) of {:?} probes; wrote {}",
+                "{}: {} {} textures ({} {}) of {:?} probes; wrote {}",
                 input.display(),
                 m.textures.len(),
+                m.encoding,
                 m.storage,
                 m.container,
                 m.dims,
                 path.display()
             );
+            if let Some(b) = &m.budget {
+                let t = &b.tried[b.chosen];
+                eprintln!(
+                    "  budget: chose {} {} ({:.2} bytes/probe), the cheapest of {} candidates measured to meet it",
+                    t.encoding,
+                    t.storage,
+                    t.bytes_per_probe,
+                    b.tried.len()
+                );
+            }
             if let Some(b) = &m.bricks {
                 eprintln!(
                     "  {} bricks of {}³ probes: {} constant ({} without a valid probe), {} upgraded for the volume-wide budget; {:.2} bytes/probe{}",
@@ -500,11 +567,20 @@ fn run() -> Result<()> {
             per_probe,
             directions,
             json,
+            sanitize,
+            quiet,
         } => {
-            let t = probepack::validate::Thresholds {
-                max_rel_rmse,
-                max_abs,
-                max_negative_fraction,
+            use probepack::metrics::Metric;
+            use probepack::validate::{Threshold, Thresholds};
+            let t = Thresholds {
+                limits: [
+                    (Metric::RelRmse, max_rel_rmse),
+                    (Metric::MaxAbs, max_abs),
+                    (Metric::NegativeFraction, max_negative_fraction),
+                ]
+                .into_iter()
+                .filter_map(|(metric, v)| v.map(|value| Threshold { metric, value }))
+                .collect(),
                 per_probe,
             };
             let from = from
@@ -514,7 +590,7 @@ fn run() -> Result<()> {
             let v = probepack::validate::validate(
                 &input,
                 from,
-                &Default::default(),
+                &read_options(sanitize),
                 &manifest,
                 &t,
                 directions,
@@ -522,7 +598,18 @@ fn run() -> Result<()> {
             if json {
                 println!("{}", serde_json::to_string_pretty(&v)?);
             }
-            for c in &v.checks {
+            if let Some(d) = v.record.disagreement.as_ref().filter(|_| !v.record.pass) {
+                eprintln!(
+                    "FAIL record: the files disagree with the manifest's recorded error ({} directions, relative tolerance {:.0e}): {d}",
+                    v.record.directions, v.record.tolerance
+                );
+            } else if !quiet {
+                eprintln!(
+                    "pass record: the files agree with the manifest's recorded error ({} directions)",
+                    v.record.directions
+                );
+            }
+            for c in v.checks.iter().filter(|c| !quiet || !c.pass) {
                 eprintln!(
                     "{} {} {} = {:.4e} (threshold {:.4e}){}",
                     if c.pass { "pass" } else { "FAIL" },
@@ -541,7 +628,7 @@ fn run() -> Result<()> {
                     }
                 );
             }
-            if v.checks.is_empty() {
+            if v.checks.is_empty() && !quiet {
                 eprintln!(
                     "no thresholds given: total rel-RMSE mean {:.4e}, max {:.4e}",
                     v.error.total.rel_rmse.mean, v.error.total.rel_rmse.max
@@ -560,6 +647,8 @@ fn run() -> Result<()> {
             directions,
             profile,
             json,
+            sanitize,
+            quiet,
         } => {
             use probepack::report::{Input, ReportOptions};
             let mut opts = ReportOptions {
@@ -588,25 +677,24 @@ fn run() -> Result<()> {
                 .map(|e| e.to_string_lossy().to_ascii_lowercase())
                 .unwrap_or_default();
             let as_map = from.as_deref() == Some("envmap") || (from.is_none() && ext == "hdr");
+            let map_policy = if sanitize {
+                probepack::envmap::NonFinitePolicy::Sanitize
+            } else {
+                probepack::envmap::NonFinitePolicy::Reject
+            };
             let data = if as_map {
-                let (map, _) = probepack::envmap::EnvMap::read(
-                    &input,
-                    probepack::envmap::NonFinitePolicy::Reject,
-                )?;
+                let (map, _) = probepack::envmap::EnvMap::read(&input, map_policy)?;
                 Input::EnvMap(Box::new(map))
             } else {
                 let kind = from
                     .as_deref()
                     .map(probepack::io::FormatKind::from_name)
                     .transpose()?;
-                let loaded = match probepack::io::read(&input, kind, &Default::default()) {
+                let loaded = match probepack::io::read(&input, kind, &read_options(sanitize)) {
                     Ok(l) => l,
                     Err(e) if ext == "exr" && kind.is_none() => {
                         // Not a coefficient volume: try it as an environment map.
-                        match probepack::envmap::EnvMap::read(
-                            &input,
-                            probepack::envmap::NonFinitePolicy::Reject,
-                        ) {
+                        match probepack::envmap::EnvMap::read(&input, map_policy) {
                             Ok((map, _)) => {
                                 return report_out(
                                     &Input::EnvMap(Box::new(map)),
@@ -614,6 +702,7 @@ fn run() -> Result<()> {
                                     &output,
                                     &opts,
                                     json,
+                                    quiet,
                                 );
                             }
                             Err(_) => return Err(e.into()),
@@ -631,7 +720,7 @@ fn run() -> Result<()> {
                     valid: meta.valid,
                 }
             };
-            report_out(&data, &input, &output, &opts, json)?;
+            report_out(&data, &input, &output, &opts, json, quiet)?;
         }
         Cmd::Check { json } => {
             let results = probepack::stability::run_battery();

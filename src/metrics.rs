@@ -188,9 +188,234 @@ impl Summary {
     }
 }
 
+/// One error metric: the shared name of a column of [`ProbeError`] and [`Summary`], used
+/// by budgets (`--budget`), `validate` thresholds and reports. Names are kebab-case
+/// (`rel-rmse`); parsing an unknown name is an error listing [`Metric::ALL`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Metric {
+    /// RMSE over the mean reference.
+    RelRmse,
+    /// Solid-angle weighted RMSE.
+    Rmse,
+    /// Largest absolute error.
+    MaxAbs,
+    /// Symmetric mean absolute percentage error.
+    Smape,
+    /// RMS of the log(1 + x) difference.
+    Rmsle,
+    /// Weighted fraction of directions with a negative reconstruction.
+    NegativeFraction,
+}
+
+impl Metric {
+    /// Every metric, in the order they are listed.
+    pub const ALL: [Metric; 6] = [
+        Metric::RelRmse,
+        Metric::Rmse,
+        Metric::MaxAbs,
+        Metric::Smape,
+        Metric::Rmsle,
+        Metric::NegativeFraction,
+    ];
+
+    /// The kebab-case name (`rel-rmse`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::RelRmse => "rel-rmse",
+            Metric::Rmse => "rmse",
+            Metric::MaxAbs => "max-abs",
+            Metric::Smape => "smape",
+            Metric::Rmsle => "rmsle",
+            Metric::NegativeFraction => "negative-fraction",
+        }
+    }
+
+    /// This metric of one probe.
+    pub fn of(self, e: &ProbeError) -> f64 {
+        match self {
+            Metric::RelRmse => e.rel_rmse,
+            Metric::Rmse => e.rmse,
+            Metric::MaxAbs => e.max_abs,
+            Metric::Smape => e.smape,
+            Metric::Rmsle => e.rmsle,
+            Metric::NegativeFraction => e.negative_fraction,
+        }
+    }
+
+    /// This metric's aggregate over probes.
+    pub fn stat(self, s: &Summary) -> &Stat {
+        match self {
+            Metric::RelRmse => &s.rel_rmse,
+            Metric::Rmse => &s.rmse,
+            Metric::MaxAbs => &s.max_abs,
+            Metric::Smape => &s.smape,
+            Metric::Rmsle => &s.rmsle,
+            Metric::NegativeFraction => &s.negative_fraction,
+        }
+    }
+}
+
+impl std::fmt::Display for Metric {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Metric {
+    type Err = crate::error::Error;
+    fn from_str(s: &str) -> crate::error::Result<Metric> {
+        Metric::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| crate::error::Error::UnknownName {
+                kind: "metric",
+                name: s.into(),
+                known: Metric::ALL.map(Metric::name).join(", "),
+            })
+    }
+}
+
+/// A statistic over probes of one [`Metric`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Statistic {
+    /// Mean over probes.
+    Mean,
+    /// 95th percentile (nearest rank).
+    P95,
+    /// Maximum over probes.
+    Max,
+}
+
+impl Statistic {
+    /// Every statistic.
+    pub const ALL: [Statistic; 3] = [Statistic::Mean, Statistic::P95, Statistic::Max];
+
+    /// The name (`mean`, `p95`, `max`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Statistic::Mean => "mean",
+            Statistic::P95 => "p95",
+            Statistic::Max => "max",
+        }
+    }
+
+    /// This statistic of `s`.
+    pub fn of(self, s: &Stat) -> f64 {
+        match self {
+            Statistic::Mean => s.mean,
+            Statistic::P95 => s.p95,
+            Statistic::Max => s.max,
+        }
+    }
+}
+
+impl std::fmt::Display for Statistic {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Statistic {
+    type Err = crate::error::Error;
+    fn from_str(s: &str) -> crate::error::Result<Statistic> {
+        Statistic::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| crate::error::Error::UnknownName {
+                kind: "statistic",
+                name: s.into(),
+                known: Statistic::ALL.map(Statistic::name).join(", "),
+            })
+    }
+}
+
+/// Smallest and largest `--directions`: 0 directions would measure no error at all
+/// (a gate that always passes), and the upper bound keeps the direction table (24 bytes
+/// per direction) and the per-probe work bounded.
+pub const DIRECTIONS_RANGE: std::ops::RangeInclusive<usize> = 1..=1 << 20;
+
+/// Checks a direction count (`arg` names it in the error, e.g. `<argument --directions>`).
+pub fn check_directions(arg: &str, n: usize) -> crate::error::Result<usize> {
+    if DIRECTIONS_RANGE.contains(&n) {
+        Ok(n)
+    } else {
+        Err(crate::error::Error::input(
+            arg,
+            "",
+            format!(
+                "{} to {} directions",
+                DIRECTIONS_RANGE.start(),
+                DIRECTIONS_RANGE.end()
+            ),
+            n.to_string(),
+        ))
+    }
+}
+
+/// Checks a threshold or limit value: finite and non-negative (NaN would compare false
+/// and infinity would pass everything, so both would switch the check off).
+pub fn check_threshold(arg: &str, v: f64) -> crate::error::Result<f64> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(crate::error::Error::input(
+            arg,
+            "",
+            "a finite, non-negative number",
+            v.to_string(),
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn metric_names_round_trip_and_unknown_names_fail() {
+        for m in Metric::ALL {
+            assert_eq!(m.name().parse::<Metric>().unwrap(), m);
+            // serde writes the same name the parser reads.
+            assert_eq!(
+                serde_json::to_string(&m).unwrap(),
+                format!("\"{}\"", m.name())
+            );
+        }
+        let e = "rel_rmse".parse::<Metric>().unwrap_err().to_string();
+        assert!(
+            e.contains("rel-rmse") && e.contains("negative-fraction"),
+            "{e}"
+        );
+        assert!("p50".parse::<Statistic>().is_err());
+        // Each metric reads its own column.
+        let p = ProbeError {
+            rmse: 1.0,
+            rel_rmse: 2.0,
+            max_abs: 3.0,
+            smape: 4.0,
+            rmsle: 5.0,
+            negative_fraction: 6.0,
+        };
+        let got: Vec<f64> = Metric::ALL.iter().map(|m| m.of(&p)).collect();
+        assert_eq!(got, [2.0, 1.0, 3.0, 4.0, 5.0, 6.0]);
+        let s = Summary::of(&[p]);
+        for m in Metric::ALL {
+            assert_eq!(m.stat(&s).mean, m.of(&p));
+        }
+    }
+
+    #[test]
+    fn directions_and_thresholds_that_switch_a_check_off_are_refused() {
+        assert!(check_directions("d", 0).is_err());
+        assert!(check_directions("d", (1 << 20) + 1).is_err());
+        assert_eq!(check_directions("d", 1).unwrap(), 1);
+        for bad in [f64::NAN, f64::INFINITY, -1e-9, f64::NEG_INFINITY] {
+            assert!(check_threshold("t", bad).is_err(), "{bad}");
+        }
+        assert_eq!(check_threshold("t", 0.0).unwrap(), 0.0);
+    }
 
     /// The sampler's sums and `eval_rgb`'s take the same terms in different orders and
     /// groupings: f64 rounding of O(1) values.

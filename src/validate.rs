@@ -7,31 +7,54 @@
 use crate::encoding::Encoding;
 use crate::error::{Error, Result};
 use crate::io::{self, FormatKind, ReadOptions};
-use crate::metrics::{compare_probes, summarize, DirectionSet, ProbeError, Stat};
+use crate::metrics::{compare_probes, summarize, DirectionSet, Metric, ProbeError, Statistic};
 use crate::pack::manifest::{read_packed, PackError};
 use serde::Serialize;
 use std::path::Path;
 
-/// Thresholds; `None` = not checked.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+/// One threshold: the largest accepted value of a metric.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Threshold {
+    /// The metric.
+    pub metric: Metric,
+    /// Largest accepted value (finite, non-negative; [`validate`] refuses others).
+    pub value: f64,
+}
+
+/// Thresholds; an empty list checks only that the files agree with the manifest's
+/// recorded error.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Thresholds {
-    /// Largest relative RMSE.
-    pub max_rel_rmse: Option<f64>,
-    /// Largest absolute error.
-    pub max_abs: Option<f64>,
-    /// Largest fraction of directions with a negative reconstruction.
-    pub max_negative_fraction: Option<f64>,
+    /// The thresholds, checked in this order.
+    pub limits: Vec<Threshold>,
     /// Check every probe (the maximum over probes) instead of the mean over probes.
     pub per_probe: bool,
 }
 
+impl Thresholds {
+    /// One threshold on the mean over probes.
+    pub fn max(metric: Metric, value: f64) -> Thresholds {
+        Thresholds {
+            limits: vec![Threshold { metric, value }],
+            per_probe: false,
+        }
+    }
+}
+
+/// Largest relative difference accepted between the error recomputed from the files
+/// and the manifest's record (at the record's direction count). Both are measured by
+/// the same code from the same files in a deterministic order, so they agree to the
+/// last bit; the margin only absorbs the JSON round trip of the record (serde_json's
+/// default float parser may read a printed f64 back one ulp off, ~1e-16 relative).
+pub const RECORD_TOLERANCE: f64 = 1e-9;
+
 /// One threshold check.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Check {
-    /// `rel_rmse`, `max_abs` or `negative_fraction`.
-    pub metric: String,
+    /// The metric (`rel-rmse`, `max-abs`, …: [`Metric`]).
+    pub metric: Metric,
     /// `mean` (aggregate) or `max` (per probe).
-    pub statistic: String,
+    pub statistic: Statistic,
     /// Measured value.
     pub value: f64,
     /// Threshold.
@@ -44,10 +67,24 @@ pub struct Check {
     pub failing_count: usize,
 }
 
+/// The comparison of the recomputed error with the manifest's record.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RecordCheck {
+    /// The files agree with the record within [`RECORD_TOLERANCE`].
+    pub pass: bool,
+    /// Directions the record was measured (and re-measured) with.
+    pub directions: usize,
+    /// Relative tolerance used.
+    pub tolerance: f64,
+    /// The first disagreement (`total rel-rmse max: recomputed X, recorded Y`), or why
+    /// there is nothing to compare.
+    pub disagreement: Option<String>,
+}
+
 /// The result of a validation.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Verdict {
-    /// All checks passed.
+    /// All checks passed and the files agree with the manifest's record.
     pub pass: bool,
     /// The manifest validated.
     pub manifest: String,
@@ -57,11 +94,22 @@ pub struct Verdict {
     pub storage: String,
     /// Checks, in the order of the options.
     pub checks: Vec<Check>,
+    /// The recomputed error against the manifest's record.
+    pub record: RecordCheck,
     /// Errors recomputed from the files.
     pub error: PackError,
 }
 
-/// Validates the packed volume at `manifest` against `input`.
+/// The error of the decoded files at a direction count, and the per-probe total error.
+type Measure = dyn Fn(usize) -> Result<(PackError, Vec<Option<ProbeError>>)>;
+
+/// Validates the packed volume at `manifest` against `input`: checks the manifest
+/// against itself and its files, recomputes the errors from the files, compares them
+/// with the manifest's record and checks the thresholds.
+///
+/// Errors (bad input): `directions` outside [`crate::metrics::DIRECTIONS_RANGE`], a
+/// threshold that is not finite and non-negative, an unreadable or inconsistent
+/// manifest or file.
 pub fn validate(
     input: &Path,
     from: Option<FormatKind>,
@@ -70,10 +118,15 @@ pub fn validate(
     t: &Thresholds,
     directions: usize,
 ) -> Result<Verdict> {
+    crate::metrics::check_directions("<argument --directions>", directions)?;
+    for l in &t.limits {
+        crate::metrics::check_threshold(&format!("<argument --max-{}>", l.metric), l.value)?;
+    }
+    let m = crate::pack::manifest::Manifest::read(manifest)?;
+    m.check_files(manifest)?;
     let loaded = io::read(input, from, read)?;
     let data = crate::convert::canonical(loaded.data)?;
     let input_enc = Encoding::from_name(&data.set().encoding)?;
-    let m = crate::pack::manifest::Manifest::read(manifest)?;
     if m.probes() != data.set().probe_count() {
         return Err(Error::input(
             manifest,
@@ -87,74 +140,107 @@ pub fn validate(
         ));
     }
     let input_coeffs = data.set().coeffs.clone();
-    let (error, total_per) = if m.bricks.is_some() {
+    // Decode once; measure at the requested directions and, when the record used
+    // other ones, again at the record's.
+    let measure: Box<Measure> = if m.bricks.is_some() {
         // Every brick names its own encoding: compare each probe through its owner brick.
         let (_, parts, valid) = crate::pack::pipeline::read_packed_bricks(manifest)?;
-        crate::pack::bricks::parts_error(
-            directions,
-            &input_enc,
-            &input_coeffs,
-            &parts,
-            valid.as_deref(),
-        )
+        let input_enc = input_enc.clone();
+        let input_coeffs = input_coeffs.clone();
+        Box::new(move |d| {
+            Ok(crate::pack::bricks::parts_error(
+                d,
+                &input_enc,
+                &input_coeffs,
+                &parts,
+                valid.as_deref(),
+            ))
+        })
     } else {
         let (_, decoded, valid) = read_packed(manifest)?;
         let enc = Encoding::from_name(&m.encoding)?;
         let (conv, _) = crate::convert::convert_data(data, &enc, &|_| {})?;
-        let converted = &conv.set().coeffs;
-        let set = DirectionSet::fibonacci(directions);
-        let v = valid.as_deref();
-        let total_per: Vec<Option<ProbeError>> =
-            compare_probes(&set, &input_enc, &input_coeffs, &enc, &decoded, v);
-        let error = PackError {
+        let converted = conv.set().coeffs.clone();
+        let input_enc = input_enc.clone();
+        let input_coeffs = input_coeffs.clone();
+        Box::new(move |d| {
+            let set = DirectionSet::fibonacci(d);
+            let v = valid.as_deref();
+            let total_per: Vec<Option<ProbeError>> =
+                compare_probes(&set, &input_enc, &input_coeffs, &enc, &decoded, v);
+            Ok((
+                PackError {
+                    directions: d,
+                    conversion: summarize(&compare_probes(
+                        &set,
+                        &input_enc,
+                        &input_coeffs,
+                        &enc,
+                        &converted,
+                        v,
+                    )),
+                    compression: summarize(&compare_probes(
+                        &set, &enc, &converted, &enc, &decoded, v,
+                    )),
+                    total: summarize(&total_per),
+                },
+                total_per,
+            ))
+        })
+    };
+    let (error, total_per) = measure(directions)?;
+    let record = match &m.error {
+        None => RecordCheck {
+            pass: false,
             directions,
-            conversion: summarize(&compare_probes(
-                &set,
-                &input_enc,
-                &input_coeffs,
-                &enc,
-                converted,
-                v,
-            )),
-            compression: summarize(&compare_probes(&set, &enc, converted, &enc, &decoded, v)),
-            total: summarize(&total_per),
-        };
-        (error, total_per)
+            tolerance: RECORD_TOLERANCE,
+            disagreement: Some(
+                "the manifest records no error (an unfinished or hand-made pack)".into(),
+            ),
+        },
+        Some(rec) => {
+            let d = crate::metrics::check_directions(
+                &format!("{} (error.directions)", manifest.display()),
+                rec.directions,
+            )?;
+            let again;
+            let now = if d == directions {
+                &error
+            } else {
+                again = measure(d)?.0;
+                &again
+            };
+            let disagreement = record_disagreement(now, rec);
+            RecordCheck {
+                pass: disagreement.is_none(),
+                directions: d,
+                tolerance: RECORD_TOLERANCE,
+                disagreement,
+            }
+        }
     };
     let mut checks = Vec::new();
-    let pick = |s: &Stat| if t.per_probe { s.max } else { s.mean };
-    type Spec = (&'static str, Option<f64>, fn(&ProbeError) -> f64, Stat);
-    let specs: [Spec; 3] = [
-        (
-            "rel_rmse",
-            t.max_rel_rmse,
-            |e| e.rel_rmse,
-            error.total.rel_rmse,
-        ),
-        ("max_abs", t.max_abs, |e| e.max_abs, error.total.max_abs),
-        (
-            "negative_fraction",
-            t.max_negative_fraction,
-            |e| e.negative_fraction,
-            error.total.negative_fraction,
-        ),
-    ];
-    for (name, thr, get, stat) in specs {
-        let Some(thr) = thr else { continue };
-        let value = pick(&stat);
+    let statistic = if t.per_probe {
+        Statistic::Max
+    } else {
+        Statistic::Mean
+    };
+    for l in &t.limits {
+        let (metric, thr) = (l.metric, l.value);
+        let value = statistic.of(metric.stat(&error.total));
         let failing: Vec<usize> = if t.per_probe {
             total_per
                 .iter()
                 .enumerate()
-                .filter(|(_, e)| e.is_some_and(|e| get(&e) > thr))
+                .filter(|(_, e)| e.is_some_and(|e| metric.of(&e) > thr))
                 .map(|(i, _)| i)
                 .collect()
         } else {
             Vec::new()
         };
         checks.push(Check {
-            metric: name.into(),
-            statistic: if t.per_probe { "max" } else { "mean" }.into(),
+            metric,
+            statistic,
             value,
             threshold: thr,
             pass: value <= thr,
@@ -163,11 +249,43 @@ pub fn validate(
         });
     }
     Ok(Verdict {
-        pass: checks.iter().all(|c| c.pass),
+        pass: checks.iter().all(|c| c.pass) && record.pass,
         manifest: manifest.display().to_string(),
         encoding: m.encoding.clone(),
         storage: m.storage.clone(),
         checks,
+        record,
         error,
     })
+}
+
+/// The first statistic where `now` and `rec` differ by more than [`RECORD_TOLERANCE`]
+/// (relative to the larger magnitude), described for a human; `None` when they agree.
+pub fn record_disagreement(now: &PackError, rec: &PackError) -> Option<String> {
+    let parts = [
+        ("total", &now.total, &rec.total),
+        ("compression", &now.compression, &rec.compression),
+        ("conversion", &now.conversion, &rec.conversion),
+    ];
+    for (what, a, b) in parts {
+        if a.probes != b.probes {
+            return Some(format!(
+                "{what}: {} probes measured, {} recorded",
+                a.probes, b.probes
+            ));
+        }
+        for metric in Metric::ALL {
+            for st in Statistic::ALL {
+                let (x, y) = (st.of(metric.stat(a)), st.of(metric.stat(b)));
+                let scale = x.abs().max(y.abs());
+                let agree = (x - y).abs() <= RECORD_TOLERANCE * scale || (x.is_nan() && y.is_nan());
+                if !agree {
+                    return Some(format!(
+                        "{what} {metric} {st}: recomputed from the files {x:.6e}, recorded {y:.6e}"
+                    ));
+                }
+            }
+        }
+    }
+    None
 }

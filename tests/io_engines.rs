@@ -322,7 +322,10 @@ fn threejs_get_irradiance_at_matches() {
     let set = canonical(l.clone());
     let text = io::threejs::encode(Path::new("t"), &set).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let t: Vec<f64> = v["sh"]
+    // The toJSON form ObjectLoader reads.
+    assert_eq!(v["object"]["type"], "LightProbe");
+    assert_eq!(v["metadata"]["type"], "Object");
+    let t: Vec<f64> = v["object"]["sh"]
         .as_array()
         .unwrap()
         .iter()
@@ -365,11 +368,8 @@ fn threejs_get_irradiance_at_matches() {
     for (a, b) in back.data.set().coeffs.iter().zip(&l) {
         close(*a as f64, *b as f64, F32_TOL, "three.js round trip");
     }
-    // Intensity multiplies, and the toJSON form is accepted.
-    let wrapped = serde_json::json!({
-        "metadata": {"version": 4.6, "type": "Object"},
-        "object": {"type": "LightProbe", "sh": v["sh"], "intensity": 2.5}
-    });
+    // Intensity multiplies, and the bare form is still read.
+    let wrapped = serde_json::json!({"sh": v["object"]["sh"], "intensity": 2.5});
     let back = io::threejs::read(
         Path::new("t.json"),
         wrapped.to_string().as_bytes(),

@@ -3,6 +3,7 @@
 
 use probepack::bc1::{Bc1Profile, Transfer};
 use probepack::bc6h::Bc6hProfile;
+use probepack::metrics::Metric;
 use probepack::pack::pipeline::{pack_file, PackFileOptions};
 use probepack::pack::{PackOptions, Storage};
 use probepack::validate::{validate, Thresholds};
@@ -63,17 +64,13 @@ fn float_packing_adds_no_error_and_validate_agrees() {
         "{:?}",
         e.conversion.rel_rmse
     );
-    let t = Thresholds {
-        max_rel_rmse: Some(e.total.rel_rmse.mean * 1.001),
-        ..Default::default()
-    };
+    let t = Thresholds::max(Metric::RelRmse, e.total.rel_rmse.mean * 1.001);
     let v = validate(Path::new(ROOM), None, &Default::default(), &path, &t, DIRS).unwrap();
     assert!(v.pass, "{:?}", v.checks);
     assert_eq!(v.error, e, "validate recomputes exactly what pack recorded");
     let t = Thresholds {
-        max_rel_rmse: Some(e.total.rel_rmse.mean * 0.5),
         per_probe: true,
-        ..Default::default()
+        ..Thresholds::max(Metric::RelRmse, e.total.rel_rmse.mean * 0.5)
     };
     let v = validate(Path::new(ROOM), None, &Default::default(), &path, &t, DIRS).unwrap();
     assert!(!v.pass);

@@ -132,7 +132,57 @@ pub fn read_env(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded>
             "end of file",
         )
     })?;
-    read_json(path, &rest[..end], opts)
+    let header = &rest[..end];
+    check_mip_lengths(path, header, (8 + end + 1) as u64, bytes.len() as u64)?;
+    read_json(path, header, opts)
+}
+
+/// The header lists the specular mips as `specular.mipmaps[i] = {position, length}`
+/// (bytes from the end of the header's NUL): every mip must lie inside the file, so a
+/// truncated `.env` is refused rather than read as a complete one.
+fn check_mip_lengths(path: &Path, header: &[u8], data_start: u64, file_len: u64) -> Result<()> {
+    let Ok(v) = serde_json::from_slice::<Value>(header) else {
+        // read_json reports the syntax error with its line and column.
+        return Ok(());
+    };
+    let Some(mips) = v.pointer("/specular/mipmaps") else {
+        return Ok(());
+    };
+    let mips = mips.as_array().ok_or_else(|| {
+        Error::input(
+            path,
+            "specular.mipmaps",
+            "an array of {position, length}",
+            mips.to_string(),
+        )
+    })?;
+    let data_len = file_len - data_start;
+    for (i, m) in mips.iter().enumerate() {
+        let field = |k: &str| {
+            m.get(k).and_then(|x| x.as_u64()).ok_or_else(|| {
+                Error::input(
+                    path,
+                    format!("specular.mipmaps[{i}].{k}"),
+                    "a non-negative whole number of bytes",
+                    m.get(k).map_or("nothing".into(), |x| x.to_string()),
+                )
+            })
+        };
+        let (pos, len) = (field("position")?, field("length")?);
+        let end = pos.checked_add(len).filter(|&e| e <= data_len);
+        if end.is_none() {
+            return Err(Error::input(
+                path,
+                format!("specular.mipmaps[{i}]"),
+                format!(
+                    "{len} bytes at byte {} (position {pos} after the header), inside the file",
+                    data_start.saturating_add(pos)
+                ),
+                format!("a file of {file_len} bytes (truncated?)"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The `.env` bytes (magic + JSON header with the irradiance polynomial, version 1, no

@@ -190,34 +190,141 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
     })
 }
 
-/// A minimal `.gltf` text holding one image-based light per probe of canonical SH3
-/// `set` (intensity 1, identity rotation, no specular images: irradiance only).
+/// A `.gltf` text holding one image-based light per probe of canonical SH3 `set`
+/// (intensity 1, identity rotation), with the extension's required specular cube:
+/// one mip of 1×1 faces (`specularImageSize` 1), each face the RGBD-encoded PNG of
+/// `E(n)/π` at the face's normal `n` (the radiance a fully rough surface reflects,
+/// clamped at 0), and scene 0 referencing light 0 so a loader uses it.
 pub fn encode(path: &Path, set: &ProbeSet) -> Result<String> {
     let g = canonical_sh3(path, set)?.from_canonical_sh(&convention())?;
-    let lights: Vec<Value> = g
-        .coeffs
-        .chunks_exact(27)
-        .enumerate()
-        .map(|(i, p)| {
-            let coeffs: Vec<[f32; 3]> = p.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-            serde_json::json!({
-                "name": format!("probe{i}"),
-                "intensity": 1.0,
-                "rotation": [0.0, 0.0, 0.0, 1.0],
-                "irradianceCoefficients": coeffs,
-            })
-        })
-        .collect();
+    const FACES: [[f64; 3]; 6] = [
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+    ];
+    let mut images = Vec::new();
+    let mut lights = Vec::new();
+    for (i, p) in g.coeffs.chunks_exact(27).enumerate() {
+        let coeffs: Vec<[f32; 3]> = p.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let mut faces = Vec::with_capacity(6);
+        for n in FACES {
+            let mut y = [0.0f64; 9];
+            crate::sh::eval(3, n, &mut y);
+            let rgb: [f64; 3] = std::array::from_fn(|c| {
+                let e: f64 = (0..9).map(|k| y[k] * p[3 * k + c] as f64).sum();
+                (e / std::f64::consts::PI).max(0.0)
+            });
+            faces.push(images.len());
+            images.push(serde_json::json!({
+                "uri": format!("data:image/png;base64,{}", base64(&png_rgba_1x1(rgbd(rgb))?)),
+            }));
+        }
+        lights.push(serde_json::json!({
+            "name": format!("probe{i}"),
+            "intensity": 1.0,
+            "rotation": [0.0, 0.0, 0.0, 1.0],
+            "irradianceCoefficients": coeffs,
+            "specularImageSize": 1,
+            "specularImages": [faces],
+        }));
+    }
     let doc = serde_json::json!({
         "asset": { "version": "2.0", "generator": "probepack" },
         "extensionsUsed": ["EXT_lights_image_based"],
         "extensions": { "EXT_lights_image_based": { "lights": lights } },
+        "images": images,
+        "scene": 0,
+        "scenes": [ { "extensions": { "EXT_lights_image_based": { "light": 0 } } } ],
     });
     serde_json::to_string_pretty(&doc).map_err(|e| Error::Unsupported(format!("JSON: {e}")))
 }
 
-/// Writes a minimal `.gltf` atomically.
+/// RGBD as Babylon.js writes it (`toRGBD`, `rgbdMaxRange` 255): `D = ⌊max(255/max(rgb),
+/// 1)⌋/255` in alpha, `rgb·D` gamma-encoded (1/2.2) in the colour channels; decoding
+/// is `linear(rgb)/D`.
+pub fn rgbd(rgb: [f64; 3]) -> [u8; 4] {
+    let m = rgb[0].max(rgb[1]).max(rgb[2]).max(1e-6);
+    let d = ((255.0 / m).max(1.0).floor() / 255.0).clamp(1.0 / 255.0, 1.0);
+    let q = |x: f64| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
+    [
+        q((rgb[0] * d).powf(1.0 / 2.2)),
+        q((rgb[1] * d).powf(1.0 / 2.2)),
+        q((rgb[2] * d).powf(1.0 / 2.2)),
+        q(d),
+    ]
+}
+
+fn png_rgba_1x1(px: [u8; 4]) -> Result<Vec<u8>> {
+    let img = image::RgbaImage::from_pixel(1, 1, image::Rgba(px));
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png)
+        .map_err(|e| Error::Unsupported(format!("PNG encoding: {e}")))?;
+    Ok(out.into_inner())
+}
+
+/// Standard base64 (RFC 4648, with padding), for `data:` URIs.
+fn base64(b: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::with_capacity(b.len().div_ceil(3) * 4);
+    for c in b.chunks(3) {
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
+        for k in 0..4 {
+            if k <= c.len() {
+                s.push(A[(n >> (18 - 6 * k)) as usize & 63] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+/// Writes the `.gltf` atomically.
 pub fn write(path: &Path, set: &ProbeSet) -> Result<()> {
     let s = encode(path, set)?;
     crate::fsio::write_atomic(path, s.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_rfc4648_vectors() {
+        for (i, o) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(i.as_bytes()), o);
+        }
+    }
+
+    /// One 8-bit step of the gamma-encoded channel, relative, at the top of the range:
+    /// 2.2/255 ≈ 0.9%; darker values lose more, so the check uses bright ones.
+    const RGBD_TOL: f64 = 0.02;
+
+    #[test]
+    fn rgbd_decodes_to_the_value_it_encodes() {
+        for rgb in [[0.5, 0.25, 0.75], [3.0, 2.0, 1.5], [40.0, 30.0, 35.0]] {
+            let p = rgbd(rgb);
+            let d = p[3] as f64 / 255.0;
+            let back = |c: u8| (c as f64 / 255.0).powf(2.2) / d;
+            let m = rgb[0].max(rgb[1]).max(rgb[2]);
+            for c in 0..3 {
+                assert!(
+                    (back(p[c]) - rgb[c]).abs() <= RGBD_TOL * m,
+                    "{rgb:?} -> {p:?}"
+                );
+            }
+        }
+    }
 }

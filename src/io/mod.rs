@@ -268,6 +268,30 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Option<FormatKind> {
     }
 }
 
+/// Godot binary resources (`RSRC` magic: `.res`, `.lmbake`) and Unity binary assets
+/// (an `.asset` that is not YAML text) are refused with the fix, before any text
+/// reader calls them "invalid UTF-8".
+fn refuse_binary_resource(path: &Path, kind: Option<FormatKind>, bytes: &[u8]) -> Result<()> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let godot = bytes.starts_with(b"RSRC")
+        || bytes.starts_with(b"RSCC")
+        || (matches!(ext.as_str(), "lmbake" | "res") && std::str::from_utf8(bytes).is_err());
+    let unity = (kind == Some(FormatKind::UnityYaml) || (kind.is_none() && ext == "asset"))
+        && !bytes.starts_with(b"%YAML")
+        && std::str::from_utf8(bytes).is_err();
+    let what = if godot {
+        "a Godot binary resource (binary resources are not supported: re-save as text, .tres)"
+    } else if unity {
+        "a Unity binary asset (binary resources are not supported: re-save as text, Asset Serialization: Force Text)"
+    } else {
+        return Ok(());
+    };
+    Err(Error::input(path, "byte 0", "a text resource", what))
+}
+
 fn is_unity_constants(o: &serde_json::Map<String, serde_json::Value>) -> bool {
     o.get("probes")
         .and_then(|p| p.as_array())
@@ -288,35 +312,73 @@ pub fn read_detected(
     kind: Option<FormatKind>,
     opts: &ReadOptions,
 ) -> Result<(Loaded, FormatKind)> {
-    let bytes = crate::fsio::read_file(path)?;
-    let kind = match kind.or_else(|| detect(path, &bytes)) {
+    let all = crate::fsio::read_file(path)?;
+    read_bytes(path, &all, kind, opts)
+}
+
+/// [`read_detected`] of a file's bytes already in memory: `path` names the file in
+/// errors and gives the extension for detection (a raw layout still reads its payload
+/// from beside `path`). The entry point of the fuzz targets.
+pub fn read_bytes(
+    path: &Path,
+    all: &[u8],
+    kind: Option<FormatKind>,
+    opts: &ReadOptions,
+) -> Result<(Loaded, FormatKind)> {
+    // A UTF-8 byte-order mark (editors on Windows write one) is not part of the text.
+    let bytes = all.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(all);
+    refuse_binary_resource(path, kind, bytes)?;
+    let kind = match kind.or_else(|| detect(path, bytes)) {
         Some(k) => k,
         None => {
+            let ext = path
+                .extension()
+                .map(|e| e.to_string_lossy().to_ascii_lowercase())
+                .unwrap_or_default();
+            if ext == "json" {
+                // Say where the JSON breaks rather than that its kind is unknown.
+                if let Err(e) = serde_json::from_slice::<serde_json::Value>(bytes) {
+                    return Err(json_error(path, &e, "a JSON document"));
+                }
+            }
             return Err(Error::input(
                 path,
                 "",
-                "a file whose format can be recognised (pass --from)",
+                format!(
+                    "a file whose format can be recognised (pass --from: {})",
+                    FormatKind::ALL.map(|k| k.name()).join(", ")
+                ),
                 "an unknown or ambiguous format",
-            ))
+            ));
         }
     };
     let loaded = match kind {
-        FormatKind::UnityJson => unity::read_json(path, &bytes, opts),
-        FormatKind::UnityYaml => unity::read_yaml(path, &bytes, opts),
-        FormatKind::UnityShaderConstants => unity::read_shader_constants(path, &bytes, opts),
-        FormatKind::Filament => filament::read(path, &bytes, opts),
-        FormatKind::ThreeJs => threejs::read(path, &bytes, opts),
-        FormatKind::Gltf => gltf::read(path, &bytes, opts),
-        FormatKind::BabylonEnv => babylon::read_env(path, &bytes, opts),
-        FormatKind::BabylonJson => babylon::read_json(path, &bytes, opts),
-        FormatKind::Godot => godot::read(path, &bytes, opts),
-        FormatKind::NativeJson => native_json::read(path, &bytes, opts),
-        FormatKind::NativeBin => native_bin::read(path, &bytes, opts),
-        FormatKind::RawLayout => raw::read_layout_file(path, &bytes, opts),
-        FormatKind::ExrVolume => exr_volume::read(path, &bytes, opts),
-        FormatKind::SourceCube => source::read(path, &bytes, opts),
-        FormatKind::UnrealVoxels => unreal::read(path, &bytes, opts),
-    }?;
+        FormatKind::UnityJson => unity::read_json(path, bytes, opts),
+        FormatKind::UnityYaml => unity::read_yaml(path, bytes, opts),
+        FormatKind::UnityShaderConstants => unity::read_shader_constants(path, bytes, opts),
+        FormatKind::Filament => filament::read(path, bytes, opts),
+        FormatKind::ThreeJs => threejs::read(path, bytes, opts),
+        FormatKind::Gltf => gltf::read(path, bytes, opts),
+        FormatKind::BabylonEnv => babylon::read_env(path, bytes, opts),
+        FormatKind::BabylonJson => babylon::read_json(path, bytes, opts),
+        FormatKind::Godot => godot::read(path, bytes, opts),
+        FormatKind::NativeJson => native_json::read(path, bytes, opts),
+        FormatKind::NativeBin => native_bin::read(path, bytes, opts),
+        FormatKind::RawLayout => raw::read_layout_file(path, bytes, opts),
+        FormatKind::ExrVolume => exr_volume::read(path, bytes, opts),
+        FormatKind::SourceCube => source::read(path, bytes, opts),
+        FormatKind::UnrealVoxels => unreal::read(path, bytes, opts),
+    }
+    .map_err(|e| match e {
+        // A name read from the file (an encoding in a .ppvol header, …): say which file.
+        Error::UnknownName { kind, name, known } => Error::input(
+            path,
+            kind,
+            format!("a known {kind} ({known})"),
+            format!("'{name}'"),
+        ),
+        e => relocate(e, path),
+    })?;
     Ok((loaded, kind))
 }
 
@@ -421,6 +483,10 @@ pub(crate) fn relocate(e: Error, path: &Path) -> Error {
                 expected,
                 found,
             }
+        }
+        Error::NonFinite { mut at, found } if at.file.to_string_lossy().starts_with('<') => {
+            at.file = path.to_path_buf();
+            Error::NonFinite { at, found }
         }
         e => e,
     }

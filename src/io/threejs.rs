@@ -1,5 +1,7 @@
-//! three.js `LightProbe` JSON (see `formats/threejs.md`): `{"sh": [27 floats], "intensity": f}`
-//! or the `toJSON` form `{"object": {"type": "LightProbe", "sh": [...], "intensity": f}}`.
+//! three.js `LightProbe` JSON (see `formats/threejs.md`): the `toJSON` form
+//! `{"metadata": …, "object": {"type": "LightProbe", "sh": [...], "intensity": f}}` (written,
+//! and read by three.js's `ObjectLoader`) or the bare `{"sh": [27 floats], "intensity": f}`
+//! (read only).
 //! The 27 floats are `SphericalHarmonics3.toArray()`: interleaved `c0.rgb c1.rgb ...`, radiance
 //! on the **no-CS** real SH (`t_k = s_k L_k`), right-handed y-up; `L = s·t·intensity`.
 
@@ -74,9 +76,19 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
     };
     let (set, replaced) =
         ProbeSet::new_checked("sh3", convention(), t, 27, None, path, opts.non_finite)?;
-    let mut canon = set.to_canonical_sh()?;
+    let mut canon = set
+        .to_canonical_sh()
+        .map_err(|e| super::relocate(e, path))?;
     for c in &mut canon.coeffs {
         *c = (*c as f64 * intensity) as f32;
+    }
+    if canon.coeffs.iter().any(|c| !c.is_finite()) {
+        return Err(Error::input(
+            path,
+            format!("{prefix}intensity"),
+            "an intensity that keeps sh × intensity within f32",
+            intensity.to_string(),
+        ));
     }
     let mut source = convention();
     if intensity != 0.0 {
@@ -89,7 +101,10 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded> {
     })
 }
 
-/// The JSON text for canonical SH3 `set` (one probe), intensity 1.
+/// The JSON text for canonical SH3 `set` (one probe), intensity 1, in the form
+/// `LightProbe.toJSON()` writes and `ObjectLoader.parse` reads: `metadata` and
+/// `object: {type: "LightProbe", layers, matrix, up, color, intensity, sh}` (no `uuid`:
+/// the same input writes the same bytes; three.js assigns one when it loads).
 pub fn encode(path: &Path, set: &ProbeSet) -> Result<String> {
     if set.probe_count() != 1 {
         return Err(Error::input(
@@ -100,7 +115,22 @@ pub fn encode(path: &Path, set: &ProbeSet) -> Result<String> {
         ));
     }
     let t = canonical_sh3(path, set)?.from_canonical_sh(&convention())?;
-    Ok(serde_json::json!({ "sh": t.coeffs, "intensity": 1.0 }).to_string())
+    let identity = [
+        1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+    ];
+    Ok(serde_json::json!({
+        "metadata": { "version": 4.6, "type": "Object", "generator": "probepack" },
+        "object": {
+            "type": "LightProbe",
+            "layers": 1,
+            "matrix": identity,
+            "up": [0.0, 1.0, 0.0],
+            "color": 0xFFFFFF,
+            "intensity": 1.0,
+            "sh": t.coeffs,
+        }
+    })
+    .to_string())
 }
 
 /// Writes a `LightProbe` JSON atomically.

@@ -126,6 +126,17 @@ pub fn read_yaml(path: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Loaded
             )));
         }
         let v: f32 = parse_yaml_float(val).ok_or_else(|| bad("a number after sh[n]:"))?;
+        if !v.is_finite() && opts.non_finite == crate::probe::NonFinitePolicy::Reject {
+            // Named here, as the file spells it (the planar index), not by the
+            // interleaved coefficient the checked constructor would name.
+            return Err(Error::NonFinite {
+                at: crate::error::Location::new(
+                    path,
+                    format!("line {}, sh[{idx:2}] (probe {})", ln + 1, stored.len() / 27),
+                ),
+                found: val.to_string(),
+            });
+        }
         planar.push(v);
         if planar.len() == 27 {
             stored.extend(planar_to_interleaved(&planar));

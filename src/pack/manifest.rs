@@ -152,6 +152,7 @@ impl Manifest {
         if let Some(b) = &m.bricks {
             super::bricks::check(path, m.dims, b)?;
         }
+        m.check_fields(path)?;
         for (i, t) in m.textures.iter().enumerate() {
             if t.size != m.dims {
                 return Err(Error::input(
@@ -175,7 +176,7 @@ impl Manifest {
                 ));
             }
             match (&t.file, t.constant) {
-                (Some(f), None) if Path::new(f).components().count() == 1 => {}
+                (Some(f), None) if is_plain_name(f) => {}
                 (None, Some(c)) if c.iter().all(|v| v.is_finite()) => {}
                 _ => {
                     return Err(Error::input(
@@ -190,10 +191,206 @@ impl Manifest {
         Ok(m)
     }
 
+    /// The fields checked against each other (called by [`Manifest::read`]): the
+    /// container, the storage of every texture, the encoding's values per probe and
+    /// colour space, the texture count against the encoding's layout, and the validity
+    /// file's name.
+    fn check_fields(&self, path: &Path) -> Result<()> {
+        let bad = |field: &str, expected: String, found: String| {
+            Err(Error::input(path, field, expected, found))
+        };
+        if self.container != "dds" && self.container != "ktx2" {
+            return bad("container", "dds or ktx2".into(), self.container.clone());
+        }
+        if let Some(v) = &self.validity {
+            if !is_plain_name(v) {
+                return bad(
+                    "validity",
+                    "a plain file name beside the manifest".into(),
+                    v.clone(),
+                );
+            }
+        }
+        if self.bricks.is_some() {
+            return Ok(());
+        }
+        let enc = crate::encoding::Encoding::from_name(&self.encoding)
+            .map_err(|e| Error::input(path, "encoding", "a known encoding", e.to_string()))?;
+        if self.coeffs_per_probe != enc.coeffs_per_probe() {
+            return bad(
+                "coeffs_per_probe",
+                format!(
+                    "{} (the values per probe of {})",
+                    enc.coeffs_per_probe(),
+                    self.encoding
+                ),
+                self.coeffs_per_probe.to_string(),
+            );
+        }
+        let space = match enc.space() {
+            crate::encoding::ColorSpace::Rgb => "rgb",
+            crate::encoding::ColorSpace::YCoCg => "ycocg",
+        };
+        if self.color_space != space {
+            return bad(
+                "color_space",
+                format!("{space} (the colour space of {})", self.encoding),
+                self.color_space.clone(),
+            );
+        }
+        let storage = super::Storage::from_name(&self.storage)
+            .map_err(|e| Error::input(path, "storage", "a known storage", e.to_string()))?;
+        let slots = super::layout(&enc).len();
+        if self.textures.is_empty() || self.textures.len() > slots {
+            return bad(
+                "textures",
+                format!("1 to {slots} textures (the layout of {})", self.encoding),
+                format!("{} entries", self.textures.len()),
+            );
+        }
+        for (i, t) in self.textures.iter().enumerate() {
+            if t.format != storage.name() {
+                return bad(
+                    &format!("textures[{i}].format"),
+                    format!("{} (the manifest's storage)", storage.name()),
+                    t.format.clone(),
+                );
+            }
+            if let Some(f) = &t.file {
+                let ext = Path::new(f)
+                    .extension()
+                    .map(|e| e.to_string_lossy().to_ascii_lowercase());
+                if ext.as_deref() != Some(self.container.as_str()) {
+                    return bad(
+                        &format!("textures[{i}].file"),
+                        format!("a .{} file (the manifest's container)", self.container),
+                        f.clone(),
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the files the manifest names before anything is read from them: each is
+    /// a regular file beside the manifest, a texture starts with its container's magic
+    /// and is at least as long as its texels need, and the validity file holds one byte
+    /// per probe. `path` is the manifest's own path.
+    pub fn check_files(&self, path: &Path) -> Result<()> {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let probes = self.probes() as u64;
+        let mut files: Vec<(String, &str, u64)> = Vec::new();
+        for t in &self.textures {
+            if let Some(f) = &t.file {
+                let need = super::Storage::from_name(&t.format)
+                    .map(|s| (s.bytes_per_texel() * probes as f64) as u64)
+                    .unwrap_or(0);
+                files.push((f.clone(), t.format.as_str(), need));
+            }
+        }
+        if let Some(b) = &self.bricks {
+            for g in &b.groups {
+                for t in &g.textures {
+                    if let Some(f) = &t.file {
+                        if !is_plain_name(f) {
+                            return Err(Error::input(
+                                path,
+                                "bricks.groups[].textures[].file",
+                                "a plain file name beside the manifest",
+                                f.clone(),
+                            ));
+                        }
+                        files.push((f.clone(), t.format.as_str(), 0));
+                    }
+                }
+            }
+        }
+        for (f, format, need) in &files {
+            let fp = dir.join(f);
+            let meta = std::fs::metadata(&fp).map_err(|e| Error::io(&fp, e))?;
+            if !meta.is_file() {
+                return Err(Error::input(
+                    &fp,
+                    "",
+                    "a regular file",
+                    "not a regular file",
+                ));
+            }
+            if meta.len() < *need {
+                return Err(Error::input(
+                    &fp,
+                    "",
+                    format!(
+                        "at least {need} bytes (a {format} texture of {:?})",
+                        self.dims
+                    ),
+                    format!("{} bytes", meta.len()),
+                ));
+            }
+            let mut head = [0u8; 12];
+            let n = {
+                use std::io::Read;
+                let mut file = std::fs::File::open(&fp).map_err(|e| Error::io(&fp, e))?;
+                let mut n = 0;
+                while n < head.len() {
+                    match file.read(&mut head[n..]).map_err(|e| Error::io(&fp, e))? {
+                        0 => break,
+                        k => n += k,
+                    }
+                }
+                n
+            };
+            let (magic, name): (&[u8], &str) = if self.container == "ktx2" {
+                (&KTX2_MAGIC, "KTX2")
+            } else {
+                (b"DDS ", "DDS")
+            };
+            if !head[..n].starts_with(magic) {
+                return Err(Error::input(
+                    &fp,
+                    "byte 0",
+                    format!(
+                        "the {name} magic (the manifest's container is {})",
+                        self.container
+                    ),
+                    format!("{:02x?}", &head[..n.min(magic.len())]),
+                ));
+            }
+        }
+        if let Some(v) = &self.validity {
+            let vp = dir.join(v);
+            let meta = std::fs::metadata(&vp).map_err(|e| Error::io(&vp, e))?;
+            if !meta.is_file() || meta.len() != probes {
+                return Err(Error::input(
+                    &vp,
+                    "",
+                    format!("a regular file of {probes} bytes (one per probe)"),
+                    format!("{} bytes", meta.len()),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Probe count.
     pub fn probes(&self) -> usize {
         self.dims.iter().map(|&d| d as usize).product()
     }
+}
+
+/// The first 12 bytes of every KTX2 file.
+const KTX2_MAGIC: [u8; 12] = [
+    0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A,
+];
+
+/// True for a plain file name: one normal path component (no folder, no `..`, not
+/// absolute), so the file lies beside the manifest.
+pub fn is_plain_name(name: &str) -> bool {
+    let mut c = Path::new(name).components();
+    matches!(
+        (c.next(), c.next()),
+        (Some(std::path::Component::Normal(_)), None)
+    ) && !name.contains(['/', '\\'])
 }
 
 /// Everything `write_packed` needs besides the textures.
@@ -373,7 +570,15 @@ pub fn read_validity(path: &Path, m: &Manifest) -> Result<Option<Vec<bool>>> {
                     format!("{} bytes", b.len()),
                 ));
             }
-            Some(b.into_iter().map(|x| x != 0).collect())
+            if let Some(i) = b.iter().position(|&x| x > 1) {
+                return Err(Error::input(
+                    &vp,
+                    format!("byte {i}"),
+                    "0 (invalid) or 1 (valid)",
+                    b[i].to_string(),
+                ));
+            }
+            Some(b.into_iter().map(|x| x == 1).collect())
         }
         None => None,
     })

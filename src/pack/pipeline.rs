@@ -266,6 +266,15 @@ pub fn pack_file(
     opts: &PackFileOptions,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<(PathBuf, Manifest)> {
+    if !super::manifest::is_plain_name(stem) || stem.starts_with('.') {
+        return Err(Error::input(
+            "<argument --name>",
+            "",
+            "a plain file name stem (no folder, no `..`, not absolute, not hidden)",
+            stem,
+        ));
+    }
+    crate::metrics::check_directions("<argument --directions>", opts.directions)?;
     let loaded = io::read(input, opts.from, &opts.read)?;
     let data = crate::convert::canonical(loaded.data)?;
     let input_enc = Encoding::from_name(&data.set().encoding)?;
@@ -281,8 +290,9 @@ pub fn pack_file(
                 "no budget",
             )
         })?;
-        return pack_file_bricks(
-            dir,
+        let set = crate::fsio::OutputSet::create(dir, stem)?;
+        let (_, m) = pack_file_bricks(
+            set.path(),
             stem,
             opts,
             &input_enc,
@@ -290,7 +300,10 @@ pub fn pack_file(
             &meta0,
             budget,
             size,
-        );
+        )?;
+        let name = format!("{stem}.json");
+        set.commit(&name, &[input])?;
+        return Ok((dir.join(name), m));
     }
     let (to, storage, record, data, prep, textures, stats) = match &opts.budget {
         None => {
@@ -328,8 +341,11 @@ pub fn pack_file(
     let converted = &data.set().coeffs;
     let mut meta = volume_meta(&data);
     meta.mono_chroma = prep.chroma;
+    // The set is written, measured and completed in a temporary folder, then moved
+    // into `dir` as a whole with the manifest last.
+    let set = crate::fsio::OutputSet::create(dir, stem)?;
     let (path, _) = write_packed(
-        dir,
+        set.path(),
         stem,
         &to,
         &meta,
@@ -347,7 +363,9 @@ pub fn pack_file(
     m.left_out = Some(prep.left_out(&textures, storage));
     m.budget = record;
     write_manifest(&path, &m)?;
-    Ok((path, m))
+    let name = format!("{stem}.json");
+    set.commit(&name, &[input])?;
+    Ok((dir.join(name), m))
 }
 
 /// Measures candidates cheapest first (bytes per probe after leave-outs, then values
