@@ -112,13 +112,13 @@ enum Cmd {
         #[arg(long)]
         from: Option<String>,
         /// Largest relative RMSE (RMSE over the mean reference).
-        #[arg(long, value_parser = parse_threshold)]
+        #[arg(long, value_parser = parse_threshold, allow_negative_numbers = true)]
         max_rel_rmse: Option<f64>,
         /// Largest absolute error.
-        #[arg(long, value_parser = parse_threshold)]
+        #[arg(long, value_parser = parse_threshold, allow_negative_numbers = true)]
         max_abs: Option<f64>,
         /// Largest fraction of directions with a negative reconstruction.
-        #[arg(long, value_parser = parse_threshold)]
+        #[arg(long, value_parser = parse_threshold, allow_negative_numbers = true)]
         max_negative_fraction: Option<f64>,
         /// Apply the thresholds to every probe (the maximum over probes) instead of the mean.
         #[arg(long)]

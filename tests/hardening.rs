@@ -235,6 +235,7 @@ fn settings_that_would_switch_a_gate_off_are_bad_input() {
         vec!["validate", ROOM, m, "--directions", "0"],
         vec!["validate", ROOM, m, "--max-rel-rmse", "nan"],
         vec!["validate", ROOM, m, "--max-rel-rmse", "-0.1"],
+        vec!["validate", ROOM, m, "--max-rel-rmse=-0.1"],
         vec!["validate", ROOM, m, "--max-abs", "inf"],
         vec!["validate", ROOM, m, "--max-negative-fraction", "NaN"],
         vec!["pack", ROOM, "-o", o_dir, "--directions", "0"],
@@ -256,6 +257,12 @@ fn settings_that_would_switch_a_gate_off_are_bad_input() {
     for c in &cases {
         let o = run(c);
         assert_eq!(code(&o), 2, "{c:?}: {}", stderr(&o));
+        // Refused for its value, not misread as another flag.
+        let e = stderr(&o);
+        assert!(
+            e.contains("finite") || e.contains("directions") || e.contains("metric"),
+            "{c:?}: {e}"
+        );
         assert!(!stderr(&o).contains("panicked"));
     }
     assert_eq!(
@@ -475,4 +482,160 @@ fn a_pack_that_fails_leaves_the_previous_set_whole_and_no_temporaries() {
     );
     assert_eq!(leftovers(&out), Vec::<String>::new());
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+// ---------------------------------------------------------------- readers
+
+fn read_err(path: &Path, bytes: &[u8]) -> String {
+    match probepack::io::read_bytes(path, bytes, None, &Default::default()) {
+        Ok(_) => panic!("{}: accepted", path.display()),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn readers_name_what_is_wrong_where() {
+    let dir = tmp("readers");
+    // A Babylon .env whose header lists more mip bytes than the file holds.
+    let header = std::fs::read_to_string(Path::new(
+        "../shared/data/legacy-sh/babylon_environment_env_header.json",
+    ))
+    .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&header).unwrap();
+    let need: u64 = v["specular"]["mipmaps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["position"].as_u64().unwrap() + m["length"].as_u64().unwrap())
+        .max()
+        .unwrap();
+    let mut env = probepack::io::BABYLON_MAGIC.to_vec();
+    env.extend_from_slice(header.trim_end().as_bytes());
+    env.push(0);
+    let whole = [env.clone(), vec![0u8; need as usize]].concat();
+    let p = dir.join("e.env");
+    probepack::io::read_bytes(&p, &whole, None, &Default::default())
+        .expect("a complete .env reads");
+    for cut in [env.len(), env.len() + need as usize / 3] {
+        let e = read_err(&p, &whole[..cut]);
+        assert!(
+            e.contains("specular.mipmaps") && e.contains("truncated"),
+            "{e}"
+        );
+    }
+    // A JSON syntax error under format detection: line and column.
+    let e = read_err(&dir.join("t.json"), b"{\n  \"sh\": [1, 2,\n  ]\n}");
+    assert!(e.contains("line 3, column"), "{e}");
+    // A UTF-8 byte-order mark is accepted.
+    let sh: Vec<String> = (0..27).map(|i| format!("{}", 0.1 * i as f64)).collect();
+    let three = format!("\u{feff}{{\"sh\": [{}], \"intensity\": 1}}", sh.join(","));
+    probepack::io::read_bytes(
+        &dir.join("b.json"),
+        three.as_bytes(),
+        None,
+        &Default::default(),
+    )
+    .expect("BOM accepted");
+    // An out-of-range three.js intensity names the file and the field.
+    let big = format!("{{\"sh\": [{}], \"intensity\": 1e39}}", sh.join(","));
+    let e = read_err(&dir.join("big.json"), big.as_bytes());
+    assert!(e.contains("big.json") && e.contains("intensity"), "{e}");
+    // Binary engine resources.
+    for (name, bytes) in [
+        ("l.lmbake", b"RSRC\x00\x00\x00\x00\xff\xfe".to_vec()),
+        ("l.res", b"RSRC\x01\x02\xff".to_vec()),
+        ("probes.asset", vec![0u8, 0, 0, 0x2c, 0xff, 0xfe, 0x11, 0]),
+    ] {
+        let e = read_err(&dir.join(name), &bytes);
+        assert!(
+            e.contains("binary resources are not supported: re-save as text"),
+            "{name}: {e}"
+        );
+    }
+    // A NaN in a Unity YAML asset is named as the file spells it.
+    let mut yaml = String::from(
+        "%YAML 1.1\n--- !u!258 &1\nLightProbes:\n  m_BakedCoefficients:\n  - sh[ 0]: 1\n",
+    );
+    for k in 1..27 {
+        let v = if k == 5 {
+            ".nan".to_string()
+        } else {
+            "0.5".to_string()
+        };
+        yaml.push_str(&format!("    sh[{k:2}]: {v}\n"));
+    }
+    let e = read_err(&dir.join("p.asset"), yaml.as_bytes());
+    assert!(e.contains("p.asset") && e.contains("sh[ 5]"), "{e}");
+    // An unknown encoding inside our JSON names the file.
+    let set = probepack::probe::ProbeSet::new(
+        "sh2",
+        probepack::probe::Convention::canonical(),
+        vec![0.5; 12],
+        12,
+        None,
+    )
+    .unwrap();
+    let doc = probepack::io::native_json::encode(&probepack::io::ProbeData::Set(set))
+        .unwrap()
+        .replacen("\"sh2\"", "\"sh99\"", 1);
+    assert!(doc.contains("sh99"));
+    let e = read_err(&dir.join("n.json"), doc.as_bytes());
+    assert!(e.contains("n.json") && e.contains("sh99"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[cfg(unix)]
+#[test]
+fn a_terminated_pack_leaves_no_temporaries() {
+    let dir = tmp("sigterm");
+    let out = dir.join("out");
+    // A budget search over every default candidate takes a few seconds on the room.
+    let mut child = Command::new(BIN)
+        .args([
+            "pack",
+            ROOM,
+            "-o",
+            out.to_str().unwrap(),
+            "--budget",
+            "rel-rmse-p95=0.7",
+            "--directions",
+            "256",
+            "-q",
+        ])
+        .spawn()
+        .unwrap();
+    // Wait until the run has made its temporary folder, then terminate it.
+    let t0 = std::time::Instant::now();
+    while leftovers_or_empty(&out).is_empty() && t0.elapsed().as_secs() < 20 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let during = leftovers_or_empty(&out);
+    let st = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let status = child.wait().unwrap();
+    if !during.is_empty() && status.code() == Some(130) {
+        assert_eq!(
+            leftovers(&out),
+            Vec::<String>::new(),
+            "cleaned up on SIGTERM"
+        );
+        assert!(
+            !out.join("room.json").exists(),
+            "no manifest from a killed run"
+        );
+    } else {
+        eprintln!("the pack finished before the signal ({status:?}); nothing to check");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn leftovers_or_empty(dir: &Path) -> Vec<String> {
+    if dir.exists() {
+        leftovers(dir)
+    } else {
+        Vec::new()
+    }
 }
