@@ -27,7 +27,7 @@ enum Cmd {
         /// Output file; its extension picks the format unless --to-format is given.
         #[arg(short, long)]
         output: PathBuf,
-        /// Input format (detected from extension or magic where unambiguous).
+        /// Input format (detected from extension or magic where unambiguous): unity-json, unity-yaml, unity-shader, filament, threejs, gltf, babylon-env, babylon-json, godot, native-json, native-bin, raw-layout, exr-volume, source-cube, unreal-voxels.
         #[arg(long)]
         from: Option<String>,
         /// Target encoding (sh1..sh9, ambient-cube, sg12, sgN, sgN:LAMBDA, ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb, ad-ycocg, ad-ycocg-sbb).
@@ -39,7 +39,7 @@ enum Cmd {
         /// Filament sh.txt is NOT x-mirrored (cmgen --no-mirror); applies to reading and writing.
         #[arg(long)]
         filament_no_mirror: bool,
-        /// Store native binary payloads as f16.
+        /// Store native binary payloads as f16 (.ppvol / native-bin only; an error for other outputs).
         #[arg(long)]
         half: bool,
         /// Dering SH input before converting: hanning:W, lanczos:W (W in bands), or auto / auto-lanczos (per probe, the mildest window that makes it non-negative); the cost is reported.
@@ -62,7 +62,7 @@ enum Cmd {
         /// Output folder (created if missing).
         #[arg(short, long)]
         output: PathBuf,
-        /// Input format (detected from extension or magic where unambiguous).
+        /// Input format (detected from extension or magic where unambiguous): unity-json, unity-yaml, unity-shader, filament, threejs, gltf, babylon-env, babylon-json, godot, native-json, native-bin, raw-layout, exr-volume, source-cube, unreal-voxels.
         #[arg(long)]
         from: Option<String>,
         /// Encoding to pack (ad-rbf, ad-ycocg, sh2, sh3, ambient-cube, ...).
@@ -108,7 +108,7 @@ enum Cmd {
         input: PathBuf,
         /// The manifest written by `pack`.
         manifest: PathBuf,
-        /// Input format (detected where unambiguous).
+        /// Input format (detected where unambiguous; the names `convert --help` lists).
         #[arg(long)]
         from: Option<String>,
         /// Largest relative RMSE (RMSE over the mean reference).

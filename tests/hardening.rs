@@ -639,3 +639,37 @@ fn leftovers_or_empty(dir: &Path) -> Vec<String> {
         Vec::new()
     }
 }
+
+#[test]
+fn half_is_honoured_or_refused_and_help_lists_the_formats() {
+    let dir = tmp("half");
+    let json = dir.join("x.json");
+    let o = run(&[
+        "convert",
+        ROOM,
+        "-o",
+        json.to_str().unwrap(),
+        "--half",
+        "-q",
+    ]);
+    expect(&o, 2, "--half");
+    assert!(!json.exists());
+    let bin = dir.join("x.ppvol");
+    let o = run(&["convert", ROOM, "-o", bin.to_str().unwrap(), "--half", "-q"]);
+    expect(&o, 0, "");
+    let full = dir.join("y.ppvol");
+    expect(
+        &run(&["convert", ROOM, "-o", full.to_str().unwrap(), "-q"]),
+        0,
+        "",
+    );
+    assert!(
+        std::fs::metadata(&bin).unwrap().len() < std::fs::metadata(&full).unwrap().len(),
+        "f16 payload is smaller"
+    );
+    let help = String::from_utf8(run(&["convert", "--help"]).stdout).unwrap();
+    for k in probepack::io::FormatKind::ALL {
+        assert!(help.contains(k.name()), "--help names {}", k.name());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

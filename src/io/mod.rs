@@ -385,6 +385,15 @@ pub fn read_bytes(
 /// Writes `data` to `path` as `kind`. Engine formats need SH3 (any convention: it is
 /// converted to canonical first).
 pub fn write(path: &Path, kind: FormatKind, data: &ProbeData, opts: &WriteOptions) -> Result<()> {
+    if opts.half && kind != FormatKind::NativeBin {
+        // Only our binary format stores f16; silently writing f32 would ignore the flag.
+        return Err(Error::input(
+            "<argument --half>",
+            "",
+            "an output format that stores f16 payloads (native-bin, .ppvol)",
+            kind.name(),
+        ));
+    }
     match kind {
         FormatKind::UnityJson => unity::write_json(path, data.set()),
         FormatKind::UnityShaderConstants => unity::write_shader_constants(path, data.set()),

@@ -121,7 +121,13 @@ impl Manifest {
     /// Reads and checks a manifest.
     pub fn read(path: &Path) -> Result<Manifest> {
         let bytes = crate::fsio::read_file(path)?;
-        let m: Manifest = serde_json::from_slice(&bytes).map_err(|e| {
+        Self::parse(path, &bytes)
+    }
+
+    /// Parses and checks a manifest's bytes (`path` names it in errors); the files it
+    /// names are not opened ([`Manifest::check_files`] does that).
+    pub fn parse(path: &Path, bytes: &[u8]) -> Result<Manifest> {
+        let m: Manifest = serde_json::from_slice(bytes).map_err(|e| {
             Error::input(
                 path,
                 format!("line {}, column {}", e.line(), e.column()),
