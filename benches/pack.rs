@@ -61,6 +61,7 @@ fn bench(c: &mut Criterion) {
         coeffs: sh3_volume(rdims),
         dims: rdims,
         valid: None,
+        convention: probepack::probe::Convention::canonical(),
     };
     let mut g = c.benchmark_group("report-32x32x8");
     g.sample_size(10);

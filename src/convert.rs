@@ -1,15 +1,17 @@
 //! `probepack convert`: read probe data in any supported format, convert it to another
 //! encoding by exact least-squares cross-projection, write it in any supported format.
 //!
-//! SH input in a non-canonical convention (an engine's pre-scaled irradiance, a z-up
-//! frame…) is first brought to canonical SH (radiance, CS phase, right-handed y-up)
-//! exactly; the conversion itself is linear in the signal, so the output stores the same
-//! quantity as the canonical input.
+//! SH input in an engine's convention (pre-scaled monomials, no CS phase, a z-up frame…)
+//! is first brought to canonical form exactly (orthonormal CS SH, right-handed y-up),
+//! keeping its signal and scale; then it is re-expressed in the stored signal
+//! (`--signal`, [`crate::signal`]: radiance, irradiance or irradiance/π; exact for SH),
+//! and the conversion, linear in the signal, stores that signal.
 
 use crate::encoding::{Converter, Encoding};
 use crate::error::{Error, Result};
 use crate::io::{self, FormatKind, ProbeData, ReadOptions, WriteOptions};
-use crate::probe::ProbeSet;
+use crate::probe::{Convention, ProbeSet};
+use crate::signal::StoredSignal;
 use std::path::Path;
 
 /// Output format by file extension, for `--to-format` left out.
@@ -41,6 +43,9 @@ pub struct ConvertReport {
     pub from_encoding: String,
     /// Output encoding.
     pub to_encoding: String,
+    /// The signal the output stores ([`crate::signal::describe`]: `radiance`,
+    /// `irradiance`, `irradiance-over-pi`; an engine format's own fixed one).
+    pub signal: String,
     /// Largest Gram condition number among the target channels' solves.
     pub condition: f64,
     /// Whether a target Gram matrix was rank deficient (pseudo-inverse used).
@@ -53,15 +58,22 @@ pub struct ConvertReport {
     pub nonnegative: Option<PolicyCost>,
 }
 
-/// Brings SH data to canonical SH; other encodings pass through.
+/// Brings SH data to canonical form (orthonormal, CS phase, right-handed y-up) exactly,
+/// keeping its signal and scale; other encodings pass through.
 pub fn canonical(data: ProbeData) -> Result<ProbeData> {
     let set = data.set();
-    if set.sh_order().is_none() || set.convention.is_canonical() {
+    let c = set.convention;
+    let target = crate::probe::Convention {
+        signal: c.signal,
+        scale: c.scale,
+        ..crate::probe::Convention::canonical()
+    };
+    if set.sh_order().is_none() || c == target {
         return Ok(data);
     }
     Ok(match data {
-        ProbeData::Set(s) => ProbeData::Set(s.to_canonical_sh()?),
-        ProbeData::Volume(v) => ProbeData::Volume(v.to_canonical_sh()?),
+        ProbeData::Set(s) => ProbeData::Set(s.convert(&target)?),
+        ProbeData::Volume(v) => ProbeData::Volume(v.convert(&target)?),
     })
 }
 
@@ -302,6 +314,8 @@ pub struct ConvertOptions {
     pub dering: Option<Dering>,
     /// Refit the output with non-negative least squares.
     pub nonnegative: bool,
+    /// Signal to store (default: [`crate::signal::default_signal`]).
+    pub signal: Option<StoredSignal>,
     /// Input format (detected when `None`).
     pub from: Option<FormatKind>,
     /// Target encoding (the input's when `None`).
@@ -314,27 +328,70 @@ pub struct ConvertOptions {
     pub write: WriteOptions,
 }
 
-/// An HDR environment map as one probe: the least-squares radiance projection onto the
-/// target encoding (or SH3), every texel integrated exactly over its solid angle.
-fn envmap_probe(input: &Path, opts: &ConvertOptions) -> Result<io::Loaded> {
+/// An HDR environment map as one probe in encoding `enc`, storing `--signal` (default
+/// [`crate::signal::default_signal`] of a radiance input): see [`envmap_coeffs`].
+fn envmap_probe(input: &Path, opts: &ConvertOptions, enc: &Encoding) -> Result<io::Loaded> {
     let policy = match opts.read.non_finite {
         crate::probe::NonFinitePolicy::Reject => crate::envmap::NonFinitePolicy::Reject,
         crate::probe::NonFinitePolicy::Zero => crate::envmap::NonFinitePolicy::Sanitize,
     };
     let (map, stats) = crate::envmap::EnvMap::read(input, policy)?;
-    let enc = Encoding::from_name(opts.to.as_deref().unwrap_or("sh3"))?;
-    let (c, _) = crate::envproj::project_radiance(&map, &enc);
+    let signal = opts
+        .signal
+        .unwrap_or_else(|| crate::signal::default_signal(&Convention::canonical(), [enc]));
+    let c = envmap_coeffs(&map, enc, signal);
     let set = ProbeSet::new(
         enc.name(),
-        crate::probe::Convention::canonical(),
+        signal.on(&Convention::canonical()),
         c.iter().map(|&v| v as f32).collect(),
         enc.coeffs_per_probe(),
         None,
     )?;
     Ok(io::Loaded {
         data: ProbeData::Set(set),
-        source: crate::probe::Convention::canonical(),
+        source: Convention::canonical(),
         replaced_non_finite: stats.non_finite,
+    })
+}
+
+/// The coefficients of `map` in `enc` storing `signal`: the least-squares fit of the
+/// map's radiance (every texel integrated exactly over its solid angle,
+/// [`crate::envproj::project_radiance`]), or of its exact irradiance
+/// ([`crate::envproj::project_irradiance`], the fit `report` measures), times the scale.
+pub fn envmap_coeffs(
+    map: &crate::envmap::EnvMap,
+    enc: &Encoding,
+    signal: StoredSignal,
+) -> Vec<f64> {
+    let mut c = match signal {
+        StoredSignal::Radiance => crate::envproj::project_radiance(map, enc).0,
+        _ => crate::envproj::project_irradiance(map, enc).0,
+    };
+    c.iter_mut().for_each(|v| *v *= signal.scale());
+    c
+}
+
+/// The convention an engine format stores whatever it is given (its writer re-expresses
+/// SH exactly), or `None` for our formats, which record the convention they hold.
+pub fn fixed_convention(kind: FormatKind) -> Option<Convention> {
+    Some(match kind {
+        FormatKind::UnityJson | FormatKind::UnityShaderConstants | FormatKind::UnityYaml => {
+            io::unity::convention()
+        }
+        FormatKind::Filament => io::filament::convention(true),
+        FormatKind::ThreeJs => io::threejs::convention(),
+        FormatKind::Gltf => io::gltf::convention(),
+        FormatKind::BabylonEnv | FormatKind::BabylonJson => io::babylon::convention(),
+        FormatKind::Godot => io::godot::convention(),
+        FormatKind::UnrealVoxels => io::unreal::convention(),
+        FormatKind::SourceCube => Convention {
+            signal: crate::probe::Signal::Irradiance,
+            scale: 1.0 / std::f64::consts::PI,
+            ..Convention::canonical()
+        },
+        // The raw layout (`room.json` style) always holds canonical radiance SH.
+        FormatKind::RawLayout => Convention::canonical(),
+        FormatKind::NativeJson | FormatKind::NativeBin | FormatKind::ExrVolume => return None,
     })
 }
 
@@ -356,12 +413,31 @@ pub fn convert_file(
             ))
         }
     };
+    // An engine format stores its own fixed signal: a different explicit one fails here.
+    let fixed = fixed_convention(kind);
+    if let (Some(f), Some(s)) = (fixed, opts.signal) {
+        if StoredSignal::of(&f) != Some(s) {
+            return Err(Error::input(
+                "<argument --signal>",
+                "",
+                format!(
+                    "{} (format {} always stores {}; choose a probepack format to store {})",
+                    crate::signal::describe(&f),
+                    kind.name(),
+                    crate::signal::describe(&f),
+                    s.name()
+                ),
+                s.name(),
+            ));
+        }
+    }
     let ext = input
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     let (loaded, from_format) = if ext == "hdr" && opts.from.is_none() {
-        (envmap_probe(input, opts)?, "hdr".to_string())
+        let enc = Encoding::from_name(opts.to.as_deref().unwrap_or("sh3"))?;
+        (envmap_probe(input, opts, &enc)?, "hdr".to_string())
     } else {
         let (l, k) = io::read_detected(input, opts.from, &opts.read)?;
         (l, k.name().to_string())
@@ -376,6 +452,10 @@ pub fn convert_file(
         Some(d) => Some(dering(&mut input_data, d)?),
         None => None,
     };
+    let signal = opts
+        .signal
+        .unwrap_or_else(|| crate::signal::default_signal(&input_data.set().convention, [&to]));
+    let input_data = crate::signal::to_signal(input_data, signal)?;
     let source = opts.nonnegative.then(|| input_data.clone());
     let (mut data, conv) = convert_data(input_data, &to, progress)?;
     let nn_cost = match &source {
@@ -391,6 +471,7 @@ pub fn convert_file(
         from_format,
         from_encoding,
         to_encoding: to.name().to_string(),
+        signal: crate::signal::describe(&fixed.unwrap_or(data.set().convention)),
         condition: conv.condition,
         rank_deficient: conv.rank_deficient,
         replaced_non_finite: loaded.replaced_non_finite,

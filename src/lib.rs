@@ -32,6 +32,7 @@ pub mod projection;
 pub mod quadrature;
 pub mod report;
 pub mod sh;
+pub mod signal;
 pub mod stability;
 pub mod table;
 pub mod texture;

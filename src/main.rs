@@ -51,6 +51,9 @@ enum Cmd {
         /// Replace NaN/Inf input values with 0 and count them (default: an error).
         #[arg(long)]
         sanitize: bool,
+        /// Signal to store and measure: radiance, irradiance or irradiance-over-pi (default: irradiance for targets evaluated without a convolution, i.e. every non-SH encoding, when the input is radiance; else the input's signal; formats/signal.md).
+        #[arg(long)]
+        signal: Option<String>,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -98,6 +101,9 @@ enum Cmd {
         /// With --budget: choose per brick of N×N×N probes (N a multiple of 4; default 4, bricks share boundary probes) instead of per volume; constant bricks are stored as one value.
         #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "4")]
         per_brick: Option<u32>,
+        /// Signal to store and measure: radiance, irradiance or irradiance-over-pi (default: irradiance for targets evaluated without a convolution, i.e. every non-SH encoding (with --budget: any candidate), when the input is radiance; else the input's signal; formats/signal.md).
+        #[arg(long)]
+        signal: Option<String>,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -126,6 +132,9 @@ enum Cmd {
         /// Directions per probe.
         #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS)]
         directions: usize,
+        /// The signal the manifest must store (radiance, irradiance or irradiance-over-pi); the error is measured on the signal the manifest records.
+        #[arg(long)]
+        signal: Option<String>,
         /// Print the JSON summary on stdout.
         #[arg(long)]
         json: bool,
@@ -149,9 +158,17 @@ enum Cmd {
         /// Directions per probe.
         #[arg(long, default_value_t = 512)]
         directions: usize,
-        /// BC6H profile for the report: fast, default, best.
-        #[arg(long, default_value = "fast")]
-        profile: String,
+        /// Encoder profiles, each a candidate for the compressed storages: fast, default, best (default: pack's default).
+        #[arg(
+            long,
+            alias = "profile",
+            value_delimiter = ',',
+            default_value = "default"
+        )]
+        profiles: Vec<String>,
+        /// Signal to store and measure: radiance, irradiance or irradiance-over-pi (default: per candidate, what convert and pack store; for an HDR map, the exact irradiance).
+        #[arg(long)]
+        signal: Option<String>,
         /// Print the JSON report on stdout instead of the table.
         #[arg(long)]
         json: bool,
@@ -177,6 +194,12 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// `--signal`, parsed (an unknown name is an error naming the flag and the choices).
+fn parse_signal(s: Option<&str>) -> Result<Option<probepack::signal::StoredSignal>> {
+    Ok(s.map(probepack::signal::StoredSignal::from_name)
+        .transpose()?)
 }
 
 fn parse_orders(s: &str) -> Result<Vec<usize>> {
@@ -286,6 +309,7 @@ fn run() -> Result<()> {
             dering,
             nonnegative,
             sanitize,
+            signal,
             quiet,
         } => {
             use probepack::io::{FormatKind, ReadOptions, WriteOptions};
@@ -313,6 +337,7 @@ fn run() -> Result<()> {
                     .map(probepack::convert::Dering::parse)
                     .transpose()?,
                 nonnegative,
+                signal: parse_signal(signal.as_deref())?,
             };
             let bar = Progress::new(quiet, "converting");
             let report = probepack::convert::convert_file(&input, &output, &opts, &|n| bar.inc(n))?;
@@ -329,11 +354,12 @@ fn run() -> Result<()> {
                 }
             }
             eprintln!(
-                "{}: {} probes {} -> {} (condition {:.3}{}){}; wrote {}",
+                "{}: {} probes {} -> {} storing {} (condition {:.3}{}){}; wrote {}",
                 input.display(),
                 report.probes,
                 report.from_encoding,
                 report.to_encoding,
+                report.signal,
                 report.condition,
                 if report.rank_deficient {
                     ", rank deficient: least-squares minimum-norm solve"
@@ -366,23 +392,17 @@ fn run() -> Result<()> {
             budget,
             candidates,
             per_brick,
+            signal,
             quiet,
         } => {
-            use probepack::bc1::{Bc1Profile, Transfer};
-            use probepack::bc6h::Bc6hProfile;
+            use probepack::bc1::Transfer;
             use probepack::pack::{PackOptions, Storage};
             anyhow::ensure!(
                 container == "dds" || container == "ktx2",
                 "--container: expected dds or ktx2, found '{container}'"
             );
-            let (bc6h_profile, bc1_profile) = match profile.as_str() {
-                "fast" => (Bc6hProfile::Fast, Bc1Profile::RangeFit),
-                "default" => (Bc6hProfile::Default, Bc1Profile::RangeFit),
-                "best" => (Bc6hProfile::Best, Bc1Profile::ClusterFit),
-                other => {
-                    anyhow::bail!("--profile: expected fast, default or best, found '{other}'")
-                }
-            };
+            let p = probepack::report::Profile::from_name(&profile).context("--profile")?;
+            let (bc6h_profile, bc1_profile) = (p.bc6h, p.bc1);
             let opts = probepack::pack::pipeline::PackFileOptions {
                 from: from
                     .as_deref()
@@ -427,6 +447,7 @@ fn run() -> Result<()> {
                         .collect::<Result<Vec<_>>>()?
                 },
                 per_brick,
+                signal: parse_signal(signal.as_deref())?,
             };
             let stem = name.unwrap_or_else(|| {
                 input
@@ -449,6 +470,11 @@ fn run() -> Result<()> {
                 m.container,
                 m.dims,
                 path.display()
+            );
+            eprintln!(
+                "  stored signal: {} (scale {})",
+                m.convention["signal"].as_str().unwrap_or("?"),
+                m.convention["scale"]
             );
             if let Some(b) = &m.bricks {
                 eprintln!(
@@ -499,6 +525,7 @@ fn run() -> Result<()> {
             max_negative_fraction,
             per_probe,
             directions,
+            signal,
             json,
         } => {
             let t = probepack::validate::Thresholds {
@@ -506,6 +533,7 @@ fn run() -> Result<()> {
                 max_abs,
                 max_negative_fraction,
                 per_probe,
+                signal: parse_signal(signal.as_deref())?,
             };
             let from = from
                 .as_deref()
@@ -558,7 +586,8 @@ fn run() -> Result<()> {
             encodings,
             storages,
             directions,
-            profile,
+            profiles,
+            signal,
             json,
         } => {
             use probepack::report::{Input, ReportOptions};
@@ -575,14 +604,11 @@ fn run() -> Result<()> {
                     .map(|s| probepack::pack::Storage::from_name(s))
                     .collect::<Result<_, _>>()?;
             }
-            opts.pack.bc6h_profile = match profile.as_str() {
-                "fast" => probepack::bc6h::Bc6hProfile::Fast,
-                "default" => probepack::bc6h::Bc6hProfile::Default,
-                "best" => probepack::bc6h::Bc6hProfile::Best,
-                other => {
-                    anyhow::bail!("--profile: expected fast, default or best, found '{other}'")
-                }
-            };
+            opts.profiles = profiles
+                .iter()
+                .map(|p| probepack::report::Profile::from_name(p).context("--profiles"))
+                .collect::<Result<_>>()?;
+            opts.signal = parse_signal(signal.as_deref())?;
             let ext = input
                 .extension()
                 .map(|e| e.to_string_lossy().to_ascii_lowercase())
@@ -629,6 +655,7 @@ fn run() -> Result<()> {
                     coeffs: set.coeffs.clone(),
                     dims: meta.dims,
                     valid: meta.valid,
+                    convention: set.convention,
                 }
             };
             report_out(&data, &input, &output, &opts, json)?;

@@ -613,12 +613,15 @@ impl ShConverter {
         let ahat = (0..n)
             .map(|k| sh::irradiance_factor(sh::band_of(k).0))
             .collect();
+        // Irradiance to irradiance needs no Â_l step: the rotation is block-diagonal by
+        // band, so it commutes with Â_l, and bands with Â_l = 0 pass through unrefused.
+        let both_irr = from.signal == Signal::Irradiance && to.signal == Signal::Irradiance;
         Ok(ShConverter {
             n,
             pre,
-            from_irr: from.signal == Signal::Irradiance,
+            from_irr: from.signal == Signal::Irradiance && !both_irr,
             rot,
-            to_irr: to.signal == Signal::Irradiance,
+            to_irr: to.signal == Signal::Irradiance && !both_irr,
             post,
             ahat,
         })

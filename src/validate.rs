@@ -23,6 +23,8 @@ pub struct Thresholds {
     pub max_negative_fraction: Option<f64>,
     /// Check every probe (the maximum over probes) instead of the mean over probes.
     pub per_probe: bool,
+    /// The signal the manifest must store (`--signal`); another one is bad input.
+    pub signal: Option<crate::signal::StoredSignal>,
 }
 
 /// One threshold check.
@@ -72,7 +74,6 @@ pub fn validate(
 ) -> Result<Verdict> {
     let loaded = io::read(input, from, read)?;
     let data = crate::convert::canonical(loaded.data)?;
-    let input_enc = Encoding::from_name(&data.set().encoding)?;
     let m = crate::pack::manifest::Manifest::read(manifest)?;
     if m.probes() != data.set().probe_count() {
         return Err(Error::input(
@@ -86,6 +87,18 @@ pub fn validate(
             format!("{:?} = {} probes", m.dims, m.probes()),
         ));
     }
+    // The input, in the signal the manifest stores, is the reference.
+    let stored = manifest_signal(manifest, &m.convention)?;
+    if let Some(want) = t.signal.filter(|w| *w != stored) {
+        return Err(Error::input(
+            "<argument --signal>",
+            "",
+            format!("{} (what {} stores)", stored.name(), manifest.display()),
+            want.name(),
+        ));
+    }
+    let data = crate::signal::to_signal(data, stored)?;
+    let input_enc = Encoding::from_name(&data.set().encoding)?;
     let input_coeffs = data.set().coeffs.clone();
     let (error, total_per) = if m.bricks.is_some() {
         // Every brick names its own encoding: compare each probe through its owner brick.
@@ -169,5 +182,29 @@ pub fn validate(
         storage: m.storage.clone(),
         checks,
         error,
+    })
+}
+
+/// The signal a manifest's `convention` records (radiance for a manifest without one).
+fn manifest_signal(path: &Path, c: &serde_json::Value) -> Result<crate::signal::StoredSignal> {
+    use crate::signal::StoredSignal;
+    if c.is_null() {
+        return Ok(StoredSignal::Radiance);
+    }
+    let conv = crate::io::native_json::convention_from_value(c).map_err(|e| {
+        Error::input(
+            path,
+            "convention",
+            "a convention object (formats/manifest.md)",
+            e,
+        )
+    })?;
+    StoredSignal::of(&conv).ok_or_else(|| {
+        Error::input(
+            path,
+            "convention",
+            format!("a stored signal ({})", crate::signal::CHOICES),
+            crate::signal::describe(&conv),
+        )
     })
 }

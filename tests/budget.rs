@@ -85,6 +85,7 @@ fn opts(budget: Option<&str>, encoding: &str, storage: Storage) -> PackFileOptio
         budget: budget.map(|b| Budget::parse(b).unwrap()),
         candidates,
         per_brick: None,
+        signal: None,
     }
 }
 

@@ -204,9 +204,13 @@ fn every_storable_encoding_name_converts_to_a_file_and_back() {
         let enc = Encoding::from_name(name).unwrap();
         let conv = Converter::new(&Encoding::from_name("sh3").unwrap(), &enc);
         let p = 1009; // a lit probe
+                      // None of these is SH, so the default stores the irradiance: Â_l per band.
         let input: Vec<f64> = src.set().coeffs[p * 27..(p + 1) * 27]
             .iter()
-            .map(|&v| v as f64)
+            .enumerate()
+            .map(|(i, &v)| {
+                v as f64 * probepack::sh::irradiance_factor(probepack::sh::band_of(i / 3).0)
+            })
             .collect();
         let mut want = vec![0.0f64; enc.coeffs_per_probe()];
         conv.apply(&input, &mut want);

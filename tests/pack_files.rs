@@ -36,6 +36,7 @@ fn opts(encoding: &str, storage: Storage, container: &str) -> PackFileOptions {
         budget: None,
         candidates: Vec::new(),
         per_brick: None,
+        signal: None,
     }
 }
 

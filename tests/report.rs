@@ -26,6 +26,7 @@ fn small_volume() -> Input {
         coeffs,
         dims,
         valid: Some(valid),
+        convention: probepack::probe::Convention::canonical(),
     }
 }
 
@@ -109,4 +110,63 @@ fn report_on_an_hdr_map_measures_against_ground_truth() {
         &Encoding::from_name("sh3").unwrap(),
         &Encoding::from_name("ad-rgb").unwrap(),
     );
+}
+
+#[test]
+fn report_measures_each_profile_and_the_signal_pack_stores() {
+    use probepack::report::Profile;
+    use probepack::signal::StoredSignal;
+    let mut o = opts();
+    o.storages = vec![Storage::Rgba16f, Storage::Bc6h];
+    o.profiles = vec![
+        Profile::from_name("fast").unwrap(),
+        Profile::from_name("default").unwrap(),
+    ];
+    let r = run(&small_volume(), "small", &o).unwrap();
+    // Per encoding: rgba16f once (no profile), bc6h once per profile.
+    assert_eq!(r.candidates.len(), 3 * 3);
+    for c in &r.candidates {
+        let want_signal = if c.encoding == "ad-rbf" {
+            "irradiance"
+        } else {
+            "radiance"
+        };
+        assert_eq!(
+            c.signal, want_signal,
+            "{} keeps what pack stores",
+            c.encoding
+        );
+        match c.storage.as_str() {
+            "rgba16f" => assert_eq!(c.profile, None),
+            _ => assert!(c.profile.is_some()),
+        }
+    }
+    for e in ["sh3", "ad-rbf", "sh2"] {
+        let bc = |p: &str| {
+            r.candidates
+                .iter()
+                .find(|c| c.encoding == e && c.profile.as_deref() == Some(p))
+                .unwrap()
+                .compression
+                .rel_rmse
+                .mean
+        };
+        // Default searches what Fast searches and more, by the same measure.
+        assert!(
+            bc("default") <= bc("fast"),
+            "{e}: {} vs {}",
+            bc("default"),
+            bc("fast")
+        );
+    }
+    // The report's default profile is pack's.
+    assert_eq!(ReportOptions::default().profiles, vec![Profile::DEFAULT]);
+    // An explicit signal applies to every candidate; SH3 stays exact in irradiance.
+    o.signal = Some(StoredSignal::Irradiance);
+    o.storages = vec![Storage::Rgba32f];
+    let r = run(&small_volume(), "small", &o).unwrap();
+    assert!(r.candidates.iter().all(|c| c.signal == "irradiance"));
+    assert_eq!(r.candidates[0].conversion.rel_rmse.max, 0.0);
+    o.profiles.clear();
+    assert!(run(&small_volume(), "small", &o).is_err());
 }

@@ -112,6 +112,15 @@ pub(crate) fn convention_to_doc(c: &Convention) -> ConventionDoc {
     }
 }
 
+/// The [`Convention`] of a JSON `convention` object, or serde's message.
+pub(crate) fn convention_from_value(
+    v: &serde_json::Value,
+) -> std::result::Result<Convention, String> {
+    ConventionDoc::deserialize(v)
+        .map(|d| doc_to_convention(&d))
+        .map_err(|e| e.to_string())
+}
+
 pub(crate) fn doc_to_convention(d: &ConventionDoc) -> Convention {
     Convention {
         signal: match d.signal {

@@ -36,6 +36,9 @@ pub struct PackFileOptions {
     /// Choose per brick of this many probes per side instead of per volume
     /// (`pack::bricks`); needs `budget`.
     pub per_brick: Option<u32>,
+    /// Signal to store (default: [`crate::signal::default_signal`] over the encoding, or
+    /// over every budget candidate: one signal for the whole volume).
+    pub signal: Option<crate::signal::StoredSignal>,
 }
 
 /// A probe set becomes an N × 1 × 1 volume; a volume keeps its grid.
@@ -255,6 +258,25 @@ impl Prepared {
     }
 }
 
+/// The signal `pack` stores for `data` (canonical) with `opts`.
+fn stored_signal(data: &ProbeData, opts: &PackFileOptions) -> Result<crate::signal::StoredSignal> {
+    if let Some(s) = opts.signal {
+        return Ok(s);
+    }
+    let targets = match &opts.budget {
+        Some(_) => opts
+            .candidates
+            .iter()
+            .map(|(e, _)| Encoding::from_name(e))
+            .collect::<Result<Vec<_>>>()?,
+        None => vec![Encoding::from_name(&opts.encoding)?],
+    };
+    Ok(crate::signal::default_signal(
+        &data.set().convention,
+        &targets,
+    ))
+}
+
 /// Reads `input`, converts it to `opts.encoding` (or, with a budget, to the cheapest
 /// candidate that meets it), leaves out what the scene does not need, packs it into
 /// `dir` (textures and `{stem}.json`), decodes the written files and records the
@@ -268,6 +290,8 @@ pub fn pack_file(
 ) -> Result<(PathBuf, Manifest)> {
     let loaded = io::read(input, opts.from, &opts.read)?;
     let data = crate::convert::canonical(loaded.data)?;
+    let signal = stored_signal(&data, opts)?;
+    let data = crate::signal::to_signal(data, signal)?;
     let input_enc = Encoding::from_name(&data.set().encoding)?;
     let input_coeffs = data.set().coeffs.clone();
     let meta0 = volume_meta(&data);

@@ -15,6 +15,8 @@ use crate::error::Result;
 use crate::lookup::Lookup;
 use crate::metrics::{probe_error, DirectionSet, ProbeError, Sampler, Summary};
 use crate::pack::{self, PackOptions, Storage};
+use crate::probe::{Convention, ProbeSet};
+use crate::signal::StoredSignal;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
@@ -34,15 +36,18 @@ pub enum Input {
         dims: [u32; 3],
         /// Validity per probe (`None` = all valid).
         valid: Option<Vec<bool>>,
+        /// What the coefficients store (signal, scale; canonical frame for SH).
+        convention: Convention,
     },
     /// An HDR environment map: one probe whose ground truth is its exact irradiance.
     EnvMap(Box<EnvMap>),
 }
 
+/// One storage × profile of a candidate encoding: storage, profile, decoded
+/// coefficients, compression ms, bytes per probe written.
+type Stored = (Storage, Option<&'static str>, Vec<f32>, f64, f64);
 /// Per probe: the conversion error and, per storage, (compression, total) errors.
 type ProbeErrors = Option<(ProbeError, Vec<(ProbeError, ProbeError)>)>;
-/// Reference signal per probe, validity, grid size, input kind.
-type Reference = (Vec<Vec<[f64; 3]>>, Vec<bool>, [u32; 3], &'static str);
 
 /// Report settings.
 #[derive(Debug, Clone)]
@@ -53,8 +58,14 @@ pub struct ReportOptions {
     pub storages: Vec<Storage>,
     /// Directions per probe.
     pub directions: usize,
-    /// Encoder settings for the compressed storages.
+    /// Encoder settings for the compressed storages (BC1 transfer; the profiles come
+    /// from `profiles`).
     pub pack: PackOptions,
+    /// Encoder profiles: each compressed storage is measured once per profile.
+    pub profiles: Vec<Profile>,
+    /// Signal stored and measured (default: per candidate, what `convert` and `pack`
+    /// store; for an HDR map, the irradiance).
+    pub signal: Option<StoredSignal>,
     /// Lookups timed per candidate.
     pub lookup_samples: usize,
 }
@@ -74,23 +85,86 @@ impl Default for ReportOptions {
                 Storage::Bc1,
             ],
             directions: 512,
-            pack: PackOptions {
-                bc6h_profile: crate::bc6h::Bc6hProfile::Fast,
-                ..Default::default()
-            },
+            pack: PackOptions::default(),
+            profiles: vec![Profile::DEFAULT],
+            signal: None,
             lookup_samples: 200_000,
         }
     }
 }
 
-/// One encoding × storage.
+/// An encoder profile as `pack --profile` names it: the BC6H and BC1 settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Profile {
+    /// `fast`, `default` or `best`.
+    pub name: &'static str,
+    /// BC6H effort.
+    pub bc6h: crate::bc6h::Bc6hProfile,
+    /// BC1 endpoint search.
+    pub bc1: crate::bc1::Bc1Profile,
+}
+
+impl Profile {
+    /// `pack`'s default (BC6H `Default`, BC1 range fit).
+    pub const DEFAULT: Profile = Profile {
+        name: "default",
+        bc6h: crate::bc6h::Bc6hProfile::Default,
+        bc1: crate::bc1::Bc1Profile::RangeFit,
+    };
+    /// Every profile, fastest first.
+    pub const ALL: [Profile; 3] = [
+        Profile {
+            name: "fast",
+            bc6h: crate::bc6h::Bc6hProfile::Fast,
+            bc1: crate::bc1::Bc1Profile::RangeFit,
+        },
+        Profile::DEFAULT,
+        Profile {
+            name: "best",
+            bc6h: crate::bc6h::Bc6hProfile::Best,
+            bc1: crate::bc1::Bc1Profile::ClusterFit,
+        },
+    ];
+
+    /// `fast`, `default` or `best`.
+    pub fn from_name(s: &str) -> Result<Profile> {
+        Profile::ALL
+            .into_iter()
+            .find(|p| p.name == s)
+            .ok_or_else(|| crate::error::Error::UnknownName {
+                kind: "profile",
+                name: s.into(),
+                known: "fast, default, best".into(),
+            })
+    }
+
+    /// `opts` with this profile's encoders.
+    pub fn apply(&self, opts: &PackOptions) -> PackOptions {
+        PackOptions {
+            bc6h_profile: self.bc6h,
+            bc1_profile: self.bc1,
+            ..*opts
+        }
+    }
+}
+
+/// Whether `storage`'s encoder has profiles (the block-compressed ones).
+fn has_profiles(storage: Storage) -> bool {
+    storage.name().starts_with("bc")
+}
+
+/// One encoding × storage (× encoder profile for compressed storages).
 #[derive(Debug, Clone, Serialize)]
 pub struct Candidate {
     /// Encoding name.
     pub encoding: String,
     /// Storage name (`rgba32f` is the float reference).
     pub storage: String,
-    /// Bytes per probe in GPU memory.
+    /// Encoder profile (compressed storages; `null` for the float ones).
+    pub profile: Option<String>,
+    /// Signal stored and measured (`radiance`, `irradiance`, `irradiance-over-pi`).
+    pub signal: String,
+    /// Bytes per probe in GPU memory, as `pack` writes them (after its leave-outs).
     pub bytes_per_probe: f64,
     /// Values fetched per lookup.
     pub fetches_per_lookup: usize,
@@ -187,62 +261,148 @@ pub fn lookup_ns(enc: &Encoding, samples: usize) -> f64 {
     t.elapsed().as_secs_f64() * 1e9 / samples.max(1) as f64
 }
 
-/// Runs the report.
-pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
-    let start = Instant::now();
-    let set = DirectionSet::fibonacci(opts.directions);
-    // Reference signal per probe at the directions.
-    let (reference, valid, dims, kind): Reference = match input {
+/// The input in one stored signal: its coefficients (probe input) and the reference
+/// values per probe at the directions.
+struct SignalInput {
+    signal: StoredSignal,
+    /// Probe input in `signal` (empty for an HDR map).
+    coeffs: Vec<f32>,
+    reference: Vec<Vec<[f64; 3]>>,
+}
+
+/// The signal a candidate stores: `opts.signal`, else what `convert`/`pack` store for
+/// probe input, else (HDR map) the irradiance.
+fn candidate_signal(input: &Input, enc: &Encoding, opts: &ReportOptions) -> StoredSignal {
+    match (opts.signal, input) {
+        (Some(s), _) => s,
+        (None, Input::Probes { convention, .. }) => {
+            crate::signal::default_signal(convention, [enc])
+        }
+        (None, Input::EnvMap(_)) => StoredSignal::Irradiance,
+    }
+}
+
+/// Ground-truth values of an HDR map in `signal` at `dirs`: the texel radiance, or the
+/// exact irradiance (over π).
+fn map_values(map: &EnvMap, signal: StoredSignal, dirs: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    match signal {
+        StoredSignal::Radiance => dirs.iter().map(|&d| map.sample(d)).collect(),
+        s => map
+            .irradiance_many(dirs)
+            .into_iter()
+            .map(|v| v.map(|x| x * s.scale()))
+            .collect(),
+    }
+}
+
+/// The input in `signal` (see [`SignalInput`]); valid probes only get references.
+fn signal_input(
+    input: &Input,
+    signal: StoredSignal,
+    set: &DirectionSet,
+    valid: &[bool],
+) -> Result<SignalInput> {
+    Ok(match input {
         Input::Probes {
             encoding,
             coeffs,
-            dims,
-            valid,
+            convention,
+            ..
         } => {
-            let s = Sampler::new(encoding, &set);
             let cpp = encoding.coeffs_per_probe();
-            let n = coeffs.len() / cpp;
-            let v = valid.clone().unwrap_or_else(|| vec![true; n]);
-            let r = (0..n)
+            let data = crate::io::ProbeData::Set(ProbeSet::new(
+                encoding.name(),
+                *convention,
+                coeffs.clone(),
+                cpp,
+                None,
+            )?);
+            let data = crate::signal::to_signal(data, signal)?;
+            let coeffs = data.set().coeffs.clone();
+            let s = Sampler::new(encoding, set);
+            let reference = (0..valid.len())
                 .into_par_iter()
                 .map(|p| {
-                    if v[p] {
+                    if valid[p] {
                         s.reconstruct(&coeffs[p * cpp..(p + 1) * cpp])
                     } else {
                         Vec::new()
                     }
                 })
                 .collect();
-            (r, v, *dims, "probes")
+            SignalInput {
+                signal,
+                coeffs,
+                reference,
+            }
         }
-        Input::EnvMap(map) => (
-            vec![map.irradiance_many(&set.dirs)],
-            vec![true],
-            [1, 1, 1],
-            "envmap",
-        ),
+        Input::EnvMap(map) => SignalInput {
+            signal,
+            coeffs: Vec::new(),
+            reference: vec![map_values(map, signal, &set.dirs)],
+        },
+    })
+}
+
+/// Runs the report.
+pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
+    let start = Instant::now();
+    let set = DirectionSet::fibonacci(opts.directions);
+    if opts.profiles.is_empty() {
+        return Err(crate::error::Error::input(
+            "<argument --profiles>",
+            "",
+            "at least one of fast, default, best",
+            "none",
+        ));
+    }
+    let (valid, dims, kind): (Vec<bool>, [u32; 3], &'static str) = match input {
+        Input::Probes {
+            encoding,
+            coeffs,
+            dims,
+            valid,
+            ..
+        } => {
+            let n = coeffs.len() / encoding.coeffs_per_probe();
+            (
+                valid.clone().unwrap_or_else(|| vec![true; n]),
+                *dims,
+                "probes",
+            )
+        }
+        Input::EnvMap(_) => (vec![true], [1, 1, 1], "envmap"),
     };
     let nvalid = valid.iter().filter(|&&v| v).count();
+    // The input in each signal some candidate stores, computed once per signal.
+    let mut signals: Vec<SignalInput> = Vec::new();
     let mut candidates = Vec::new();
     let mut heat = Vec::new();
     for name_e in &opts.encodings {
         let enc = Encoding::from_name(name_e)?;
+        let signal = candidate_signal(input, &enc, opts);
+        let si = match signals.iter().position(|x| x.signal == signal) {
+            Some(i) => i,
+            None => {
+                signals.push(signal_input(input, signal, &set, &valid)?);
+                signals.len() - 1
+            }
+        };
+        let sig = &signals[si];
+        let reference = &sig.reference;
         let t = Instant::now();
         let coeffs: Vec<f32> = match input {
-            Input::Probes {
-                encoding, coeffs, ..
-            } => {
+            Input::Probes { encoding, .. } => {
                 let conv = Converter::new(encoding, &enc);
                 let mut out = vec![
                     0.0f32;
-                    coeffs.len() / encoding.coeffs_per_probe()
+                    sig.coeffs.len() / encoding.coeffs_per_probe()
                         * enc.coeffs_per_probe()
                 ];
-                conv.apply_par(coeffs, &mut out, &|_| {});
+                conv.apply_par(&sig.coeffs, &mut out, &|_| {});
                 out
             }
-            Input::EnvMap(map) => crate::envproj::project_irradiance(map, &enc)
-                .0
+            Input::EnvMap(map) => crate::convert::envmap_coeffs(map, &enc, signal)
                 .into_iter()
                 .map(|v| v as f32)
                 .collect(),
@@ -252,21 +412,28 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
         let sampler = Sampler::new(&enc, &set);
         let lk_ns = lookup_ns(&enc, opts.lookup_samples);
         let ntex = pack::layout(&enc).len();
-        // Decoded coefficients per storage.
-        let mut stored: Vec<(Storage, Vec<f32>, f64)> = Vec::new();
+        // What `pack` writes: invalid probes filled, a single chroma stored once.
+        let prep = pack::pipeline::prepare(&enc, &coeffs, dims, Some(valid.as_slice()));
+        // Decoded coefficients and bytes per probe written, per storage × profile.
+        let mut stored: Vec<Stored> = Vec::new();
         for &st in &opts.storages {
-            let t = Instant::now();
-            let o = PackOptions {
-                storage: st,
-                ..opts.pack
+            let profiles: Vec<Option<Profile>> = if has_profiles(st) {
+                opts.profiles.iter().copied().map(Some).collect()
+            } else {
+                vec![None]
             };
-            let (tex, _) = pack::pack(dims, &enc, &coeffs, &o)?;
-            let dec: Vec<_> = tex
-                .iter()
-                .map(|t| Ok((t.slot.clone(), t.decode(reference.len())?)))
-                .collect::<Result<_>>()?;
-            let c = pack::unpack(reference.len(), cpp, &dec)?;
-            stored.push((st, c, ms(t)));
+            for pr in profiles {
+                let t = Instant::now();
+                let base = PackOptions {
+                    storage: st,
+                    ..opts.pack
+                };
+                let o = pr.map_or(base, |p| p.apply(&base));
+                let (tex, _) = prep.pack(dims, &o)?;
+                let c = prep.decode(&tex, reference.len())?;
+                let bytes = prep.left_out(&tex, st).bytes_per_probe;
+                stored.push((st, pr.map(|p| p.name), c, ms(t), bytes));
+            }
         }
         // One pass over probes: float reconstruction once, each storage once.
         let per_probe: Vec<ProbeErrors> = (0..reference.len())
@@ -279,7 +446,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
                 let conv = probe_error(&set, &reference[p], &f);
                 let st = stored
                     .iter()
-                    .map(|(_, c, _)| {
+                    .map(|(_, _, c, _, _)| {
                         let s = sampler.reconstruct(&c[p * cpp..(p + 1) * cpp]);
                         (
                             probe_error(&set, &f, &s),
@@ -293,7 +460,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
         let conv_errs: Vec<Option<ProbeError>> =
             per_probe.iter().map(|x| x.as_ref().map(|x| x.0)).collect();
         let conversion = crate::metrics::summarize(&conv_errs);
-        for (k, (st, _, cms)) in stored.iter().enumerate() {
+        for (k, (st, profile, _, cms, bytes)) in stored.iter().enumerate() {
             let comp: Vec<Option<ProbeError>> = per_probe
                 .iter()
                 .map(|x| x.as_ref().map(|x| x.1[k].0))
@@ -305,7 +472,9 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
             candidates.push(Candidate {
                 encoding: enc.name().into(),
                 storage: st.name().into(),
-                bytes_per_probe: ntex as f64 * st.bytes_per_texel(),
+                profile: profile.map(String::from),
+                signal: signal.name().into(),
+                bytes_per_probe: *bytes,
                 fetches_per_lookup: enc.fetches_per_lookup(),
                 textures: ntex,
                 lookup_ns: lk_ns,
@@ -323,6 +492,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
         if valid.get(worst).copied().unwrap_or(false) {
             heat.push(heat_probe(
                 input,
+                sig,
                 &enc,
                 &coeffs[worst * cpp..(worst + 1) * cpp],
                 worst,
@@ -344,21 +514,24 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
 /// Lat-long size of the heat maps.
 pub const HEAT_SIZE: (usize, usize) = (64, 32);
 
-fn heat_probe(input: &Input, enc: &Encoding, probe: &[f32], index: usize) -> HeatProbe {
+fn heat_probe(
+    input: &Input,
+    sig: &SignalInput,
+    enc: &Encoding,
+    probe: &[f32],
+    index: usize,
+) -> HeatProbe {
     let (w, h) = HEAT_SIZE;
     let dirs = crate::envmap::latlong_directions(w, h);
     let reference: Vec<[f32; 3]> = match input {
-        Input::Probes {
-            encoding, coeffs, ..
-        } => {
+        Input::Probes { encoding, .. } => {
             let cpp = encoding.coeffs_per_probe();
-            let p = &coeffs[index * cpp..(index + 1) * cpp];
+            let p = &sig.coeffs[index * cpp..(index + 1) * cpp];
             dirs.iter()
                 .map(|d| encoding.eval_rgb(p, *d).map(|v| v as f32))
                 .collect()
         }
-        Input::EnvMap(map) => map
-            .irradiance_many(&dirs)
+        Input::EnvMap(map) => map_values(map, sig.signal, &dirs)
             .into_iter()
             .map(|v| v.map(|x| x as f32))
             .collect(),
@@ -402,9 +575,11 @@ type Column = (&'static str, i32, fn(&Candidate) -> String);
 
 /// The columns of the terminal table and the Markdown report (the CSV holds every
 /// number unformatted).
-pub(crate) const COLUMNS: [Column; 13] = [
+pub(crate) const COLUMNS: [Column; 16] = [
     ("encoding", -13, |c| c.encoding.clone()),
     ("storage", -12, |c| c.storage.clone()),
+    ("profile", -7, |c| c.profile.clone().unwrap_or_default()),
+    ("signal", -18, |c| c.signal.clone()),
     ("B/probe", 7, |c| format!("{:.1}", c.bytes_per_probe)),
     ("fetch", 5, |c| c.fetches_per_lookup.to_string()),
     ("ns/look", 7, |c| format!("{:.1}", c.lookup_ns)),
@@ -420,6 +595,7 @@ pub(crate) const COLUMNS: [Column; 13] = [
         format!("{:.3e} @{}", c.total.rel_rmse.max, c.total.rel_rmse.worst)
     }),
     ("RMSLE", 9, |c| format!("{:.3e}", c.total.rmsle.mean)),
+    ("comp ms", 8, |c| format!("{:.1}", c.compress_ms)),
     ("neg %", 6, |c| {
         format!("{:.2}", 100.0 * c.total.negative_fraction.mean)
     }),

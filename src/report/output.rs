@@ -54,14 +54,16 @@ pub fn write_outputs(dir: &Path, r: &Report) -> Result<Vec<PathBuf>> {
 
 fn csv(r: &Report) -> String {
     let mut s = String::from(
-        "encoding,storage,bytes_per_probe,fetches_per_lookup,textures,lookup_ns,convert_ms,compress_ms,conversion_rel_rmse_mean,conversion_rel_rmse_p95,compression_rel_rmse_mean,total_rel_rmse_mean,total_rel_rmse_p95,total_rel_rmse_max,total_worst_probe,total_rmse_mean,total_max_abs_max,total_smape_mean,total_rmsle_mean,total_negative_fraction_mean,pareto_lookup,pareto_bytes\n",
+        "encoding,storage,profile,signal,bytes_per_probe,fetches_per_lookup,textures,lookup_ns,convert_ms,compress_ms,conversion_rel_rmse_mean,conversion_rel_rmse_p95,compression_rel_rmse_mean,total_rel_rmse_mean,total_rel_rmse_p95,total_rel_rmse_max,total_worst_probe,total_rmse_mean,total_max_abs_max,total_smape_mean,total_rmsle_mean,total_negative_fraction_mean,pareto_lookup,pareto_bytes\n",
     );
     for c in &r.candidates {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{:.3},{:.3},{:.3},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{}",
+            "{},{},{},{},{},{},{},{:.3},{:.3},{:.3},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{}",
             c.encoding,
             c.storage,
+            c.profile.as_deref().unwrap_or(""),
+            c.signal,
             c.bytes_per_probe,
             c.fetches_per_lookup,
             c.textures,
