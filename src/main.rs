@@ -571,8 +571,8 @@ fn run() -> Result<()> {
             }
             if v.checks.is_empty() {
                 eprintln!(
-                    "no thresholds given: total rel-RMSE mean {:.4e}, max {:.4e}",
-                    v.error.total.rel_rmse.mean, v.error.total.rel_rmse.max
+                    "no thresholds given: total rel-RMSE mean {:.4e}, max {:.4e} ({})",
+                    v.error.total.rel_rmse.mean, v.error.total.rel_rmse.max, v.signal
                 );
             }
             if !v.pass {

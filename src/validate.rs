@@ -57,6 +57,8 @@ pub struct Verdict {
     pub encoding: String,
     /// Texture format.
     pub storage: String,
+    /// The signal the manifest stores, on which the errors are measured.
+    pub signal: String,
     /// Checks, in the order of the options.
     pub checks: Vec<Check>,
     /// Errors recomputed from the files.
@@ -180,6 +182,7 @@ pub fn validate(
         manifest: manifest.display().to_string(),
         encoding: m.encoding.clone(),
         storage: m.storage.clone(),
+        signal: stored.name().into(),
         checks,
         error,
     })
