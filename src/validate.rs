@@ -29,6 +29,8 @@ pub struct Thresholds {
     pub limits: Vec<Threshold>,
     /// Check every probe (the maximum over probes) instead of the mean over probes.
     pub per_probe: bool,
+    /// The signal the manifest must store (`--signal`); another one is bad input.
+    pub signal: Option<crate::signal::StoredSignal>,
 }
 
 impl Thresholds {
@@ -36,7 +38,7 @@ impl Thresholds {
     pub fn max(metric: Metric, value: f64) -> Thresholds {
         Thresholds {
             limits: vec![Threshold { metric, value }],
-            per_probe: false,
+            ..Thresholds::default()
         }
     }
 }
@@ -92,6 +94,8 @@ pub struct Verdict {
     pub encoding: String,
     /// Texture format.
     pub storage: String,
+    /// The signal the manifest stores, on which the errors are measured.
+    pub signal: String,
     /// Checks, in the order of the options.
     pub checks: Vec<Check>,
     /// The recomputed error against the manifest's record.
@@ -126,7 +130,6 @@ pub fn validate(
     m.check_files(manifest)?;
     let loaded = io::read(input, from, read)?;
     let data = crate::convert::canonical(loaded.data)?;
-    let input_enc = Encoding::from_name(&data.set().encoding)?;
     if m.probes() != data.set().probe_count() {
         return Err(Error::input(
             manifest,
@@ -139,6 +142,18 @@ pub fn validate(
             format!("{:?} = {} probes", m.dims, m.probes()),
         ));
     }
+    // The input, in the signal the manifest stores, is the reference.
+    let stored = manifest_signal(manifest, &m.convention)?;
+    if let Some(want) = t.signal.filter(|w| *w != stored) {
+        return Err(Error::input(
+            "<argument --signal>",
+            "",
+            format!("{} (what {} stores)", stored.name(), manifest.display()),
+            want.name(),
+        ));
+    }
+    let data = crate::signal::to_signal(data, stored)?;
+    let input_enc = Encoding::from_name(&data.set().encoding)?;
     let input_coeffs = data.set().coeffs.clone();
     // Decode once; measure at the requested directions and, when the record used
     // other ones, again at the record's.
@@ -253,6 +268,7 @@ pub fn validate(
         manifest: manifest.display().to_string(),
         encoding: m.encoding.clone(),
         storage: m.storage.clone(),
+        signal: stored.name().into(),
         checks,
         record,
         error,
@@ -288,4 +304,28 @@ pub fn record_disagreement(now: &PackError, rec: &PackError) -> Option<String> {
         }
     }
     None
+}
+
+/// The signal a manifest's `convention` records (radiance for a manifest without one).
+fn manifest_signal(path: &Path, c: &serde_json::Value) -> Result<crate::signal::StoredSignal> {
+    use crate::signal::StoredSignal;
+    if c.is_null() {
+        return Ok(StoredSignal::Radiance);
+    }
+    let conv = crate::io::native_json::convention_from_value(c).map_err(|e| {
+        Error::input(
+            path,
+            "convention",
+            "a convention object (formats/manifest.md)",
+            e,
+        )
+    })?;
+    StoredSignal::of(&conv).ok_or_else(|| {
+        Error::input(
+            path,
+            "convention",
+            format!("a stored signal ({})", crate::signal::CHOICES),
+            crate::signal::describe(&conv),
+        )
+    })
 }

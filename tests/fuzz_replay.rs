@@ -201,6 +201,7 @@ fn write_seed_corpus() {
             budget: None,
             candidates: Vec::new(),
             per_brick: None,
+            signal: None,
         };
         let d = vol_dir.join(container);
         let (manifest, m) =
