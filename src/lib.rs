@@ -33,6 +33,7 @@ pub mod projection;
 pub mod quadrature;
 pub mod report;
 pub mod sh;
+pub mod signal;
 pub mod stability;
 pub mod stream;
 pub mod table;

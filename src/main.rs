@@ -27,7 +27,7 @@ enum Cmd {
         /// Output file; its extension picks the format unless --to-format is given.
         #[arg(short, long)]
         output: PathBuf,
-        /// Input format (detected from extension or magic where unambiguous).
+        /// Input format (detected from extension or magic where unambiguous): unity-json, unity-yaml, unity-shader, filament, threejs, gltf, babylon-env, babylon-json, godot, native-json, native-bin, raw-layout, exr-volume, source-cube, unreal-voxels.
         #[arg(long)]
         from: Option<String>,
         /// Target encoding (sh1..sh9, ambient-cube, sg12, sgN, sgN:LAMBDA, ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb, ad-ycocg, ad-ycocg-sbb).
@@ -39,7 +39,7 @@ enum Cmd {
         /// Filament sh.txt is NOT x-mirrored (cmgen --no-mirror); applies to reading and writing.
         #[arg(long)]
         filament_no_mirror: bool,
-        /// Store native binary payloads as f16.
+        /// Store native binary payloads as f16 (.ppvol / native-bin only; an error for other outputs).
         #[arg(long)]
         half: bool,
         /// Dering SH input before converting: hanning:W, lanczos:W (W in bands), or auto / auto-lanczos (per probe, the mildest window that makes it non-negative); the cost is reported.
@@ -51,7 +51,10 @@ enum Cmd {
         /// Replace NaN/Inf input values with 0 and count them (default: an error).
         #[arg(long)]
         sanitize: bool,
-        /// No progress bar.
+        /// Signal to store and measure: radiance, irradiance or irradiance-over-pi (default: irradiance for targets evaluated without a convolution, i.e. every non-SH encoding, when the input is radiance; else the input's signal; formats/signal.md).
+        #[arg(long)]
+        signal: Option<String>,
+        /// No progress bar and no summary (errors are still printed).
         #[arg(long, short)]
         quiet: bool,
     },
@@ -62,7 +65,7 @@ enum Cmd {
         /// Output folder (created if missing).
         #[arg(short, long)]
         output: PathBuf,
-        /// Input format (detected from extension or magic where unambiguous).
+        /// Input format (detected from extension or magic where unambiguous): unity-json, unity-yaml, unity-shader, filament, threejs, gltf, babylon-env, babylon-json, godot, native-json, native-bin, raw-layout, exr-volume, source-cube, unreal-voxels.
         #[arg(long)]
         from: Option<String>,
         /// Encoding to pack (ad-rbf, ad-ycocg, sh2, sh3, ambient-cube, ...).
@@ -83,8 +86,8 @@ enum Cmd {
         /// Name stem of the written files (default: the input's file stem).
         #[arg(long)]
         name: Option<String>,
-        /// Directions per probe for the error measurement.
-        #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS)]
+        /// Directions per probe for the error measurement (1 to 2^20).
+        #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS, value_parser = parse_directions)]
         directions: usize,
         /// Replace NaN/Inf input values with 0 and count them (default: an error).
         #[arg(long)]
@@ -98,7 +101,10 @@ enum Cmd {
         /// With --budget: choose per brick of N×N×N probes (N a multiple of 4; default 4, bricks share boundary probes) instead of per volume; constant bricks are stored as one value.
         #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "4")]
         per_brick: Option<u32>,
-        /// No progress bar.
+        /// Signal to store and measure: radiance, irradiance or irradiance-over-pi (default: irradiance for targets evaluated without a convolution, i.e. every non-SH encoding (with --budget: any candidate), when the input is radiance; else the input's signal; formats/signal.md).
+        #[arg(long)]
+        signal: Option<String>,
+        /// No progress bar and no summary (errors are still printed).
         #[arg(long, short)]
         quiet: bool,
     },
@@ -108,27 +114,36 @@ enum Cmd {
         input: PathBuf,
         /// The manifest written by `pack`.
         manifest: PathBuf,
-        /// Input format (detected where unambiguous).
+        /// Input format (detected where unambiguous; the names `convert --help` lists).
         #[arg(long)]
         from: Option<String>,
         /// Largest relative RMSE (RMSE over the mean reference).
-        #[arg(long)]
+        #[arg(long, value_parser = parse_threshold, allow_negative_numbers = true)]
         max_rel_rmse: Option<f64>,
         /// Largest absolute error.
-        #[arg(long)]
+        #[arg(long, value_parser = parse_threshold, allow_negative_numbers = true)]
         max_abs: Option<f64>,
         /// Largest fraction of directions with a negative reconstruction.
-        #[arg(long)]
+        #[arg(long, value_parser = parse_threshold, allow_negative_numbers = true)]
         max_negative_fraction: Option<f64>,
         /// Apply the thresholds to every probe (the maximum over probes) instead of the mean.
         #[arg(long)]
         per_probe: bool,
-        /// Directions per probe.
-        #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS)]
+        /// Directions per probe (1 to 2^20).
+        #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS, value_parser = parse_directions)]
         directions: usize,
+        /// The signal the manifest must store (radiance, irradiance or irradiance-over-pi); the error is measured on the signal the manifest records.
+        #[arg(long)]
+        signal: Option<String>,
         /// Print the JSON summary on stdout.
         #[arg(long)]
         json: bool,
+        /// Replace NaN/Inf input values with 0 (as `pack --sanitize` did).
+        #[arg(long)]
+        sanitize: bool,
+        /// Print nothing on stderr but errors (the exit code says the verdict).
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Report error against run time for candidate encodings x storages; writes a table, JSON, CSV, Markdown, an SVG plot and PNG heat maps.
     Report {
@@ -146,15 +161,29 @@ enum Cmd {
         /// Candidate storages (default: rgba32f, rgba16f, bc6h, bc6h-signed, bc1).
         #[arg(long, value_delimiter = ',')]
         storages: Vec<String>,
-        /// Directions per probe.
-        #[arg(long, default_value_t = 512)]
+        /// Directions per probe (1 to 2^20).
+        #[arg(long, default_value_t = 512, value_parser = parse_directions)]
         directions: usize,
-        /// BC6H profile for the report: fast, default, best.
-        #[arg(long, default_value = "fast")]
-        profile: String,
+        /// Encoder profiles, each a candidate for the compressed storages: fast, default, best (default: pack's default).
+        #[arg(
+            long,
+            alias = "profile",
+            value_delimiter = ',',
+            default_value = "default"
+        )]
+        profiles: Vec<String>,
+        /// Signal to store and measure: radiance, irradiance or irradiance-over-pi (default: per candidate, what convert and pack store; for an HDR map, the exact irradiance).
+        #[arg(long)]
+        signal: Option<String>,
         /// Print the JSON report on stdout instead of the table.
         #[arg(long)]
         json: bool,
+        /// Replace NaN/Inf input values with 0 and count them (default: an error).
+        #[arg(long)]
+        sanitize: bool,
+        /// No progress bar and no table (the files are still written; --json still prints).
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Run the numerical-stability battery (stiff and extreme cases); exit 1 if any fails.
     Check {
@@ -191,6 +220,41 @@ enum Cmd {
         #[arg(long, short)]
         quiet: bool,
     },
+}
+
+/// Reader options of `--sanitize`.
+fn read_options(sanitize: bool) -> probepack::io::ReadOptions {
+    probepack::io::ReadOptions {
+        non_finite: if sanitize {
+            probepack::probe::NonFinitePolicy::Zero
+        } else {
+            probepack::probe::NonFinitePolicy::Reject
+        },
+        ..Default::default()
+    }
+}
+
+/// `--directions`: a count in `metrics::DIRECTIONS_RANGE` (0 would measure nothing).
+fn parse_directions(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .parse()
+        .map_err(|_| format!("expected a whole number of directions, found '{s}'"))?;
+    probepack::metrics::check_directions("--directions", n).map_err(|e| e.to_string())
+}
+
+/// A threshold: finite and non-negative (NaN or a negative value would switch the
+/// check off or make it fail whatever the files hold).
+fn parse_threshold(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("expected a number, found '{s}'"))?;
+    probepack::metrics::check_threshold("threshold", v).map_err(|e| e.to_string())
+}
+
+/// `--signal`, parsed (an unknown name is an error naming the flag and the choices).
+fn parse_signal(s: Option<&str>) -> Result<Option<probepack::signal::StoredSignal>> {
+    Ok(s.map(probepack::signal::StoredSignal::from_name)
+        .transpose()?)
 }
 
 fn parse_orders(s: &str) -> Result<Vec<usize>> {
@@ -252,6 +316,7 @@ fn report_out(
     output: &std::path::Path,
     opts: &probepack::report::ReportOptions,
     json: bool,
+    quiet: bool,
 ) -> Result<()> {
     let name = input
         .file_name()
@@ -261,14 +326,22 @@ fn report_out(
     let files = probepack::report::write_outputs(output, &r)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
-    } else {
+    } else if !quiet {
         print!("{}", probepack::report::render_text(&r));
     }
-    eprintln!("wrote {} files into {}", files.len(), output.display());
+    if !quiet {
+        eprintln!("wrote {} files into {}", files.len(), output.display());
+    }
     Ok(())
 }
 
 fn main() {
+    // SIGINT, SIGTERM and SIGHUP remove this run's temporary files and folders (its
+    // outputs stay as they were before the run) and exit 130.
+    let _ = ctrlc::set_handler(|| {
+        probepack::fsio::remove_temporaries();
+        std::process::exit(130);
+    });
     if let Err(e) = run() {
         // The chain, without causes that the message before already quotes.
         let mut msg = String::new();
@@ -300,6 +373,7 @@ fn run() -> Result<()> {
             dering,
             nonnegative,
             sanitize,
+            signal,
             quiet,
         } => {
             use probepack::io::{FormatKind, ReadOptions, WriteOptions};
@@ -327,27 +401,32 @@ fn run() -> Result<()> {
                     .map(probepack::convert::Dering::parse)
                     .transpose()?,
                 nonnegative,
+                signal: parse_signal(signal.as_deref())?,
             };
             let bar = Progress::new(quiet, "converting");
             let report = probepack::convert::convert_file(&input, &output, &opts, &|n| bar.inc(n))?;
             bar.finish();
-            for (what, c) in [
-                ("dering", report.dering),
-                ("non-negative refit", report.nonnegative),
+            if quiet {
+                return Ok(());
+            }
+            for (what, unit, c) in [
+                ("dering", "probe channels", report.dering),
+                ("non-negative refit", "probes", report.nonnegative),
             ] {
                 if let Some(c) = c {
                     eprintln!(
-                        "{what}: {} changed, RMS change mean {:.3e} max {:.3e}; minimum {:.3e} -> {:.3e}",
+                        "{what}: {} {unit} changed, RMS change mean {:.3e} max {:.3e}; minimum {:.3e} -> {:.3e}",
                         c.changed, c.mean_rms_change, c.max_rms_change, c.min_before, c.min_after
                     );
                 }
             }
             eprintln!(
-                "{}: {} probes {} -> {} (condition {:.3}{}){}; wrote {}",
+                "{}: {} probes {} -> {} storing {} (condition {:.3}{}){}; wrote {}",
                 input.display(),
                 report.probes,
                 report.from_encoding,
                 report.to_encoding,
+                report.signal,
                 report.condition,
                 if report.rank_deficient {
                     ", rank deficient: least-squares minimum-norm solve"
@@ -380,23 +459,17 @@ fn run() -> Result<()> {
             budget,
             candidates,
             per_brick,
+            signal,
             quiet,
         } => {
-            use probepack::bc1::{Bc1Profile, Transfer};
-            use probepack::bc6h::Bc6hProfile;
+            use probepack::bc1::Transfer;
             use probepack::pack::{PackOptions, Storage};
             anyhow::ensure!(
                 container == "dds" || container == "ktx2",
                 "--container: expected dds or ktx2, found '{container}'"
             );
-            let (bc6h_profile, bc1_profile) = match profile.as_str() {
-                "fast" => (Bc6hProfile::Fast, Bc1Profile::RangeFit),
-                "default" => (Bc6hProfile::Default, Bc1Profile::RangeFit),
-                "best" => (Bc6hProfile::Best, Bc1Profile::ClusterFit),
-                other => {
-                    anyhow::bail!("--profile: expected fast, default or best, found '{other}'")
-                }
-            };
+            let p = probepack::report::Profile::from_name(&profile).context("--profile")?;
+            let (bc6h_profile, bc1_profile) = (p.bc6h, p.bc1);
             let opts = probepack::pack::pipeline::PackFileOptions {
                 from: from
                     .as_deref()
@@ -441,6 +514,7 @@ fn run() -> Result<()> {
                         .collect::<Result<Vec<_>>>()?
                 },
                 per_brick,
+                signal: parse_signal(signal.as_deref())?,
             };
             let stem = name.unwrap_or_else(|| {
                 input
@@ -455,15 +529,34 @@ fn run() -> Result<()> {
                 })?;
             bar.finish();
             let e = m.error.as_ref().context("no error summary")?;
+            if quiet {
+                return Ok(());
+            }
             eprintln!(
-                "{}: {} textures ({} {}) of {:?} probes; wrote {}",
+                "{}: {} {} textures ({} {}) of {:?} probes; wrote {}",
                 input.display(),
                 m.textures.len(),
+                m.encoding,
                 m.storage,
                 m.container,
                 m.dims,
                 path.display()
             );
+            eprintln!(
+                "  stored signal: {} (scale {})",
+                m.convention["signal"].as_str().unwrap_or("?"),
+                m.convention["scale"]
+            );
+            if let Some(b) = &m.budget {
+                let t = &b.tried[b.chosen];
+                eprintln!(
+                    "  budget: chose {} {} ({:.2} bytes/probe), the cheapest of {} candidates measured to meet it",
+                    t.encoding,
+                    t.storage,
+                    t.bytes_per_probe,
+                    b.tried.len()
+                );
+            }
             if let Some(b) = &m.bricks {
                 eprintln!(
                     "  {} bricks of {}³ probes: {} constant ({} without a valid probe), {} upgraded for the volume-wide budget; {:.2} bytes/probe{}",
@@ -513,13 +606,24 @@ fn run() -> Result<()> {
             max_negative_fraction,
             per_probe,
             directions,
+            signal,
             json,
+            sanitize,
+            quiet,
         } => {
-            let t = probepack::validate::Thresholds {
-                max_rel_rmse,
-                max_abs,
-                max_negative_fraction,
+            use probepack::metrics::Metric;
+            use probepack::validate::{Threshold, Thresholds};
+            let t = Thresholds {
+                limits: [
+                    (Metric::RelRmse, max_rel_rmse),
+                    (Metric::MaxAbs, max_abs),
+                    (Metric::NegativeFraction, max_negative_fraction),
+                ]
+                .into_iter()
+                .filter_map(|(metric, v)| v.map(|value| Threshold { metric, value }))
+                .collect(),
                 per_probe,
+                signal: parse_signal(signal.as_deref())?,
             };
             let from = from
                 .as_deref()
@@ -528,7 +632,7 @@ fn run() -> Result<()> {
             let v = probepack::validate::validate(
                 &input,
                 from,
-                &Default::default(),
+                &read_options(sanitize),
                 &manifest,
                 &t,
                 directions,
@@ -536,7 +640,18 @@ fn run() -> Result<()> {
             if json {
                 println!("{}", serde_json::to_string_pretty(&v)?);
             }
-            for c in &v.checks {
+            if let Some(d) = v.record.disagreement.as_ref().filter(|_| !v.record.pass) {
+                eprintln!(
+                    "FAIL record: the files disagree with the manifest's recorded error ({} directions, relative tolerance {:.0e}): {d}",
+                    v.record.directions, v.record.tolerance
+                );
+            } else if !quiet {
+                eprintln!(
+                    "pass record: the files agree with the manifest's recorded error ({} directions)",
+                    v.record.directions
+                );
+            }
+            for c in v.checks.iter().filter(|c| !quiet || !c.pass) {
                 eprintln!(
                     "{} {} {} = {:.4e} (threshold {:.4e}){}",
                     if c.pass { "pass" } else { "FAIL" },
@@ -555,10 +670,10 @@ fn run() -> Result<()> {
                     }
                 );
             }
-            if v.checks.is_empty() {
+            if v.checks.is_empty() && !quiet {
                 eprintln!(
-                    "no thresholds given: total rel-RMSE mean {:.4e}, max {:.4e}",
-                    v.error.total.rel_rmse.mean, v.error.total.rel_rmse.max
+                    "no thresholds given: total rel-RMSE mean {:.4e}, max {:.4e} ({})",
+                    v.error.total.rel_rmse.mean, v.error.total.rel_rmse.max, v.signal
                 );
             }
             if !v.pass {
@@ -572,8 +687,11 @@ fn run() -> Result<()> {
             encodings,
             storages,
             directions,
-            profile,
+            profiles,
+            signal,
             json,
+            sanitize,
+            quiet,
         } => {
             use probepack::report::{Input, ReportOptions};
             let mut opts = ReportOptions {
@@ -589,38 +707,34 @@ fn run() -> Result<()> {
                     .map(|s| probepack::pack::Storage::from_name(s))
                     .collect::<Result<_, _>>()?;
             }
-            opts.pack.bc6h_profile = match profile.as_str() {
-                "fast" => probepack::bc6h::Bc6hProfile::Fast,
-                "default" => probepack::bc6h::Bc6hProfile::Default,
-                "best" => probepack::bc6h::Bc6hProfile::Best,
-                other => {
-                    anyhow::bail!("--profile: expected fast, default or best, found '{other}'")
-                }
-            };
+            opts.profiles = profiles
+                .iter()
+                .map(|p| probepack::report::Profile::from_name(p).context("--profiles"))
+                .collect::<Result<_>>()?;
+            opts.signal = parse_signal(signal.as_deref())?;
             let ext = input
                 .extension()
                 .map(|e| e.to_string_lossy().to_ascii_lowercase())
                 .unwrap_or_default();
             let as_map = from.as_deref() == Some("envmap") || (from.is_none() && ext == "hdr");
+            let map_policy = if sanitize {
+                probepack::envmap::NonFinitePolicy::Sanitize
+            } else {
+                probepack::envmap::NonFinitePolicy::Reject
+            };
             let data = if as_map {
-                let (map, _) = probepack::envmap::EnvMap::read(
-                    &input,
-                    probepack::envmap::NonFinitePolicy::Reject,
-                )?;
+                let (map, _) = probepack::envmap::EnvMap::read(&input, map_policy)?;
                 Input::EnvMap(Box::new(map))
             } else {
                 let kind = from
                     .as_deref()
                     .map(probepack::io::FormatKind::from_name)
                     .transpose()?;
-                let loaded = match probepack::io::read(&input, kind, &Default::default()) {
+                let loaded = match probepack::io::read(&input, kind, &read_options(sanitize)) {
                     Ok(l) => l,
                     Err(e) if ext == "exr" && kind.is_none() => {
                         // Not a coefficient volume: try it as an environment map.
-                        match probepack::envmap::EnvMap::read(
-                            &input,
-                            probepack::envmap::NonFinitePolicy::Reject,
-                        ) {
+                        match probepack::envmap::EnvMap::read(&input, map_policy) {
                             Ok((map, _)) => {
                                 return report_out(
                                     &Input::EnvMap(Box::new(map)),
@@ -628,6 +742,7 @@ fn run() -> Result<()> {
                                     &output,
                                     &opts,
                                     json,
+                                    quiet,
                                 );
                             }
                             Err(_) => return Err(e.into()),
@@ -643,9 +758,10 @@ fn run() -> Result<()> {
                     coeffs: set.coeffs.clone(),
                     dims: meta.dims,
                     valid: meta.valid,
+                    convention: set.convention,
                 }
             };
-            report_out(&data, &input, &output, &opts, json)?;
+            report_out(&data, &input, &output, &opts, json, quiet)?;
         }
         Cmd::Check { json } => {
             let results = probepack::stability::run_battery();

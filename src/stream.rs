@@ -11,8 +11,10 @@
 //! What cannot stream, and falls back to the in-memory path (see [`streamable`]): a
 //! change of frame of SH input (it permutes the grid, so an output probe comes from
 //! another position in the file), `--dering` and `--nonnegative` (their reports are
-//! volume-wide statistics), and every other file format (they are text, or compressed,
-//! or written by a crate that takes whole images).
+//! volume-wide statistics), irradiance input unless the output keeps irradiance (going
+//! back to radiance is refused at the first probe that cannot, named by its index in the
+//! file), and every other file format (they are text, or compressed, or written by a
+//! crate that takes whole images).
 //!
 //! Memory: two runs of at most [`RUN_BYTES`] of input each (one being read while the
 //! other converts), their f32 copies and outputs, and the validity mask (`n/8` bytes:
@@ -37,12 +39,13 @@ const IO_BUFFER: usize = 1 << 20;
 
 /// Whether `convert input -o output` with `opts` can run as a stream: both files `PPVOL`,
 /// no policy with a volume-wide report, and no change of frame for SH input. Reads the
-/// input's header only; `Ok(None)` when it cannot stream, with the header when it can.
+/// input's header only; `Ok(None)` when it cannot stream, with the header and the target
+/// encoding when it can.
 pub fn streamable(
     input: &Path,
     output_kind: FormatKind,
     opts: &ConvertOptions,
-) -> Result<Option<Header>> {
+) -> Result<Option<(Header, Encoding)>> {
     if output_kind != FormatKind::NativeBin || opts.dering.is_some() || opts.nonnegative {
         return Ok(None);
     }
@@ -61,10 +64,18 @@ pub fn streamable(
     }
     let h = native_bin::parse_header(input, &head, len)?;
     let frame_change = sh_order(&h.encoding).is_some() && !h.convention.frame.is_canonical();
-    if frame_change || h.count == 0 {
+    // Irradiance SH to radiance is refused for the first probe with data in a band of
+    // Â_l = 0; the in-memory path names that probe by its index in the file.
+    let to = Encoding::from_name(opts.to.as_deref().unwrap_or(&h.encoding))?;
+    let stored = opts
+        .signal
+        .unwrap_or_else(|| crate::signal::default_signal(&h.convention, [&to]));
+    let to_radiance = h.convention.signal == crate::probe::Signal::Irradiance
+        && stored == crate::signal::StoredSignal::Radiance;
+    if frame_change || to_radiance || h.count == 0 {
         return Ok(None);
     }
-    Ok(Some(h))
+    Ok(Some((h, to)))
 }
 
 /// Converts the `PPVOL` volume `input` (whose checked header is `h`, from [`streamable`])
@@ -148,8 +159,17 @@ pub(crate) fn convert_ppvol_runs(
                         let nr = &mut next_raw;
                         s.spawn(move || read_run(rr, next, nr))
                     });
-                    let converted =
-                        convert_run(input, h, &raw, &mut vals, first, to, policy, progress);
+                    let converted = convert_run(
+                        input,
+                        h,
+                        &raw,
+                        &mut vals,
+                        first,
+                        to,
+                        opts.signal,
+                        policy,
+                        progress,
+                    );
                     (converted, ahead.map(|t| t.join().expect("reader thread")))
                 });
                 let (set, conv, rep) = converted?;
@@ -204,6 +224,7 @@ pub(crate) fn convert_ppvol_runs(
         from_format: FormatKind::NativeBin.name().to_string(),
         from_encoding,
         to_encoding: to.name().to_string(),
+        signal: crate::signal::describe(&out_header.as_ref().expect("at least one run").convention),
         condition,
         rank_deficient,
         replaced_non_finite: replaced,
@@ -223,6 +244,7 @@ fn convert_run(
     vals: &mut Vec<f32>,
     first: usize,
     to: &Encoding,
+    signal: Option<crate::signal::StoredSignal>,
     policy: NonFinitePolicy,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<(ProbeSet, crate::encoding::Converter, usize)> {
@@ -256,7 +278,10 @@ fn convert_run(
         coeffs_per_probe: cpp,
         positions: None,
     };
-    let (data, conv) = crate::convert::convert_data(ProbeData::Set(set), to, progress)?;
+    // The in-memory path's steps, in its order (convert::convert_file).
+    let data = crate::convert::canonical(ProbeData::Set(set))?;
+    let data = crate::convert::stored_signal(data, to, signal)?;
+    let (data, conv) = crate::convert::convert_data(data, to, progress)?;
     let ProbeData::Set(set) = data else {
         unreachable!("a probe set converts to a probe set")
     };
@@ -341,12 +366,28 @@ mod tests {
         std::fs::write(path, bytes).unwrap();
     }
 
-    /// The in-memory path: read whole, convert, encode whole.
+    /// The in-memory path of `convert`: the same probes from our JSON format (which never
+    /// streams) to PPVOL.
     fn in_memory(input: &Path, to: &Encoding, opts: &ConvertOptions) -> Result<Vec<u8>> {
         let bytes = std::fs::read(input).unwrap();
         let loaded = native_bin::read(input, &bytes, &opts.read)?;
-        let (data, _) = crate::convert::convert_data(loaded.data, to, &|_| {})?;
-        native_bin::encode(&data, opts.write.half)
+        let json = input.with_extension("json");
+        crate::io::write(
+            &json,
+            FormatKind::NativeJson,
+            &loaded.data,
+            &Default::default(),
+        )?;
+        let out = input.with_extension("in-memory.ppvol");
+        let opts = ConvertOptions {
+            to: Some(to.name().to_string()),
+            ..opts.clone()
+        };
+        crate::convert::convert_file(&json, &out, &opts, &|_| {})?;
+        let b = std::fs::read(&out).unwrap();
+        std::fs::remove_file(&out).unwrap();
+        std::fs::remove_file(&json).unwrap();
+        Ok(b)
     }
 
     fn streamed(
@@ -356,7 +397,7 @@ mod tests {
         opts: &ConvertOptions,
         run: usize,
     ) -> Result<Vec<u8>> {
-        let h = streamable(input, FormatKind::NativeBin, opts)?.expect("streamable");
+        let (h, _) = streamable(input, FormatKind::NativeBin, opts)?.expect("streamable");
         convert_ppvol_runs(input, &h, output, to, opts, &|_| {}, run)?;
         Ok(std::fs::read(output).unwrap())
     }

@@ -36,6 +36,9 @@ pub struct PackFileOptions {
     /// Choose per brick of this many probes per side instead of per volume
     /// (`pack::bricks`); needs `budget`.
     pub per_brick: Option<u32>,
+    /// Signal to store (default: [`crate::signal::default_signal`] over the encoding, or
+    /// over every budget candidate: one signal for the whole volume).
+    pub signal: Option<crate::signal::StoredSignal>,
 }
 
 /// A probe set becomes an N × 1 × 1 volume; a volume keeps its grid.
@@ -255,6 +258,25 @@ impl Prepared {
     }
 }
 
+/// The signal `pack` stores for `data` (canonical) with `opts`.
+fn stored_signal(data: &ProbeData, opts: &PackFileOptions) -> Result<crate::signal::StoredSignal> {
+    if let Some(s) = opts.signal {
+        return Ok(s);
+    }
+    let targets = match &opts.budget {
+        Some(_) => opts
+            .candidates
+            .iter()
+            .map(|(e, _)| Encoding::from_name(e))
+            .collect::<Result<Vec<_>>>()?,
+        None => vec![Encoding::from_name(&opts.encoding)?],
+    };
+    Ok(crate::signal::default_signal(
+        &data.set().convention,
+        &targets,
+    ))
+}
+
 /// Reads `input`, converts it to `opts.encoding` (or, with a budget, to the cheapest
 /// candidate that meets it), leaves out what the scene does not need, packs it into
 /// `dir` (textures and `{stem}.json`), decodes the written files and records the
@@ -266,8 +288,19 @@ pub fn pack_file(
     opts: &PackFileOptions,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<(PathBuf, Manifest)> {
+    if !super::manifest::is_plain_name(stem) || stem.starts_with('.') {
+        return Err(Error::input(
+            "<argument --name>",
+            "",
+            "a plain file name stem (no folder, no `..`, not absolute, not hidden)",
+            stem,
+        ));
+    }
+    crate::metrics::check_directions("<argument --directions>", opts.directions)?;
     let loaded = io::read(input, opts.from, &opts.read)?;
     let data = crate::convert::canonical(loaded.data)?;
+    let signal = stored_signal(&data, opts)?;
+    let data = crate::signal::to_signal(data, signal)?;
     let input_enc = Encoding::from_name(&data.set().encoding)?;
     let input_coeffs = data.set().coeffs.clone();
     let meta0 = volume_meta(&data);
@@ -281,8 +314,9 @@ pub fn pack_file(
                 "no budget",
             )
         })?;
-        return pack_file_bricks(
-            dir,
+        let set = crate::fsio::OutputSet::create(dir, stem)?;
+        let (_, m) = pack_file_bricks(
+            set.path(),
             stem,
             opts,
             &input_enc,
@@ -290,7 +324,10 @@ pub fn pack_file(
             &meta0,
             budget,
             size,
-        );
+        )?;
+        let name = format!("{stem}.json");
+        set.commit(&name, &[input])?;
+        return Ok((dir.join(name), m));
     }
     let (to, storage, record, data, prep, textures, stats) = match &opts.budget {
         None => {
@@ -328,8 +365,11 @@ pub fn pack_file(
     let converted = &data.set().coeffs;
     let mut meta = volume_meta(&data);
     meta.mono_chroma = prep.chroma;
+    // The set is written, measured and completed in a temporary folder, then moved
+    // into `dir` as a whole with the manifest last.
+    let set = crate::fsio::OutputSet::create(dir, stem)?;
     let (path, _) = write_packed(
-        dir,
+        set.path(),
         stem,
         &to,
         &meta,
@@ -347,7 +387,9 @@ pub fn pack_file(
     m.left_out = Some(prep.left_out(&textures, storage));
     m.budget = record;
     write_manifest(&path, &m)?;
-    Ok((path, m))
+    let name = format!("{stem}.json");
+    set.commit(&name, &[input])?;
+    Ok((dir.join(name), m))
 }
 
 /// Measures candidates cheapest first (bytes per probe after leave-outs, then values
