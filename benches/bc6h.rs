@@ -109,7 +109,7 @@ impl Enc {
                     &img.px,
                     Bc6hVariant::Unsigned,
                     p,
-                    NonFinitePolicy::Error,
+                    NonFinitePolicy::Reject,
                     img.name,
                 )
                 .unwrap()

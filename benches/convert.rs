@@ -91,7 +91,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     let opts = probepack::convert::ConvertOptions {
-        to: Some("ad-rbf".into()),
+        to: Some("ad-rbf".parse().unwrap()),
         ..Default::default()
     };
     g.bench_function("convert-sh3-to-ad-rbf", |b| {

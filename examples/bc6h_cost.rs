@@ -93,7 +93,7 @@ fn main() {
                 &px,
                 Bc6hVariant::Unsigned,
                 profile,
-                NonFinitePolicy::Error,
+                NonFinitePolicy::Reject,
                 name,
             )
         })

@@ -40,8 +40,7 @@ fn bezier_interior() -> [f64; 3] {
     [(s5 - 5.0) / 40.0, (11.0 * s5 - 15.0) / 40.0, s5 / 10.0]
 }
 
-/// Largest SH order accepted by name.
-pub const MAX_SH_ORDER: usize = 30;
+pub use crate::names::MAX_SH_ORDER;
 
 /// Default SG sharpness for `sgN` without `:λ`: λ = N/2 (λ = 6 for 12 lobes, whose
 /// lobes then fall to e^(λ(cos 63.4° − 1)) ≈ 0.036 at the neighbouring lobe centres).
@@ -135,10 +134,6 @@ impl Sparse {
     }
 }
 
-/// Names accepted by [`Basis::from_name`] (SH and SG families shown by pattern).
-pub const NAMES: &str =
-    "sh1..sh30, ambient-cube, sg12, sgN, sgN:LAMBDA, ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb";
-
 /// The bases of the published table and the CLI defaults, in table order.
 pub const TABLE_BASES: [&str; 6] = [
     "ambient-cube",
@@ -162,12 +157,12 @@ impl Basis {
         }
     }
 
-    /// Looks a basis up by its stable name (see [`NAMES`]).
+    /// Looks a basis up by its stable name (the families of [`crate::names::FAMILIES`]).
     pub fn from_name(name: &str) -> Result<Basis> {
         let unknown = || Error::UnknownName {
             kind: "basis",
             name: name.to_string(),
-            known: NAMES.to_string(),
+            known: crate::names::basis_names(),
         };
         let kind = match name {
             "ambient-cube" => Kind::AmbientCube,

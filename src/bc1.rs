@@ -69,6 +69,13 @@ impl Transfer {
     }
 }
 
+impl std::str::FromStr for Transfer {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Transfer> {
+        Transfer::from_name(s)
+    }
+}
+
 /// Per-channel affine map plus transfer from the data's units to BC1's [0, 1]
 /// (see the module docs for the exact formula). Scales are positive and finite.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -53,17 +53,7 @@ pub struct ConvertReport {
     pub nonnegative: Option<PolicyCost>,
 }
 
-/// Brings SH data to canonical SH; other encodings pass through.
-pub fn canonical(data: ProbeData) -> Result<ProbeData> {
-    let set = data.set();
-    if set.sh_order().is_none() || set.convention.is_canonical() {
-        return Ok(data);
-    }
-    Ok(match data {
-        ProbeData::Set(s) => ProbeData::Set(s.to_canonical_sh()?),
-        ProbeData::Volume(v) => ProbeData::Volume(v.to_canonical_sh()?),
-    })
-}
+pub use crate::io::canonical;
 
 /// Converts every probe of `data` to `to` (all cores; the same bytes for any thread
 /// count). `progress` receives the number of probes finished per work item.
@@ -74,8 +64,7 @@ pub fn convert_data(
 ) -> Result<(ProbeData, Converter)> {
     let data = canonical(data)?;
     let set = data.set();
-    let from = Encoding::from_name(&set.encoding)?;
-    let conv = Converter::new(&from, to);
+    let conv = Converter::new(&set.encoding, to);
     let n = set.probe_count();
     let mut out = vec![0.0f32; n * to.coeffs_per_probe()];
     conv.apply_par(&set.coeffs, &mut out, progress);
@@ -89,7 +78,7 @@ pub fn with_coeffs(data: ProbeData, to: &Encoding, out: Vec<f32>) -> Result<Prob
     let mut convention = set.convention;
     convention.basis = crate::probe::BasisScale::Orthonormal;
     let new_set = ProbeSet::new(
-        to.name(),
+        to,
         convention,
         out,
         to.coeffs_per_probe(),
@@ -167,7 +156,10 @@ pub fn dering(data: &mut ProbeData, how: Dering) -> Result<PolicyCost> {
         ProbeData::Volume(v) => &mut v.set,
     };
     let order = set.sh_order().ok_or_else(|| {
-        Error::Unsupported(format!("--dering of non-SH input ({})", set.encoding))
+        Error::Unsupported(format!(
+            "--dering of non-SH input ({})",
+            set.encoding.name()
+        ))
     })?;
     let dirs = crate::metrics::DirectionSet::fibonacci(POLICY_DIRECTIONS).dirs;
     let n = order * order;
@@ -218,12 +210,12 @@ pub fn dering(data: &mut ProbeData, how: Dering) -> Result<PolicyCost> {
 /// the source signal sampled at a 512-direction set; reports what it cost.
 pub fn refit_nonnegative(source: &ProbeData, target: &mut ProbeData) -> Result<PolicyCost> {
     let src = source.set();
-    let from = Encoding::from_name(&src.encoding)?;
+    let from = src.encoding.clone();
     let tset = match target {
         ProbeData::Set(s) => s,
         ProbeData::Volume(v) => &mut v.set,
     };
-    let to = Encoding::from_name(&tset.encoding)?;
+    let to = tset.encoding.clone();
     let b = to.channel(0).clone();
     let ok = to.space() == crate::encoding::ColorSpace::Rgb
         && matches!(
@@ -305,7 +297,7 @@ pub struct ConvertOptions {
     /// Input format (detected when `None`).
     pub from: Option<FormatKind>,
     /// Target encoding (the input's when `None`).
-    pub to: Option<String>,
+    pub to: Option<Encoding>,
     /// Output format (from the output extension when `None`).
     pub to_format: Option<FormatKind>,
     /// Reader options.
@@ -317,15 +309,15 @@ pub struct ConvertOptions {
 /// An HDR environment map as one probe: the least-squares radiance projection onto the
 /// target encoding (or SH3), every texel integrated exactly over its solid angle.
 fn envmap_probe(input: &Path, opts: &ConvertOptions) -> Result<io::Loaded> {
-    let policy = match opts.read.non_finite {
-        crate::probe::NonFinitePolicy::Reject => crate::envmap::NonFinitePolicy::Reject,
-        crate::probe::NonFinitePolicy::Zero => crate::envmap::NonFinitePolicy::Sanitize,
-    };
+    let policy = opts.read.non_finite;
     let (map, stats) = crate::envmap::EnvMap::read(input, policy)?;
-    let enc = Encoding::from_name(opts.to.as_deref().unwrap_or("sh3"))?;
+    let enc = opts
+        .to
+        .clone()
+        .unwrap_or_else(|| crate::probe::sh_encoding(3));
     let (c, _) = crate::envproj::project_radiance(&map, &enc);
     let set = ProbeSet::new(
-        enc.name(),
+        &enc,
         crate::probe::Convention::canonical(),
         c.iter().map(|&v| v as f32).collect(),
         enc.coeffs_per_probe(),
@@ -366,10 +358,13 @@ pub fn convert_file(
         let (l, k) = io::read_detected(input, opts.from, &opts.read)?;
         (l, k.name().to_string())
     };
-    let from_encoding = loaded.data.set().encoding.clone();
-    let to = Encoding::from_name(opts.to.as_deref().unwrap_or(&from_encoding))?;
+    let from_encoding = loaded.data.set().encoding.name().to_string();
+    let to = opts
+        .to
+        .clone()
+        .unwrap_or_else(|| loaded.data.set().encoding.clone());
     // A target the output cannot hold fails before the conversion, not after it.
-    crate::probe::stored_coeffs(to.name())?;
+    crate::probe::stored_coeffs(&to)?;
     let probes = loaded.data.set().probe_count();
     let mut input_data = canonical(loaded.data)?;
     let dering_cost = match opts.dering {

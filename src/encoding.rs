@@ -15,8 +15,9 @@
 //! source channels), built from cached [`cross_projection`] matrices.
 
 use crate::basis::Basis;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::linalg::Mat;
+use crate::names::{YCOCG, YCOCG_SBB};
 use crate::projection::cross_projection;
 
 #[cfg(target_arch = "x86_64")]
@@ -71,9 +72,6 @@ pub struct Encoding {
     layout: Layout,
 }
 
-/// Encoding names: every basis name, plus `ad-ycocg` and `ad-ycocg-sbb`.
-pub const NAMES: &str = "ad-ycocg, ad-ycocg-sbb, or any basis name (sh1..sh30, ambient-cube, sgN[:LAMBDA], ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb)";
-
 /// The encodings a report compares by default, cheapest lookups first.
 pub const DEFAULT_CANDIDATES: [&str; 8] = [
     "ambient-cube",
@@ -86,12 +84,22 @@ pub const DEFAULT_CANDIDATES: [&str; 8] = [
     "ad-linear",
 ];
 
+/// [`DEFAULT_CANDIDATES`] as encodings.
+pub fn default_candidates() -> Vec<Encoding> {
+    DEFAULT_CANDIDATES
+        .iter()
+        .map(|n| Encoding::from_name(n).expect("the default candidates are known names"))
+        .collect()
+}
+
 impl Encoding {
-    /// Looks an encoding up by name.
+    /// Looks an encoding up by name (the families of [`crate::names::FAMILIES`]): the
+    /// only place encoding text becomes an [`Encoding`] (readers and the command line call
+    /// it where text enters).
     pub fn from_name(name: &str) -> Result<Encoding> {
-        if name == "ad-ycocg" || name == "ad-ycocg-sbb" {
+        if name == YCOCG || name == YCOCG_SBB {
             let bez = Basis::from_name("ad-rgb")?;
-            let chroma = if name == "ad-ycocg" {
+            let chroma = if name == YCOCG {
                 "ad-linear"
             } else {
                 "ad-linear-sbb"
@@ -104,8 +112,23 @@ impl Encoding {
                 layout: Layout::Planar,
             });
         }
-        let b = Basis::from_name(name)?;
+        let b = Basis::from_name(name).map_err(|e| match e {
+            Error::UnknownName { name, .. } => Error::UnknownName {
+                kind: "encoding",
+                name,
+                known: crate::names::encoding_names(),
+            },
+            e => e,
+        })?;
         Ok(Encoding::rgb(b))
+    }
+
+    /// The SH order of an `shN` encoding, if it is one.
+    pub fn sh_order(&self) -> Option<usize> {
+        match self.channels[0].kind() {
+            crate::basis::Kind::Sh(o) if self.space == ColorSpace::Rgb => Some(*o),
+            _ => None,
+        }
     }
 
     /// The RGB encoding on basis `b`.
@@ -171,6 +194,13 @@ impl Encoding {
             *v = self.channels[c].eval(&self.channel_coeffs(probe, c), d);
         }
         mix(self.space.to_rgb(), ch)
+    }
+}
+
+impl std::str::FromStr for Encoding {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Encoding> {
+        Encoding::from_name(s)
     }
 }
 

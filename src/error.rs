@@ -35,6 +35,19 @@ impl fmt::Display for Location {
     }
 }
 
+/// What to do with NaN and ±Inf in input data: one policy for the readers (probe data,
+/// environment maps), the texture encoders and the stability battery.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NonFinitePolicy {
+    /// Refuse the data: [`Error::NonFinite`] naming the file (or texture) and the first
+    /// such value (the default).
+    #[default]
+    Reject,
+    /// Replace every non-finite value by 0 and count the replacements.
+    Zero,
+}
+
 /// Every error the library returns.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -85,6 +98,11 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+}
+
+/// Names joined for an [`Error::UnknownName`] or a help text: `a, b, c`.
+pub fn join_names<'a>(names: impl IntoIterator<Item = &'a str>) -> String {
+    names.into_iter().collect::<Vec<_>>().join(", ")
 }
 
 /// Result with [`Error`].

@@ -26,6 +26,7 @@ pub mod io;
 pub mod linalg;
 pub mod lookup;
 pub mod metrics;
+pub mod names;
 pub mod pack;
 pub mod probe;
 pub mod projection;

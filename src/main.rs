@@ -30,9 +30,9 @@ enum Cmd {
         /// Input format (detected from extension or magic where unambiguous).
         #[arg(long)]
         from: Option<String>,
-        /// Target encoding (sh1..sh9, ambient-cube, sg12, sgN, sgN:LAMBDA, ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, ad-rbf-talk, ad-rgb, ad-ycocg, ad-ycocg-sbb).
-        #[arg(long)]
-        to: Option<String>,
+        /// Target encoding.
+        #[arg(long, help = format!("Target encoding ({}).", probepack::names::stored_encoding_names()))]
+        to: Option<probepack::encoding::Encoding>,
         /// Output format (unity-json, unity-shader, filament, threejs, gltf, babylon-env, godot, native-json, native-bin, raw-layout, exr-volume).
         #[arg(long)]
         to_format: Option<String>,
@@ -65,21 +65,21 @@ enum Cmd {
         /// Input format (detected from extension or magic where unambiguous).
         #[arg(long)]
         from: Option<String>,
-        /// Encoding to pack (ad-rbf, ad-ycocg, sh2, sh3, ambient-cube, ...).
-        #[arg(long, default_value = "ad-rbf")]
-        encoding: String,
-        /// Texture format: bc6h, bc6h-signed, bc1, rgba16f, rgba32f.
-        #[arg(long, default_value = "bc6h")]
-        texture: String,
-        /// Container: dds or ktx2.
-        #[arg(long, default_value = "dds")]
-        container: String,
-        /// Encoder effort: fast, default, best (BC1: fast/default = range fit, best = cluster fit).
-        #[arg(long, default_value = "default")]
-        profile: String,
+        /// Encoding to pack.
+        #[arg(long, default_value = "ad-rbf", help = format!("Encoding to pack ({}).", probepack::names::stored_encoding_names()))]
+        encoding: probepack::encoding::Encoding,
+        /// Texture format.
+        #[arg(long, default_value = "bc6h", help = format!("Texture format: {}.", probepack::pack::Storage::names()))]
+        texture: probepack::pack::Storage,
+        /// Container.
+        #[arg(long, default_value = "dds", help = format!("Container: {}.", probepack::container::ContainerKind::names()))]
+        container: probepack::container::ContainerKind,
+        /// Encoder effort (BC1: fast/default = range fit, best = cluster fit).
+        #[arg(long, default_value = "default", help = format!("Encoder effort: {} (BC1: fast/default = range fit, best = cluster fit).", probepack::pack::Profile::names()))]
+        profile: probepack::pack::Profile,
         /// BC1 transfer: linear or sqrt.
         #[arg(long, default_value = "linear")]
-        transfer: String,
+        transfer: probepack::bc1::Transfer,
         /// Name stem of the written files (default: the input's file stem).
         #[arg(long)]
         name: Option<String>,
@@ -140,18 +140,18 @@ enum Cmd {
         /// Input format; `envmap` forces an HDR environment map.
         #[arg(long)]
         from: Option<String>,
-        /// Candidate encodings (default: ambient-cube, sh2, ad-rbf, sh3, ad-ycocg, sg12, ad-rgb, ad-linear).
-        #[arg(long, value_delimiter = ',')]
-        encodings: Vec<String>,
+        /// Candidate encodings.
+        #[arg(long, value_delimiter = ',', help = format!("Candidate encodings (default: {}).", probepack::encoding::DEFAULT_CANDIDATES.join(", ")))]
+        encodings: Vec<probepack::encoding::Encoding>,
         /// Candidate storages (default: rgba32f, rgba16f, bc6h, bc6h-signed, bc1).
         #[arg(long, value_delimiter = ',')]
-        storages: Vec<String>,
+        storages: Vec<probepack::pack::Storage>,
         /// Directions per probe.
         #[arg(long, default_value_t = 512)]
         directions: usize,
-        /// BC6H profile for the report: fast, default, best.
-        #[arg(long, default_value = "fast")]
-        profile: String,
+        /// BC6H profile for the report.
+        #[arg(long, default_value = "fast", help = format!("BC6H profile for the report: {}.", probepack::pack::Profile::names()))]
+        profile: probepack::pack::Profile,
         /// Print the JSON report on stdout instead of the table.
         #[arg(long)]
         json: bool,
@@ -368,21 +368,7 @@ fn run() -> Result<()> {
             per_brick,
             quiet,
         } => {
-            use probepack::bc1::{Bc1Profile, Transfer};
-            use probepack::bc6h::Bc6hProfile;
             use probepack::pack::{PackOptions, Storage};
-            anyhow::ensure!(
-                container == "dds" || container == "ktx2",
-                "--container: expected dds or ktx2, found '{container}'"
-            );
-            let (bc6h_profile, bc1_profile) = match profile.as_str() {
-                "fast" => (Bc6hProfile::Fast, Bc1Profile::RangeFit),
-                "default" => (Bc6hProfile::Default, Bc1Profile::RangeFit),
-                "best" => (Bc6hProfile::Best, Bc1Profile::ClusterFit),
-                other => {
-                    anyhow::bail!("--profile: expected fast, default or best, found '{other}'")
-                }
-            };
             let opts = probepack::pack::pipeline::PackFileOptions {
                 from: from
                     .as_deref()
@@ -397,23 +383,18 @@ fn run() -> Result<()> {
                     ..Default::default()
                 },
                 encoding,
-                pack: PackOptions {
-                    storage: Storage::from_name(&texture)?,
-                    bc6h_profile,
-                    bc1_profile,
-                    bc1_transfer: Transfer::from_name(&transfer)?,
-                },
+                pack: PackOptions::with_profile(texture, profile, transfer),
                 container,
-                profile_name: profile,
+                profile,
                 directions,
                 budget: budget
                     .as_deref()
                     .map(probepack::budget::Budget::parse)
                     .transpose()?,
                 candidates: if candidates.is_empty() {
-                    probepack::encoding::DEFAULT_CANDIDATES
-                        .iter()
-                        .flat_map(|e| Storage::ALL.iter().map(move |s| (e.to_string(), *s)))
+                    probepack::encoding::default_candidates()
+                        .into_iter()
+                        .flat_map(|e| Storage::ALL.iter().map(move |s| (e.clone(), *s)))
                         .collect()
                 } else {
                     candidates
@@ -422,7 +403,7 @@ fn run() -> Result<()> {
                             let (e, t) = c.split_once(':').with_context(|| {
                                 format!("--candidates: '{c}' is not ENCODING:TEXTURE")
                             })?;
-                            Ok((e.to_string(), Storage::from_name(t)?))
+                            Ok((e.parse()?, t.parse()?))
                         })
                         .collect::<Result<Vec<_>>>()?
                 },
@@ -570,19 +551,9 @@ fn run() -> Result<()> {
                 opts.encodings = encodings;
             }
             if !storages.is_empty() {
-                opts.storages = storages
-                    .iter()
-                    .map(|s| probepack::pack::Storage::from_name(s))
-                    .collect::<Result<_, _>>()?;
+                opts.storages = storages;
             }
-            opts.pack.bc6h_profile = match profile.as_str() {
-                "fast" => probepack::bc6h::Bc6hProfile::Fast,
-                "default" => probepack::bc6h::Bc6hProfile::Default,
-                "best" => probepack::bc6h::Bc6hProfile::Best,
-                other => {
-                    anyhow::bail!("--profile: expected fast, default or best, found '{other}'")
-                }
-            };
+            opts.pack.bc6h_profile = profile.bc6h();
             let ext = input
                 .extension()
                 .map(|e| e.to_string_lossy().to_ascii_lowercase())
@@ -625,7 +596,7 @@ fn run() -> Result<()> {
                 let meta = probepack::pack::pipeline::volume_meta(&data);
                 let set = data.set();
                 Input::Probes {
-                    encoding: probepack::encoding::Encoding::from_name(&set.encoding)?,
+                    encoding: set.encoding.clone(),
                     coeffs: set.coeffs.clone(),
                     dims: meta.dims,
                     valid: meta.valid,

@@ -39,6 +39,7 @@
 //! ([`crate::sh::rotation`], which handles reflections); a test checks that the x
 //! mirror equals the spec's sign rule (negate k = 3, 4, 7).
 
+use crate::encoding::Encoding;
 use crate::error::{Error, Location, Result};
 use crate::sh;
 use std::path::Path;
@@ -231,21 +232,14 @@ impl AxisOrder {
     }
 }
 
-/// What to do with NaN/Inf coefficients when building a probe set.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum NonFinitePolicy {
-    /// Fail with [`Error::NonFinite`] naming the file, probe and coefficient.
-    #[default]
-    Reject,
-    /// Replace with 0 and count the replacements.
-    Zero,
-}
+pub use crate::error::NonFinitePolicy;
 
 /// A list of probes of one encoding.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProbeSet {
-    /// Basis/encoding name: `sh3`, `ambient-cube`, `ad-rbf`, ...
-    pub encoding: String,
+    /// The encoding (`sh3`, `ambient-cube`, `ad-rbf`, ...); SH up to order
+    /// [`crate::names::MAX_STORED_SH_ORDER`].
+    pub encoding: Encoding,
     /// How the coefficients are stored.
     pub convention: Convention,
     /// Probe-major coefficients, `coeffs_per_probe` per probe.
@@ -256,28 +250,60 @@ pub struct ProbeSet {
     pub positions: Option<Vec<[f32; 3]>>,
 }
 
-// LEAD: replace with encoding::Encoding::coeffs_per_probe
-/// Values per probe of a stored encoding: SH up to order 9 (what the engine formats and
-/// conventions handle), and every other encoding [`crate::encoding::Encoding`] knows
-/// (Ambient Cube, `sgN` and `sgN:LAMBDA`, the Ambient Dice bases with `ad-linear-sbb`,
-/// `ad-ycocg`), from that one definition.
-fn expected_coeffs(encoding: &str) -> Option<usize> {
-    if encoding.starts_with("sh") {
-        return sh_order(encoding).map(|n| 3 * n * n);
-    }
-    crate::encoding::Encoding::from_name(encoding)
-        .ok()
-        .map(|e| e.coeffs_per_probe())
+/// The encoding argument of [`ProbeSet::new`]: an [`Encoding`], or its name (text is
+/// parsed once, here, by [`Encoding::from_name`]).
+pub trait IntoEncoding {
+    /// The encoding, or the error naming the known ones.
+    fn into_encoding(self) -> Result<Encoding>;
 }
 
-/// Values per probe of `encoding` if probe data may be stored in it, else the error
-/// naming the encodings that may.
-pub(crate) fn stored_coeffs(encoding: &str) -> Result<usize> {
-    expected_coeffs(encoding).ok_or_else(|| Error::UnknownName {
+impl IntoEncoding for Encoding {
+    fn into_encoding(self) -> Result<Encoding> {
+        Ok(self)
+    }
+}
+
+impl IntoEncoding for &Encoding {
+    fn into_encoding(self) -> Result<Encoding> {
+        Ok(self.clone())
+    }
+}
+
+impl IntoEncoding for &str {
+    fn into_encoding(self) -> Result<Encoding> {
+        Encoding::from_name(self)
+    }
+}
+
+impl IntoEncoding for &String {
+    fn into_encoding(self) -> Result<Encoding> {
+        Encoding::from_name(self)
+    }
+}
+
+impl IntoEncoding for String {
+    fn into_encoding(self) -> Result<Encoding> {
+        Encoding::from_name(&self)
+    }
+}
+
+/// The error naming the encodings probe data may be stored in.
+fn not_stored(name: &str) -> Error {
+    Error::UnknownName {
         kind: "encoding",
-        name: encoding.to_string(),
-        known: known_encodings(),
-    })
+        name: name.to_string(),
+        known: crate::names::stored_encoding_names(),
+    }
+}
+
+/// Values per probe of `encoding` if probe data may be stored in it (SH up to order
+/// [`crate::names::MAX_STORED_SH_ORDER`], every other encoding), else the error naming
+/// the encodings that may.
+pub(crate) fn stored_coeffs(encoding: &Encoding) -> Result<usize> {
+    match encoding.sh_order() {
+        Some(o) if o > crate::names::MAX_STORED_SH_ORDER => Err(not_stored(encoding.name())),
+        _ => Ok(encoding.coeffs_per_probe()),
+    }
 }
 
 /// The SH order of an `shN` encoding name (`sh1`..`sh9`), if it is one.
@@ -290,15 +316,9 @@ pub fn sh_order(encoding: &str) -> Option<usize> {
     (b'1'..=b'9').contains(&d).then_some((d - b'0') as usize)
 }
 
-/// The SH encoding name of order `order` (`sh3` for 3).
-pub fn sh_encoding(order: usize) -> String {
-    format!("sh{order}")
-}
-
-fn known_encodings() -> String {
-    "sh1..sh9, ambient-cube, sgN, sgN:LAMBDA, ad-linear, ad-linear-sbb, ad-cos2, ad-rbf, \
-     ad-rbf-talk, ad-rgb, ad-ycocg, ad-ycocg-sbb"
-        .into()
+/// The SH encoding of order `order` (`sh3` for 3), `1..=`[`crate::names::MAX_SH_ORDER`].
+pub fn sh_encoding(order: usize) -> Encoding {
+    Encoding::rgb(crate::basis::Basis::sh(order))
 }
 
 /// Checks `v` for NaN/Inf: rejects naming `source`, probe and coefficient, or zeroes
@@ -334,7 +354,7 @@ pub(crate) fn sanitize(
 impl ProbeSet {
     /// A validated probe set (non-finite values rejected; errors name `<memory>`).
     pub fn new(
-        encoding: impl Into<String>,
+        encoding: impl IntoEncoding,
         convention: Convention,
         coeffs: Vec<f32>,
         coeffs_per_probe: usize,
@@ -357,7 +377,7 @@ impl ProbeSet {
     /// positions (if any) are one per probe, and values are finite unless `policy`
     /// replaces them. Returns the set and the number of replaced values.
     pub fn new_checked(
-        encoding: impl Into<String>,
+        encoding: impl IntoEncoding,
         convention: Convention,
         mut coeffs: Vec<f32>,
         coeffs_per_probe: usize,
@@ -365,22 +385,25 @@ impl ProbeSet {
         source: &Path,
         policy: NonFinitePolicy,
     ) -> Result<(Self, usize)> {
-        let encoding = encoding.into();
+        let encoding = encoding.into_encoding().map_err(|e| match e {
+            Error::UnknownName { name, .. } => not_stored(&name),
+            e => e,
+        })?;
         let n = stored_coeffs(&encoding)?;
         if n != coeffs_per_probe {
             return Err(Error::input(
                 source,
                 "coefficients per probe",
-                format!("{n} values per probe for encoding {encoding}"),
+                format!("{n} values per probe for encoding {}", encoding.name()),
                 format!("{coeffs_per_probe}"),
             ));
         }
-        if convention.basis == BasisScale::Polynomial && sh_order(&encoding).is_none_or(|o| o > 3) {
+        if convention.basis == BasisScale::Polynomial && encoding.sh_order().is_none_or(|o| o > 3) {
             return Err(Error::input(
                 source,
                 "convention",
                 "pre-scaled (polynomial) coefficients only for sh1..sh3",
-                encoding,
+                encoding.name(),
             ));
         }
         let check_scale = convention.check();
@@ -441,7 +464,7 @@ impl ProbeSet {
 
     /// SH order of the encoding, if it is `shN`.
     pub fn sh_order(&self) -> Option<usize> {
-        sh_order(&self.encoding)
+        self.encoding.sh_order()
     }
 
     /// This set in canonical SH (radiance, CS, y-up right-handed, scale 1), exactly;
@@ -462,7 +485,7 @@ impl ProbeSet {
         let order = self.sh_order().ok_or_else(|| {
             Error::Unsupported(format!(
                 "SH convention conversion of non-SH encoding {}",
-                self.encoding
+                self.encoding.name()
             ))
         })?;
         to.check()?;

@@ -20,6 +20,11 @@ use crate::error::{Error, Result};
 /// a damaged header are rejected before anything is allocated.
 pub const MAX_DIMENSION: u32 = 1 << 16;
 
+/// Largest finite half float (f16), 65504: the range of the half formats and of BC6H.
+/// Finite f32 values of magnitude from 65520 up round to ±Inf in f16 (round to nearest
+/// even; the step below the maximum is 32).
+pub const HALF_MAX: f32 = 65504.0;
+
 /// Pixel format of a [`Texture`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TextureFormat {
@@ -316,11 +321,11 @@ impl Texture {
                 });
             }
             if cb == 2 {
-                if v.abs() > f32::from(half::f16::MAX) {
+                if v.abs() > HALF_MAX {
                     return Err(Error::input(
                         "<texture values>",
                         format!("value {i}"),
-                        format!("a value within ±65504 for {format}"),
+                        format!("a value within ±{HALF_MAX} for {format}"),
                         format!("{v}"),
                     ));
                 }

@@ -72,7 +72,7 @@ pub fn validate(
 ) -> Result<Verdict> {
     let loaded = io::read(input, from, read)?;
     let data = crate::convert::canonical(loaded.data)?;
-    let input_enc = Encoding::from_name(&data.set().encoding)?;
+    let input_enc = data.set().encoding.clone();
     let m = crate::pack::manifest::Manifest::read(manifest)?;
     if m.probes() != data.set().probe_count() {
         return Err(Error::input(

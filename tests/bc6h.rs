@@ -348,7 +348,7 @@ fn range_handling() {
         &px,
         Bc6hVariant::Signed,
         Bc6hProfile::Default,
-        NonFinitePolicy::Error,
+        NonFinitePolicy::Reject,
         "neg",
     )
     .unwrap();
@@ -369,7 +369,7 @@ fn range_handling() {
         &mirror,
         Bc6hVariant::Unsigned,
         Bc6hProfile::Default,
-        NonFinitePolicy::Error,
+        NonFinitePolicy::Reject,
         "pos",
     )
     .unwrap();
@@ -389,7 +389,7 @@ fn range_handling() {
         &px,
         Bc6hVariant::Unsigned,
         Bc6hProfile::Default,
-        NonFinitePolicy::Error,
+        NonFinitePolicy::Reject,
         "neg",
     )
     .unwrap();
@@ -407,7 +407,7 @@ fn range_handling() {
             &big,
             var,
             Bc6hProfile::Best,
-            NonFinitePolicy::Error,
+            NonFinitePolicy::Reject,
             "big",
         )
         .unwrap();
@@ -422,7 +422,7 @@ fn range_handling() {
         &neg_big,
         Bc6hVariant::Signed,
         Bc6hProfile::Best,
-        NonFinitePolicy::Error,
+        NonFinitePolicy::Reject,
         "big",
     )
     .unwrap();
@@ -441,7 +441,7 @@ fn range_handling() {
             &px,
             var,
             Bc6hProfile::Fast,
-            NonFinitePolicy::Error,
+            NonFinitePolicy::Reject,
             "probe.hdr",
         ) {
             Err(Error::NonFinite { at, found }) => {
@@ -491,7 +491,7 @@ fn surfaces_of_any_size() {
         &px,
         Bc6hVariant::Unsigned,
         Bc6hProfile::Default,
-        NonFinitePolicy::Error,
+        NonFinitePolicy::Reject,
         "odd",
     )
     .unwrap();
@@ -511,7 +511,7 @@ fn surfaces_of_any_size() {
         &px[1..],
         Bc6hVariant::Unsigned,
         Bc6hProfile::Fast,
-        NonFinitePolicy::Error,
+        NonFinitePolicy::Reject,
         "odd"
     )
     .is_err());
@@ -521,7 +521,7 @@ fn surfaces_of_any_size() {
         &[],
         Bc6hVariant::Signed,
         Bc6hProfile::Fast,
-        NonFinitePolicy::Error,
+        NonFinitePolicy::Reject,
         "empty",
     )
     .unwrap();
@@ -563,7 +563,7 @@ fn deterministic_across_thread_counts() {
                     &crop,
                     Bc6hVariant::Signed,
                     p,
-                    NonFinitePolicy::Error,
+                    NonFinitePolicy::Reject,
                     "grace",
                 )
             })
@@ -574,7 +574,7 @@ fn deterministic_across_thread_counts() {
             &crop,
             Bc6hVariant::Signed,
             p,
-            NonFinitePolicy::Error,
+            NonFinitePolicy::Reject,
             "grace",
         )
         .unwrap();
@@ -606,7 +606,7 @@ fn quality_vs_intel_on_grace() {
         quality(w, h, &px, &decode_surface(w, h, b, var).unwrap()).unwrap()
     };
     let ours = |p, var| {
-        let (b, _) = encode_surface(w, h, &px, var, p, NonFinitePolicy::Error, "grace").unwrap();
+        let (b, _) = encode_surface(w, h, &px, var, p, NonFinitePolicy::Reject, "grace").unwrap();
         q(&b, var)
     };
     let uf = Bc6hVariant::Unsigned;
@@ -760,7 +760,7 @@ fn reproducer_bright_texels_keep_their_level() {
     for &var in &VARIANTS {
         for &p in &PROFILES {
             let (b, _) =
-                encode_surface(8, 8, &px, var, p, NonFinitePolicy::Error, "repro").unwrap();
+                encode_surface(8, 8, &px, var, p, NonFinitePolicy::Reject, "repro").unwrap();
             let d = decode_surface(8, 8, &b, var).unwrap();
             let mut worst = 0f32;
             for i in 0..64 {

@@ -67,20 +67,20 @@ fn opts(budget: Option<&str>, encoding: &str, storage: Storage) -> PackFileOptio
     let candidates = ["sh2", "sh3", "ambient-cube", "ad-rbf", "ad-linear"]
         .iter()
         .flat_map(|e| {
-            [Storage::Bc6h, Storage::Rgba16f, Storage::Rgba32f].map(|s| (e.to_string(), s))
+            [Storage::Bc6h, Storage::Rgba16f, Storage::Rgba32f].map(|s| (e.parse().unwrap(), s))
         })
         .collect();
     PackFileOptions {
         from: None,
         read: Default::default(),
-        encoding: encoding.into(),
+        encoding: encoding.parse().unwrap(),
         pack: PackOptions {
             storage,
             bc6h_profile: probepack::bc6h::Bc6hProfile::Fast,
             ..Default::default()
         },
-        container: "dds".into(),
-        profile_name: "fast".into(),
+        container: probepack::container::ContainerKind::Dds,
+        profile: probepack::pack::Profile::Fast,
         directions: DIRS,
         budget: budget.map(|b| Budget::parse(b).unwrap()),
         candidates,
@@ -298,7 +298,10 @@ fn the_room_volume_under_a_budget() {
 fn brick_opts(budget: &str, size: u32, cands: &[(&str, Storage)]) -> PackFileOptions {
     PackFileOptions {
         per_brick: Some(size),
-        candidates: cands.iter().map(|(e, s)| (e.to_string(), *s)).collect(),
+        candidates: cands
+            .iter()
+            .map(|(e, s)| (e.parse().unwrap(), *s))
+            .collect(),
         ..opts(Some(budget), "sh3", Storage::Bc6h)
     }
 }

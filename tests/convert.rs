@@ -179,7 +179,7 @@ fn every_storable_encoding_name_converts_to_a_file_and_back() {
     ));
     let dir = std::env::temp_dir().join(format!("probepack-names-{}", std::process::id()));
     let to = |name: &str| ConvertOptions {
-        to: Some(name.into()),
+        to: Some(name.parse().unwrap()),
         ..Default::default()
     };
     // Names the converter accepts beyond the plain basis list: the unnormalised linear

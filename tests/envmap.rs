@@ -808,7 +808,7 @@ fn exr_non_finite_and_negative_values_follow_the_policy() {
     let msg = err.to_string();
     assert!(matches!(err, Error::NonFinite { .. }), "{msg}");
     assert!(msg.contains("bad.exr") && msg.contains("x 5, y 1"), "{msg}");
-    let (map, stats) = EnvMap::read(&p, NonFinitePolicy::Sanitize).unwrap();
+    let (map, stats) = EnvMap::read(&p, NonFinitePolicy::Zero).unwrap();
     assert_eq!(stats.non_finite, 2);
     assert_eq!(stats.negative, 1);
     assert_eq!(stats.most_negative, -0.5);

@@ -47,7 +47,7 @@ fn convert_reads_hdr_maps() {
     ));
     let out = dir.join("pisa.json");
     let opts = probepack::convert::ConvertOptions {
-        to: Some("ad-rgb".into()),
+        to: Some("ad-rgb".parse().unwrap()),
         ..Default::default()
     };
     let r = probepack::convert::convert_file(&input, &out, &opts, &|_| {}).unwrap();

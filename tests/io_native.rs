@@ -298,7 +298,7 @@ fn room_volume_loads() {
     assert_eq!(v.dims, [18, 10, 18]);
     assert_eq!(v.spacing, [0.5; 3]);
     assert_eq!(v.origin, [-0.25; 3]);
-    assert_eq!(v.set.encoding, "sh3");
+    assert_eq!(v.set.encoding.name(), "sh3");
     assert_eq!(l.source, Convention::canonical());
     // Invalid probes are all zero; valid ones are not.
     for (i, ok) in v.valid.iter().enumerate() {

@@ -23,15 +23,15 @@ fn opts(encoding: &str, storage: Storage, container: &str) -> PackFileOptions {
     PackFileOptions {
         from: None,
         read: Default::default(),
-        encoding: encoding.into(),
+        encoding: encoding.parse().unwrap(),
         pack: PackOptions {
             storage,
             bc6h_profile: Bc6hProfile::Fast,
             bc1_profile: Bc1Profile::RangeFit,
             bc1_transfer: Transfer::Linear,
         },
-        container: container.into(),
-        profile_name: "fast".into(),
+        container: container.parse().unwrap(),
+        profile: probepack::pack::Profile::Fast,
         directions: DIRS,
         budget: None,
         candidates: Vec::new(),

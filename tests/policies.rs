@@ -10,7 +10,7 @@ const ROOM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/room/room.json
 fn dering_and_nonnegative_refit_remove_negatives_and_report_their_cost() {
     let dir = std::env::temp_dir().join(format!("probepack-policies-{}", std::process::id()));
     let o = ConvertOptions {
-        to: Some("sh3".into()),
+        to: Some("sh3".parse().unwrap()),
         dering: Some(Dering::parse("auto").unwrap()),
         ..Default::default()
     };
@@ -25,7 +25,7 @@ fn dering_and_nonnegative_refit_remove_negatives_and_report_their_cost() {
     assert!(c.min_after > -1e-9, "{}", c.min_after);
     assert!(c.changed > 0 && c.mean_rms_change > 0.0);
     let o = ConvertOptions {
-        to: Some("ad-rbf".into()),
+        to: Some("ad-rbf".parse().unwrap()),
         nonnegative: true,
         ..Default::default()
     };
@@ -35,7 +35,7 @@ fn dering_and_nonnegative_refit_remove_negatives_and_report_their_cost() {
     assert!(c.changed > 0 && c.mean_rms_change > 0.0);
     // SH output cannot be refit non-negatively: an error, not garbage.
     let o = ConvertOptions {
-        to: Some("sh3".into()),
+        to: Some("sh3".parse().unwrap()),
         nonnegative: true,
         ..Default::default()
     };
@@ -53,7 +53,7 @@ fn the_grace_probe_rings_negative_in_sh3_and_deringing_fixes_it() {
         env!("CARGO_MANIFEST_DIR")
     );
     let o = ConvertOptions {
-        to: Some("sh3".into()),
+        to: Some("sh3".parse().unwrap()),
         dering: None,
         ..Default::default()
     };
@@ -72,7 +72,7 @@ fn the_grace_probe_rings_negative_in_sh3_and_deringing_fixes_it() {
     assert!(min < 0.0, "grace SH3 radiance rings negative: min {min}");
     // Deringing the SH3 (re-read, now canonical SH3) removes it, at a reported cost.
     let o = ConvertOptions {
-        to: Some("sh3".into()),
+        to: Some("sh3".parse().unwrap()),
         dering: Some(Dering::parse("auto").unwrap()),
         ..Default::default()
     };

@@ -31,7 +31,9 @@ fn small_volume() -> Input {
 
 fn opts() -> ReportOptions {
     ReportOptions {
-        encodings: vec!["sh3".into(), "ad-rbf".into(), "sh2".into()],
+        encodings: ["sh3", "ad-rbf", "sh2"]
+            .map(|n| Encoding::from_name(n).unwrap())
+            .to_vec(),
         storages: vec![Storage::Rgba32f, Storage::Bc6hSigned, Storage::Bc1],
         directions: 256,
         lookup_samples: 20_000,
@@ -96,7 +98,7 @@ fn report_on_an_hdr_map_measures_against_ground_truth() {
     )
     .unwrap();
     let mut o = opts();
-    o.encodings = vec!["sh3".into(), "ad-rgb".into()];
+    o.encodings = vec!["sh3".parse().unwrap(), "ad-rgb".parse().unwrap()];
     o.storages = vec![Storage::Rgba32f];
     let r = run(&Input::EnvMap(Box::new(map)), "pisa.hdr", &o).unwrap();
     assert_eq!(r.input_kind, "envmap");

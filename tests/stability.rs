@@ -483,7 +483,7 @@ fn f16_overflow_threshold() {
 #[test]
 fn sanitize_error_names_file_and_index() {
     let mut v = vec![0.5f32, 1.0, f32::INFINITY];
-    let e = sanitize(&mut v, NonFinitePolicy::Error, "probes.bin").unwrap_err();
+    let e = sanitize(&mut v, NonFinitePolicy::Reject, "probes.bin").unwrap_err();
     let s = e.to_string();
     assert!(
         s.contains("probes.bin") && s.contains("value 2") && s.contains("inf"),

@@ -113,14 +113,10 @@ pub enum Bc6hMeasure {
     Linear,
 }
 
-/// What [`encode_surface`] does with NaN and ±Inf.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum NonFinitePolicy {
-    /// Return [`Error::NonFinite`] naming the first such texel (row-major).
-    Error,
-    /// Replace the value with 0 and count it.
-    Zero,
-}
+/// What [`encode_surface`] does with NaN and ±Inf: [`NonFinitePolicy::Reject`] returns
+/// [`Error::NonFinite`] naming the first such texel (row-major); `Zero` replaces and
+/// counts.
+pub use crate::error::NonFinitePolicy;
 
 /// What [`encode_surface`] changed. Counts are per channel value, over the surface's
 /// texels (not the edge padding).
@@ -136,8 +132,7 @@ pub struct Bc6hStats {
     pub non_finite_zeroed: u64,
 }
 
-/// Largest finite half float.
-pub const HALF_MAX: f32 = 65504.0;
+pub use crate::texture::HALF_MAX;
 
 fn is_signed(v: Bc6hVariant) -> bool {
     v == Bc6hVariant::Signed
@@ -219,7 +214,7 @@ fn sanitize(
     st: &mut Bc6hStats,
 ) -> std::result::Result<f32, &'static str> {
     let v = if !v.is_finite() {
-        if policy == NonFinitePolicy::Error {
+        if policy == NonFinitePolicy::Reject {
             return Err(if v.is_nan() {
                 "NaN"
             } else if v > 0.0 {

@@ -40,6 +40,22 @@ pub enum ContainerKind {
 }
 
 impl ContainerKind {
+    /// Every container, in help order.
+    pub const ALL: [ContainerKind; 2] = [ContainerKind::Dds, ContainerKind::Ktx2];
+
+    /// The name and file extension (`dds`, `ktx2`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ContainerKind::Dds => "dds",
+            ContainerKind::Ktx2 => "ktx2",
+        }
+    }
+
+    /// The names, comma separated (for help texts and errors).
+    pub fn names() -> String {
+        crate::error::join_names(Self::ALL.map(Self::name))
+    }
+
     /// The kind named by a file's extension (`.dds`, `.ktx2`, any case).
     pub fn from_path(path: &Path) -> Result<ContainerKind> {
         let ext = path
@@ -52,9 +68,29 @@ impl ContainerKind {
             _ => Err(Error::UnknownName {
                 kind: "texture file extension",
                 name: ext,
-                known: "dds, ktx2".into(),
+                known: Self::names(),
             }),
         }
+    }
+}
+
+impl std::str::FromStr for ContainerKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<ContainerKind> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| Error::UnknownName {
+                kind: "container",
+                name: s.to_string(),
+                known: Self::names(),
+            })
+    }
+}
+
+impl std::fmt::Display for ContainerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 

@@ -61,21 +61,16 @@ pub enum Layout {
     },
 }
 
-/// What to do with NaN or ±∞ texels found while reading.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum NonFinitePolicy {
-    /// Fail with [`Error::NonFinite`] naming the file and the first such texel.
-    #[default]
-    Reject,
-    /// Replace every non-finite channel value by 0 and count it in [`ReadStats`].
-    Sanitize,
-}
+/// What to do with NaN or ±∞ texels found while reading: `Reject` fails naming the
+/// file and the first such texel; `Zero` replaces each by 0 and counts it in
+/// [`ReadStats`].
+pub use crate::error::NonFinitePolicy;
 
 /// What reading found in the file besides the texels.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ReadStats {
     /// Channel values that were NaN or ±∞ and were replaced by 0 (only under
-    /// [`NonFinitePolicy::Sanitize`]).
+    /// [`NonFinitePolicy::Zero`]).
     pub non_finite: usize,
     /// Channel values that are negative. They are **kept as read** (radiance should be
     /// ≥ 0, but silently clamping would change integrals); call

@@ -182,7 +182,7 @@ fn screen(
                             found: format!("{v}"),
                         })
                     }
-                    NonFinitePolicy::Sanitize => {
+                    NonFinitePolicy::Zero => {
                         *v = 0.0;
                         stats.non_finite += 1;
                     }

@@ -73,7 +73,7 @@ pub fn encode(vol: &ProbeVolume) -> Result<Vec<u8>> {
     chans.push(AnyChannel::new("valid", FlatSamples::F32(valid)));
     let meta = Meta {
         version: 1,
-        encoding: vol.set.encoding.clone(),
+        encoding: vol.set.encoding.name().to_string(),
         coeffs_per_probe: cpp,
         convention: convention_to_doc(&vol.set.convention),
         dims: vol.dims,

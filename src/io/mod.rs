@@ -159,11 +159,28 @@ impl Loaded {
     /// The data in canonical SH (already so for engine formats; our own formats keep
     /// what was stored). `Error::Unsupported` for non-SH encodings.
     pub fn canonical(&self) -> Result<ProbeData> {
-        Ok(match &self.data {
-            ProbeData::Set(s) => ProbeData::Set(s.to_canonical_sh()?),
-            ProbeData::Volume(v) => ProbeData::Volume(v.to_canonical_sh()?),
-        })
+        let set = self.data.set();
+        if set.sh_order().is_none() {
+            return Err(Error::Unsupported(format!(
+                "SH convention conversion of non-SH encoding {}",
+                set.encoding.name()
+            )));
+        }
+        canonical(self.data.clone())
     }
+}
+
+/// Brings SH data to canonical SH (exactly; positions follow the frame); other
+/// encodings pass through, and data already canonical is returned as it is.
+pub fn canonical(data: ProbeData) -> Result<ProbeData> {
+    let set = data.set();
+    if set.sh_order().is_none() || set.convention.is_canonical() {
+        return Ok(data);
+    }
+    Ok(match data {
+        ProbeData::Set(s) => ProbeData::Set(s.to_canonical_sh()?),
+        ProbeData::Volume(v) => ProbeData::Volume(v.to_canonical_sh()?),
+    })
 }
 
 /// Options for readers.
@@ -356,12 +373,12 @@ pub fn write(path: &Path, kind: FormatKind, data: &ProbeData, opts: &WriteOption
 
 /// The canonical SH3 form of `set` for an engine writer, or an error naming `path`.
 pub(crate) fn canonical_sh3(path: &Path, set: &ProbeSet) -> Result<ProbeSet> {
-    if set.encoding != "sh3" {
+    if set.encoding.name() != "sh3" {
         return Err(Error::input(
             path,
             "encoding",
             "sh3 coefficients (the format holds 3 SH bands)",
-            set.encoding.clone(),
+            set.encoding.name(),
         ));
     }
     set.to_canonical_sh()

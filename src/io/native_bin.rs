@@ -29,11 +29,11 @@ const FLAG_POSITIONS: u32 = 2;
 pub fn encode(data: &ProbeData, half: bool) -> Result<Vec<u8>> {
     let set = data.set();
     let count = set.probe_count();
-    let name = set.encoding.as_bytes();
-    if name.len() >= NAME_BYTES || !set.encoding.is_ascii() {
+    let name = set.encoding.name().as_bytes();
+    if name.len() >= NAME_BYTES || !set.encoding.name().is_ascii() {
         return Err(Error::Unsupported(format!(
             "encoding name '{}' longer than {} ASCII bytes",
-            set.encoding,
+            set.encoding.name(),
             NAME_BYTES - 1
         )));
     }

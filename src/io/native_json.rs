@@ -161,7 +161,7 @@ pub fn encode(data: &ProbeData) -> Result<String> {
     let doc = Doc {
         format: FORMAT_TAG.into(),
         version: VERSION,
-        encoding: set.encoding.clone(),
+        encoding: set.encoding.name().to_string(),
         convention: convention_to_doc(&set.convention),
         coeffs_per_probe: set.coeffs_per_probe,
         probes,

@@ -537,7 +537,7 @@ pub fn write_layout(path: &Path, vol: &ProbeVolume) -> Result<()> {
     let order = vol.set.sh_order().ok_or_else(|| {
         Error::Unsupported(format!(
             "raw layout of non-SH encoding {}",
-            vol.set.encoding
+            vol.set.encoding.name()
         ))
     })?;
     let canon = vol.to_canonical_sh()?;

@@ -502,7 +502,7 @@ pub fn pack_bricks(
     valid: Option<&[bool]>,
     size: u32,
     budget: &Budget,
-    candidates: &[(String, Storage)],
+    candidates: &[(Encoding, Storage)],
     opts: &PackOptions,
     directions: usize,
     per_volume_bytes: Option<f64>,
@@ -514,15 +514,17 @@ pub fn pack_bricks(
     let filled = valid.map_or(0, |v| dilate_invalid(dims, icpp, &mut dilated, v));
     let mut encs: Vec<EncData> = Vec::new();
     let mut cands = Vec::new();
-    for (name, st) in candidates {
-        let e = match encs.iter().position(|d| d.prep.encoding.name() == name) {
+    for (enc, st) in candidates {
+        let e = match encs
+            .iter()
+            .position(|d| d.prep.encoding.name() == enc.name())
+        {
             Some(e) => e,
             None => {
-                let enc = Encoding::from_name(name)?;
-                let conv = Converter::new(input_enc, &enc);
+                let conv = Converter::new(input_enc, enc);
                 let mut c = vec![0.0f32; probes * enc.coeffs_per_probe()];
                 conv.apply_par(&dilated, &mut c, &|_| {});
-                let prep = prepare(&enc, &c, dims, None);
+                let prep = prepare(enc, &c, dims, None);
                 let fetches = enc.fetches_per_lookup();
                 let cpp = enc.coeffs_per_probe() as f64;
                 encs.push(EncData {

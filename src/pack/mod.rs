@@ -24,15 +24,12 @@ use crate::bc1::{self, Bc1Profile, RangeMap, Transfer};
 use crate::bc6h::{self, Bc6hMeasure, Bc6hProfile, Bc6hVariant, NonFinitePolicy};
 use crate::encoding::{ColorSpace, Encoding};
 use crate::error::{Error, Result};
-use crate::texture::{Texture, TextureFormat, TextureShape};
+use crate::texture::{Texture, TextureFormat, TextureShape, HALF_MAX};
 use serde::{Deserialize, Serialize};
 
 pub mod bricks;
 pub mod manifest;
 pub mod pipeline;
-
-/// Largest finite half float.
-const HALF_MAX: f32 = 65504.0;
 
 /// One texture of a layout: which probe values go into its three channels.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -120,6 +117,11 @@ impl Storage {
         }
     }
 
+    /// The names, comma separated (for help texts and errors).
+    pub fn names() -> String {
+        crate::error::join_names(Storage::ALL.map(Storage::name))
+    }
+
     /// By name.
     pub fn from_name(s: &str) -> Result<Storage> {
         Storage::ALL
@@ -128,7 +130,7 @@ impl Storage {
             .ok_or_else(|| Error::UnknownName {
                 kind: "texture format",
                 name: s.into(),
-                known: "bc6h, bc6h-signed, bc1, rgba16f, rgba32f".into(),
+                known: Storage::names(),
             })
     }
 
@@ -154,6 +156,75 @@ impl Storage {
     }
 }
 
+impl std::str::FromStr for Storage {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Storage> {
+        Storage::from_name(s)
+    }
+}
+
+/// Encoder effort, one name for every codec.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Profile {
+    /// Quick: BC6H [`Bc6hProfile::Fast`], BC1 range fit.
+    Fast,
+    /// BC6H [`Bc6hProfile::Default`], BC1 range fit.
+    #[default]
+    Default,
+    /// Slowest: BC6H [`Bc6hProfile::Best`], BC1 cluster fit.
+    Best,
+}
+
+impl Profile {
+    /// Every profile, quickest first.
+    pub const ALL: [Profile; 3] = [Profile::Fast, Profile::Default, Profile::Best];
+
+    /// Name (`fast`, `default`, `best`), as recorded in manifests.
+    pub fn name(self) -> &'static str {
+        match self {
+            Profile::Fast => "fast",
+            Profile::Default => "default",
+            Profile::Best => "best",
+        }
+    }
+
+    /// The names, comma separated (for help texts and errors).
+    pub fn names() -> String {
+        crate::error::join_names(Profile::ALL.map(Profile::name))
+    }
+
+    /// The BC6H search effort of this profile.
+    pub fn bc6h(self) -> Bc6hProfile {
+        match self {
+            Profile::Fast => Bc6hProfile::Fast,
+            Profile::Default => Bc6hProfile::Default,
+            Profile::Best => Bc6hProfile::Best,
+        }
+    }
+
+    /// The BC1 endpoint fit of this profile: cluster fit for `best` only.
+    pub fn bc1(self) -> Bc1Profile {
+        match self {
+            Profile::Fast | Profile::Default => Bc1Profile::RangeFit,
+            Profile::Best => Bc1Profile::ClusterFit,
+        }
+    }
+}
+
+impl std::str::FromStr for Profile {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Profile> {
+        Profile::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| Error::UnknownName {
+                kind: "profile",
+                name: s.to_string(),
+                known: Profile::names(),
+            })
+    }
+}
+
 /// Encoder settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PackOptions {
@@ -165,6 +236,18 @@ pub struct PackOptions {
     pub bc1_profile: Bc1Profile,
     /// BC1 transfer (linear or √).
     pub bc1_transfer: Transfer,
+}
+
+impl PackOptions {
+    /// The settings of `profile` for `storage` with BC1 transfer `bc1_transfer`.
+    pub fn with_profile(storage: Storage, profile: Profile, bc1_transfer: Transfer) -> Self {
+        PackOptions {
+            storage,
+            bc6h_profile: profile.bc6h(),
+            bc1_profile: profile.bc1(),
+            bc1_transfer,
+        }
+    }
 }
 
 impl Default for PackOptions {
@@ -392,7 +475,7 @@ pub fn encode_mapped(
                     &mapped[z * per..(z + 1) * per],
                     variant,
                     opts.bc6h_profile,
-                    NonFinitePolicy::Error,
+                    NonFinitePolicy::Reject,
                     name,
                     Bc6hMeasure::Linear,
                 )?;

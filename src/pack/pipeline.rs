@@ -2,8 +2,9 @@
 //! measure the error the packing added.
 
 use super::manifest::{read_packed, write_manifest, write_packed, Manifest, PackError, VolumeMeta};
-use super::{PackOptions, PackedTexture, Storage, TextureSlot};
+use super::{PackOptions, PackedTexture, Profile, Storage, TextureSlot};
 use crate::budget::{dilate_invalid, single_chroma, Budget};
+use crate::container::ContainerKind;
 use crate::encoding::Encoding;
 use crate::error::Error;
 use crate::error::Result;
@@ -20,19 +21,19 @@ pub struct PackFileOptions {
     /// Reader options.
     pub read: ReadOptions,
     /// Target encoding.
-    pub encoding: String,
+    pub encoding: Encoding,
     /// Encoder settings.
     pub pack: PackOptions,
-    /// `dds` or `ktx2`.
-    pub container: String,
-    /// Profile name recorded in the manifest.
-    pub profile_name: String,
+    /// The texture file type.
+    pub container: ContainerKind,
+    /// The profile `pack` was built from, recorded in the manifest.
+    pub profile: Profile,
     /// Directions per probe for the error measurement.
     pub directions: usize,
     /// Error budget: choose the cheapest of `candidates` that meets it.
     pub budget: Option<Budget>,
-    /// Candidates for the budget search (encoding name, storage).
-    pub candidates: Vec<(String, Storage)>,
+    /// Candidates for the budget search (encoding, storage).
+    pub candidates: Vec<(Encoding, Storage)>,
     /// Choose per brick of this many probes per side instead of per volume
     /// (`pack::bricks`); needs `budget`.
     pub per_brick: Option<u32>,
@@ -268,7 +269,7 @@ pub fn pack_file(
 ) -> Result<(PathBuf, Manifest)> {
     let loaded = io::read(input, opts.from, &opts.read)?;
     let data = crate::convert::canonical(loaded.data)?;
-    let input_enc = Encoding::from_name(&data.set().encoding)?;
+    let input_enc = data.set().encoding.clone();
     let input_coeffs = data.set().coeffs.clone();
     let meta0 = volume_meta(&data);
     let probes = data.set().probe_count();
@@ -294,7 +295,7 @@ pub fn pack_file(
     }
     let (to, storage, record, data, prep, textures, stats) = match &opts.budget {
         None => {
-            let to = Encoding::from_name(&opts.encoding)?;
+            let to = opts.encoding.clone();
             let (data, _conv) = crate::convert::convert_data(data, &to, progress)?;
             let prep = prepare(&to, &data.set().coeffs, meta0.dims, meta0.valid.as_deref());
             let (textures, stats) = prep.pack(meta0.dims, &opts.pack)?;
@@ -334,8 +335,8 @@ pub fn pack_file(
         &to,
         &meta,
         storage,
-        &opts.container,
-        &opts.profile_name,
+        opts.container.name(),
+        opts.profile.name(),
         &textures,
         &stats,
         None,
@@ -358,7 +359,7 @@ pub fn search_budget(
     input: &[f32],
     meta: &super::manifest::VolumeMeta,
     budget: &Budget,
-    candidates: &[(String, Storage)],
+    candidates: &[(Encoding, Storage)],
     pack_opts: &PackOptions,
     directions: usize,
 ) -> Result<BudgetRecord> {
@@ -383,7 +384,7 @@ fn search_budget_packed(
     input: &[f32],
     meta: &super::manifest::VolumeMeta,
     budget: &Budget,
-    candidates: &[(String, Storage)],
+    candidates: &[(Encoding, Storage)],
     pack_opts: &PackOptions,
     directions: usize,
 ) -> Result<(BudgetRecord, Chosen)> {
@@ -393,16 +394,18 @@ fn search_budget_packed(
     // Convert and prepare each encoding once; order candidates by cost.
     let mut preps: Vec<(Prepared, Vec<f32>, f64)> = Vec::new();
     let mut order: Vec<(f64, f64, usize, Storage)> = Vec::new();
-    for (name, st) in candidates {
-        let k = match preps.iter().position(|(p, _, _)| p.encoding.name() == name) {
+    for (enc, st) in candidates {
+        let k = match preps
+            .iter()
+            .position(|(p, _, _)| p.encoding.name() == enc.name())
+        {
             Some(k) => k,
             None => {
-                let enc = Encoding::from_name(name)?;
-                let conv = crate::encoding::Converter::new(input_enc, &enc);
+                let conv = crate::encoding::Converter::new(input_enc, enc);
                 let mut c = vec![0.0f32; probes * enc.coeffs_per_probe()];
                 conv.apply_par(input, &mut c, &|_| {});
-                let ns = crate::report::lookup_ns(&enc, 50_000);
-                preps.push((prepare(&enc, &c, meta.dims, valid), c, ns));
+                let ns = crate::report::lookup_ns(enc, 50_000);
+                preps.push((prepare(enc, &c, meta.dims, valid), c, ns));
                 preps.len() - 1
             }
         };
@@ -532,7 +535,10 @@ fn pack_file_bricks(
         for (mut mt, tex) in texs {
             let file = format!(
                 "{stem}_{}_{}_{}.{}",
-                g.encoding, g.storage, mt.slot.name, opts.container
+                g.encoding,
+                g.storage,
+                mt.slot.name,
+                opts.container.name()
             );
             crate::container::write_texture(&dir.join(&file), &tex)?;
             mt.file = Some(file);
@@ -544,11 +550,7 @@ fn pack_file_bricks(
     let full = opts
         .candidates
         .iter()
-        .filter_map(|(e, st)| {
-            Encoding::from_name(e)
-                .ok()
-                .map(|e| super::layout(&e).len() as f64 * st.bytes_per_texel())
-        })
+        .map(|(e, st)| super::layout(e).len() as f64 * st.bytes_per_texel())
         .fold(0.0f64, f64::max);
     let left_out = LeftOut {
         invalid_probes_filled: bp.filled,
@@ -570,8 +572,8 @@ fn pack_file_bricks(
         probe_order: "x fastest, then y, then z".into(),
         convention: meta.convention.clone(),
         storage: "per-brick".into(),
-        container: opts.container.clone(),
-        profile: opts.profile_name.clone(),
+        container: opts.container.name().into(),
+        profile: opts.profile.name().into(),
         textures: Vec::new(),
         validity,
         stats: bp.stats,

@@ -48,7 +48,7 @@ type Reference = (Vec<Vec<[f64; 3]>>, Vec<bool>, [u32; 3], &'static str);
 #[derive(Debug, Clone)]
 pub struct ReportOptions {
     /// Candidate encodings.
-    pub encodings: Vec<String>,
+    pub encodings: Vec<Encoding>,
     /// Candidate storages (float = RGBA32F is always included as the reference).
     pub storages: Vec<Storage>,
     /// Directions per probe.
@@ -62,10 +62,7 @@ pub struct ReportOptions {
 impl Default for ReportOptions {
     fn default() -> Self {
         ReportOptions {
-            encodings: crate::encoding::DEFAULT_CANDIDATES
-                .iter()
-                .map(|s| s.to_string())
-                .collect(),
+            encodings: crate::encoding::default_candidates(),
             storages: vec![
                 Storage::Rgba32f,
                 Storage::Rgba16f,
@@ -225,14 +222,13 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
     let nvalid = valid.iter().filter(|&&v| v).count();
     let mut candidates = Vec::new();
     let mut heat = Vec::new();
-    for name_e in &opts.encodings {
-        let enc = Encoding::from_name(name_e)?;
+    for enc in &opts.encodings {
         let t = Instant::now();
         let coeffs: Vec<f32> = match input {
             Input::Probes {
                 encoding, coeffs, ..
             } => {
-                let conv = Converter::new(encoding, &enc);
+                let conv = Converter::new(encoding, enc);
                 let mut out = vec![
                     0.0f32;
                     coeffs.len() / encoding.coeffs_per_probe()
@@ -241,7 +237,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
                 conv.apply_par(coeffs, &mut out, &|_| {});
                 out
             }
-            Input::EnvMap(map) => crate::envproj::project_irradiance(map, &enc)
+            Input::EnvMap(map) => crate::envproj::project_irradiance(map, enc)
                 .0
                 .into_iter()
                 .map(|v| v as f32)
@@ -249,9 +245,9 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
         };
         let convert_ms = ms(t);
         let cpp = enc.coeffs_per_probe();
-        let sampler = Sampler::new(&enc, &set);
-        let lk_ns = lookup_ns(&enc, opts.lookup_samples);
-        let ntex = pack::layout(&enc).len();
+        let sampler = Sampler::new(enc, &set);
+        let lk_ns = lookup_ns(enc, opts.lookup_samples);
+        let ntex = pack::layout(enc).len();
         // Decoded coefficients per storage.
         let mut stored: Vec<(Storage, Vec<f32>, f64)> = Vec::new();
         for &st in &opts.storages {
@@ -260,7 +256,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
                 storage: st,
                 ..opts.pack
             };
-            let (tex, _) = pack::pack(dims, &enc, &coeffs, &o)?;
+            let (tex, _) = pack::pack(dims, enc, &coeffs, &o)?;
             let dec: Vec<_> = tex
                 .iter()
                 .map(|t| Ok((t.slot.clone(), t.decode(reference.len())?)))
@@ -323,7 +319,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
         if valid.get(worst).copied().unwrap_or(false) {
             heat.push(heat_probe(
                 input,
-                &enc,
+                enc,
                 &coeffs[worst * cpp..(worst + 1) * cpp],
                 worst,
             ));

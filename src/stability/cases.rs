@@ -1003,10 +1003,10 @@ pub fn non_finite_input() -> CaseResult {
         v[i] = x;
     }
     let orig = v.clone();
-    let err = sanitize(&mut v.clone(), NonFinitePolicy::Error, "<battery>");
+    let err = sanitize(&mut v.clone(), NonFinitePolicy::Reject, "<battery>");
     let err_ok = matches!(&err, Err(crate::Error::NonFinite { at, found })
         if at.position == "value 17" && found == "NaN");
-    let stats = sanitize(&mut v, NonFinitePolicy::Sanitize, "<battery>");
+    let stats = sanitize(&mut v, NonFinitePolicy::Zero, "<battery>");
     let (replaced, finite_ok) = match stats {
         Ok(s) => (
             s.replaced,

@@ -34,8 +34,7 @@ pub use cases::run_battery;
 pub use dering::{dering_sh, nonnegative_window, Window, WindowKind};
 pub use nnls::{fit_nonnegative, NnlsInfo};
 
-/// Largest finite f16 value.
-pub const F16_MAX: f32 = 65504.0;
+pub use crate::texture::HALF_MAX as F16_MAX;
 
 /// One stability case and its verdict.
 #[derive(Debug, Clone, Serialize)]
@@ -136,16 +135,7 @@ fn num(x: f64) -> String {
     }
 }
 
-/// What to do with NaN and ±Inf in input data.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum NonFinitePolicy {
-    /// Refuse the input: [`Error::NonFinite`] naming the first bad value (the default).
-    #[default]
-    Error,
-    /// Replace every non-finite value by 0 and count it.
-    Sanitize,
-}
+pub use crate::error::NonFinitePolicy;
 
 /// What [`sanitize`] and [`clamp_to_f16_range`] changed. Nothing is changed silently.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -165,13 +155,13 @@ pub fn sanitize(values: &mut [f32], policy: NonFinitePolicy, what: &str) -> Resu
             continue;
         }
         match policy {
-            NonFinitePolicy::Error => {
+            NonFinitePolicy::Reject => {
                 return Err(Error::NonFinite {
                     at: Location::new(what, format!("value {i}")),
                     found: describe_non_finite(*v),
                 })
             }
-            NonFinitePolicy::Sanitize => {
+            NonFinitePolicy::Zero => {
                 *v = 0.0;
                 stats.replaced += 1;
             }
@@ -300,9 +290,9 @@ mod tests {
     #[test]
     fn sanitize_policies() {
         let mut v = vec![1.0, f32::NAN, 2.0, f32::NEG_INFINITY];
-        let e = sanitize(&mut v.clone(), NonFinitePolicy::Error, "probe.bin").unwrap_err();
+        let e = sanitize(&mut v.clone(), NonFinitePolicy::Reject, "probe.bin").unwrap_err();
         assert!(e.to_string().contains("value 1") && e.to_string().contains("NaN"));
-        let s = sanitize(&mut v, NonFinitePolicy::Sanitize, "x").unwrap();
+        let s = sanitize(&mut v, NonFinitePolicy::Zero, "x").unwrap();
         assert_eq!(s.replaced, 2);
         assert_eq!(v, vec![1.0, 0.0, 2.0, 0.0]);
     }
