@@ -7,13 +7,15 @@
 //! - [`quadrature`], [`linalg`], [`projection`]: exact integration and solves;
 //! - [`encoding`]: RGB and YCoCg encodings built on the bases;
 //! - [`table`]: the SH-reproduction metric;
-//! - [`bc6h`], [`bc1`], [`container`]: GPU texture codecs and files;
+//! - [`codec`]: the texture codecs behind one seam ([`codec::Codec`]), with the
+//!   encoders [`bc6h`] and [`bc1`]; [`container`]: texture files;
 //! - [`envmap`], [`probe`], [`io`]: data in and out.
 
 pub mod basis;
 pub mod bc1;
 pub mod bc6h;
 pub mod budget;
+pub mod codec;
 pub mod container;
 pub mod convert;
 pub mod encoding;

@@ -79,7 +79,7 @@ enum Cmd {
         profile: probepack::pack::Profile,
         /// BC1 transfer: linear or sqrt.
         #[arg(long, default_value = "linear")]
-        transfer: probepack::bc1::Transfer,
+        transfer: probepack::codec::Transfer,
         /// Name stem of the written files (default: the input's file stem).
         #[arg(long)]
         name: Option<String>,

@@ -257,30 +257,73 @@ pub fn encode_surface(
     policy: NonFinitePolicy,
     what: &str,
 ) -> Result<(Vec<u8>, Bc6hStats)> {
-    encode_surface_with(
-        width,
-        height,
-        rgb,
+    let settings = Bc6hSettings {
         variant,
         profile,
-        policy,
-        what,
-        Bc6hMeasure::Log,
-    )
+        measure: Bc6hMeasure::Log,
+        non_finite: policy,
+    };
+    encode_surface_with(width, height, rgb, &settings, what)
 }
 
-/// [`encode_surface`] minimising `measure`.
-#[allow(clippy::too_many_arguments)]
+/// Settings of [`encode_surface_with`]: the variant, the search effort, the measure
+/// minimised and the non-finite policy (the shape of ISPC's and bc7enc's per-format
+/// settings, with presets).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Bc6hSettings {
+    /// UF16 or SF16.
+    pub variant: Bc6hVariant,
+    /// Search effort.
+    pub profile: Bc6hProfile,
+    /// The error minimised.
+    pub measure: Bc6hMeasure,
+    /// NaN and ±Inf.
+    pub non_finite: NonFinitePolicy,
+}
+
+impl Bc6hSettings {
+    /// UF16, `profile`, the log measure, non-finite values refused.
+    pub fn with_profile(profile: Bc6hProfile) -> Bc6hSettings {
+        Bc6hSettings {
+            variant: Bc6hVariant::Unsigned,
+            profile,
+            measure: Bc6hMeasure::Log,
+            non_finite: NonFinitePolicy::Reject,
+        }
+    }
+
+    /// [`Bc6hProfile::Fast`].
+    pub fn fast() -> Bc6hSettings {
+        Self::with_profile(Bc6hProfile::Fast)
+    }
+
+    /// [`Bc6hProfile::Best`].
+    pub fn best() -> Bc6hSettings {
+        Self::with_profile(Bc6hProfile::Best)
+    }
+}
+
+impl Default for Bc6hSettings {
+    /// [`Bc6hProfile::Default`].
+    fn default() -> Bc6hSettings {
+        Self::with_profile(Bc6hProfile::Default)
+    }
+}
+
+/// [`encode_surface`] with every setting given.
 pub fn encode_surface_with(
     width: usize,
     height: usize,
     rgb: &[[f32; 3]],
-    variant: Bc6hVariant,
-    profile: Bc6hProfile,
-    policy: NonFinitePolicy,
+    settings: &Bc6hSettings,
     what: &str,
-    measure: Bc6hMeasure,
 ) -> Result<(Vec<u8>, Bc6hStats)> {
+    let Bc6hSettings {
+        variant,
+        profile,
+        measure,
+        non_finite: policy,
+    } = *settings;
     let (bw, bh, n) = block_count(width, height).ok_or_else(|| {
         Error::input(
             what,

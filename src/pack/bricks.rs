@@ -27,8 +27,8 @@
 use super::manifest::{ManifestTexture, PackError};
 use super::pipeline::{prepare, Prepared};
 use super::{decode_texture, encode_mapped, slot_map, PackOptions, PackStats, Storage};
-use crate::bc1::RangeMap;
 use crate::budget::{dilate_invalid, Budget};
+use crate::codec::RangeMap;
 use crate::encoding::{ColorSpace, Converter, Encoding};
 use crate::error::{Error, Result};
 use crate::metrics::{compare_probes, summarize, DirectionSet, ProbeError, Summary};
@@ -555,7 +555,13 @@ pub fn pack_bricks(
                         .chunks_exact(prep.stored_cpp)
                         .map(|p| slot.channels.map(|c| c.map_or(0.0, |i| p[i])))
                         .collect();
-                    slot_map(*st, opts.bc1_transfer, &texels)
+                    slot_map(
+                        &PackOptions {
+                            storage: *st,
+                            ..*opts
+                        },
+                        &texels,
+                    )
                 })
                 .collect::<Result<Vec<_>>>()?;
             encs[e].maps.push((*st, maps));

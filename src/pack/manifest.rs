@@ -2,7 +2,7 @@
 //! needs to load and sample the volume, and the measured error of the packing.
 
 use super::{PackStats, PackedTexture, TextureSlot};
-use crate::bc1::{RangeMap, Transfer};
+use crate::codec::{RangeMap, Transfer};
 use crate::error::{Error, Result};
 use crate::metrics::Summary;
 use serde::{Deserialize, Serialize};
