@@ -48,31 +48,7 @@ pub fn default_sg_sharpness(lobes: usize) -> f64 {
     lobes as f64 / 2.0
 }
 
-/// Which kinks an integrand built from this basis has: the cells of exact quadrature
-/// must not straddle them.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Kinks {
-    /// Non-smooth across the icosahedron edges (face-based bases).
-    pub ico_edges: bool,
-    /// Non-smooth across the great circles `d·v̂ᵢ = 0` (cos², RBF).
-    pub vertex_circles: bool,
-    /// Non-smooth across the coordinate planes (Ambient Cube).
-    pub coordinate_planes: bool,
-    /// Not smooth at the icosahedron vertices (the hybrid Bézier interior term).
-    pub vertex_points: bool,
-}
-
-impl Kinks {
-    /// The union of two kink sets.
-    pub fn union(self, o: Kinks) -> Kinks {
-        Kinks {
-            ico_edges: self.ico_edges | o.ico_edges,
-            vertex_circles: self.vertex_circles | o.vertex_circles,
-            coordinate_planes: self.coordinate_planes | o.coordinate_planes,
-            vertex_points: self.vertex_points | o.vertex_points,
-        }
-    }
-}
+pub use crate::quadrature::Kinks;
 
 /// The family of a basis.
 #[derive(Debug, Clone, PartialEq)]

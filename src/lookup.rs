@@ -343,6 +343,26 @@ enum Fast {
     },
 }
 
+/// Measured ns per lookup of `enc` (one probe, scattered directions, one thread).
+pub fn lookup_ns(enc: &Encoding, samples: usize) -> f64 {
+    let lk = Lookup::new(enc);
+    let probe: Vec<f32> = (0..enc.coeffs_per_probe())
+        .map(|i| (i as f32 * 0.37).sin())
+        .collect();
+    let dirs = crate::metrics::DirectionSet::fibonacci(4096).dirs_f32();
+    let mut acc = [0.0f32; 3];
+    let t = std::time::Instant::now();
+    for i in 0..samples {
+        let v = lk.eval(
+            std::hint::black_box(&probe),
+            dirs[(i * 2654435761) % dirs.len()],
+        );
+        acc[0] += v[0];
+    }
+    std::hint::black_box(acc);
+    t.elapsed().as_secs_f64() * 1e9 / samples.max(1) as f64
+}
+
 /// `n` unit directions, uniform on the sphere and the same on every run (a 64-bit LCG,
 /// rejection from the cube): the directions the lookup benchmark and its instruction
 /// counter time.

@@ -73,10 +73,36 @@ mod tests {
     }
 }
 
-use crate::basis::Kinks;
 use crate::ico::{self, add, cross, dot, norm, scale, sub};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
+
+/// Which kinks an integrand has (the union of its bases' [`crate::basis::Basis::kinks`]):
+/// the cells of exact quadrature must not straddle them. Defined here, beside the rules
+/// that follow them, so the quadrature imports nothing from the bases.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Kinks {
+    /// Non-smooth across the icosahedron edges (face-based bases).
+    pub ico_edges: bool,
+    /// Non-smooth across the great circles `d·v̂ᵢ = 0` (cos², RBF).
+    pub vertex_circles: bool,
+    /// Non-smooth across the coordinate planes (Ambient Cube).
+    pub coordinate_planes: bool,
+    /// Not smooth at the icosahedron vertices (the hybrid Bézier interior term).
+    pub vertex_points: bool,
+}
+
+impl Kinks {
+    /// The union of two kink sets.
+    pub fn union(self, o: Kinks) -> Kinks {
+        Kinks {
+            ico_edges: self.ico_edges | o.ico_edges,
+            vertex_circles: self.vertex_circles | o.vertex_circles,
+            coordinate_planes: self.coordinate_planes | o.coordinate_planes,
+            vertex_points: self.vertex_points | o.vertex_points,
+        }
+    }
+}
 
 /// How a [`SphereRule`] is built.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -404,7 +404,7 @@ fn search_budget_packed(
                 let conv = crate::encoding::Converter::new(input_enc, enc);
                 let mut c = vec![0.0f32; probes * enc.coeffs_per_probe()];
                 conv.apply_par(input, &mut c, &|_| {});
-                let ns = crate::report::lookup_ns(enc, 50_000);
+                let ns = crate::lookup::lookup_ns(enc, 50_000);
                 preps.push((prepare(enc, &c, meta.dims, valid), c, ns));
                 preps.len() - 1
             }

@@ -12,7 +12,6 @@ pub use output::write_outputs;
 use crate::encoding::{Converter, Encoding};
 use crate::envmap::EnvMap;
 use crate::error::Result;
-use crate::lookup::Lookup;
 use crate::metrics::{probe_error, DirectionSet, ProbeError, Sampler, Summary};
 use crate::pack::{self, PackOptions, Storage};
 use rayon::prelude::*;
@@ -164,25 +163,7 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// Measured ns per lookup of `enc` (one probe, scattered directions, one thread).
-pub fn lookup_ns(enc: &Encoding, samples: usize) -> f64 {
-    let lk = Lookup::new(enc);
-    let probe: Vec<f32> = (0..enc.coeffs_per_probe())
-        .map(|i| (i as f32 * 0.37).sin())
-        .collect();
-    let dirs = DirectionSet::fibonacci(4096).dirs_f32();
-    let mut acc = [0.0f32; 3];
-    let t = Instant::now();
-    for i in 0..samples {
-        let v = lk.eval(
-            std::hint::black_box(&probe),
-            dirs[(i * 2654435761) % dirs.len()],
-        );
-        acc[0] += v[0];
-    }
-    std::hint::black_box(acc);
-    t.elapsed().as_secs_f64() * 1e9 / samples.max(1) as f64
-}
+pub use crate::lookup::lookup_ns;
 
 /// Runs the report.
 pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
