@@ -165,7 +165,7 @@ pub fn to_signal(data: ProbeData, s: StoredSignal) -> Result<ProbeData> {
                     "{can} (the input stores {} in {}, and only SH input changes signal \
                      exactly, by Â_l per band; choices: {CHOICES})",
                     describe(&from),
-                    set.encoding
+                    set.encoding.name()
                 ),
                 s.name(),
             ));
@@ -181,7 +181,12 @@ pub fn to_signal(data: ProbeData, s: StoredSignal) -> Result<ProbeData> {
         return Ok(data);
     };
     if from.signal == Signal::Irradiance && s.signal() == Signal::Radiance {
-        refuse_null_bands(&set.coeffs, set.coeffs_per_probe, order, &set.encoding)?;
+        refuse_null_bands(
+            &set.coeffs,
+            set.coeffs_per_probe,
+            order,
+            set.encoding.name(),
+        )?;
     }
     let to = Convention {
         signal: s.signal(),

@@ -66,7 +66,10 @@ pub fn streamable(
     let frame_change = sh_order(&h.encoding).is_some() && !h.convention.frame.is_canonical();
     // Irradiance SH to radiance is refused for the first probe with data in a band of
     // Â_l = 0; the in-memory path names that probe by its index in the file.
-    let to = Encoding::from_name(opts.to.as_deref().unwrap_or(&h.encoding))?;
+    let to = match &opts.to {
+        Some(t) => t.clone(),
+        None => Encoding::from_name(&h.encoding)?,
+    };
     let stored = opts
         .signal
         .unwrap_or_else(|| crate::signal::default_signal(&h.convention, [&to]));
@@ -102,13 +105,13 @@ pub(crate) fn convert_ppvol_runs(
     progress: &(dyn Fn(usize) + Sync),
     run_bytes: usize,
 ) -> Result<ConvertReport> {
-    crate::probe::stored_coeffs(to.name())?;
+    crate::probe::stored_coeffs(to)?;
     if h.is_volume {
         check_grid(input, h)?;
     }
     // The per-set checks of the in-memory reader (encoding known, values per probe,
     // convention), on no probes: they depend on the header alone.
-    ProbeSet::new_checked(
+    let from = ProbeSet::new_checked(
         h.encoding.clone(),
         h.convention,
         Vec::new(),
@@ -116,7 +119,9 @@ pub(crate) fn convert_ppvol_runs(
         None,
         input,
         NonFinitePolicy::Reject,
-    )?;
+    )?
+    .0
+    .encoding;
     let in_probe_bytes = h.coeffs_per_probe * h.value_bytes();
     let run_probes = (run_bytes / in_probe_bytes).max(1);
     let policy = opts.read.non_finite;
@@ -162,6 +167,7 @@ pub(crate) fn convert_ppvol_runs(
                     let converted = convert_run(
                         input,
                         h,
+                        &from,
                         &raw,
                         &mut vals,
                         first,
@@ -181,7 +187,7 @@ pub(crate) fn convert_ppvol_runs(
                 rank_deficient |= conv.rank_deficient;
                 if out_header.is_none() {
                     let mut oh = h.clone();
-                    oh.encoding = set.encoding.clone();
+                    oh.encoding = set.encoding.name().to_string();
                     oh.convention = set.convention;
                     oh.coeffs_per_probe = set.coeffs_per_probe;
                     oh.half = half;
@@ -240,6 +246,7 @@ pub(crate) fn convert_ppvol_runs(
 fn convert_run(
     input: &Path,
     h: &Header,
+    from: &Encoding,
     raw: &[u8],
     vals: &mut Vec<f32>,
     first: usize,
@@ -272,7 +279,7 @@ fn convert_run(
     }
     // The metadata was checked once by `convert_ppvol_runs`, the values just above.
     let set = ProbeSet {
-        encoding: h.encoding.clone(),
+        encoding: from.clone(),
         convention: h.convention,
         coeffs: std::mem::take(vals),
         coeffs_per_probe: cpp,
@@ -380,7 +387,7 @@ mod tests {
         )?;
         let out = input.with_extension("in-memory.ppvol");
         let opts = ConvertOptions {
-            to: Some(to.name().to_string()),
+            to: Some(to.clone()),
             ..opts.clone()
         };
         crate::convert::convert_file(&json, &out, &opts, &|_| {})?;

@@ -153,7 +153,7 @@ pub fn validate(
         ));
     }
     let data = crate::signal::to_signal(data, stored)?;
-    let input_enc = Encoding::from_name(&data.set().encoding)?;
+    let input_enc = data.set().encoding.clone();
     let input_coeffs = data.set().coeffs.clone();
     // Decode once; measure at the requested directions and, when the record used
     // other ones, again at the record's.

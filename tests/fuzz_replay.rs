@@ -188,15 +188,15 @@ fn write_seed_corpus() {
         let opts = probepack::pack::pipeline::PackFileOptions {
             from: None,
             read: Default::default(),
-            encoding: "sh2".into(),
+            encoding: "sh2".parse().unwrap(),
             pack: probepack::pack::PackOptions {
                 storage: probepack::pack::Storage::Bc6h,
                 bc6h_profile: probepack::bc6h::Bc6hProfile::Fast,
                 bc1_profile: probepack::bc1::Bc1Profile::RangeFit,
                 bc1_transfer: probepack::bc1::Transfer::Linear,
             },
-            container: container.into(),
-            profile_name: "fast".into(),
+            container: container.parse().unwrap(),
+            profile: probepack::pack::Profile::Fast,
             directions: 16,
             budget: None,
             candidates: Vec::new(),

@@ -307,7 +307,7 @@ fn convert_stores_irradiance_for_ambient_dice_and_keeps_sh_radiance() {
     use probepack::convert::{convert_file, ConvertOptions};
     let dir = tmp("convert");
     let opts = |to: &str, s: Option<StoredSignal>| ConvertOptions {
-        to: Some(to.into()),
+        to: Some(to.parse().unwrap()),
         signal: s,
         ..Default::default()
     };
@@ -406,7 +406,7 @@ fn an_hdr_map_converts_to_the_exact_irradiance_fit_report_uses() {
     let rbf = Encoding::from_name("ad-rbf").unwrap();
     let out = dir.join("pisa.json");
     let o = ConvertOptions {
-        to: Some("ad-rbf".into()),
+        to: Some("ad-rbf".parse().unwrap()),
         ..Default::default()
     };
     let r = convert_file(Path::new(&p), &out, &o, &|_| {}).unwrap();
@@ -421,7 +421,7 @@ fn an_hdr_map_converts_to_the_exact_irradiance_fit_report_uses() {
     let sh3 = Encoding::from_name("sh3").unwrap();
     let out = dir.join("pisa_sh3.json");
     let o = ConvertOptions {
-        to: Some("sh3".into()),
+        to: Some("sh3".parse().unwrap()),
         signal: Some(StoredSignal::Irradiance),
         ..Default::default()
     };
@@ -444,13 +444,13 @@ fn pack_records_the_signal_and_validate_measures_it() {
     let opts = PackFileOptions {
         from: None,
         read: Default::default(),
-        encoding: "ad-rbf".into(),
+        encoding: "ad-rbf".parse().unwrap(),
         pack: PackOptions {
             storage: Storage::Rgba16f,
             ..Default::default()
         },
-        container: "dds".into(),
-        profile_name: "default".into(),
+        container: probepack::container::ContainerKind::Dds,
+        profile: probepack::pack::Profile::Default,
         directions: 256,
         budget: None,
         candidates: Vec::new(),

@@ -29,7 +29,7 @@ const FLAG_POSITIONS: u32 = 2;
 pub fn encode(data: &ProbeData, half: bool) -> Result<Vec<u8>> {
     let set = data.set();
     let count = set.probe_count();
-    check_name(&set.encoding)?;
+    check_name(set.encoding.name())?;
     let header = header_of(data, half);
     let mut b = header.to_bytes();
     b.reserve(count.div_ceil(8) + count * set.coeffs_per_probe * 4);
@@ -68,7 +68,7 @@ pub fn header_of(data: &ProbeData, half: bool) -> Header {
         dims,
         origin,
         spacing,
-        encoding: set.encoding.clone(),
+        encoding: set.encoding.name().to_string(),
         axis,
         half,
         convention: set.convention,

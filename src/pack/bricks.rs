@@ -27,8 +27,8 @@
 use super::manifest::{ManifestTexture, PackError};
 use super::pipeline::{prepare, Prepared};
 use super::{decode_texture, encode_mapped, slot_map, PackOptions, PackStats, Storage};
-use crate::bc1::RangeMap;
 use crate::budget::{dilate_invalid, Budget};
+use crate::codec::RangeMap;
 use crate::encoding::{ColorSpace, Converter, Encoding};
 use crate::error::{Error, Result};
 use crate::metrics::{compare_probes, summarize, DirectionSet, ProbeError, Summary};
@@ -502,7 +502,7 @@ pub fn pack_bricks(
     valid: Option<&[bool]>,
     size: u32,
     budget: &Budget,
-    candidates: &[(String, Storage)],
+    candidates: &[(Encoding, Storage)],
     opts: &PackOptions,
     directions: usize,
     per_volume_bytes: Option<f64>,
@@ -514,15 +514,17 @@ pub fn pack_bricks(
     let filled = valid.map_or(0, |v| dilate_invalid(dims, icpp, &mut dilated, v));
     let mut encs: Vec<EncData> = Vec::new();
     let mut cands = Vec::new();
-    for (name, st) in candidates {
-        let e = match encs.iter().position(|d| d.prep.encoding.name() == name) {
+    for (enc, st) in candidates {
+        let e = match encs
+            .iter()
+            .position(|d| d.prep.encoding.name() == enc.name())
+        {
             Some(e) => e,
             None => {
-                let enc = Encoding::from_name(name)?;
-                let conv = Converter::new(input_enc, &enc);
+                let conv = Converter::new(input_enc, enc);
                 let mut c = vec![0.0f32; probes * enc.coeffs_per_probe()];
                 conv.apply_par(&dilated, &mut c, &|_| {});
-                let prep = prepare(&enc, &c, dims, None);
+                let prep = prepare(enc, &c, dims, None);
                 let fetches = enc.fetches_per_lookup();
                 let cpp = enc.coeffs_per_probe() as f64;
                 encs.push(EncData {
@@ -553,7 +555,13 @@ pub fn pack_bricks(
                         .chunks_exact(prep.stored_cpp)
                         .map(|p| slot.channels.map(|c| c.map_or(0.0, |i| p[i])))
                         .collect();
-                    slot_map(*st, opts.bc1_transfer, &texels)
+                    slot_map(
+                        &PackOptions {
+                            storage: *st,
+                            ..*opts
+                        },
+                        &texels,
+                    )
                 })
                 .collect::<Result<Vec<_>>>()?;
             encs[e].maps.push((*st, maps));

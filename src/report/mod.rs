@@ -12,7 +12,6 @@ pub use output::write_outputs;
 use crate::encoding::{Converter, Encoding};
 use crate::envmap::EnvMap;
 use crate::error::Result;
-use crate::lookup::Lookup;
 use crate::metrics::{probe_error, DirectionSet, ProbeError, Sampler, Summary};
 use crate::pack::{self, PackOptions, Storage};
 use crate::probe::{Convention, ProbeSet};
@@ -53,7 +52,7 @@ type ProbeErrors = Option<(ProbeError, Vec<(ProbeError, ProbeError)>)>;
 #[derive(Debug, Clone)]
 pub struct ReportOptions {
     /// Candidate encodings.
-    pub encodings: Vec<String>,
+    pub encodings: Vec<Encoding>,
     /// Candidate storages (float = RGBA32F is always included as the reference).
     pub storages: Vec<Storage>,
     /// Directions per probe.
@@ -73,10 +72,7 @@ pub struct ReportOptions {
 impl Default for ReportOptions {
     fn default() -> Self {
         ReportOptions {
-            encodings: crate::encoding::DEFAULT_CANDIDATES
-                .iter()
-                .map(|s| s.to_string())
-                .collect(),
+            encodings: crate::encoding::default_candidates(),
             storages: vec![
                 Storage::Rgba32f,
                 Storage::Rgba16f,
@@ -241,25 +237,7 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// Measured ns per lookup of `enc` (one probe, scattered directions, one thread).
-pub fn lookup_ns(enc: &Encoding, samples: usize) -> f64 {
-    let lk = Lookup::new(enc);
-    let probe: Vec<f32> = (0..enc.coeffs_per_probe())
-        .map(|i| (i as f32 * 0.37).sin())
-        .collect();
-    let dirs = DirectionSet::fibonacci(4096).dirs_f32();
-    let mut acc = [0.0f32; 3];
-    let t = Instant::now();
-    for i in 0..samples {
-        let v = lk.eval(
-            std::hint::black_box(&probe),
-            dirs[(i * 2654435761) % dirs.len()],
-        );
-        acc[0] += v[0];
-    }
-    std::hint::black_box(acc);
-    t.elapsed().as_secs_f64() * 1e9 / samples.max(1) as f64
-}
+pub use crate::lookup::lookup_ns;
 
 /// The input in one stored signal: its coefficients (probe input) and the reference
 /// values per probe at the directions.
@@ -378,8 +356,8 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
     let mut signals: Vec<SignalInput> = Vec::new();
     let mut candidates = Vec::new();
     let mut heat = Vec::new();
-    for name_e in &opts.encodings {
-        let enc = Encoding::from_name(name_e)?;
+    for enc in &opts.encodings {
+        let enc = enc.clone();
         let signal = candidate_signal(input, &enc, opts);
         let si = match signals.iter().position(|x| x.signal == signal) {
             Some(i) => i,
