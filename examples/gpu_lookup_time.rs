@@ -49,19 +49,20 @@ fn main() {
             let opts = PackFileOptions {
                 from: None,
                 read: Default::default(),
-                encoding: enc.into(),
+                encoding: enc.parse().unwrap(),
                 pack: PackOptions {
                     storage,
                     bc6h_profile: Bc6hProfile::Fast,
                     bc1_profile: Bc1Profile::RangeFit,
                     bc1_transfer: Transfer::Linear,
                 },
-                container: "dds".into(),
-                profile_name: "fast".into(),
+                container: probepack::container::ContainerKind::Dds,
+                profile: probepack::pack::Profile::Fast,
                 directions: 16,
                 budget: None,
                 candidates: Vec::new(),
                 per_brick: None,
+                signal: None,
             };
             let d = dir.join(format!("{enc}-{}", storage.name()));
             let (path, _) = pack_file(Path::new(ROOM), &d, "v", &opts, &|_| {}).expect("pack");

@@ -7,14 +7,17 @@
 //! - [`quadrature`], [`linalg`], [`projection`]: exact integration and solves;
 //! - [`encoding`]: RGB and YCoCg encodings built on the bases;
 //! - [`table`]: the SH-reproduction metric;
-//! - [`bc6h`], [`bc1`], [`container`]: GPU texture codecs and files;
+//! - [`codec`]: the texture codecs behind one seam ([`codec::Codec`]), with the
+//!   encoders [`bc6h`] and [`bc1`]; [`container`]: texture files;
 //! - [`envmap`], [`probe`], [`io`]: data in and out;
 //! - [`shader`]: the lookup shaders of packed volumes (WGSL, translated by naga).
 
 pub mod basis;
+pub mod batch;
 pub mod bc1;
 pub mod bc6h;
 pub mod budget;
+pub mod codec;
 pub mod container;
 pub mod convert;
 pub mod encoding;
@@ -27,6 +30,7 @@ pub mod io;
 pub mod linalg;
 pub mod lookup;
 pub mod metrics;
+pub mod names;
 pub mod pack;
 pub mod probe;
 pub mod projection;
@@ -34,7 +38,9 @@ pub mod quadrature;
 pub mod report;
 pub mod sh;
 pub mod shader;
+pub mod signal;
 pub mod stability;
+pub mod stream;
 pub mod table;
 pub mod texture;
 pub mod validate;

@@ -71,20 +71,21 @@ fn pack(
     let opts = PackFileOptions {
         from: None,
         read: Default::default(),
-        encoding: enc.into(),
+        encoding: enc.parse().unwrap(),
         pack: PackOptions {
             storage,
             bc6h_profile: Bc6hProfile::Fast,
             bc1_profile: Bc1Profile::RangeFit,
             bc1_transfer: transfer,
         },
-        container: container.into(),
-        profile_name: "fast".into(),
+        container: container.parse().unwrap(),
+        profile: probepack::pack::Profile::Fast,
         // The error record is not what this test checks.
         directions: 16,
         budget: None,
         candidates: Vec::new(),
         per_brick: None,
+        signal: None,
     };
     pack_file(input, dir, "v", &opts, &|_| {}).unwrap().0
 }

@@ -112,6 +112,15 @@ pub(crate) fn convention_to_doc(c: &Convention) -> ConventionDoc {
     }
 }
 
+/// The [`Convention`] of a JSON `convention` object, or serde's message.
+pub(crate) fn convention_from_value(
+    v: &serde_json::Value,
+) -> std::result::Result<Convention, String> {
+    ConventionDoc::deserialize(v)
+        .map(|d| doc_to_convention(&d))
+        .map_err(|e| e.to_string())
+}
+
 pub(crate) fn doc_to_convention(d: &ConventionDoc) -> Convention {
     Convention {
         signal: match d.signal {
@@ -161,7 +170,7 @@ pub fn encode(data: &ProbeData) -> Result<String> {
     let doc = Doc {
         format: FORMAT_TAG.into(),
         version: VERSION,
-        encoding: set.encoding.clone(),
+        encoding: set.encoding.name().to_string(),
         convention: convention_to_doc(&set.convention),
         coeffs_per_probe: set.coeffs_per_probe,
         probes,
