@@ -738,7 +738,10 @@ fn run() -> Result<()> {
             }
             opts.profiles = profiles
                 .iter()
-                .map(|p| probepack::report::Profile::from_name(p).context("--profiles"))
+                .map(|p| {
+                    p.parse::<probepack::report::Profile>()
+                        .context("--profiles")
+                })
                 .collect::<Result<_>>()?;
             opts.signal = parse_signal(signal.as_deref())?;
             let ext = input

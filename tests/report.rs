@@ -121,8 +121,8 @@ fn report_measures_each_profile_and_the_signal_pack_stores() {
     let mut o = opts();
     o.storages = vec![Storage::Rgba16f, Storage::Bc6h];
     o.profiles = vec![
-        Profile::from_name("fast").unwrap(),
-        Profile::from_name("default").unwrap(),
+        "fast".parse::<Profile>().unwrap(),
+        "default".parse::<Profile>().unwrap(),
     ];
     let r = run(&small_volume(), "small", &o).unwrap();
     // Per encoding: rgba16f once (no profile), bc6h once per profile.
@@ -162,7 +162,7 @@ fn report_measures_each_profile_and_the_signal_pack_stores() {
         );
     }
     // The report's default profile is pack's.
-    assert_eq!(ReportOptions::default().profiles, vec![Profile::DEFAULT]);
+    assert_eq!(ReportOptions::default().profiles, vec![Profile::Default]);
     // An explicit signal applies to every candidate; SH3 stays exact in irradiance.
     o.signal = Some(StoredSignal::Irradiance);
     o.storages = vec![Storage::Rgba32f];

@@ -156,7 +156,9 @@ pub struct Loaded {
 }
 
 impl Loaded {
-    /// The data in canonical form, keeping its signal and scale ([`canonical`]).
+    /// The data in canonical SH: radiance, scale 1, CS phase, right-handed y-up,
+    /// orthonormal (exactly; irradiance is divided by `Â_l`, refused where a band with
+    /// `Â_l = 0` holds data). [`canonical`] keeps the signal and scale instead.
     /// `Error::Unsupported` for non-SH encodings.
     pub fn canonical(&self) -> Result<ProbeData> {
         let set = self.data.set();
@@ -166,7 +168,10 @@ impl Loaded {
                 set.encoding.name()
             )));
         }
-        canonical(self.data.clone())
+        Ok(match &self.data {
+            ProbeData::Set(s) => ProbeData::Set(s.to_canonical_sh()?),
+            ProbeData::Volume(v) => ProbeData::Volume(v.to_canonical_sh()?),
+        })
     }
 }
 

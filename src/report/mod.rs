@@ -82,67 +82,15 @@ impl Default for ReportOptions {
             ],
             directions: 512,
             pack: PackOptions::default(),
-            profiles: vec![Profile::DEFAULT],
+            profiles: vec![Profile::Default],
             signal: None,
             lookup_samples: 200_000,
         }
     }
 }
 
-/// An encoder profile as `pack --profile` names it: the BC6H and BC1 settings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Profile {
-    /// `fast`, `default` or `best`.
-    pub name: &'static str,
-    /// BC6H effort.
-    pub bc6h: crate::bc6h::Bc6hProfile,
-    /// BC1 endpoint search.
-    pub bc1: crate::bc1::Bc1Profile,
-}
-
-impl Profile {
-    /// `pack`'s default (BC6H `Default`, BC1 range fit).
-    pub const DEFAULT: Profile = Profile {
-        name: "default",
-        bc6h: crate::bc6h::Bc6hProfile::Default,
-        bc1: crate::bc1::Bc1Profile::RangeFit,
-    };
-    /// Every profile, fastest first.
-    pub const ALL: [Profile; 3] = [
-        Profile {
-            name: "fast",
-            bc6h: crate::bc6h::Bc6hProfile::Fast,
-            bc1: crate::bc1::Bc1Profile::RangeFit,
-        },
-        Profile::DEFAULT,
-        Profile {
-            name: "best",
-            bc6h: crate::bc6h::Bc6hProfile::Best,
-            bc1: crate::bc1::Bc1Profile::ClusterFit,
-        },
-    ];
-
-    /// `fast`, `default` or `best`.
-    pub fn from_name(s: &str) -> Result<Profile> {
-        Profile::ALL
-            .into_iter()
-            .find(|p| p.name == s)
-            .ok_or_else(|| crate::error::Error::UnknownName {
-                kind: "profile",
-                name: s.into(),
-                known: "fast, default, best".into(),
-            })
-    }
-
-    /// `opts` with this profile's encoders.
-    pub fn apply(&self, opts: &PackOptions) -> PackOptions {
-        PackOptions {
-            bc6h_profile: self.bc6h,
-            bc1_profile: self.bc1,
-            ..*opts
-        }
-    }
-}
+/// An encoder profile (`fast`, `default`, `best`), as `pack --profile` names it.
+pub use crate::codec::Profile;
 
 /// Whether `storage`'s encoder has profiles (the block-compressed ones).
 fn has_profiles(storage: Storage) -> bool {
@@ -406,11 +354,13 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
                     storage: st,
                     ..opts.pack
                 };
-                let o = pr.map_or(base, |p| p.apply(&base));
+                let o = pr.map_or(base, |p| {
+                    PackOptions::with_profile(st, p, base.bc1_transfer)
+                });
                 let (tex, _) = prep.pack(dims, &o)?;
                 let c = prep.decode(&tex, reference.len())?;
                 let bytes = prep.left_out(&tex, st).bytes_per_probe;
-                stored.push((st, pr.map(|p| p.name), c, ms(t), bytes));
+                stored.push((st, pr.map(|p| p.name()), c, ms(t), bytes));
             }
         }
         // One pass over probes: float reconstruction once, each storage once.
