@@ -1,7 +1,9 @@
 //! GPU cost of the shipped lookup shaders: the time of one compute pass of many
 //! `probe_lookup` calls per encoding × storage on the adapter at hand (lavapipe where
 //! there is no GPU), variants interleaved in one process, best and median of the rounds,
-//! and the ratio to `sh3` in the same storage measured in the same run.
+//! and the ratio to `sh3` in the same storage measured in the same run, beside the
+//! shader's static counts from naga's IR (texture fetches, ALU operations; loop bodies
+//! count once).
 //!
 //! `cargo run --release --example gpu_lookup_time [-- LOOKUPS ROUNDS]`
 //! (defaults 32768 lookups, 5 rounds). Packs `fixtures/room/room.json` (18×10×18
@@ -106,8 +108,8 @@ fn main() {
         }
     }
     println!("{lookups} lookups per pass, {rounds} rounds, interleaved; ns per lookup");
-    println!("| storage | encoding | textures | best ns | median ns | best / sh3 | median / sh3 |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| storage | encoding | textures | fetches | ALU ops | best ns | median ns | best / sh3 | median / sh3 |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     let stat = |t: &Vec<f64>| {
         let mut v = t.clone();
         v.sort_by(f64::total_cmp);
@@ -121,10 +123,13 @@ fn main() {
         let (best, med) = stat(&times[i]);
         let (b0, m0) = stat(&times[base]);
         let ns = |t: f64| t * 1e9 / lookups as f64;
+        let c = b.spec.static_counts().expect("counts");
         println!(
-            "| {} | {enc} | {} | {:.1} | {:.1} | {:.2} | {:.2} |",
+            "| {} | {enc} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} |",
             storage.name(),
             b.manifest.textures.len(),
+            c.texture_fetches,
+            c.alu_ops,
             ns(best),
             ns(med),
             best / b0,

@@ -159,7 +159,7 @@ enum Cmd {
         /// The single-chroma layout (one scalar field times a chroma).
         #[arg(long)]
         mono: bool,
-        /// The per-brick layout (no shader reads it yet: an error).
+        /// The per-brick layout: brick indirection over one atlas of ENCODING/TEXTURE and constant bricks of ENCODING (use --manifest for a mixed per-brick pack).
         #[arg(long)]
         per_brick: bool,
         /// Take encoding, texture, transfer and layout from a manifest written by `pack`.

@@ -90,6 +90,39 @@ fn pack(
     pack_file(input, dir, "v", &opts, &|_| {}).unwrap().0
 }
 
+/// A per-brick pack of `input` (side 4) under `budget` among `cands`.
+fn pack_bricks(
+    input: &Path,
+    dir: &Path,
+    budget: &str,
+    cands: &[(&str, Storage)],
+    transfer: Transfer,
+    container: &str,
+) -> PathBuf {
+    let opts = PackFileOptions {
+        from: None,
+        read: Default::default(),
+        encoding: "sh3".parse().unwrap(),
+        pack: PackOptions {
+            storage: Storage::Bc6h,
+            bc6h_profile: Bc6hProfile::Fast,
+            bc1_profile: Bc1Profile::RangeFit,
+            bc1_transfer: transfer,
+        },
+        container: container.parse().unwrap(),
+        profile: probepack::pack::Profile::Fast,
+        directions: 16,
+        budget: Some(probepack::budget::Budget::parse(budget).unwrap()),
+        candidates: cands
+            .iter()
+            .map(|(e, s)| (e.parse().unwrap(), *s))
+            .collect(),
+        per_brick: Some(4),
+        signal: None,
+    };
+    pack_file(input, dir, "v", &opts, &|_| {}).unwrap().0
+}
+
 /// xorshift64* in [0, 1).
 struct Rng(u64);
 impl Rng {
@@ -193,20 +226,27 @@ fn filter(
     (acc, big)
 }
 
-/// Largest error over the tolerance bound, and the largest error, of the GPU results
-/// of the volume at `manifest` against the CPU emulation.
-fn check(gpu: &harness::Gpu, manifest: &Path, random: usize, cap: usize) -> (f32, f32, usize) {
-    let b = harness::bind(gpu, manifest);
-    let m = &b.manifest;
-    let q = queries(m, random, cap);
-    let batch = harness::batch(gpu, &b, &q);
-    let got = harness::run(gpu, &b, &batch);
-    let enc = Encoding::from_name(&m.encoding).unwrap();
-    let lookup = Lookup::new(&enc);
-    let storage = Storage::from_name(&m.storage).unwrap();
-    let alloc = shader::allocated_size(storage, m.dims);
-    let bc1 = storage == Storage::Bc1;
-    let sqrt = b.spec.transfer() == Transfer::Sqrt;
+/// One set of textures read as a shader reads it: the layout, the decoded raw texels
+/// (`None` for a texture left out as constant), their logical and allocated sizes.
+struct TexSet<'a> {
+    enc: &'a Encoding,
+    textures: &'a [probepack::pack::manifest::ManifestTexture],
+    raw: Vec<Option<&'a [[f32; 3]]>>,
+    dims: [u32; 3],
+    alloc: [u32; 3],
+    storage: Storage,
+    transfer: Transfer,
+    mono_chroma: Option<[f32; 3]>,
+}
+
+/// The CPU lookup (`probepack::lookup`) on the coefficients filtered from `set` at `uvw`
+/// as the GPU filters them, in direction `n`, and the tolerance of a GPU result.
+fn emulate(set: &TexSet, uvw: [f32; 3], n: [f32; 3]) -> ([f32; 3], f32) {
+    let enc = set.enc;
+    let lookup = Lookup::new(enc);
+    let bc1 = set.storage == Storage::Bc1;
+    let sqrt = set.transfer == Transfer::Sqrt;
+    let mono = set.mono_chroma.is_some();
     let cpp = enc.coeffs_per_probe();
     // Offset → (channel, coefficient).
     let mut inv = vec![(0usize, 0usize); cpp];
@@ -220,87 +260,194 @@ fn check(gpu: &harness::Gpu, manifest: &Path, random: usize, cap: usize) -> (f32
     } else {
         1.0
     };
-    let (mut worst, mut max_err) = (0f32, 0f32);
-    for ((p, n), g) in q.iter().zip(&got) {
-        // The shader's addressing, in the same f32 operations.
-        let u = [0, 1, 2].map(|a| {
-            ((p[a] - m.origin[a]) * (1.0 / m.spacing[a])).clamp(0.0, (m.dims[a] - 1) as f32)
-        });
-        let uvw = [0, 1, 2].map(|a| (u[a] + 0.5) * (1.0 / alloc[a] as f32));
-        let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-        let d = n.map(|v| v / l);
-        let d64 = d.map(f64::from);
-        let w: Vec<Vec<f64>> = (0..3)
-            .map(|c| {
-                let mut w = vec![0.0; enc.channel(c).len()];
-                enc.channel(c).eval_dense(d64, &mut w);
-                w
-            })
-            .collect();
-        let mut stored = vec![0f32; if b.spec.mono() { cpp / 3 } else { cpp }];
-        let (mut bound, mut mag) = (0f32, 0f32);
-        for (k, t) in m.textures.iter().enumerate() {
-            let v: [f32; 3] = match &b.raw[k] {
-                None => t.constant.unwrap(),
-                Some(raw) => {
-                    let (s, big) = filter(raw, m.dims, alloc, uvw, bc1);
-                    let s = if sqrt { s.map(|x| x * x) } else { s };
-                    let tol = if bc1 {
-                        BC1_ABS * if sqrt { 2.0 } else { 1.0 }
-                    } else {
-                        FILTER_REL * big
-                    };
-                    for ch in 0..3 {
-                        if let Some(o) = t.slot.channels[ch] {
-                            let wabs = if b.spec.mono() {
-                                w[0][o]
-                            } else {
-                                w[inv[o].0][inv[o].1]
-                            }
-                            .abs() as f32;
-                            bound += wabs * t.scale[ch].abs() * tol;
-                        }
+    let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    let d = n.map(|v| v / l);
+    let d64 = d.map(f64::from);
+    let w: Vec<Vec<f64>> = (0..3)
+        .map(|c| {
+            let mut w = vec![0.0; enc.channel(c).len()];
+            enc.channel(c).eval_dense(d64, &mut w);
+            w
+        })
+        .collect();
+    let wabs = |o: usize| if mono { w[0][o] } else { w[inv[o].0][inv[o].1] }.abs() as f32;
+    let mut stored = vec![0f32; if mono { cpp / 3 } else { cpp }];
+    let (mut bound, mut mag) = (0f32, 0f32);
+    for (k, t) in set.textures.iter().enumerate() {
+        let v: [f32; 3] = match set.raw[k] {
+            None => t.constant.unwrap(),
+            Some(raw) => {
+                let (s, big) = filter(raw, set.dims, set.alloc, uvw, bc1);
+                let s = if sqrt { s.map(|x| x * x) } else { s };
+                let tol = if bc1 {
+                    BC1_ABS * if sqrt { 2.0 } else { 1.0 }
+                } else {
+                    FILTER_REL * big
+                };
+                for ch in 0..3 {
+                    if let Some(o) = t.slot.channels[ch] {
+                        bound += wabs(o) * t.scale[ch].abs() * tol;
                     }
-                    [0, 1, 2].map(|c| s[c] * t.scale[c] + t.bias[c])
                 }
-            };
-            for ch in 0..3 {
-                if let Some(o) = t.slot.channels[ch] {
-                    stored[o] = v[ch];
-                    let wabs = if b.spec.mono() {
-                        w[0][o]
-                    } else {
-                        w[inv[o].0][inv[o].1]
-                    }
-                    .abs() as f32;
-                    mag += wabs * v[ch].abs();
-                }
+                [0, 1, 2].map(|c| s[c] * t.scale[c] + t.bias[c])
+            }
+        };
+        for ch in 0..3 {
+            if let Some(o) = t.slot.channels[ch] {
+                stored[o] = v[ch];
+                mag += wabs(o) * v[ch].abs();
             }
         }
-        let coeffs: Vec<f32> = match m.mono_chroma {
-            Some(ch) => stored
-                .iter()
-                .flat_map(|&s| [s * ch[0], s * ch[1], s * ch[2]])
-                .collect(),
-            None => stored,
-        };
-        let want = lookup.eval(&coeffs, d);
-        let chroma = m
-            .mono_chroma
-            .map_or(1.0, |c| c.iter().fold(0f32, |a, &x| a.max(x.abs())));
-        let tol = mix * chroma * (bound + ALU_REL * mag) + ABS_FLOOR;
+    }
+    let coeffs: Vec<f32> = match set.mono_chroma {
+        Some(ch) => stored
+            .iter()
+            .flat_map(|&s| [s * ch[0], s * ch[1], s * ch[2]])
+            .collect(),
+        None => stored,
+    };
+    let want = lookup.eval(&coeffs, d);
+    let chroma = set
+        .mono_chroma
+        .map_or(1.0, |c| c.iter().fold(0f32, |a, &x| a.max(x.abs())));
+    (want, mix * chroma * (bound + ALU_REL * mag) + ABS_FLOOR)
+}
+
+/// Largest ratio of |GPU − CPU| to its tolerance, and the largest |GPU − CPU|.
+fn compare(
+    entry: &str,
+    q: &[([f32; 3], [f32; 3])],
+    got: &[[f32; 3]],
+    want: impl Fn([f32; 3], [f32; 3]) -> ([f32; 3], f32),
+) -> (f32, f32, usize) {
+    let (mut worst, mut max_err) = (0f32, 0f32);
+    for ((p, n), g) in q.iter().zip(got) {
+        let (want, tol) = want(*p, *n);
         for c in 0..3 {
             let e = (g[c] - want[c]).abs();
             assert!(
                 e.is_finite(),
-                "{}: GPU {g:?} CPU {want:?} at {p:?} {n:?}",
-                b.spec.entry()
+                "{entry}: GPU {g:?} CPU {want:?} at {p:?} {n:?}"
             );
             max_err = max_err.max(e);
             worst = worst.max(e / tol);
         }
     }
     (worst, max_err, q.len())
+}
+
+/// Largest error over the tolerance bound, and the largest error, of the GPU results
+/// of the volume at `manifest` against the CPU emulation.
+fn check(gpu: &harness::Gpu, manifest: &Path, random: usize, cap: usize) -> (f32, f32, usize) {
+    let b = harness::bind(gpu, manifest);
+    let m = &b.manifest;
+    let q = queries(m, random, cap);
+    let batch = harness::batch(gpu, &b, &q);
+    let got = harness::run(gpu, &b, &batch);
+    let enc = Encoding::from_name(&m.encoding).unwrap();
+    let storage = Storage::from_name(&m.storage).unwrap();
+    let set = TexSet {
+        enc: &enc,
+        textures: &m.textures,
+        raw: b.raw.iter().map(|r| r.as_deref()).collect(),
+        dims: m.dims,
+        alloc: shader::allocated_size(storage, m.dims),
+        storage,
+        transfer: b.spec.transfer(),
+        mono_chroma: m.mono_chroma,
+    };
+    compare(&b.spec.entry(), &q, &got, |p, n| {
+        // The shader's addressing, in the same f32 operations.
+        let u = [0, 1, 2].map(|a| {
+            ((p[a] - m.origin[a]) * (1.0 / m.spacing[a])).clamp(0.0, (m.dims[a] - 1) as f32)
+        });
+        let uvw = [0, 1, 2].map(|a| (u[a] + 0.5) * (1.0 / set.alloc[a] as f32));
+        emulate(&set, uvw, n)
+    })
+}
+
+/// As [`check`] for a per-brick volume: the brick of each position chosen as the
+/// manifest says (`formats/manifest.md`), its atlas slot filtered or its constant
+/// evaluated by the CPU lookup.
+fn check_bricks(
+    gpu: &harness::Gpu,
+    manifest: &Path,
+    random: usize,
+    cap: usize,
+) -> (f32, f32, usize) {
+    let b = harness::bind_bricks(gpu, manifest);
+    let m = &b.manifest;
+    let bm = m.bricks.as_ref().unwrap();
+    let q = queries(m, random, cap);
+    let batch = harness::batch(gpu, &b, &q);
+    let got = harness::run(gpu, &b, &batch);
+    let encs: Vec<Encoding> = bm
+        .groups
+        .iter()
+        .map(|g| Encoding::from_name(&g.encoding).unwrap())
+        .collect();
+    let sets: Vec<TexSet> = bm
+        .groups
+        .iter()
+        .zip(&b.raw)
+        .zip(b.spec.groups())
+        .zip(&encs)
+        .map(|(((g, raw), spec), enc)| {
+            let size = g.atlas_bricks.map(|a| a * bm.size);
+            TexSet {
+                enc,
+                textures: &g.textures,
+                raw: raw.iter().map(|r| Some(r.as_slice())).collect(),
+                dims: size,
+                alloc: size,
+                storage: Storage::from_name(&g.storage).unwrap(),
+                transfer: spec.transfer(),
+                mono_chroma: g.mono_chroma,
+            }
+        })
+        .collect();
+    let cells = bm.size - 1;
+    compare(&b.spec.entry(), &q, &got, |p, n| {
+        let u = [0, 1, 2].map(|a| {
+            ((p[a] - m.origin[a]) * (1.0 / m.spacing[a])).clamp(0.0, (m.dims[a] - 1) as f32)
+        });
+        // The manifest's brick rule on the integer part of u (exact).
+        let bc = [0, 1, 2].map(|a| ((u[a].floor() as u32) / cells).min(bm.grid[a] - 1));
+        let l = [0, 1, 2].map(|a| u[a] - (bc[a] * cells) as f32);
+        let e = &bm.bricks[(bc[0] + bm.grid[0] * (bc[1] + bm.grid[1] * bc[2])) as usize];
+        match (e.group, e.atlas, &e.constant) {
+            (Some(g), Some(at), None) => {
+                let set = &sets[g];
+                let uvw =
+                    [0, 1, 2].map(|a| (at[a] as f32 + l[a] + 0.5) * (1.0 / set.alloc[a] as f32));
+                emulate(set, uvw, n)
+            }
+            (None, None, Some(k)) => {
+                let enc = Encoding::from_name(&e.encoding).unwrap();
+                let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                let d = n.map(|v| v / len);
+                let d64 = d.map(f64::from);
+                let mut mag = 0f32;
+                for c in 0..3 {
+                    let mut w = vec![0.0; enc.channel(c).len()];
+                    enc.channel(c).eval_dense(d64, &mut w);
+                    for (i, wi) in w.iter().enumerate() {
+                        mag += (*wi as f32 * k[enc.offset(c, i)]).abs();
+                    }
+                }
+                let mix = if enc.space() == probepack::encoding::ColorSpace::YCoCg {
+                    3.0
+                } else {
+                    1.0
+                };
+                (
+                    Lookup::new(&enc).eval(k, d),
+                    mix * ALU_REL * mag + ABS_FLOOR,
+                )
+            }
+            _ => panic!("brick entry {e:?}"),
+        }
+    })
 }
 
 fn report(entry: &str, (worst, max_err, n): (f32, f32, usize)) {
@@ -366,29 +513,36 @@ fn every_storage_as_written() {
     }
 }
 
-/// A grey copy of the room fixture (every coefficient's r = g = b = its luminance):
-/// `pack` stores it single-chroma.
-fn grey_room(dir: &Path) -> PathBuf {
+/// A copy of the room fixture with each probe's 27 SH3 values (probe index, values)
+/// rewritten by `f`.
+fn room_variant(dir: &Path, f: impl Fn(usize, &mut [f32])) -> PathBuf {
     std::fs::create_dir_all(dir).unwrap();
     let src = Path::new(ROOM).parent().unwrap();
     for f in ["room.json", "room_validity.u8"] {
         std::fs::copy(src.join(f), dir.join(f)).unwrap();
     }
     let bytes = std::fs::read(src.join("room_sh3.f32")).unwrap();
-    let v: Vec<f32> = bytes
+    let mut v: Vec<f32> = bytes
         .chunks_exact(4)
         .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
         .collect();
-    let grey: Vec<u8> = v
-        .chunks_exact(3)
-        .flat_map(|t| {
-            let y = 0.25 * t[0] + 0.5 * t[1] + 0.25 * t[2];
-            [y, y, y]
-        })
-        .flat_map(|x| x.to_le_bytes())
-        .collect();
-    std::fs::write(dir.join("room_sh3.f32"), grey).unwrap();
+    for (p, probe) in v.chunks_exact_mut(27).enumerate() {
+        f(p, probe);
+    }
+    let out: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+    std::fs::write(dir.join("room_sh3.f32"), out).unwrap();
     dir.join("room.json")
+}
+
+/// A grey copy of the room fixture (every coefficient's r = g = b = its luminance):
+/// `pack` stores it single-chroma.
+fn grey_room(dir: &Path) -> PathBuf {
+    room_variant(dir, |_, p| {
+        for t in p.chunks_exact_mut(3) {
+            let y = 0.25 * t[0] + 0.5 * t[1] + 0.25 * t[2];
+            t.fill(y);
+        }
+    })
 }
 
 #[test]
@@ -409,6 +563,83 @@ fn single_chroma_volumes() {
         );
         assert!(m.shader.as_deref().unwrap().ends_with("/mono"));
         report(m.shader.as_deref().unwrap(), check(&gpu, &path, 600, 400));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
+fn per_brick_volumes() {
+    let gpu = gpu_or_skip();
+    // The budget spreads the bricks over several atlases (BC6H, BC1 with the √
+    // transfer, RGBA16F; RGB and YCoCg encodings); dark bricks are constants. Each set
+    // binds at most 37 textures (lavapipe's limit per stage).
+    let colour_cands = [
+        ("ambient-cube", Storage::Bc6h),
+        ("sh2", Storage::Bc1),
+        ("sh3", Storage::Bc6h),
+        ("ad-rbf", Storage::Rgba16f),
+    ];
+    let grey_cands = [
+        ("sh2", Storage::Bc1),
+        ("ad-ycocg", Storage::Bc6h),
+        ("sh3", Storage::Rgba16f),
+    ];
+    // The room with its probes at x < 7 dark, in colour and grey (single-chroma
+    // atlases).
+    let dark = |p: usize, v: &mut [f32]| {
+        if p % 18 < 7 {
+            v.fill(0.0);
+        }
+    };
+    let colour = room_variant(&tmp("bricks-src-colour"), dark);
+    let grey = room_variant(&tmp("bricks-src-grey"), |p, v| {
+        for t in v.chunks_exact_mut(3) {
+            let y = 0.25 * t[0] + 0.5 * t[1] + 0.25 * t[2];
+            t.fill(y);
+        }
+        dark(p, v);
+    });
+    for (k, (src, budget, cands, transfer)) in [
+        (
+            &colour,
+            "rel-rmse-p95=0.1",
+            &colour_cands[..],
+            Transfer::Sqrt,
+        ),
+        (&grey, "rel-rmse-p95=0.1", &grey_cands[..], Transfer::Linear),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let container = if k % 2 == 0 { "dds" } else { "ktx2" };
+        let dir = tmp(&format!("bricks-{k}"));
+        let path = pack_bricks(src, &dir, budget, cands, transfer, container);
+        let m = probepack::pack::manifest::Manifest::read(&path).unwrap();
+        let bm = m.bricks.as_ref().unwrap();
+        let entry = m.shader.clone().unwrap();
+        assert!(
+            bm.groups.len() >= 2 && bm.constant_bricks > 0,
+            "{budget}: several atlases and constant bricks: {entry}"
+        );
+        // Every language, as for the per-volume shaders.
+        let spec = ShaderSpec::from_manifest(&m, &path).unwrap_err();
+        assert!(spec.to_string().contains("per-brick"), "{spec}");
+        let spec = shader::BrickShaderSpec::from_manifest(&m, &path).unwrap();
+        for lang in Lang::ALL {
+            spec.source(lang)
+                .unwrap_or_else(|e| panic!("{entry}: {lang:?}: {e}"));
+        }
+        assert_eq!(spec.entry(), entry);
+        // A group whose textures are not the layout pack writes has no shader.
+        let mut bad = m.clone();
+        bad.bricks.as_mut().unwrap().groups[0].textures.swap(0, 1);
+        let e = shader::BrickShaderSpec::from_manifest(&bad, &path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bricks.groups[0].textures[0]"), "{e}");
+        if let Some(gpu) = &gpu {
+            report(&entry, check_bricks(gpu, &path, 1500, 1500));
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
@@ -457,9 +688,36 @@ fn every_shader_translates_to_every_language() {
                         assert!(s.contains("probe_lookup"), "{}: {lang:?}", spec.entry());
                         n += 1;
                     }
+                    // naga's IR holds one fetch per texture of the layout.
+                    let c = spec.static_counts().unwrap();
+                    assert_eq!(c.texture_fetches, spec.textures().len(), "{}", spec.entry());
+                    assert!(c.alu_ops > 0, "{}", spec.entry());
                 }
             }
         }
+    }
+    for (enc, storage, t, mono) in [
+        ("sh3", Storage::Bc6h, Transfer::Linear, false),
+        ("ad-rbf", Storage::Bc1, Transfer::Sqrt, true),
+        ("ad-ycocg", Storage::Rgba16f, Transfer::Linear, false),
+        ("ad-rgb", Storage::Bc6hSigned, Transfer::Linear, false),
+        ("sg12", Storage::Rgba32f, Transfer::Linear, false),
+    ] {
+        let spec = shader::BrickShaderSpec::new(enc, storage, t, mono).unwrap();
+        for lang in Lang::ALL {
+            let s = spec
+                .source(lang)
+                .unwrap_or_else(|e| panic!("{}: {lang:?}: {e}", spec.entry()));
+            assert!(s.contains("probe_lookup"), "{}: {lang:?}", spec.entry());
+            n += 1;
+        }
+        let c = spec.static_counts().unwrap();
+        assert_eq!(
+            c.texture_fetches,
+            spec.groups()[0].textures().len(),
+            "{}",
+            spec.entry()
+        );
     }
     eprintln!("{n} shaders validated and translated");
 }
@@ -494,4 +752,64 @@ fn manifests_name_their_shader_and_bad_layouts_are_errors() {
     let e = Lang::from_name("spirv").unwrap_err().to_string();
     assert!(e.contains("wgsl, hlsl, glsl, msl"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn shader_command_per_brick_and_bad_requests() {
+    let bin = env!("CARGO_BIN_EXE_probepack");
+    let run = |args: &[&str]| std::process::Command::new(bin).args(args).output().unwrap();
+    let o = run(&[
+        "shader",
+        "--per-brick",
+        "--encoding",
+        "ad-rbf",
+        "--texture",
+        "bc6h",
+        "--lang",
+        "hlsl",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("probe_lookup") && text.contains("probe_brick_table"));
+    // A language naga does not write, and --manifest with layout flags: exit 2, named.
+    let o = run(&[
+        "shader",
+        "--encoding",
+        "sh3",
+        "--texture",
+        "bc6h",
+        "--lang",
+        "spirv",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("wgsl, hlsl, glsl, msl"));
+    let o = run(&["shader", "--manifest", "x.json", "--per-brick"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--per-brick"));
+}
+
+#[test]
+fn static_counts_of_a_known_function() {
+    // Two binary operations and one built-in in the callee, called twice; one sample;
+    // in probe_lookup a loop (its comparison and increment), one addition, one
+    // comparison and one select.
+    let src = "
+@group(0) @binding(0) var s: sampler;
+@group(0) @binding(1) var t: texture_3d<f32>;
+fn f(a: vec3<f32>) -> vec3<f32> { return normalize(a * 2.0 + a); }
+fn probe_lookup(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    var acc = textureSampleLevel(t, s, p, 0.0).xyz;
+    for (var i = 0u; i < 4u; i++) { acc = acc + f(n); }
+    let q = f(p);
+    return select(acc, q, p.x > 0.0);
+}";
+    let c = shader::wgsl_static_counts(src, "test").unwrap();
+    assert_eq!(c.texture_fetches, 1);
+    assert_eq!(c.loops, 1);
+    assert_eq!(c.alu_ops, 5 + 2 * 3, "{c:?}");
 }

@@ -627,6 +627,7 @@ fn pack_file_bricks(
         shader: None,
     };
     let path = dir.join(format!("{stem}.json"));
+    m.shader = Some(crate::shader::brick_entry(&m, &path)?);
     write_manifest(&path, &m)?;
     // Measure from the files.
     let (m2, parts, valid) = read_packed_bricks(&path)?;

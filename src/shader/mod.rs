@@ -17,17 +17,21 @@
 //! it is constant is bound as any texture (a 1×1×1 zero texture) with scale 0 and
 //! bias = the constant.
 
+mod bricks;
 mod translate;
 mod wgsl;
 
 use crate::bc1::Transfer;
 use crate::encoding::{ColorSpace, Encoding};
 use crate::error::{Error, Result};
-use crate::pack::manifest::Manifest;
+use crate::pack::manifest::{Manifest, ManifestTexture};
 use crate::pack::{Storage, TextureSlot};
 use std::path::Path;
 
-pub use translate::Lang;
+pub use bricks::BRICK_UNIFORM_HEADER_WORDS;
+pub use bricks::{brick_entry, brick_table, brick_uniform_words, BrickShaderSpec};
+pub use bricks::{BRICK_CONSTANTS_BINDING, BRICK_TABLE_BINDING, BRICK_TEXTURE_BINDING0};
+pub use translate::{static_counts as wgsl_static_counts, Lang, StaticCounts};
 
 /// Bind group of the volume (sampler, uniform block, one texture per slot).
 pub const VOLUME_GROUP: u32 = 0;
@@ -108,62 +112,15 @@ impl ShaderSpec {
             return Err(Error::input(
                 path,
                 "bricks",
-                "a per-volume layout (no shader reads per-brick volumes yet)",
+                "a per-volume layout (per-brick volumes: BrickShaderSpec)",
                 "a per-brick volume",
             ));
         }
         let storage = Storage::from_name(&m.storage)
             .map_err(|_| Error::input(path, "storage", "a storage with a shader", &m.storage))?;
-        // Textures left out as constants carry the identity map; the written ones say
-        // which transfer the volume uses.
-        let written = || {
-            m.textures
-                .iter()
-                .enumerate()
-                .filter(|(_, t)| t.file.is_some())
-        };
-        let transfer = match written().next() {
-            Some((_, t)) => Transfer::from_name(&t.transfer)?,
-            None => Transfer::Linear,
-        };
-        for (i, t) in written() {
-            if t.transfer != transfer.name() {
-                return Err(Error::input(
-                    path,
-                    format!("textures[{i}].transfer"),
-                    format!("{} (one transfer per volume)", transfer.name()),
-                    &t.transfer,
-                ));
-            }
-        }
+        let transfer = volume_transfer(&m.textures, path, "textures")?;
         let spec = ShaderSpec::new(&m.encoding, storage, transfer, m.mono_chroma.is_some())?;
-        if m.textures.len() != spec.slots.len() {
-            return Err(Error::input(
-                path,
-                "textures",
-                format!(
-                    "the {} textures of the {} layout",
-                    spec.slots.len(),
-                    spec.entry()
-                ),
-                format!("{} textures", m.textures.len()),
-            ));
-        }
-        for (i, (t, s)) in m.textures.iter().zip(&spec.slots).enumerate() {
-            if t.slot.name != s.name || t.slot.channels != s.channels {
-                return Err(Error::input(
-                    path,
-                    format!("textures[{i}]"),
-                    format!(
-                        "texture {} with channels {:?} (layout {})",
-                        s.name,
-                        s.channels,
-                        spec.entry()
-                    ),
-                    format!("{} with channels {:?}", t.slot.name, t.slot.channels),
-                ));
-            }
-        }
+        check_layout(&spec, &m.textures, path, "textures")?;
         Ok(spec)
     }
 
@@ -202,6 +159,74 @@ impl ShaderSpec {
     pub fn source(&self, lang: Lang) -> Result<String> {
         translate::translate(&self.wgsl(), lang, &self.entry())
     }
+
+    /// Static counts of `probe_lookup` (texture fetches, ALU operations) from naga's IR.
+    pub fn static_counts(&self) -> Result<StaticCounts> {
+        translate::static_counts(&self.wgsl(), &self.entry())
+    }
+}
+
+/// The one transfer of `textures` (the written ones say it; textures left out as
+/// constants carry the identity map), or an error naming the texture that differs.
+fn volume_transfer(textures: &[ManifestTexture], path: &Path, at: &str) -> Result<Transfer> {
+    let written = || {
+        textures
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.file.is_some())
+    };
+    let transfer = match written().next() {
+        Some((_, t)) => Transfer::from_name(&t.transfer)?,
+        None => Transfer::Linear,
+    };
+    for (i, t) in written() {
+        if t.transfer != transfer.name() {
+            return Err(Error::input(
+                path,
+                format!("{at}[{i}].transfer"),
+                format!("{} (one transfer per volume)", transfer.name()),
+                &t.transfer,
+            ));
+        }
+    }
+    Ok(transfer)
+}
+
+/// Checks that `textures` are the layout of `spec`, naming the first that is not.
+fn check_layout(
+    spec: &ShaderSpec,
+    textures: &[ManifestTexture],
+    path: &Path,
+    at: &str,
+) -> Result<()> {
+    if textures.len() != spec.slots.len() {
+        return Err(Error::input(
+            path,
+            at,
+            format!(
+                "the {} textures of the {} layout",
+                spec.slots.len(),
+                spec.entry()
+            ),
+            format!("{} textures", textures.len()),
+        ));
+    }
+    for (i, (t, s)) in textures.iter().zip(&spec.slots).enumerate() {
+        if t.slot.name != s.name || t.slot.channels != s.channels {
+            return Err(Error::input(
+                path,
+                format!("{at}[{i}]"),
+                format!(
+                    "texture {} with channels {:?} (layout {})",
+                    s.name,
+                    s.channels,
+                    spec.entry()
+                ),
+                format!("{} with channels {:?}", t.slot.name, t.slot.channels),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The manifest's `shader` entry for a volume of `encoding` in `storage` with
@@ -273,54 +298,59 @@ pub struct ShaderRequest {
     pub transfer: Option<String>,
     /// The single-chroma layout.
     pub mono: bool,
-    /// The per-brick layout.
+    /// The per-brick layout (one atlas group of the encoding and storage, and constant
+    /// bricks of the encoding).
     pub per_brick: bool,
     /// Output language name.
     pub lang: String,
 }
 
 /// The shader text `probepack shader` prints for `req`, validated by naga. Errors name
-/// what is missing: an unknown language, a layout without a shader (per-brick), a
-/// manifest whose textures are not a layout `pack` writes.
+/// what is missing: an unknown language, a layout without a shader, a manifest whose
+/// textures are not a layout `pack` writes.
 pub fn command_source(req: &ShaderRequest) -> Result<String> {
     let lang = Lang::from_name(&req.lang)?;
-    if req.per_brick {
-        return Err(Error::Unsupported(
-            "no shader reads per-brick volumes yet (--per-brick): shaders exist for the per-volume layouts".into(),
-        ));
+    if let Some(p) = &req.manifest {
+        if req.encoding.is_some()
+            || req.texture.is_some()
+            || req.transfer.is_some()
+            || req.mono
+            || req.per_brick
+        {
+            return Err(Error::input(
+                "<argument --manifest>",
+                "",
+                "either --manifest or --encoding/--texture/--transfer/--mono/--per-brick",
+                "both",
+            ));
+        }
+        let m = Manifest::read(p)?;
+        return if m.bricks.is_some() {
+            BrickShaderSpec::from_manifest(&m, p)?.source(lang)
+        } else {
+            ShaderSpec::from_manifest(&m, p)?.source(lang)
+        };
     }
-    let spec = match &req.manifest {
-        Some(p) => {
-            if req.encoding.is_some() || req.texture.is_some() || req.transfer.is_some() || req.mono
-            {
-                return Err(Error::input(
-                    "<argument --manifest>",
-                    "",
-                    "either --manifest or --encoding/--texture/--transfer/--mono",
-                    "both",
-                ));
-            }
-            ShaderSpec::from_manifest(&Manifest::read(p)?, p)?
-        }
-        None => {
-            let missing = |f: &str| {
-                Error::input(
-                    format!("<argument {f}>"),
-                    "",
-                    format!("{f} (or --manifest)"),
-                    "nothing",
-                )
-            };
-            let enc = req
-                .encoding
-                .as_deref()
-                .ok_or_else(|| missing("--encoding"))?;
-            let tex = req.texture.as_deref().ok_or_else(|| missing("--texture"))?;
-            let transfer = Transfer::from_name(req.transfer.as_deref().unwrap_or("linear"))?;
-            ShaderSpec::new(enc, Storage::from_name(tex)?, transfer, req.mono)?
-        }
+    let missing = |f: &str| {
+        Error::input(
+            format!("<argument {f}>"),
+            "",
+            format!("{f} (or --manifest)"),
+            "nothing",
+        )
     };
-    spec.source(lang)
+    let enc = req
+        .encoding
+        .as_deref()
+        .ok_or_else(|| missing("--encoding"))?;
+    let tex = req.texture.as_deref().ok_or_else(|| missing("--texture"))?;
+    let transfer = Transfer::from_name(req.transfer.as_deref().unwrap_or("linear"))?;
+    let storage = Storage::from_name(tex)?;
+    if req.per_brick {
+        BrickShaderSpec::new(enc, storage, transfer, req.mono)?.source(lang)
+    } else {
+        ShaderSpec::new(enc, storage, transfer, req.mono)?.source(lang)
+    }
 }
 
 /// Whether an encoding's colour space mixes channels (YCoCg) — the shader then ends

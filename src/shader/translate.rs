@@ -107,3 +107,94 @@ pub(super) fn translate(src: &str, lang: Lang, entry: &str) -> Result<String> {
         }
     }
 }
+
+/// Static counts of `probe_lookup` in a generated shader, from naga's IR: every
+/// expression of the function and of the functions it calls (once per call site); a
+/// loop body counts once, whatever its trip count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StaticCounts {
+    /// Texture sample and load expressions.
+    pub texture_fetches: usize,
+    /// Arithmetic, comparison, select, built-in math and conversion expressions.
+    pub alu_ops: usize,
+    /// Loops (whose bodies count once).
+    pub loops: usize,
+}
+
+impl std::ops::Add for StaticCounts {
+    type Output = StaticCounts;
+    fn add(self, o: StaticCounts) -> StaticCounts {
+        StaticCounts {
+            texture_fetches: self.texture_fetches + o.texture_fetches,
+            alu_ops: self.alu_ops + o.alu_ops,
+            loops: self.loops + o.loops,
+        }
+    }
+}
+
+/// Calls and loops of a block, recursively through nested blocks.
+fn walk(block: &naga::Block, calls: &mut Vec<naga::Handle<naga::Function>>, loops: &mut usize) {
+    use naga::Statement as S;
+    for st in block.iter() {
+        match st {
+            S::Block(b) => walk(b, calls, loops),
+            S::If { accept, reject, .. } => {
+                walk(accept, calls, loops);
+                walk(reject, calls, loops);
+            }
+            S::Switch { cases, .. } => {
+                for c in cases {
+                    walk(&c.body, calls, loops);
+                }
+            }
+            S::Loop {
+                body, continuing, ..
+            } => {
+                *loops += 1;
+                walk(body, calls, loops);
+                walk(continuing, calls, loops);
+            }
+            S::Call { function, .. } => calls.push(*function),
+            _ => {}
+        }
+    }
+}
+
+fn function_counts(module: &naga::Module, f: &naga::Function, depth: usize) -> StaticCounts {
+    use naga::Expression as E;
+    let mut c = StaticCounts::default();
+    for (_, e) in f.expressions.iter() {
+        match e {
+            E::ImageSample { .. } | E::ImageLoad { .. } => c.texture_fetches += 1,
+            E::Binary { .. }
+            | E::Unary { .. }
+            | E::Math { .. }
+            | E::Select { .. }
+            | E::Relational { .. }
+            | E::As { .. } => c.alu_ops += 1,
+            _ => {}
+        }
+    }
+    let mut calls = Vec::new();
+    walk(&f.body, &mut calls, &mut c.loops);
+    // WGSL forbids recursion; the depth bound only guards against a malformed module.
+    if depth < 64 {
+        for h in calls {
+            c = c + function_counts(module, &module.functions[h], depth + 1);
+        }
+    }
+    c
+}
+
+/// The static counts of the function `probe_lookup` in `src` (WGSL).
+pub fn static_counts(src: &str, entry: &str) -> Result<StaticCounts> {
+    let module = naga::front::wgsl::parse_str(src)
+        .map_err(|e| failed(entry, "WGSL parse", e.emit_to_string(src)))?;
+    let f = module
+        .functions
+        .iter()
+        .find(|(_, f)| f.name.as_deref() == Some("probe_lookup"))
+        .map(|(_, f)| f)
+        .ok_or_else(|| failed(entry, "static counts", "no fn probe_lookup".into()))?;
+    Ok(function_counts(&module, f, 0))
+}

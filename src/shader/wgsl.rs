@@ -366,9 +366,232 @@ fn weights_{name}(d: vec3<f32>) -> array<f32, 36> {{
     }
 }
 
+/// The distinct bases of `enc`'s three channels (deduplicated by name, channel order).
+fn bases_of(enc: &crate::encoding::Encoding) -> Vec<&Basis> {
+    let mut bases: Vec<&Basis> = Vec::new();
+    for c in 0..3 {
+        let b = enc.channel(c);
+        if !bases.iter().any(|x| x.name() == b.name()) {
+            bases.push(b);
+        }
+    }
+    bases
+}
+
+/// The shared tables and one weight function per distinct basis of `encs`.
+pub(super) fn weight_functions(out: &mut String, encs: &[&crate::encoding::Encoding]) {
+    let mut bases: Vec<&Basis> = Vec::new();
+    for e in encs {
+        for b in bases_of(e) {
+            if !bases.iter().any(|x| ident(x) == ident(b)) {
+                bases.push(b);
+            }
+        }
+    }
+    let face_based = bases
+        .iter()
+        .any(|b| matches!(b.kind(), Kind::AdLinear | Kind::AdLinearSbb | Kind::AdRgb));
+    let bezier = bases.iter().any(|b| *b.kind() == Kind::AdRgb);
+    if face_based {
+        let _ = writeln!(out);
+        ico_tables(out, bezier);
+    }
+    for b in &bases {
+        weight_fn(out, b);
+    }
+}
+
+/// The value-map struct of one texture.
+pub(super) const TEXMAP_STRUCT: &str = "struct TexMap {
+    scale: vec4<f32>,
+    bias: vec4<f32>,
+}";
+
+/// How one set of textures is read: the packed layout of `spec`, the WGSL names of its
+/// textures and of their value maps, and the chroma expression (single-chroma).
+pub(super) struct Fetch<'a> {
+    pub spec: &'a ShaderSpec,
+    /// WGSL name of texture k.
+    pub texture: &'a dyn Fn(usize) -> String,
+    /// WGSL expression of texture k's `TexMap`.
+    pub map: &'a dyn Fn(usize) -> String,
+    /// WGSL expression of the chroma (`vec4<f32>`, xyz used).
+    pub chroma: String,
+}
+
+const COMP: [&str; 3] = ["x", "y", "z"];
+
+/// Statements evaluating `f`'s textures at the coordinate `uvw` in the normalised
+/// direction `d`, ending with `return` of the RGB signal.
+pub(super) fn fetch_and_return(out: &mut String, f: &Fetch) {
+    let spec = f.spec;
+    let enc = &spec.encoding;
+    let bases = bases_of(enc);
+    let wname = |c: usize| {
+        let i = bases
+            .iter()
+            .position(|b| b.name() == enc.channel(c).name())
+            .unwrap_or(0);
+        format!("w{i}")
+    };
+    // Offset → (channel, coefficient) of the full layout.
+    let mut inv = vec![(0usize, 0usize); enc.coeffs_per_probe()];
+    for c in 0..3 {
+        for i in 0..enc.channel(c).len() {
+            inv[enc.offset(c, i)] = (c, i);
+        }
+    }
+    for (i, b) in bases.iter().enumerate() {
+        let _ = writeln!(out, "    let w{i} = weights_{}(d);", ident(b));
+    }
+    let _ = writeln!(out, "    var acc = vec3<f32>(0.0);");
+    for (k, s) in spec.slots.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "    let s{k} = textureSampleLevel({}, probe_sampler, uvw, 0.0).xyz;",
+            (f.texture)(k)
+        );
+        let stored = if spec.transfer == Transfer::Sqrt {
+            format!("s{k} * s{k}")
+        } else {
+            format!("s{k}")
+        };
+        let m = (f.map)(k);
+        let _ = writeln!(
+            out,
+            "    let v{k} = {stored} * {m}.scale.xyz + {m}.bias.xyz;"
+        );
+        if spec.mono {
+            for (ch, o) in s.channels.iter().enumerate() {
+                if let Some(o) = o {
+                    let _ = writeln!(out, "    acc.x = acc.x + w0[{o}] * v{k}.{};", COMP[ch]);
+                }
+            }
+            continue;
+        }
+        let pairs: Vec<Option<(usize, usize)>> =
+            s.channels.iter().map(|o| o.map(|o| inv[o])).collect();
+        let vectorised = bases.len() == 1
+            && pairs
+                .iter()
+                .enumerate()
+                .all(|(ch, p)| matches!(p, Some((c, i)) if *c == ch && Some(*i) == pairs[0].map(|x| x.1)));
+        if vectorised {
+            let i = pairs[0].map_or(0, |x| x.1);
+            let _ = writeln!(out, "    acc = acc + w0[{i}] * v{k};");
+        } else {
+            for (ch, p) in pairs.iter().enumerate() {
+                if let Some((c, i)) = p {
+                    let _ = writeln!(
+                        out,
+                        "    acc.{} = acc.{} + {}[{i}] * v{k}.{};",
+                        COMP[*c],
+                        COMP[*c],
+                        wname(*c),
+                        COMP[ch]
+                    );
+                }
+            }
+        }
+    }
+    if spec.mono {
+        let _ = writeln!(out, "    return acc.x * {}.xyz;", f.chroma);
+    } else {
+        to_rgb_return(out, enc);
+    }
+}
+
+/// Statements evaluating the coefficient vector of `enc` (its full layout) stored at
+/// `values[o + offset]` in the normalised direction `d`, ending with `return`.
+pub(super) fn constant_and_return(out: &mut String, enc: &crate::encoding::Encoding, values: &str) {
+    let bases = bases_of(enc);
+    for (i, b) in bases.iter().enumerate() {
+        let _ = writeln!(out, "    let w{i} = weights_{}(d);", ident(b));
+    }
+    let _ = writeln!(out, "    var acc = vec3<f32>(0.0);");
+    for c in 0..3 {
+        let wi = bases
+            .iter()
+            .position(|b| b.name() == enc.channel(c).name())
+            .unwrap_or(0);
+        for i in 0..enc.channel(c).len() {
+            let _ = writeln!(
+                out,
+                "    acc.{cc} = acc.{cc} + w{wi}[{i}] * {values}[o + {}u];",
+                enc.offset(c, i),
+                cc = COMP[c]
+            );
+        }
+    }
+    to_rgb_return(out, enc);
+}
+
+/// `return` of the accumulated channels `acc` as RGB (the YCoCg → RGB matrix where the
+/// encoding's channels are YCoCg).
+fn to_rgb_return(out: &mut String, enc: &crate::encoding::Encoding) {
+    if !super::mixes(enc) {
+        let _ = writeln!(out, "    return acc;");
+        return;
+    }
+    let m = enc.space().to_rgb();
+    let row = |r: usize| {
+        let mut t = String::new();
+        for c in 0..3 {
+            let v = m[r][c];
+            if v == 0.0 {
+                continue;
+            }
+            let term = if v == 1.0 {
+                format!("acc.{}", COMP[c])
+            } else if v == -1.0 {
+                format!("-acc.{}", COMP[c])
+            } else {
+                format!("{} * acc.{}", lit(v), COMP[c])
+            };
+            if t.is_empty() {
+                t = term;
+            } else if let Some(neg) = term.strip_prefix('-') {
+                t = format!("{t} - {neg}");
+            } else {
+                t = format!("{t} + {term}");
+            }
+        }
+        t
+    };
+    let _ = writeln!(
+        out,
+        "    // {:?} → RGB\n    return vec3<f32>({}, {}, {});",
+        enc.space(),
+        row(0),
+        row(1),
+        row(2)
+    );
+}
+
+/// The batch compute entry point over `probe_lookup` (group [`BATCH_GROUP`]).
+pub(super) fn batch_entry(out: &mut String) {
+    let _ = writeln!(
+        out,
+        r#"
+// Batch entry point: query i reads position queries[2i].xyz and normal queries[2i + 1].xyz
+// and writes results[i].xyz; batch_count.x queries.
+@group({BATCH_GROUP}) @binding(0) var<storage, read> queries: array<vec4<f32>>;
+@group({BATCH_GROUP}) @binding(1) var<storage, read_write> results: array<vec4<f32>>;
+@group({BATCH_GROUP}) @binding(2) var<uniform> batch_count: vec4<u32>;
+
+@compute @workgroup_size({BATCH_WORKGROUP})
+fn probe_lookup_batch(@builtin(global_invocation_id) id: vec3<u32>) {{
+    let i = id.x;
+    if (i >= batch_count.x) {{
+        return;
+    }}
+    results[i] = vec4<f32>(probe_lookup(queries[2u * i].xyz, queries[2u * i + 1u].xyz), 0.0);
+}}"#
+    );
+}
+
 /// The WGSL source of `spec`.
 pub(super) fn generate(spec: &ShaderSpec) -> String {
-    let enc = &spec.encoding;
     let slots = &spec.slots;
     let nt = slots.len();
     let mut out = String::new();
@@ -378,25 +601,10 @@ pub(super) fn generate(spec: &ShaderSpec) -> String {
         spec.entry(),
         nt
     );
-    // Bases of the three channels, deduplicated by name.
-    let mut bases: Vec<&Basis> = Vec::new();
-    for c in 0..3 {
-        let b = enc.channel(c);
-        if !bases.iter().any(|x| x.name() == b.name()) {
-            bases.push(b);
-        }
-    }
-    let face_based = bases
-        .iter()
-        .any(|b| matches!(b.kind(), Kind::AdLinear | Kind::AdLinearSbb | Kind::AdRgb));
-    let bezier = bases.iter().any(|b| *b.kind() == Kind::AdRgb);
     let _ = writeln!(
         out,
         r#"
-struct TexMap {{
-    scale: vec4<f32>,
-    bias: vec4<f32>,
-}}
+{TEXMAP_STRUCT}
 
 struct ProbeVolume {{
     // xyz: world position of probe (0, 0, 0)
@@ -434,141 +642,23 @@ fn probe_uvw(p: vec3<f32>) -> vec3<f32> {{
     return (u + 0.5) * probe_volume.inv_size.xyz;
 }}"#
     );
-    if face_based {
-        let _ = writeln!(out);
-        ico_tables(&mut out, bezier);
-    }
-    for b in &bases {
-        weight_fn(&mut out, b);
-    }
-    // Which weight array each channel uses.
-    let wname = |c: usize| {
-        let i = bases
-            .iter()
-            .position(|b| b.name() == enc.channel(c).name())
-            .unwrap_or(0);
-        format!("w{i}")
-    };
-    // Offset → (channel, coefficient) of the full layout.
-    let mut inv = vec![(0usize, 0usize); enc.coeffs_per_probe()];
-    for c in 0..3 {
-        for i in 0..enc.channel(c).len() {
-            inv[enc.offset(c, i)] = (c, i);
-        }
-    }
+    weight_functions(&mut out, &[&spec.encoding]);
     let _ = writeln!(
         out,
         "\n// The RGB signal of the volume at world position `position` in direction `normal`.\nfn probe_lookup(position: vec3<f32>, normal: vec3<f32>) -> vec3<f32> {{\n    let uvw = probe_uvw(position);\n    let d = normalize(normal);"
     );
-    for (i, b) in bases.iter().enumerate() {
-        let _ = writeln!(out, "    let w{i} = weights_{}(d);", ident(b));
-    }
-    let _ = writeln!(out, "    var acc = vec3<f32>(0.0);");
-    let comp = ["x", "y", "z"];
-    for (k, s) in slots.iter().enumerate() {
-        let fetched = format!(
-            "textureSampleLevel(t_{}, probe_sampler, uvw, 0.0).xyz",
-            s.name
-        );
-        let _ = writeln!(out, "    let s{k} = {fetched};");
-        let stored = if spec.transfer == Transfer::Sqrt {
-            format!("s{k} * s{k}")
-        } else {
-            format!("s{k}")
-        };
-        let _ = writeln!(
-            out,
-            "    let v{k} = {stored} * probe_volume.maps[{k}].scale.xyz + probe_volume.maps[{k}].bias.xyz;"
-        );
-        if spec.mono {
-            for (ch, o) in s.channels.iter().enumerate() {
-                if let Some(o) = o {
-                    let _ = writeln!(out, "    acc.x = acc.x + w0[{o}] * v{k}.{};", comp[ch]);
-                }
-            }
-            continue;
-        }
-        let pairs: Vec<Option<(usize, usize)>> =
-            s.channels.iter().map(|o| o.map(|o| inv[o])).collect();
-        let vectorised = bases.len() == 1
-            && pairs
-                .iter()
-                .enumerate()
-                .all(|(ch, p)| matches!(p, Some((c, i)) if *c == ch && Some(*i) == pairs[0].map(|x| x.1)));
-        if vectorised {
-            let i = pairs[0].map_or(0, |x| x.1);
-            let _ = writeln!(out, "    acc = acc + w0[{i}] * v{k};");
-        } else {
-            for (ch, p) in pairs.iter().enumerate() {
-                if let Some((c, i)) = p {
-                    let _ = writeln!(
-                        out,
-                        "    acc.{} = acc.{} + {}[{i}] * v{k}.{};",
-                        comp[*c],
-                        comp[*c],
-                        wname(*c),
-                        comp[ch]
-                    );
-                }
-            }
-        }
-    }
-    if spec.mono {
-        let _ = writeln!(out, "    return acc.x * probe_volume.chroma.xyz;\n}}");
-    } else if super::mixes(enc) {
-        let m = enc.space().to_rgb();
-        let row = |r: usize| {
-            let mut t = String::new();
-            for c in 0..3 {
-                let v = m[r][c];
-                if v == 0.0 {
-                    continue;
-                }
-                let term = if v == 1.0 {
-                    format!("acc.{}", comp[c])
-                } else if v == -1.0 {
-                    format!("-acc.{}", comp[c])
-                } else {
-                    format!("{} * acc.{}", lit(v), comp[c])
-                };
-                if t.is_empty() {
-                    t = term;
-                } else if let Some(neg) = term.strip_prefix('-') {
-                    t = format!("{t} - {neg}");
-                } else {
-                    t = format!("{t} + {term}");
-                }
-            }
-            t
-        };
-        let _ = writeln!(
-            out,
-            "    // {:?} → RGB\n    return vec3<f32>({}, {}, {});\n}}",
-            enc.space(),
-            row(0),
-            row(1),
-            row(2)
-        );
-    } else {
-        let _ = writeln!(out, "    return acc;\n}}");
-    }
-    let _ = writeln!(
-        out,
-        r#"
-// Batch entry point: query i reads position queries[2i].xyz and normal queries[2i + 1].xyz
-// and writes results[i].xyz; batch_count.x queries.
-@group({BATCH_GROUP}) @binding(0) var<storage, read> queries: array<vec4<f32>>;
-@group({BATCH_GROUP}) @binding(1) var<storage, read_write> results: array<vec4<f32>>;
-@group({BATCH_GROUP}) @binding(2) var<uniform> batch_count: vec4<u32>;
-
-@compute @workgroup_size({BATCH_WORKGROUP})
-fn probe_lookup_batch(@builtin(global_invocation_id) id: vec3<u32>) {{
-    let i = id.x;
-    if (i >= batch_count.x) {{
-        return;
-    }}
-    results[i] = vec4<f32>(probe_lookup(queries[2u * i].xyz, queries[2u * i + 1u].xyz), 0.0);
-}}"#
+    let texture = |k: usize| format!("t_{}", slots[k].name);
+    let map = |k: usize| format!("probe_volume.maps[{k}]");
+    fetch_and_return(
+        &mut out,
+        &Fetch {
+            spec,
+            texture: &texture,
+            map: &map,
+            chroma: "probe_volume.chroma".into(),
+        },
     );
+    let _ = writeln!(out, "}}");
+    batch_entry(&mut out);
     out
 }

@@ -128,25 +128,9 @@ pub struct Bound {
 pub fn bind(gpu: &Gpu, manifest_path: &Path) -> Bound {
     let m = Manifest::read(manifest_path).unwrap();
     let spec = ShaderSpec::from_manifest(&m, manifest_path).unwrap();
-    let src = spec.wgsl();
     // The shipped text must be what naga validates.
     spec.source(shader::Lang::Wgsl).unwrap();
-    let module = gpu
-        .device
-        .create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(&spec.entry()),
-            source: wgpu::ShaderSource::Wgsl(src.into()),
-        });
-    let pipeline = gpu
-        .device
-        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(&spec.entry()),
-            layout: None,
-            module: &module,
-            entry_point: Some("probe_lookup_batch"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+    let pipeline = compile(gpu, &spec.entry(), spec.wgsl());
     let storage = Storage::from_name(&m.storage).unwrap();
     let alloc = shader::allocated_size(storage, m.dims);
     let dir = manifest_path.parent().unwrap();
@@ -183,26 +167,13 @@ pub fn bind(gpu: &Gpu, manifest_path: &Path) -> Bound {
         .iter()
         .map(|t| t.create_view(&Default::default()))
         .collect();
-    let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
-        address_mode_u: wgpu::AddressMode::ClampToEdge,
-        address_mode_v: wgpu::AddressMode::ClampToEdge,
-        address_mode_w: wgpu::AddressMode::ClampToEdge,
-        mag_filter: wgpu::FilterMode::Linear,
-        min_filter: wgpu::FilterMode::Linear,
-        ..Default::default()
-    });
+    let sampler = linear_sampler(gpu);
     let uniform: Vec<u8> = shader::uniform_values(&m)
         .unwrap()
         .iter()
         .flat_map(|v| v.to_le_bytes())
         .collect();
-    let ubuf = gpu
-        .device
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: None,
-            contents: &uniform,
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+    let ubuf = buffer(gpu, &uniform, wgpu::BufferUsages::UNIFORM);
     let mut entries = vec![
         wgpu::BindGroupEntry {
             binding: shader::SAMPLER_BINDING,
@@ -233,6 +204,180 @@ pub fn bind(gpu: &Gpu, manifest_path: &Path) -> Bound {
     }
 }
 
+impl Pipelined for Bound {
+    fn pipeline(&self) -> &wgpu::ComputePipeline {
+        &self.pipeline
+    }
+    fn volume(&self) -> &wgpu::BindGroup {
+        &self.volume
+    }
+}
+
+/// A bound volume: the batch pipeline and its volume bind group.
+pub trait Pipelined {
+    fn pipeline(&self) -> &wgpu::ComputePipeline;
+    fn volume(&self) -> &wgpu::BindGroup;
+}
+
+/// The compute pipeline of `probe_lookup_batch` in `src`.
+fn compile(gpu: &Gpu, label: &str, src: String) -> wgpu::ComputePipeline {
+    let module = gpu
+        .device
+        .create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(label),
+            source: wgpu::ShaderSource::Wgsl(src.into()),
+        });
+    gpu.device
+        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(label),
+            layout: None,
+            module: &module,
+            entry_point: Some("probe_lookup_batch"),
+            compilation_options: Default::default(),
+            cache: None,
+        })
+}
+
+/// Linear min/mag filtering, clamp to edge (`formats/shaders.md`).
+fn linear_sampler(gpu: &Gpu) -> wgpu::Sampler {
+    gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+        address_mode_u: wgpu::AddressMode::ClampToEdge,
+        address_mode_v: wgpu::AddressMode::ClampToEdge,
+        address_mode_w: wgpu::AddressMode::ClampToEdge,
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        ..Default::default()
+    })
+}
+
+fn buffer(gpu: &Gpu, bytes: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    gpu.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: None,
+            contents: bytes,
+            usage,
+        })
+}
+
+/// A per-brick volume bound for its shader.
+pub struct BrickBound {
+    pub spec: shader::BrickShaderSpec,
+    pub manifest: Manifest,
+    pub pipeline: wgpu::ComputePipeline,
+    pub volume: wgpu::BindGroup,
+    /// Per group, the decoded raw texels (before the value map) of each atlas texture.
+    pub raw: Vec<Vec<Vec<[f32; 3]>>>,
+}
+
+impl Pipelined for BrickBound {
+    fn pipeline(&self) -> &wgpu::ComputePipeline {
+        &self.pipeline
+    }
+    fn volume(&self) -> &wgpu::BindGroup {
+        &self.volume
+    }
+}
+
+/// Loads the per-brick volume of `manifest_path` onto `gpu`: every atlas uploaded as
+/// written, the brick table and constants as storage buffers, the uniform block.
+pub fn bind_bricks(gpu: &Gpu, manifest_path: &Path) -> BrickBound {
+    let m = Manifest::read(manifest_path).unwrap();
+    let spec = shader::BrickShaderSpec::from_manifest(&m, manifest_path).unwrap();
+    assert_eq!(m.shader.as_deref(), Some(spec.entry().as_str()));
+    spec.source(shader::Lang::Wgsl).unwrap();
+    let pipeline = compile(gpu, &spec.entry(), spec.wgsl());
+    let b = m.bricks.as_ref().unwrap();
+    let dir = manifest_path.parent().unwrap();
+    let mut textures = Vec::new();
+    let mut raw = Vec::new();
+    for g in &b.groups {
+        let mut r = Vec::new();
+        for t in &g.textures {
+            let tex =
+                probepack::container::read_texture(&dir.join(t.file.as_ref().unwrap())).unwrap();
+            r.push(
+                probepack::pack::decode_texture(
+                    &tex,
+                    &probepack::bc1::RangeMap::identity(probepack::bc1::Transfer::Linear),
+                )
+                .unwrap(),
+            );
+            // S is a multiple of 4: atlases are whole blocks, created at their size.
+            textures.push(upload(gpu, &tex, t.size));
+        }
+        raw.push(r);
+    }
+    let views: Vec<wgpu::TextureView> = textures
+        .iter()
+        .map(|t| t.create_view(&Default::default()))
+        .collect();
+    let sampler = linear_sampler(gpu);
+    let words = shader::brick_uniform_words(&m, &spec).unwrap();
+    let ubuf = buffer(
+        gpu,
+        &words
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect::<Vec<u8>>(),
+        wgpu::BufferUsages::UNIFORM,
+    );
+    let (table, constants) = shader::brick_table(&m, &spec).unwrap();
+    let tbuf = buffer(
+        gpu,
+        &table
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect::<Vec<u8>>(),
+        wgpu::BufferUsages::STORAGE,
+    );
+    let cbuf = buffer(
+        gpu,
+        &constants
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect::<Vec<u8>>(),
+        wgpu::BufferUsages::STORAGE,
+    );
+    let mut entries = vec![
+        wgpu::BindGroupEntry {
+            binding: shader::SAMPLER_BINDING,
+            resource: wgpu::BindingResource::Sampler(&sampler),
+        },
+        wgpu::BindGroupEntry {
+            binding: shader::UNIFORM_BINDING,
+            resource: ubuf.as_entire_binding(),
+        },
+        wgpu::BindGroupEntry {
+            binding: shader::BRICK_TABLE_BINDING,
+            resource: tbuf.as_entire_binding(),
+        },
+    ];
+    if !spec.constants().is_empty() {
+        entries.push(wgpu::BindGroupEntry {
+            binding: shader::BRICK_CONSTANTS_BINDING,
+            resource: cbuf.as_entire_binding(),
+        });
+    }
+    for (k, v) in views.iter().enumerate() {
+        entries.push(wgpu::BindGroupEntry {
+            binding: shader::BRICK_TEXTURE_BINDING0 + k as u32,
+            resource: wgpu::BindingResource::TextureView(v),
+        });
+    }
+    let volume = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &pipeline.get_bind_group_layout(shader::VOLUME_GROUP),
+        entries: &entries,
+    });
+    BrickBound {
+        spec,
+        manifest: m,
+        pipeline,
+        volume,
+        raw,
+    }
+}
+
 /// Buffers of one batch of queries, reusable across dispatches.
 pub struct Batch {
     pub n: usize,
@@ -242,7 +387,7 @@ pub struct Batch {
 }
 
 /// Prepares `queries` (position, normal) for `b`'s pipeline.
-pub fn batch(gpu: &Gpu, b: &Bound, queries: &[([f32; 3], [f32; 3])]) -> Batch {
+pub fn batch(gpu: &Gpu, b: &impl Pipelined, queries: &[([f32; 3], [f32; 3])]) -> Batch {
     let mut q = Vec::with_capacity(queries.len() * 8);
     for (p, n) in queries {
         q.extend_from_slice(&[p[0], p[1], p[2], 0.0, n[0], n[1], n[2], 0.0]);
@@ -281,7 +426,7 @@ pub fn batch(gpu: &Gpu, b: &Bound, queries: &[([f32; 3], [f32; 3])]) -> Batch {
         });
     let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: None,
-        layout: &b.pipeline.get_bind_group_layout(shader::BATCH_GROUP),
+        layout: &b.pipeline().get_bind_group_layout(shader::BATCH_GROUP),
         entries: &[
             wgpu::BindGroupEntry {
                 binding: 0,
@@ -306,12 +451,12 @@ pub fn batch(gpu: &Gpu, b: &Bound, queries: &[([f32; 3], [f32; 3])]) -> Batch {
 }
 
 /// Runs the batch and waits for the GPU (no read back).
-pub fn dispatch(gpu: &Gpu, b: &Bound, batch: &Batch, copy: bool) {
+pub fn dispatch(gpu: &Gpu, b: &impl Pipelined, batch: &Batch, copy: bool) {
     let mut enc = gpu.device.create_command_encoder(&Default::default());
     {
         let mut pass = enc.begin_compute_pass(&Default::default());
-        pass.set_pipeline(&b.pipeline);
-        pass.set_bind_group(shader::VOLUME_GROUP, &b.volume, &[]);
+        pass.set_pipeline(b.pipeline());
+        pass.set_bind_group(shader::VOLUME_GROUP, b.volume(), &[]);
         pass.set_bind_group(shader::BATCH_GROUP, &batch.group, &[]);
         pass.dispatch_workgroups((batch.n as u32).div_ceil(shader::BATCH_WORKGROUP), 1, 1);
     }
@@ -325,7 +470,7 @@ pub fn dispatch(gpu: &Gpu, b: &Bound, batch: &Batch, copy: bool) {
 }
 
 /// Runs the batch and reads the results back.
-pub fn run(gpu: &Gpu, b: &Bound, batch: &Batch) -> Vec<[f32; 3]> {
+pub fn run(gpu: &Gpu, b: &impl Pipelined, batch: &Batch) -> Vec<[f32; 3]> {
     dispatch(gpu, b, batch, true);
     let slice = batch.readback.slice(..);
     slice.map_async(wgpu::MapMode::Read, |r| r.unwrap());
