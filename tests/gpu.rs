@@ -711,13 +711,10 @@ fn every_shader_translates_to_every_language() {
             assert!(s.contains("probe_lookup"), "{}: {lang:?}", spec.entry());
             n += 1;
         }
+        // One fetch per atlas texture; the constant evaluator fetches nothing.
         let c = spec.static_counts().unwrap();
-        assert_eq!(
-            c.texture_fetches,
-            spec.groups()[0].textures().len(),
-            "{}",
-            spec.entry()
-        );
+        assert_eq!(spec.texture_count(), spec.groups()[0].textures().len());
+        assert_eq!(c.texture_fetches, spec.texture_count(), "{}", spec.entry());
     }
     eprintln!("{n} shaders validated and translated");
 }

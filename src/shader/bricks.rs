@@ -114,6 +114,12 @@ impl BrickShaderSpec {
         &self.groups
     }
 
+    /// Textures the shader binds: the sum of the groups' (a stage limit on the target:
+    /// WebGPU guarantees 16, lavapipe allows 37).
+    pub fn texture_count(&self) -> usize {
+        self.groups.iter().map(|g| g.textures().len()).sum()
+    }
+
     /// The encodings constant bricks use (kind `groups().len() + c` in the table).
     pub fn constants(&self) -> &[Encoding] {
         &self.constants

@@ -285,6 +285,13 @@ pub fn bind_bricks(gpu: &Gpu, manifest_path: &Path) -> BrickBound {
     let spec = shader::BrickShaderSpec::from_manifest(&m, manifest_path).unwrap();
     assert_eq!(m.shader.as_deref(), Some(spec.entry().as_str()));
     spec.source(shader::Lang::Wgsl).unwrap();
+    let limit = gpu.device.limits().max_sampled_textures_per_shader_stage as usize;
+    assert!(
+        spec.texture_count() <= limit,
+        "{}: {} textures, the adapter binds {limit} per stage",
+        spec.entry(),
+        spec.texture_count()
+    );
     let pipeline = compile(gpu, &spec.entry(), spec.wgsl());
     let b = m.bricks.as_ref().unwrap();
     let dir = manifest_path.parent().unwrap();
