@@ -63,6 +63,7 @@ fn main() {
                 candidates: Vec::new(),
                 per_brick: None,
                 signal: None,
+                nonnegative: false,
             };
             let d = dir.join(format!("{enc}-{}", storage.name()));
             let (path, _) = pack_file(Path::new(ROOM), &d, "v", &opts, &|_| {}).expect("pack");

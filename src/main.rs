@@ -95,7 +95,7 @@ enum Cmd {
         /// Error budget, e.g. rel-rmse-p95=0.02[,negative-fraction-max=0.01]: pack the cheapest candidate (bytes per probe, then values fetched per lookup) whose decoded textures meet it; --encoding and --texture are then ignored.
         #[arg(long)]
         budget: Option<String>,
-        /// Budget candidates as ENCODING:TEXTURE pairs (default: every default encoding x bc1, bc6h, bc6h-signed, rgba16f, rgba32f).
+        /// Budget candidates as ENCODING:TEXTURE pairs (default: every default encoding x bc1, bc6h, bc6h-signed, r11g11b10f, rgb9e5, rgba16f, rgba32f).
         #[arg(long, value_delimiter = ',')]
         candidates: Vec<String>,
         /// With --budget: choose per brick of N×N×N probes (N a multiple of 4; default 4, bricks share boundary probes) instead of per volume; constant bricks are stored as one value.
@@ -104,6 +104,9 @@ enum Cmd {
         /// Signal to store and measure: radiance, irradiance or irradiance-over-pi (default: irradiance for targets evaluated without a convolution, i.e. every non-SH encoding (with --budget: any candidate), when the input is radiance; else the input's signal; formats/signal.md).
         #[arg(long)]
         signal: Option<String>,
+        /// Fit non-negative coefficients (exact over the sphere; ambient-cube, ad-linear, ad-cos2, ad-rbf, sgN): no bias in unsigned storages, no ringing below zero. With --budget, each candidate that supports it is also tried with this fit. Not with --per-brick.
+        #[arg(long)]
+        nonnegative: bool,
         /// No progress bar and no summary (errors are still printed).
         #[arg(long, short)]
         quiet: bool,
@@ -182,7 +185,7 @@ enum Cmd {
         /// Candidate encodings.
         #[arg(long, value_delimiter = ',', help = format!("Candidate encodings (default: {}).", probepack::encoding::DEFAULT_CANDIDATES.join(", ")))]
         encodings: Vec<probepack::encoding::Encoding>,
-        /// Candidate storages (default: rgba32f, rgba16f, bc6h, bc6h-signed, bc1).
+        /// Candidate storages (default: rgba32f, rgba16f, r11g11b10f, rgb9e5, bc6h, bc6h-signed, bc1).
         #[arg(long, value_delimiter = ',')]
         storages: Vec<probepack::pack::Storage>,
         /// Directions per probe (1 to 2^20).
@@ -199,6 +202,9 @@ enum Cmd {
         /// Signal to store and measure: radiance, irradiance or irradiance-over-pi (default: per candidate, what convert and pack store; for an HDR map, the exact irradiance).
         #[arg(long)]
         signal: Option<String>,
+        /// Engine layouts measured next to the storages, for the sh2/sh3 candidates: unity-apv-l1 (sh2), unity-apv-l2, unreal-vlm (sh3), or none (default: all).
+        #[arg(long, value_delimiter = ',')]
+        peers: Vec<String>,
         /// Print the JSON report on stdout instead of the table.
         #[arg(long)]
         json: bool,
@@ -484,6 +490,7 @@ fn run() -> Result<()> {
             candidates,
             per_brick,
             signal,
+            nonnegative,
             quiet,
         } => {
             use probepack::pack::{PackOptions, Storage};
@@ -527,6 +534,7 @@ fn run() -> Result<()> {
                 },
                 per_brick,
                 signal: parse_signal(signal.as_deref())?,
+                nonnegative,
             };
             let stem = name.unwrap_or_else(|| {
                 input
@@ -721,11 +729,12 @@ fn run() -> Result<()> {
             directions,
             profiles,
             signal,
+            peers,
             json,
             sanitize,
             quiet,
         } => {
-            use probepack::report::{Input, ReportOptions};
+            use probepack::report::{Input, Peer, ReportOptions};
             let mut opts = ReportOptions {
                 directions,
                 ..Default::default()
@@ -744,6 +753,17 @@ fn run() -> Result<()> {
                 })
                 .collect::<Result<_>>()?;
             opts.signal = parse_signal(signal.as_deref())?;
+            if peers.iter().any(|p| p == "none") {
+                if peers.len() > 1 {
+                    anyhow::bail!("--peers: 'none' cannot be combined with other layouts");
+                }
+                opts.peers.clear();
+            } else if !peers.is_empty() {
+                opts.peers = peers
+                    .iter()
+                    .map(|p| Peer::from_name(p).context("--peers"))
+                    .collect::<Result<_>>()?;
+            }
             let ext = input
                 .extension()
                 .map(|e| e.to_string_lossy().to_ascii_lowercase())

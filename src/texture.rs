@@ -42,11 +42,18 @@ pub enum TextureFormat {
     R16Float,
     /// One binary32 channel, 4 bytes per texel.
     R32Float,
+    /// Packed unsigned floats, 4 bytes per texel: R and G 11 bits (5-bit exponent,
+    /// 6-bit mantissa), B 10 bits (5-bit mantissa), R in the lowest bits
+    /// (DXGI_FORMAT_R11G11B10_FLOAT, VK_FORMAT_B10G11R11_UFLOAT_PACK32).
+    Rg11b10Float,
+    /// Three 9-bit mantissas sharing a 5-bit exponent, 4 bytes per texel, R in the
+    /// lowest bits (DXGI_FORMAT_R9G9B9E5_SHAREDEXP, VK_FORMAT_E5B9G9R9_UFLOAT_PACK32).
+    Rgb9e5Float,
 }
 
 impl TextureFormat {
     /// Every format, in declaration order.
-    pub const ALL: [TextureFormat; 7] = [
+    pub const ALL: [TextureFormat; 9] = [
         TextureFormat::Bc6hUf16,
         TextureFormat::Bc6hSf16,
         TextureFormat::Bc1Unorm,
@@ -54,6 +61,8 @@ impl TextureFormat {
         TextureFormat::Rgba32Float,
         TextureFormat::R16Float,
         TextureFormat::R32Float,
+        TextureFormat::Rg11b10Float,
+        TextureFormat::Rgb9e5Float,
     ];
 
     /// Block width and height in texels: (4, 4) for BC formats, (1, 1) otherwise.
@@ -82,10 +91,21 @@ impl TextureFormat {
             TextureFormat::Rgba32Float => 16,
             TextureFormat::R16Float => 2,
             TextureFormat::R32Float => 4,
+            TextureFormat::Rg11b10Float | TextureFormat::Rgb9e5Float => 4,
         }
     }
 
-    /// Channels per texel for uncompressed formats; `None` for BC formats.
+    /// Whether the format packs its channels into one 32-bit word per texel
+    /// (R11G11B10F, RGB9E5): no per-channel bytes, read and written by its codec.
+    pub fn is_packed32(self) -> bool {
+        matches!(
+            self,
+            TextureFormat::Rg11b10Float | TextureFormat::Rgb9e5Float
+        )
+    }
+
+    /// Channels per texel for uncompressed formats with whole-byte channels; `None`
+    /// for BC and packed formats.
     pub fn channels(self) -> Option<usize> {
         match self {
             TextureFormat::Rgba16Float | TextureFormat::Rgba32Float => Some(4),
@@ -95,7 +115,7 @@ impl TextureFormat {
     }
 
     /// Bytes per channel for uncompressed formats (2 for half, 4 for float); `None`
-    /// for BC formats.
+    /// for BC and packed formats.
     pub fn channel_bytes(self) -> Option<usize> {
         match self {
             TextureFormat::Rgba16Float | TextureFormat::R16Float => Some(2),
@@ -114,6 +134,8 @@ impl TextureFormat {
             TextureFormat::Rgba32Float => "rgba32f",
             TextureFormat::R16Float => "r16f",
             TextureFormat::R32Float => "r32f",
+            TextureFormat::Rg11b10Float => "r11g11b10f",
+            TextureFormat::Rgb9e5Float => "rgb9e5",
         }
     }
 

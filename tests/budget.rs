@@ -86,6 +86,7 @@ fn opts(budget: Option<&str>, encoding: &str, storage: Storage) -> PackFileOptio
         candidates,
         per_brick: None,
         signal: None,
+        nonnegative: false,
     }
 }
 

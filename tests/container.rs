@@ -102,6 +102,8 @@ fn spec_dxgi(f: TextureFormat) -> (u32, ddsfile::DxgiFormat) {
         TextureFormat::Rgba32Float => (2, D::R32G32B32A32_Float),
         TextureFormat::R16Float => (54, D::R16_Float),
         TextureFormat::R32Float => (41, D::R32_Float),
+        TextureFormat::Rg11b10Float => (26, D::R11G11B10_Float),
+        TextureFormat::Rgb9e5Float => (67, D::R9G9B9E5_SharedExp),
     }
 }
 
@@ -236,6 +238,35 @@ fn spec_ktx2(
             4,
             vec![(0, 32, 0, sf, minus_one, one)],
         ),
+        // Bit fields from the format definitions (R lowest): 11, 11, 10 bits unsigned
+        // float; 9-bit mantissas at 0, 9, 18 and the shared exponent at 27.
+        TextureFormat::Rg11b10Float => (
+            F::B10G11R11_UFLOAT_PACK32,
+            4,
+            M::RGBSDA,
+            [1; 4],
+            4,
+            vec![
+                (0, 11, 0, fl, zero, one),
+                (11, 11, 1, fl, zero, one),
+                (22, 10, 2, fl, zero, one),
+            ],
+        ),
+        TextureFormat::Rgb9e5Float => (
+            F::E5B9G9R9_UFLOAT_PACK32,
+            4,
+            M::RGBSDA,
+            [1; 4],
+            4,
+            (0..3u8)
+                .flat_map(|c| {
+                    [
+                        (9 * u16::from(c), 9, c, Q::empty(), 0, 256),
+                        (27, 5, c, Q::EXPONENT, 0, 15),
+                    ]
+                })
+                .collect(),
+        ),
     }
 }
 
@@ -251,6 +282,8 @@ fn ktx2_spec_numbers_are_the_published_ones() {
         (TextureFormat::Rgba32Float, 109, 1),
         (TextureFormat::R16Float, 76, 1),
         (TextureFormat::R32Float, 100, 1),
+        (TextureFormat::Rg11b10Float, 122, 1),
+        (TextureFormat::Rgb9e5Float, 123, 1),
     ];
     for (f, vk, model) in expected {
         let (fmt, _, m, ..) = spec_ktx2(f);

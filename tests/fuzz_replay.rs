@@ -202,6 +202,7 @@ fn write_seed_corpus() {
             candidates: Vec::new(),
             per_brick: None,
             signal: None,
+            nonnegative: false,
         };
         let d = vol_dir.join(container);
         let (manifest, m) =

@@ -86,6 +86,7 @@ fn pack(
         candidates: Vec::new(),
         per_brick: None,
         signal: None,
+        nonnegative: false,
     };
     pack_file(input, dir, "v", &opts, &|_| {}).unwrap().0
 }
@@ -346,6 +347,8 @@ fn every_storage_as_written() {
         ("sh3", Storage::Rgba16f, Transfer::Linear),
         ("ad-ycocg", Storage::Bc6h, Transfer::Linear),
         ("ad-ycocg", Storage::Bc1, Transfer::Sqrt),
+        ("ad-rbf", Storage::R11g11b10f, Transfer::Linear),
+        ("sh3", Storage::Rgb9e5, Transfer::Linear),
     ];
     {
         for (k, (enc, storage, transfer)) in cases.into_iter().enumerate() {

@@ -38,6 +38,7 @@ fn opts(encoding: &str, storage: Storage, container: &str) -> PackFileOptions {
         candidates: Vec::new(),
         per_brick: None,
         signal: None,
+        nonnegative: false,
     }
 }
 

@@ -456,6 +456,7 @@ fn pack_records_the_signal_and_validate_measures_it() {
         candidates: Vec::new(),
         per_brick: None,
         signal: None,
+        nonnegative: false,
     };
     let (path, m) = pack_file(Path::new(ROOM), &dir, "room", &opts, &|_| {}).unwrap();
     assert_eq!(m.convention["signal"], "irradiance");

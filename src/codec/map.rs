@@ -179,13 +179,15 @@ impl RangeMap {
     }
 }
 
-/// The smallest power of two `s ≥ 1` with `max_abs / s` within the half range.
-fn pow2_scale(max_abs: f32) -> f32 {
-    if max_abs <= HALF_MAX {
-        1.0
-    } else {
-        2f32.powi((max_abs / HALF_MAX).log2().ceil() as i32)
+/// The smallest power of two `s ≥ 1` with `max_abs / s` at most `max`.
+fn pow2_scale(max_abs: f32, max: f32) -> f32 {
+    let mut s = 1.0f32;
+    // Doubling is exact, and `max_abs / s` is then exact too: the first s that
+    // brings it under `max` is the smallest power of two that does.
+    while max_abs / s > max && s < 2f32.powi(127) {
+        s *= 2.0;
     }
+    s
 }
 
 impl RangeMap {
@@ -194,6 +196,12 @@ impl RangeMap {
     /// 0; `scale` = the smallest power of two that brings the biased range within
     /// ±[`HALF_MAX`] (1 for data inside it).
     pub fn half_range(texels: &[[f32; 3]], bias_negatives: bool) -> RangeMap {
+        RangeMap::float_range(texels, bias_negatives, [HALF_MAX; 3])
+    }
+
+    /// As [`RangeMap::half_range`], into ±`max[c]` per channel (the largest finite
+    /// value of the channel's float format: 65024 for an 11-bit float, …).
+    pub fn float_range(texels: &[[f32; 3]], bias_negatives: bool, max: [f32; 3]) -> RangeMap {
         let mut map = RangeMap::identity(Transfer::Linear);
         for c in 0..3 {
             let (lo, hi) = texels
@@ -202,7 +210,16 @@ impl RangeMap {
             if bias_negatives && lo < 0.0 {
                 map.bias[c] = lo;
             }
-            map.scale[c] = pow2_scale((hi - map.bias[c]).max(-(lo - map.bias[c])));
+            let span = (f64::from(hi) - f64::from(map.bias[c]))
+                .max(-(f64::from(lo) - f64::from(map.bias[c])));
+            // Round the span up to f32 so the scale covers it.
+            let mut span32 = span as f32;
+            if !span32.is_finite() {
+                span32 = f32::MAX;
+            } else if f64::from(span32) < span {
+                span32 = f32::from_bits(span32.to_bits() + 1);
+            }
+            map.scale[c] = pow2_scale(span32, max[c]);
         }
         map
     }

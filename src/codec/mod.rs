@@ -18,6 +18,9 @@ pub mod bc1;
 pub mod bc6h;
 pub mod float;
 pub mod map;
+pub mod peers;
+pub mod r11g11b10f;
+pub mod rgb9e5;
 
 pub use map::{RangeMap, Transfer};
 
@@ -82,14 +85,20 @@ pub enum Storage {
     Rgba16f,
     /// RGBA32F (alpha unused): exact.
     Rgba32f,
+    /// R11G11B10F: unsigned 11/11/10-bit floats, 4 bytes per texel.
+    R11g11b10f,
+    /// RGB9E5: 9-bit mantissas with a shared exponent, 4 bytes per texel.
+    Rgb9e5,
 }
 
 impl Storage {
     /// Every storage, cheapest first.
-    pub const ALL: [Storage; 5] = [
+    pub const ALL: [Storage; 7] = [
         Storage::Bc1,
         Storage::Bc6h,
         Storage::Bc6hSigned,
+        Storage::R11g11b10f,
+        Storage::Rgb9e5,
         Storage::Rgba16f,
         Storage::Rgba32f,
     ];
@@ -102,6 +111,8 @@ impl Storage {
             Storage::Bc1 => &bc1::BC1,
             Storage::Rgba16f => &float::RGBA16F,
             Storage::Rgba32f => &float::RGBA32F,
+            Storage::R11g11b10f => &r11g11b10f::R11G11B10F,
+            Storage::Rgb9e5 => &rgb9e5::RGB9E5,
         }
     }
 

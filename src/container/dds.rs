@@ -4,7 +4,7 @@
 //! - magic `DDS `, the 124-byte header and the 20-byte DX10 header (fourCC `DX10`)
 //!   always, so the exact DXGI format is stored: BC6H_UF16 = 95, BC6H_SF16 = 96,
 //!   BC1_UNORM = 71, R16G16B16A16_FLOAT = 10, R32G32B32A32_FLOAT = 2,
-//!   R16_FLOAT = 54, R32_FLOAT = 41;
+//!   R16_FLOAT = 54, R32_FLOAT = 41, R11G11B10_FLOAT = 26, R9G9B9E5_SHAREDEXP = 67;
 //! - [`TextureShape::Tex2D`]: resource dimension TEXTURE2D, array size 1;
 //!   [`TextureShape::Array2D`]: TEXTURE2D with the layer count as array size;
 //!   [`TextureShape::Volume`]: TEXTURE3D, the depth in `dwDepth` with `DDSD_DEPTH`,
@@ -46,6 +46,8 @@ fn dxgi_of(format: TextureFormat) -> DxgiFormat {
         TextureFormat::Rgba32Float => DxgiFormat::R32G32B32A32_Float,
         TextureFormat::R16Float => DxgiFormat::R16_Float,
         TextureFormat::R32Float => DxgiFormat::R32_Float,
+        TextureFormat::Rg11b10Float => DxgiFormat::R11G11B10_Float,
+        TextureFormat::Rgb9e5Float => DxgiFormat::R9G9B9E5_SharedExp,
     }
 }
 
@@ -161,7 +163,7 @@ pub fn decode_dds(bytes: &[u8], file: &Path) -> Result<Texture> {
                 file,
                 128,
                 "dxgiFormat",
-                "one of 95 (BC6H_UF16), 96 (BC6H_SF16), 71 (BC1_UNORM), 10, 2, 54, 41",
+                "one of 95 (BC6H_UF16), 96 (BC6H_SF16), 71 (BC1_UNORM), 10, 2, 54, 41, 26, 67",
                 dxgi_raw.to_string(),
             )
         })?;

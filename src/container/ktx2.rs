@@ -13,8 +13,10 @@
 //! | then | zero padding up to lcm(texel block size, 4), then the level data |
 //!
 //! vkFormat: BC6H_UFLOAT_BLOCK 143, BC6H_SFLOAT_BLOCK 144, BC1_RGB_UNORM_BLOCK 131,
-//! R16G16B16A16_SFLOAT 97, R32G32B32A32_SFLOAT 109, R16_SFLOAT 76, R32_SFLOAT 100.
-//! typeSize is 1 for block formats, else the channel size (2 or 4).
+//! R16G16B16A16_SFLOAT 97, R32G32B32A32_SFLOAT 109, R16_SFLOAT 76, R32_SFLOAT 100,
+//! B10G11R11_UFLOAT_PACK32 122, E5B9G9R9_UFLOAT_PACK32 123.
+//! typeSize is 1 for block formats, 4 for the PACK32 formats, else the channel size
+//! (2 or 4).
 //! pixelDepth is 0 unless a volume; layerCount is 0 unless an array (an array of
 //! one layer is `layerCount = 1`).
 //!
@@ -59,6 +61,8 @@ pub const KHR_DF_TRANSFER_LINEAR: u8 = 1;
 pub const KHR_DF_VERSIONNUMBER_1_3: u16 = 2;
 /// Sample qualifier bit (in the channelType byte): the sample is a float.
 pub const KHR_DF_SAMPLE_DATATYPE_FLOAT: u8 = 0x80;
+/// Sample qualifier bit (in the channelType byte): the sample is an exponent.
+pub const KHR_DF_SAMPLE_DATATYPE_EXPONENT: u8 = 0x20;
 /// Sample qualifier bit (in the channelType byte): the sample is signed.
 pub const KHR_DF_SAMPLE_DATATYPE_SIGNED: u8 = 0x40;
 
@@ -95,11 +99,17 @@ pub fn vk_format(format: TextureFormat) -> u32 {
         TextureFormat::Rgba32Float => 109,
         TextureFormat::R16Float => 76,
         TextureFormat::R32Float => 100,
+        TextureFormat::Rg11b10Float => 122,
+        TextureFormat::Rgb9e5Float => 123,
     }
 }
 
-/// typeSize for `format`: 1 for block-compressed formats, else bytes per channel.
+/// typeSize for `format`: 1 for block-compressed formats, 4 for the `*_PACK32`
+/// formats, else bytes per channel.
 pub fn type_size(format: TextureFormat) -> u32 {
+    if format.is_packed32() {
+        return 4;
+    }
     format.channel_bytes().map_or(1, |b| b as u32)
 }
 
@@ -135,6 +145,22 @@ fn dfd_samples(format: TextureFormat) -> Vec<Sample> {
         TextureFormat::Bc6hUf16 => vec![(0, 128, float, 0, F32_ONE)],
         TextureFormat::Bc6hSf16 => vec![(0, 128, float | signed, F32_MINUS_ONE, F32_ONE)],
         TextureFormat::Bc1Unorm => vec![(0, 64, 0, 0, u32::MAX)],
+        // R 11, G 11, B 10 bits from bit 0 up, unsigned floats.
+        TextureFormat::Rg11b10Float => [(0u16, 11u32, 0u8), (11, 11, 1), (22, 10, 2)]
+            .map(|(o, b, c)| (o, b, c | float, 0, F32_ONE))
+            .to_vec(),
+        // Per channel a 9-bit unsigned mantissa (sampleLower 0, sampleUpper 256 = 1 << 8,
+        // the mantissa of 1.0) and the shared 5-bit exponent at bit 27 with the EXPONENT
+        // qualifier (sampleLower 0, sampleUpper the bias 15), the bounds of the Khronos
+        // data-format example for this format (formats/ktx2.md).
+        TextureFormat::Rgb9e5Float => (0..3u8)
+            .flat_map(|c| {
+                [
+                    (9 * u16::from(c), 9, c, 0, 256),
+                    (27, 5, c | KHR_DF_SAMPLE_DATATYPE_EXPONENT, 0, 15),
+                ]
+            })
+            .collect(),
         _ => {
             let channels: &[u8] = if format.channels() == Some(4) {
                 &[0, 1, 2, 15]
@@ -321,7 +347,7 @@ pub fn decode_ktx2_with_key_values(bytes: &[u8], file: &Path) -> Result<(Texture
                 file,
                 12,
                 "vkFormat",
-                "143, 144, 131, 97, 109, 76 or 100",
+                "143, 144, 131, 97, 109, 76, 100, 122 or 123",
                 vk.to_string(),
             )
         })?;

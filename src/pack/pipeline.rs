@@ -40,6 +40,10 @@ pub struct PackFileOptions {
     /// Signal to store (default: [`crate::signal::default_signal`] over the encoding, or
     /// over every budget candidate: one signal for the whole volume).
     pub signal: Option<crate::signal::StoredSignal>,
+    /// Fit non-negative coefficients ([`crate::stability::nnls::nonnegative_fit`]): the
+    /// encoding must support it; with a budget, every candidate that supports it is
+    /// also tried with the non-negative fit (a budget dimension). Not with `per_brick`.
+    pub nonnegative: bool,
 }
 
 /// A probe set becomes an N × 1 × 1 volume; a volume keeps its grid.
@@ -133,6 +137,9 @@ pub struct Tried {
     pub met: bool,
     /// Measured value of each limit, in budget order.
     pub measured: Vec<f64>,
+    /// Fitted with non-negative coefficients (`pack --nonnegative`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub nonnegative: bool,
 }
 
 /// The budget record of a manifest.
@@ -306,6 +313,14 @@ pub fn pack_file(
     let input_coeffs = data.set().coeffs.clone();
     let meta0 = volume_meta(&data);
     let probes = data.set().probe_count();
+    if opts.nonnegative && opts.per_brick.is_some() {
+        return Err(Error::input(
+            "<argument --nonnegative>",
+            "",
+            "a per-volume pack (not with --per-brick)",
+            "--per-brick",
+        ));
+    }
     if let Some(size) = opts.per_brick {
         let budget = opts.budget.as_ref().ok_or_else(|| {
             Error::input(
@@ -333,7 +348,19 @@ pub fn pack_file(
     let (to, storage, record, data, prep, textures, stats) = match &opts.budget {
         None => {
             let to = opts.encoding.clone();
-            let (data, _conv) = crate::convert::convert_data(data, &to, progress)?;
+            let (mut data, _conv) = crate::convert::convert_data(data, &to, progress)?;
+            if opts.nonnegative {
+                let mut c = data.set().coeffs.clone();
+                crate::stability::nnls::nonnegative_fit(&to, &mut c).map_err(|e| {
+                    Error::input(
+                        "<argument --nonnegative>",
+                        "",
+                        "an encoding it supports",
+                        e.to_string(),
+                    )
+                })?;
+                data = crate::convert::with_coeffs(data, &to, c)?;
+            }
             let prep = prepare(&to, &data.set().coeffs, meta0.dims, meta0.valid.as_deref());
             let (textures, stats) = prep.pack(meta0.dims, &opts.pack)?;
             (to, opts.pack.storage, None, data, prep, textures, stats)
@@ -347,6 +374,7 @@ pub fn pack_file(
                 &opts.candidates,
                 &opts.pack,
                 opts.directions,
+                opts.nonnegative,
             )?;
             let t = &rec.tried[rec.chosen];
             let storage = Storage::from_name(&t.storage)?;
@@ -406,7 +434,7 @@ pub fn search_budget(
     directions: usize,
 ) -> Result<BudgetRecord> {
     search_budget_packed(
-        input_enc, input, meta, budget, candidates, pack_opts, directions,
+        input_enc, input, meta, budget, candidates, pack_opts, directions, false,
     )
     .map(|(r, _)| r)
 }
@@ -420,7 +448,9 @@ struct Chosen {
 }
 
 /// [`search_budget`], also returning the chosen candidate's packing (so it is not
-/// packed again).
+/// packed again). With `nonnegative`, each candidate whose encoding supports a
+/// non-negative fit is tried twice: least squares first, then non-negative.
+#[allow(clippy::too_many_arguments)]
 fn search_budget_packed(
     input_enc: &Encoding,
     input: &[f32],
@@ -429,30 +459,37 @@ fn search_budget_packed(
     candidates: &[(Encoding, Storage)],
     pack_opts: &PackOptions,
     directions: usize,
+    nonnegative: bool,
 ) -> Result<(BudgetRecord, Chosen)> {
     let set = DirectionSet::fibonacci(directions);
     let valid = meta.valid.as_deref();
     let probes = input.len() / input_enc.coeffs_per_probe();
-    // Convert and prepare each encoding once; order candidates by cost.
-    let mut preps: Vec<(Prepared, Vec<f32>, f64)> = Vec::new();
+    // Convert and prepare each encoding (and fit) once; order candidates by cost.
+    let mut preps: Vec<(Prepared, Vec<f32>, f64, bool)> = Vec::new();
     let mut order: Vec<(f64, f64, usize, Storage)> = Vec::new();
     for (enc, st) in candidates {
-        let k = match preps
-            .iter()
-            .position(|(p, _, _)| p.encoding.name() == enc.name())
-        {
-            Some(k) => k,
-            None => {
-                let conv = crate::encoding::Converter::new(input_enc, enc);
-                let mut c = vec![0.0f32; probes * enc.coeffs_per_probe()];
-                conv.apply_par(input, &mut c, &|_| {});
-                let ns = crate::lookup::lookup_ns(enc, 50_000);
-                preps.push((prepare(enc, &c, meta.dims, valid), c, ns));
-                preps.len() - 1
-            }
-        };
-        let bytes = preps[k].0.slots.len() as f64 * st.bytes_per_texel();
-        order.push((bytes, preps[k].2, k, *st));
+        let nn_ok = nonnegative && crate::stability::nnls::supports_nonnegative(enc);
+        for nn in [false, true].into_iter().filter(|&nn| !nn || nn_ok) {
+            let k = match preps
+                .iter()
+                .position(|(p, _, _, f)| p.encoding.name() == enc.name() && *f == nn)
+            {
+                Some(k) => k,
+                None => {
+                    let conv = crate::encoding::Converter::new(input_enc, enc);
+                    let mut c = vec![0.0f32; probes * enc.coeffs_per_probe()];
+                    conv.apply_par(input, &mut c, &|_| {});
+                    if nn {
+                        crate::stability::nnls::nonnegative_fit(enc, &mut c)?;
+                    }
+                    let ns = crate::lookup::lookup_ns(enc, 50_000);
+                    preps.push((prepare(enc, &c, meta.dims, valid), c, ns, nn));
+                    preps.len() - 1
+                }
+            };
+            let bytes = preps[k].0.slots.len() as f64 * st.bytes_per_texel();
+            order.push((bytes, preps[k].2, k, *st));
+        }
     }
     // Ties in bytes go to fewer values fetched per lookup, then to candidate order: a
     // deterministic lookup cost, so the same input packs to the same bytes (the measured
@@ -468,7 +505,7 @@ fn search_budget_packed(
     });
     let mut tried = Vec::new();
     for (bytes, ns, k, st) in order {
-        let (prep, _, _) = &preps[k];
+        let (prep, _, _, nn) = &preps[k];
         let (tex, stats) = prep.pack(
             meta.dims,
             &PackOptions {
@@ -500,10 +537,11 @@ fn search_budget_packed(
             lookup_ns: ns,
             met,
             measured,
+            nonnegative: *nn,
         });
         if met {
             let chosen = tried.len() - 1;
-            let (prep, converted, _) = preps.swap_remove(k);
+            let (prep, converted, _, _) = preps.swap_remove(k);
             return Ok((
                 BudgetRecord {
                     budget: budget.clone(),

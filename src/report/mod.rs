@@ -9,6 +9,7 @@ mod output;
 
 pub use output::write_outputs;
 
+pub use crate::codec::peers::Peer;
 use crate::encoding::{Converter, Encoding};
 use crate::envmap::EnvMap;
 use crate::error::Result;
@@ -42,9 +43,9 @@ pub enum Input {
     EnvMap(Box<EnvMap>),
 }
 
-/// One storage × profile of a candidate encoding: storage, profile, decoded
-/// coefficients, compression ms, bytes per probe written.
-type Stored = (Storage, Option<&'static str>, Vec<f32>, f64, f64);
+/// One storage × profile (or engine peer layout) of a candidate encoding: its name,
+/// profile, decoded coefficients, compression ms, bytes per probe written.
+type Stored = (&'static str, Option<&'static str>, Vec<f32>, f64, f64);
 /// Per probe: the conversion error and, per storage, (compression, total) errors.
 type ProbeErrors = Option<(ProbeError, Vec<(ProbeError, ProbeError)>)>;
 
@@ -67,6 +68,9 @@ pub struct ReportOptions {
     pub signal: Option<StoredSignal>,
     /// Lookups timed per candidate.
     pub lookup_samples: usize,
+    /// Engine layouts measured next to the storages, for the candidate encodings they
+    /// store (`sh2`: Unity APV L1; `sh3`: Unity APV L2, Unreal VLM).
+    pub peers: Vec<Peer>,
 }
 
 impl Default for ReportOptions {
@@ -76,6 +80,8 @@ impl Default for ReportOptions {
             storages: vec![
                 Storage::Rgba32f,
                 Storage::Rgba16f,
+                Storage::R11g11b10f,
+                Storage::Rgb9e5,
                 Storage::Bc6h,
                 Storage::Bc6hSigned,
                 Storage::Bc1,
@@ -85,6 +91,7 @@ impl Default for ReportOptions {
             profiles: vec![Profile::Default],
             signal: None,
             lookup_samples: 200_000,
+            peers: Peer::ALL.to_vec(),
         }
     }
 }
@@ -360,8 +367,14 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
                 let (tex, _) = prep.pack(dims, &o)?;
                 let c = prep.decode(&tex, reference.len())?;
                 let bytes = prep.left_out(&tex, st).bytes_per_probe;
-                stored.push((st, pr.map(|p| p.name()), c, ms(t), bytes));
+                stored.push((st.name(), pr.map(|p| p.name()), c, ms(t), bytes));
             }
+        }
+        // Engine layouts, quantised and decoded as the engines do.
+        for &peer in opts.peers.iter().filter(|p| p.applies_to(&enc)) {
+            let t = Instant::now();
+            let c = peer.round_trip(&enc, &coeffs)?;
+            stored.push((peer.name(), None, c, ms(t), peer.bytes_per_probe()));
         }
         // One pass over probes: float reconstruction once, each storage once.
         let per_probe: Vec<ProbeErrors> = (0..reference.len())
@@ -399,12 +412,12 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
                 .collect();
             candidates.push(Candidate {
                 encoding: enc.name().into(),
-                storage: st.name().into(),
+                storage: (*st).into(),
                 profile: profile.map(String::from),
                 signal: signal.name().into(),
                 bytes_per_probe: *bytes,
                 fetches_per_lookup: enc.fetches_per_lookup(),
-                textures: ntex,
+                textures: Peer::from_name(st).map_or(ntex, Peer::textures),
                 lookup_ns: lk_ns,
                 convert_ms,
                 compress_ms: *cms,

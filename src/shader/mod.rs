@@ -224,7 +224,7 @@ pub fn allocated_size(storage: Storage, dims: [u32; 3]) -> [u32; 3] {
         Storage::Bc1 | Storage::Bc6h | Storage::Bc6hSigned => {
             [dims[0].div_ceil(4) * 4, dims[1].div_ceil(4) * 4, dims[2]]
         }
-        Storage::Rgba16f | Storage::Rgba32f => dims,
+        Storage::Rgba16f | Storage::Rgba32f | Storage::R11g11b10f | Storage::Rgb9e5 => dims,
     }
 }
 

@@ -9,8 +9,11 @@
 //! The cost of the constraint is reported: [`NnlsInfo::rms_residual`] is directly
 //! comparable with the plain least-squares residual of the same samples.
 
-use crate::basis::{Basis, Sparse};
+use crate::basis::{Basis, Kind, Sparse};
+use crate::encoding::{ColorSpace, Encoding};
+use crate::error::{Error, Result};
 use crate::linalg::{Mat, SymSolver};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// What the NNLS solve did.
@@ -175,9 +178,140 @@ pub fn fit_nonnegative(
     (c, info)
 }
 
+/// Whether every weight of `basis` is ≥ 0 at every direction, so `c ≥ 0` gives a
+/// function that is non-negative everywhere: Ambient Cube, SG and the linear, cos² and
+/// RBF (with non-negative lobe weights) Ambient Dice. Not SH nor `ad-rgb` (Bézier
+/// derivatives).
+pub fn has_nonnegative_weights(basis: &Basis) -> bool {
+    match basis.kind() {
+        Kind::AmbientCube | Kind::Sg { .. } | Kind::AdLinear | Kind::AdLinearSbb => true,
+        Kind::AdCos2 => true,
+        Kind::AdRbf { alpha, beta, norm } => *alpha >= 0.0 && *beta >= 0.0 && *norm > 0.0,
+        Kind::Sh(_) | Kind::AdRgb => false,
+    }
+}
+
+/// Whether [`nonnegative_fit`] accepts `enc`: RGB over a basis with non-negative
+/// weights.
+pub fn supports_nonnegative(enc: &Encoding) -> bool {
+    enc.space() == ColorSpace::Rgb && (0..3).all(|c| has_nonnegative_weights(enc.channel(c)))
+}
+
+/// Replaces each probe's least-squares coefficients (`coeffs`, probe-major, in `enc`)
+/// by the non-negative least-squares fit of the same function over the whole sphere:
+/// per probe and colour channel `argmin_{c ≥ 0} ∫ (f − Σ cᵢ wᵢ)² dω`. Since the
+/// least-squares residual is orthogonal to the basis, that is
+/// `argmin_{c ≥ 0} (c − c_ls)ᵀ G (c − c_ls)`, solved by [`nnls_normal`] with the exact
+/// Gram matrix `G` and `h = G c_ls`, in f64. Each probe is independent (the same bytes
+/// at any thread count). Returns how many coefficients the constraint moved to 0.
+///
+/// An error for an encoding [`supports_nonnegative`] rejects (SH, YCoCg, `ad-rgb`),
+/// or when a solve hits its iteration cap.
+pub fn nonnegative_fit(enc: &Encoding, coeffs: &mut [f32]) -> Result<u64> {
+    if !supports_nonnegative(enc) {
+        return Err(Error::Unsupported(format!(
+            "a non-negative fit of {}: it needs RGB over a basis whose weights are \
+             non-negative everywhere (ambient-cube, ad-linear, ad-cos2, ad-rbf, sgN)",
+            enc.name()
+        )));
+    }
+    let cpp = enc.coeffs_per_probe();
+    let grams: Vec<std::sync::Arc<Mat>> = (0..3)
+        .map(|c| crate::projection::gram(enc.channel(c)))
+        .collect();
+    let zeroed: Result<Vec<u64>> = coeffs
+        .par_chunks_mut(cpp)
+        .enumerate()
+        .map(|(p, probe)| {
+            let mut zeroed = 0;
+            for (c, g) in grams.iter().enumerate() {
+                let n = enc.channel(c).len();
+                let ls: Vec<f64> = (0..n).map(|i| f64::from(probe[enc.offset(c, i)])).collect();
+                if ls.iter().all(|&v| v >= 0.0) {
+                    continue; // already the constrained optimum
+                }
+                let h = g.mul_vec(&ls);
+                let (x, _, converged) = nnls_normal(g, &h);
+                if !converged {
+                    return Err(Error::Numeric(format!(
+                        "non-negative fit of probe {p}, channel {c}: no convergence in {} \
+                         iterations",
+                        3 * n
+                    )));
+                }
+                for (i, v) in x.iter().enumerate() {
+                    zeroed += u64::from(*v == 0.0 && ls[i] != 0.0);
+                    probe[enc.offset(c, i)] = *v as f32;
+                }
+            }
+            Ok(zeroed)
+        })
+        .collect();
+    Ok(zeroed?.iter().sum())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn nonnegative_fit_meets_the_optimality_conditions() {
+        // The Karush–Kuhn–Tucker conditions of min (c − c_ls)ᵀG(c − c_ls), c ≥ 0 are
+        // necessary and sufficient (a convex problem): c ≥ 0, the gradient
+        // G(c − c_ls) is ≥ 0 where c = 0 and = 0 where c > 0. Checked here from G
+        // alone, independently of the solver.
+        let sh3 = Encoding::from_name("sh3").unwrap();
+        for name in ["ad-rbf", "ambient-cube", "sg12", "ad-linear"] {
+            let enc = Encoding::from_name(name).unwrap();
+            let conv = crate::encoding::Converter::new(&sh3, &enc);
+            // A bright lobe along +z plus a dim ambient: SH3 ringing makes some
+            // least-squares lobes negative.
+            let mut src = vec![0f32; 27];
+            for c in 0..3 {
+                src[sh3.offset(c, 0)] = 1.0;
+                src[sh3.offset(c, 2)] = 1.6;
+                src[sh3.offset(c, 6)] = 0.9;
+            }
+            let mut c = vec![0f32; enc.coeffs_per_probe()];
+            conv.apply_many_f32(&src, &mut c);
+            let ls = c.clone();
+            assert!(
+                ls.iter().any(|&v| v < 0.0),
+                "{name}: no negative lobe to fix"
+            );
+            let zeroed = nonnegative_fit(&enc, &mut c).unwrap();
+            assert!(zeroed > 0, "{name}");
+            // f32 storage of the answer: gradients to a tolerance of its rounding.
+            const KKT_TOL: f64 = 1e-5;
+            for ch in 0..3 {
+                let g = crate::projection::gram(enc.channel(ch));
+                let n = enc.channel(ch).len();
+                let d: Vec<f64> = (0..n)
+                    .map(|i| f64::from(c[enc.offset(ch, i)]) - f64::from(ls[enc.offset(ch, i)]))
+                    .collect();
+                let grad = g.mul_vec(&d);
+                for i in 0..n {
+                    let v = c[enc.offset(ch, i)];
+                    assert!(v >= 0.0, "{name} {i}");
+                    if v == 0.0 {
+                        assert!(grad[i] >= -KKT_TOL, "{name} {i}: {}", grad[i]);
+                    } else {
+                        assert!(grad[i].abs() <= KKT_TOL, "{name} {i}: {}", grad[i]);
+                    }
+                }
+            }
+        }
+        // A fit that is already non-negative stays bit for bit.
+        let enc = Encoding::from_name("ad-rbf").unwrap();
+        let mut c = vec![0.25f32; enc.coeffs_per_probe()];
+        assert_eq!(nonnegative_fit(&enc, &mut c).unwrap(), 0);
+        assert!(c.iter().all(|&v| v == 0.25));
+        for bad in ["sh3", "ad-ycocg", "ad-rgb"] {
+            let e = Encoding::from_name(bad).unwrap();
+            let mut c = vec![0f32; e.coeffs_per_probe()];
+            assert!(nonnegative_fit(&e, &mut c).is_err(), "{bad}");
+        }
+    }
 
     #[test]
     fn two_variable_closed_form() {

@@ -70,6 +70,8 @@ fn wgpu_format(f: TextureFormat) -> wgpu::TextureFormat {
         TextureFormat::Bc1Unorm => wgpu::TextureFormat::Bc1RgbaUnorm,
         TextureFormat::Rgba16Float => wgpu::TextureFormat::Rgba16Float,
         TextureFormat::Rgba32Float => wgpu::TextureFormat::Rgba32Float,
+        TextureFormat::Rg11b10Float => wgpu::TextureFormat::Rg11b10Ufloat,
+        TextureFormat::Rgb9e5Float => wgpu::TextureFormat::Rgb9e5Ufloat,
         other => panic!("no probe textures in {other:?}"),
     }
 }
