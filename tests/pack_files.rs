@@ -173,3 +173,45 @@ fn bc1_packing_with_sqrt_transfer_round_trips_through_files() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn nonnegative_lobes_need_no_bias_and_other_encodings_are_refused() {
+    let pack = |name: &str, o: &PackFileOptions| {
+        pack_file(Path::new(ROOM), &tmp(name), "room", o, &|_| {})
+    };
+    let ls = opts("ad-rbf", Storage::R11g11b10f, "ktx2");
+    let nn = PackFileOptions {
+        nonnegative: true,
+        ..ls.clone()
+    };
+    let (_, m_ls) = pack("ls", &ls).unwrap();
+    let (_, m_nn) = pack("nn", &nn).unwrap();
+    // The room's least-squares lobes go negative: every texture needs a bias; the
+    // non-negative fit needs none, and stores with less compression error.
+    assert!(m_ls.stats.textures_biased > 0);
+    assert_eq!(m_nn.stats.textures_biased, 0);
+    assert!(m_nn.textures.iter().all(|t| t.bias == [0.0; 3]));
+    let (e_ls, e_nn) = (m_ls.error.unwrap(), m_nn.error.unwrap());
+    assert!(e_nn.compression.rel_rmse.mean < e_ls.compression.rel_rmse.mean);
+    // The constraint costs conversion error (least squares is the optimum).
+    assert!(e_nn.conversion.rel_rmse.mean > e_ls.conversion.rel_rmse.mean);
+    // SH has no non-negative fit: an error naming the flag, nothing written.
+    let dir = tmp("nn-sh3");
+    let e = pack_file(
+        Path::new(ROOM),
+        &dir,
+        "room",
+        &PackFileOptions {
+            nonnegative: true,
+            ..opts("sh3", Storage::Rgba16f, "dds")
+        },
+        &|_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("--nonnegative") && e.contains("sh3"), "{e}");
+    assert!(!dir.join("room.json").exists());
+    for d in ["ls", "nn", "nn-sh3"] {
+        let _ = std::fs::remove_dir_all(tmp(d));
+    }
+}

@@ -38,7 +38,46 @@ fn opts() -> ReportOptions {
         storages: vec![Storage::Rgba32f, Storage::Bc6hSigned, Storage::Bc1],
         directions: 256,
         lookup_samples: 20_000,
+        peers: Vec::new(),
         ..Default::default()
+    }
+}
+
+#[test]
+fn report_measures_the_engine_peers_next_to_the_storages() {
+    use probepack::report::Peer;
+    let o = ReportOptions {
+        peers: Peer::ALL.to_vec(),
+        ..opts()
+    };
+    let r = run(&small_volume(), "small", &o).unwrap();
+    // 3 encodings × 3 storages, plus APV L1 on sh2, APV L2 and VLM on sh3.
+    assert_eq!(r.candidates.len(), 9 + 3);
+    let find = |e: &str, s: &str| {
+        r.candidates
+            .iter()
+            .find(|c| c.encoding == e && c.storage == s)
+            .unwrap_or_else(|| panic!("{e} {s}"))
+    };
+    for (enc, peer, bytes) in [
+        ("sh2", "unity-apv-l1", 16.0),
+        ("sh3", "unity-apv-l2", 32.0),
+        ("sh3", "unreal-vlm", 28.0),
+    ] {
+        let p = find(enc, peer);
+        assert_eq!(p.bytes_per_probe, bytes);
+        assert_eq!(p.profile, None);
+        // 8-bit normalised terms: a real but small loss, below BC1's at this size.
+        let bc1 = find(enc, "bc1");
+        assert!(p.compression.rel_rmse.mean > 0.0, "{peer}");
+        assert!(
+            p.compression.rel_rmse.mean < bc1.compression.rel_rmse.mean,
+            "{peer}: {} vs bc1 {}",
+            p.compression.rel_rmse.mean,
+            bc1.compression.rel_rmse.mean
+        );
+        // The same conversion as the encoding's other candidates.
+        assert_eq!(p.conversion, find(enc, "rgba32f").conversion);
     }
 }
 
