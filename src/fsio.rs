@@ -25,11 +25,17 @@ static TEMPS: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new())
 /// Folders already swept for stale temporaries by this process.
 static SWEPT: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
 
-fn register(p: &Path) {
-    TEMPS
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .push(p.to_path_buf());
+/// Creates a temporary (`create` makes the file or folder at `p`) and registers it, under
+/// the registry's lock: while [`exit_removing_temporaries`] holds that lock no new
+/// temporary appears, so everything it removes is everything there is.
+fn create_registered<T>(
+    p: &Path,
+    create: impl FnOnce(&Path) -> std::io::Result<T>,
+) -> std::io::Result<T> {
+    let mut t = TEMPS.lock().unwrap_or_else(|e| e.into_inner());
+    let made = create(p)?;
+    t.push(p.to_path_buf());
+    Ok(made)
 }
 
 fn unregister(p: &Path) {
@@ -39,14 +45,46 @@ fn unregister(p: &Path) {
     }
 }
 
-/// Removes every temporary file and folder this process has open (for a signal
-/// handler: the outputs stay as they were before the run). Returns how many it removed.
+/// Removes every temporary file and folder this process has open (the outputs stay as
+/// they were before the run). Returns how many it removed.
 pub fn remove_temporaries() -> usize {
-    let list = std::mem::take(&mut *TEMPS.lock().unwrap_or_else(|e| e.into_inner()));
-    list.iter()
+    let mut t = TEMPS.lock().unwrap_or_else(|e| e.into_inner());
+    remove_listed(&mut t)
+}
+
+/// For a signal handler: removes this process's temporaries and exits with `code`,
+/// holding the registry's lock to the end, so threads still writing can neither create
+/// a new temporary nor finish one into place meanwhile.
+pub fn exit_removing_temporaries(code: i32) -> ! {
+    let mut t = TEMPS.lock().unwrap_or_else(|e| e.into_inner());
+    remove_listed(&mut t);
+    std::process::exit(code)
+}
+
+/// How often a folder's removal is retried: a thread may add a file to it between the
+/// listing and the final `rmdir` of one attempt.
+const REMOVE_ATTEMPTS: usize = 5;
+
+fn remove_listed(list: &mut Vec<PathBuf>) -> usize {
+    std::mem::take(list)
+        .iter()
         .filter(|p| {
             if p.is_dir() {
-                std::fs::remove_dir_all(p).is_ok()
+                // Renamed first: a thread still writing into the folder by its path now
+                // fails instead of adding files while it is being removed. The new name
+                // keeps our marker, so a later run sweeps it if removal fails here.
+                let doomed = p.with_file_name(format!(
+                    ".removing{}",
+                    p.file_name()
+                        .map(|n| n.to_string_lossy())
+                        .unwrap_or_default()
+                ));
+                let gone = if std::fs::rename(p, &doomed).is_ok() {
+                    doomed
+                } else {
+                    p.to_path_buf()
+                };
+                (0..REMOVE_ATTEMPTS).any(|_| std::fs::remove_dir_all(&gone).is_ok())
             } else {
                 std::fs::remove_file(p).is_ok()
             }
@@ -214,12 +252,13 @@ pub fn write_atomic_with(
         remove_stale_temporaries(dir);
     }
     let tmp = temp_sibling(&target);
-    register(&tmp);
     let result = (|| -> std::io::Result<()> {
-        let file = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)?;
+        let file = create_registered(&tmp, |p| {
+            std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(p)
+        })?;
         let mut w = std::io::BufWriter::new(file);
         fill(&mut w)?;
         let file = w.into_inner().map_err(|e| e.into_error())?;
@@ -263,8 +302,7 @@ impl OutputSet {
         if tmp.exists() {
             std::fs::remove_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
         }
-        std::fs::create_dir(&tmp).map_err(|e| Error::io(&tmp, e))?;
-        register(&tmp);
+        create_registered(&tmp, std::fs::create_dir).map_err(|e| Error::io(&tmp, e))?;
         Ok(OutputSet {
             dir: dir.to_path_buf(),
             tmp,

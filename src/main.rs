@@ -368,10 +368,7 @@ fn report_out(
 fn main() {
     // SIGINT, SIGTERM and SIGHUP remove this run's temporary files and folders (its
     // outputs stay as they were before the run) and exit 130.
-    let _ = ctrlc::set_handler(|| {
-        probepack::fsio::remove_temporaries();
-        std::process::exit(130);
-    });
+    let _ = ctrlc::set_handler(|| probepack::fsio::exit_removing_temporaries(130));
     if let Err(e) = run() {
         // The chain, without causes that the message before already quotes.
         let mut msg = String::new();
