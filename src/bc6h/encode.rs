@@ -523,13 +523,13 @@ fn config(p: Bc6hProfile, measure: Bc6hMeasure) -> Config {
             // refinement and mode 11's follow-up: 13.6% fewer instructions on
             // volume64 (1.9% on grace, where more blocks then go on to two regions),
             // RMSLE -0.1% (volume64) to +2.4% (grace), still 12% under intel_tex_2
-            // basic's on grace (formats/bc6h.md). (With the linear measure, skipping
+            // basic's on grace (docs/bc6h-notes.md). (With the linear measure, skipping
             // it left an SF16 block of `tests/pack.rs` 1.5× the error.)
             refine_one_within: log,
             // Log measure: UF16 takes its best two-region candidate unrefined: 15%
             // fewer instructions on volume64 and 10% on grace, Default 12-18% faster,
             // RMSLE +1.5% (pisa) to +3.8% (grace), still under intel_tex_2 basic's on
-            // every image of the bench (formats/bc6h.md, session 8). SF16 keeps the
+            // every image of the bench (docs/bc6h-notes.md, "work cut where it bought nothing"). SF16 keeps the
             // round (the zero-crossing blocks of the tests need it).
             refine_two_unsigned: !log,
         },

@@ -47,7 +47,7 @@
 //!   refinement. With the log measure the blocks that go on to two regions skip the
 //!   one-region refinement and mode 11's follow-up, the two-region candidates are
 //!   compared unrefined, and only SF16 refines the best of them (UF16 takes it
-//!   unrefined: 12-18% faster for RMSLE +1.5-3.8%, `formats/bc6h.md`); with the
+//!   unrefined: 12-18% faster for RMSLE +1.5-3.8%, `docs/bc6h-notes.md`); with the
 //!   linear measure the one-region candidates and the best two-region candidate are
 //!   refined once (the two-region delta modes compared unrefined).
 //! - `Best`: all 14 modes, all 32 partitions, up to four refinements.

@@ -26,7 +26,7 @@
 //! Per-lane choices are written as selects of computed values, bit blends under lane
 //! masks ([`blend`]) or exclusive ors: a conditional store (`if c { a[l] = b }`)
 //! compiled to a branch per lane, and a choice between two values read from memory to
-//! a gather or to scalar reads through a chosen address (`formats/bc6h.md`, "what the
+//! a gather or to scalar reads through a chosen address (`docs/bc6h-notes.md`, "what the
 //! compiler made of the lane search"). A running minimum or best-so-far carried through
 //! a loop must stay in registers: as `if c { x } else { best }` (and, where the compiler
 //! saw through the mask, as a bit blend) it became a masked store to the stack, which
@@ -37,7 +37,7 @@
 //! was left out of line (a `call` in `objdump -d` of `phase_wide`), it ran as baseline
 //! x86-64 code outside the kernels' target features; those are written as loops or
 //! `#[inline(always)]` functions. [`keep_better`]'s lane mask is left out of line on
-//! purpose (`formats/bc6h.md`, "session 7").
+//! purpose (`docs/bc6h-notes.md`, "masked stores, calls out of line").
 //!
 //! A lane's result depends only on its own block (lanes never mix; padding lanes are
 //! discarded), and every compilation runs the same IEEE operations in the same order
