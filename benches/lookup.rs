@@ -26,7 +26,7 @@ fn dirs(n: usize) -> Vec<[f32; 3]> {
 
 fn bench(c: &mut Criterion) {
     let batch = dirs(1_000_000);
-    let single = dirs(1024);
+    let single = dirs(probepack::lookup::BENCH_DIRECTIONS);
     // One direction per call, 1024 calls per iteration: criterion's per-iteration
     // overhead (~5 ns here) would otherwise be added to every lookup and pull every
     // ratio toward 1.
@@ -35,15 +35,11 @@ fn bench(c: &mut Criterion) {
     for name in ENCODINGS {
         let enc = Encoding::from_name(name).unwrap();
         let lk = Lookup::new(&enc);
-        let probe: Vec<f32> = (0..enc.coeffs_per_probe())
-            .map(|i| (i as f32 * 0.37).sin())
-            .collect();
+        let probe = probepack::lookup::bench_probe(&enc);
+        // The harness `report` times (`lookup::lookup_ns`): the same function, the same
+        // directions and probe.
         g1.bench_function(BenchmarkId::from_parameter(name), |b| {
-            b.iter(|| {
-                for d in &single {
-                    black_box(lk.eval(black_box(&probe), *black_box(d)));
-                }
-            })
+            b.iter(|| probepack::lookup::single_pass(&lk, &probe, &single))
         });
     }
     g1.finish();
@@ -53,9 +49,7 @@ fn bench(c: &mut Criterion) {
     for name in ENCODINGS {
         let enc = Encoding::from_name(name).unwrap();
         let lk = Lookup::new(&enc);
-        let probe: Vec<f32> = (0..enc.coeffs_per_probe())
-            .map(|i| (i as f32 * 0.37).sin())
-            .collect();
+        let probe = probepack::lookup::bench_probe(&enc);
         let mut out = vec![[0.0f32; 3]; batch.len()];
         g2.bench_function(BenchmarkId::from_parameter(name), |b| {
             b.iter(|| {

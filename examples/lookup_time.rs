@@ -8,16 +8,13 @@ use std::time::Instant;
 
 fn main() {
     let names: Vec<String> = std::env::args().skip(1).collect();
-    let single = probepack::lookup::bench_directions(1024);
+    let single = probepack::lookup::bench_directions(probepack::lookup::BENCH_DIRECTIONS);
     let batch = probepack::lookup::bench_directions(1 << 20);
     let setups: Vec<(Lookup, Vec<f32>)> = names
         .iter()
         .map(|n| {
             let enc = Encoding::from_name(n).expect("encoding name");
-            let p = (0..enc.coeffs_per_probe())
-                .map(|i| (i as f32 * 0.37).sin())
-                .collect();
-            (Lookup::new(&enc), p)
+            (Lookup::new(&enc), probepack::lookup::bench_probe(&enc))
         })
         .collect();
     let mut best_s = vec![f64::MAX; names.len()];
@@ -25,13 +22,10 @@ fn main() {
     let mut out = vec![[0.0f32; 3]; batch.len()];
     for _round in 0..100 {
         for (k, (lk, p)) in setups.iter().enumerate() {
-            let t = Instant::now();
+            // The harness `report` times (`lookup::lookup_ns`): best pass of the round.
             for _ in 0..20 {
-                for d in &single {
-                    black_box(lk.eval(black_box(p), *black_box(d)));
-                }
+                best_s[k] = best_s[k].min(probepack::lookup::time_single_pass(lk, p, &single));
             }
-            best_s[k] = best_s[k].min(t.elapsed().as_secs_f64() * 1e9 / (20.0 * 1024.0));
             // Untimed first pass: whatever ran before (another encoding's code, the
             // previous round) must not be charged to this one.
             lk.eval_batch(black_box(p), &batch[..4096], &mut out[..4096]);

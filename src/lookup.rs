@@ -343,24 +343,51 @@ enum Fast {
     },
 }
 
-/// Measured ns per lookup of `enc` (one probe, scattered directions, one thread).
+/// Directions of one timed pass of the lookup harness ([`single_pass`]): few enough
+/// that they stay in L1 (12 KiB), so a pass times the lookup's arithmetic, not memory.
+pub const BENCH_DIRECTIONS: usize = 1024;
+
+/// The probe every lookup timing evaluates: `coeffs_per_probe` values `sin(0.37 i)`
+/// (non-zero, of both signs, the same on every run).
+pub fn bench_probe(enc: &Encoding) -> Vec<f32> {
+    (0..enc.coeffs_per_probe())
+        .map(|i| (i as f32 * 0.37).sin())
+        .collect()
+}
+
+/// The lookup harness: one lookup per direction of `dirs`, one direction at a time. The
+/// probe and a reference to each direction are black-boxed (the compiler can neither
+/// hoist the lookup out of the loop nor drop its channels) and each result is consumed.
+/// [`lookup_ns`] (`report`'s `lookup_ns`, the budget's record), `benches/lookup.rs`
+/// (`lookup-single`) and `examples/lookup_time.rs` all time this function, so their
+/// figures measure the same code.
+#[inline(never)]
+pub fn single_pass(lk: &Lookup, probe: &[f32], dirs: &[[f32; 3]]) {
+    for d in dirs {
+        std::hint::black_box(lk.eval(std::hint::black_box(probe), *std::hint::black_box(d)));
+    }
+}
+
+/// Nanoseconds per lookup of one timed [`single_pass`] of `lk` over `dirs`.
+pub fn time_single_pass(lk: &Lookup, probe: &[f32], dirs: &[[f32; 3]]) -> f64 {
+    let t = std::time::Instant::now();
+    single_pass(lk, probe, dirs);
+    t.elapsed().as_secs_f64() * 1e9 / dirs.len().max(1) as f64
+}
+
+/// Measured ns per lookup of `enc`: one thread, one direction at a time, the best of
+/// `samples / BENCH_DIRECTIONS` (at least 1) passes of [`single_pass`] over
+/// [`bench_directions`]`(BENCH_DIRECTIONS)` on [`bench_probe`], after one untimed pass.
+/// The best pass is the one least disturbed by other work on the machine, as README's
+/// lookup table (`examples/lookup_time.rs`, best of 100 rounds).
 pub fn lookup_ns(enc: &Encoding, samples: usize) -> f64 {
     let lk = Lookup::new(enc);
-    let probe: Vec<f32> = (0..enc.coeffs_per_probe())
-        .map(|i| (i as f32 * 0.37).sin())
-        .collect();
-    let dirs = crate::metrics::DirectionSet::fibonacci(4096).dirs_f32();
-    let mut acc = [0.0f32; 3];
-    let t = std::time::Instant::now();
-    for i in 0..samples {
-        let v = lk.eval(
-            std::hint::black_box(&probe),
-            dirs[(i * 2654435761) % dirs.len()],
-        );
-        acc[0] += v[0];
-    }
-    std::hint::black_box(acc);
-    t.elapsed().as_secs_f64() * 1e9 / samples.max(1) as f64
+    let probe = bench_probe(enc);
+    let dirs = bench_directions(BENCH_DIRECTIONS);
+    single_pass(&lk, &probe, &dirs);
+    (0..samples.div_ceil(BENCH_DIRECTIONS).max(1))
+        .map(|_| time_single_pass(&lk, &probe, &dirs))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// `n` unit directions, uniform on the sphere and the same on every run (a 64-bit LCG,
@@ -661,7 +688,7 @@ impl Lookup {
         let (dirs, out) = (&dirs[..n], &mut out[..n]);
         let mut done = 0;
         #[cfg(target_arch = "x86_64")]
-        if !matches!(self.fast, Fast::ShN(_)) && std::arch::is_x86_feature_detected!("avx2") {
+        if !matches!(self.fast, Fast::ShN(_)) && crate::isa::features().avx2 {
             // SAFETY: AVX2 is available on this CPU.
             done = unsafe { avx2::batch(self, probe, dirs, out) };
         }

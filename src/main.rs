@@ -1,9 +1,10 @@
 //! The `probepack` command line: a thin layer over the library (ripgrep style: typed
-//! errors in the library, `anyhow` only here).
+//! errors in the library, `anyhow` only here). It parses the arguments into the
+//! library's typed options, calls one library function per command, and prints.
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use probepack::basis::Basis;
+use probepack::progress::Event;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
@@ -281,55 +282,63 @@ fn parse_signal(s: Option<&str>) -> Result<Option<probepack::signal::StoredSigna
         .transpose()?)
 }
 
-fn parse_orders(s: &str) -> Result<Vec<usize>> {
-    let mut v = Vec::new();
-    for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        if let Some((a, b)) = part.split_once("..") {
-            let a: usize = a
-                .trim()
-                .parse()
-                .with_context(|| format!("--orders: '{part}' is not a range like 2..5"))?;
-            let b: usize = b
-                .trim()
-                .trim_start_matches('=')
-                .parse()
-                .with_context(|| format!("--orders: '{part}' is not a range like 2..5"))?;
-            v.extend(a..=b);
-        } else {
-            v.push(
-                part.parse()
-                    .with_context(|| format!("--orders: '{part}' is not an SH order"))?,
-            );
-        }
-    }
-    anyhow::ensure!(!v.is_empty(), "--orders: no orders given");
-    Ok(v)
+/// Draws the library's progress events on stderr, one bar per phase (steps done of the
+/// phase's total, elapsed time, the last step's name), only when stderr is a terminal
+/// and never with --quiet. A phase of unknown length (total 0) is a spinner.
+struct Bar {
+    enabled: bool,
+    bar: std::sync::Mutex<Option<indicatif::ProgressBar>>,
 }
 
-/// A progress bar on stderr that appears only after a second, and never when stderr is
-/// not a terminal or with --quiet.
-struct Progress {
-    bar: Option<indicatif::ProgressBar>,
-}
-
-impl Progress {
-    fn new(quiet: bool, what: &str) -> Progress {
-        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
-            let b = indicatif::ProgressBar::new_spinner();
-            b.set_message(what.to_string());
-            b.enable_steady_tick(std::time::Duration::from_millis(1000));
-            b
-        });
-        Progress { bar }
-    }
-    fn inc(&self, n: usize) {
-        if let Some(b) = &self.bar {
-            b.inc(n as u64);
+impl Bar {
+    fn new(quiet: bool) -> Bar {
+        Bar {
+            enabled: !quiet && std::io::stderr().is_terminal(),
+            bar: std::sync::Mutex::new(None),
         }
     }
-    fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish_and_clear();
+
+    fn event(&self, e: Event<'_>) {
+        if !self.enabled {
+            return;
+        }
+        let mut bar = self.bar.lock().unwrap_or_else(|p| p.into_inner());
+        match e {
+            Event::Begin { phase, total } => {
+                if let Some(b) = bar.take() {
+                    b.finish_and_clear();
+                }
+                let (b, template) = if total == 0 {
+                    (
+                        indicatif::ProgressBar::new_spinner(),
+                        "{prefix} {spinner} {pos} {elapsed} {wide_msg}",
+                    )
+                } else {
+                    (
+                        indicatif::ProgressBar::new(total),
+                        "{prefix} {bar:30} {pos}/{len} {elapsed} {wide_msg}",
+                    )
+                };
+                b.set_style(
+                    indicatif::ProgressStyle::with_template(template).expect("a valid template"),
+                );
+                b.set_prefix(phase.to_string());
+                b.enable_steady_tick(std::time::Duration::from_millis(1000));
+                *bar = Some(b);
+            }
+            Event::Advance { n, item } => {
+                if let Some(b) = bar.as_ref() {
+                    b.inc(n);
+                    if !item.is_empty() {
+                        b.set_message(item.to_string());
+                    }
+                }
+            }
+            Event::End => {
+                if let Some(b) = bar.take() {
+                    b.finish_and_clear();
+                }
+            }
         }
     }
 }
@@ -346,7 +355,8 @@ fn report_out(
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let r = probepack::report::run(data, &name, opts)?;
+    let bar = Bar::new(quiet);
+    let r = probepack::report::run_with(data, &name, opts, &|e| bar.event(e))?;
     let files = probepack::report::write_outputs(output, &r)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
@@ -363,7 +373,7 @@ fn main() {
     // SIGINT, SIGTERM and SIGHUP remove this run's temporary files and folders (its
     // outputs stay as they were before the run) and exit 130.
     let _ = ctrlc::set_handler(|| {
-        probepack::fsio::remove_temporaries();
+        probepack::remove_temporaries();
         std::process::exit(130);
     });
     if let Err(e) = run() {
@@ -409,12 +419,8 @@ fn run() -> Result<()> {
                     .map(FormatKind::from_name)
                     .transpose()?,
                 read: ReadOptions {
-                    non_finite: if sanitize {
-                        probepack::probe::NonFinitePolicy::Zero
-                    } else {
-                        probepack::probe::NonFinitePolicy::Reject
-                    },
                     filament_mirrored: !filament_no_mirror,
+                    ..read_options(sanitize)
                 },
                 write: WriteOptions {
                     filament_mirrored: !filament_no_mirror,
@@ -427,9 +433,18 @@ fn run() -> Result<()> {
                 nonnegative,
                 signal: parse_signal(signal.as_deref())?,
             };
-            let bar = Progress::new(quiet, "converting");
-            let report = probepack::convert::convert_file(&input, &output, &opts, &|n| bar.inc(n))?;
-            bar.finish();
+            let bar = Bar::new(quiet);
+            bar.event(Event::Begin {
+                phase: "probes",
+                total: 0,
+            });
+            let report = probepack::convert_file(&input, &output, &opts, &|n| {
+                bar.event(Event::Advance {
+                    n: n as u64,
+                    item: "",
+                })
+            })?;
+            bar.event(Event::End);
             if quiet {
                 return Ok(());
             }
@@ -486,20 +501,13 @@ fn run() -> Result<()> {
             signal,
             quiet,
         } => {
-            use probepack::pack::{PackOptions, Storage};
+            use probepack::pack::PackOptions;
             let opts = probepack::pack::pipeline::PackFileOptions {
                 from: from
                     .as_deref()
                     .map(probepack::io::FormatKind::from_name)
                     .transpose()?,
-                read: probepack::io::ReadOptions {
-                    non_finite: if sanitize {
-                        probepack::probe::NonFinitePolicy::Zero
-                    } else {
-                        probepack::probe::NonFinitePolicy::Reject
-                    },
-                    ..Default::default()
-                },
+                read: read_options(sanitize),
                 encoding,
                 pack: PackOptions::with_profile(texture, profile, transfer),
                 container,
@@ -510,20 +518,12 @@ fn run() -> Result<()> {
                     .map(probepack::budget::Budget::parse)
                     .transpose()?,
                 candidates: if candidates.is_empty() {
-                    probepack::encoding::default_candidates()
-                        .into_iter()
-                        .flat_map(|e| Storage::ALL.iter().map(move |s| (e.clone(), *s)))
-                        .collect()
+                    probepack::pack::pipeline::default_candidates()
                 } else {
                     candidates
                         .iter()
-                        .map(|c| {
-                            let (e, t) = c.split_once(':').with_context(|| {
-                                format!("--candidates: '{c}' is not ENCODING:TEXTURE")
-                            })?;
-                            Ok((e.parse()?, t.parse()?))
-                        })
-                        .collect::<Result<Vec<_>>>()?
+                        .map(|c| probepack::pack::pipeline::parse_candidate(c))
+                        .collect::<Result<Vec<_>, _>>()?
                 },
                 per_brick,
                 signal: parse_signal(signal.as_deref())?,
@@ -534,26 +534,33 @@ fn run() -> Result<()> {
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_else(|| "volume".into())
             });
-            let bar = Progress::new(quiet, "packing");
+            let bar = Bar::new(quiet);
             let (path, m) =
-                probepack::pack::pipeline::pack_file(&input, &output, &stem, &opts, &|n| {
-                    bar.inc(n)
-                })?;
-            bar.finish();
+                probepack::pack_file_with(&input, &output, &stem, &opts, &|e| bar.event(e))?;
             let e = m.error.as_ref().context("no error summary")?;
             if quiet {
                 return Ok(());
             }
-            eprintln!(
-                "{}: {} {} textures ({} {}) of {:?} probes; wrote {}",
-                input.display(),
-                m.textures.len(),
-                m.encoding,
-                m.storage,
-                m.container,
-                m.dims,
-                path.display()
-            );
+            if m.bricks.is_some() {
+                eprintln!(
+                    "{}: per-brick pack ({}) of {:?} probes; wrote {}",
+                    input.display(),
+                    m.container,
+                    m.dims,
+                    path.display()
+                );
+            } else {
+                eprintln!(
+                    "{}: {} {} textures ({} {}) of {:?} probes; wrote {}",
+                    input.display(),
+                    m.textures.len(),
+                    m.encoding,
+                    m.storage,
+                    m.container,
+                    m.dims,
+                    path.display()
+                );
+            }
             eprintln!(
                 "  stored signal: {} (scale {})",
                 m.convention["signal"].as_str().unwrap_or("?"),
@@ -571,7 +578,7 @@ fn run() -> Result<()> {
             }
             if let Some(b) = &m.bricks {
                 eprintln!(
-                    "  {} bricks of {}³ probes: {} constant ({} without a valid probe), {} upgraded for the volume-wide budget; {:.2} bytes/probe{}",
+                    "  budget per brick: {} bricks of {}³ probes: {} constant ({} without a valid probe), {} upgraded for the volume-wide budget; {:.2} bytes/probe{}; chosen encoding and storage per brick:",
                     b.bricks.len(),
                     b.size,
                     b.constant_bricks,
@@ -744,51 +751,7 @@ fn run() -> Result<()> {
                 })
                 .collect::<Result<_>>()?;
             opts.signal = parse_signal(signal.as_deref())?;
-            let ext = input
-                .extension()
-                .map(|e| e.to_string_lossy().to_ascii_lowercase())
-                .unwrap_or_default();
-            let as_map = from.as_deref() == Some("envmap") || (from.is_none() && ext == "hdr");
-            let map_policy = read_options(sanitize).non_finite;
-            let data = if as_map {
-                let (map, _) = probepack::envmap::EnvMap::read(&input, map_policy)?;
-                Input::EnvMap(Box::new(map))
-            } else {
-                let kind = from
-                    .as_deref()
-                    .map(probepack::io::FormatKind::from_name)
-                    .transpose()?;
-                let loaded = match probepack::io::read(&input, kind, &read_options(sanitize)) {
-                    Ok(l) => l,
-                    Err(e) if ext == "exr" && kind.is_none() => {
-                        // Not a coefficient volume: try it as an environment map.
-                        match probepack::envmap::EnvMap::read(&input, map_policy) {
-                            Ok((map, _)) => {
-                                return report_out(
-                                    &Input::EnvMap(Box::new(map)),
-                                    &input,
-                                    &output,
-                                    &opts,
-                                    json,
-                                    quiet,
-                                );
-                            }
-                            Err(_) => return Err(e.into()),
-                        }
-                    }
-                    Err(e) => return Err(e.into()),
-                };
-                let data = probepack::convert::canonical(loaded.data)?;
-                let meta = probepack::pack::pipeline::volume_meta(&data);
-                let set = data.set();
-                Input::Probes {
-                    encoding: set.encoding.clone(),
-                    coeffs: set.coeffs.clone(),
-                    dims: meta.dims,
-                    valid: meta.valid,
-                    convention: set.convention,
-                }
-            };
+            let data = Input::read(&input, from.as_deref(), &read_options(sanitize))?;
             report_out(&data, &input, &output, &opts, json, quiet)?;
         }
         Cmd::Check { json } => {
@@ -810,19 +773,8 @@ fn run() -> Result<()> {
             cumulative,
             json,
         } => {
-            let orders = parse_orders(&orders)?;
-            let names: Vec<String> = if bases.is_empty() {
-                probepack::basis::TABLE_BASES
-                    .iter()
-                    .map(|s| s.to_string())
-                    .collect()
-            } else {
-                bases
-            };
-            let bases = names
-                .iter()
-                .map(|n| Basis::from_name(n))
-                .collect::<Result<Vec<_>, _>>()?;
+            let orders = probepack::table::parse_orders(&orders)?;
+            let bases = probepack::table::bases(&bases)?;
             let rows = probepack::table::table(&bases, &orders)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&rows)?);

@@ -152,3 +152,59 @@ pub fn render_text(rows: &[MetricRow], show_cumulative: bool) -> String {
     s.push_str("published: the paper's table; 'c' marks its cumulative form sqrt(sum_k e_k^2) (icosahedral rows).\n");
     s
 }
+
+/// `probepack table --orders`: SH orders as a comma-separated list of orders and ranges
+/// (`2..5`, `2..=5`, `2,3,9`). An error names the part that is neither, or an empty list.
+pub fn parse_orders(s: &str) -> Result<Vec<usize>> {
+    let bad = |part: &str, what: &str| Error::input("<argument --orders>", "", what, part);
+    let mut v = Vec::new();
+    for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        if let Some((a, b)) = part.split_once("..") {
+            let a: usize = a
+                .trim()
+                .parse()
+                .map_err(|_| bad(part, "a range like 2..5"))?;
+            let b: usize = b
+                .trim()
+                .trim_start_matches('=')
+                .parse()
+                .map_err(|_| bad(part, "a range like 2..5"))?;
+            v.extend(a..=b);
+        } else {
+            v.push(part.parse().map_err(|_| bad(part, "an SH order"))?);
+        }
+    }
+    if v.is_empty() {
+        return Err(bad(s, "at least one SH order"));
+    }
+    Ok(v)
+}
+
+/// `probepack table --bases`: the named bases, or [`crate::basis::TABLE_BASES`] when
+/// `names` is empty.
+pub fn bases(names: &[String]) -> Result<Vec<Basis>> {
+    if names.is_empty() {
+        crate::basis::TABLE_BASES
+            .iter()
+            .map(|n| Basis::from_name(n))
+            .collect()
+    } else {
+        names.iter().map(|n| Basis::from_name(n)).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn orders_parse_lists_and_ranges_and_refuse_the_rest() {
+        assert_eq!(parse_orders("2..5").unwrap(), [2, 3, 4, 5]);
+        assert_eq!(parse_orders("2..=4, 9").unwrap(), [2, 3, 4, 9]);
+        assert_eq!(parse_orders("3").unwrap(), [3]);
+        for bad in ["", " , ", "2..x", "two", "1..2..3"] {
+            let e = parse_orders(bad).unwrap_err().to_string();
+            assert!(e.contains("--orders"), "{bad:?}: {e}");
+        }
+    }
+}

@@ -171,17 +171,12 @@ pub(crate) fn isa_available() -> Isa {
 }
 
 fn detect_isa() -> Isa {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::is_x86_feature_detected as has;
-        if has!("avx2") && has!("fma") {
-            if has!("avx512f") && has!("avx512bw") && has!("avx512dq") && has!("avx512vl") {
-                return Isa::Avx512;
-            }
-            return Isa::Avx2;
-        }
+    let f = crate::isa::features();
+    match (f.avx2 && f.fma, f.avx512) {
+        (true, true) => Isa::Avx512,
+        (true, false) => Isa::Avx2,
+        (false, _) => Isa::Portable,
     }
-    Isa::Portable
 }
 
 #[cfg(test)]

@@ -24,7 +24,7 @@ pub(super) const MAX: usize = 36;
 
 /// Whether this CPU can run [`rgb_kernel`].
 pub(super) fn available() -> bool {
-    is_x86_feature_detected!("avx")
+    crate::isa::features().avx
 }
 
 /// `lo[..4]` in the low half, `hi[..4]` in the high half.

@@ -493,7 +493,8 @@ pub struct BrickPack {
 /// Chooses, per brick of side `size`, the cheapest of `candidates` that meets `budget`
 /// (constant bricks first), and encodes the atlases. `input` is probe-major in
 /// `input_enc`; `valid` flags probes to measure (invalid ones are filled by dilation
-/// and not measured). `per_volume_bytes` is recorded for comparison.
+/// and not measured). `per_volume_bytes` is recorded for comparison. `progress` gets a
+/// `"bricks"` phase: the bricks decided after each candidate tried, named by it.
 #[allow(clippy::too_many_arguments)]
 pub fn pack_bricks(
     input_enc: &Encoding,
@@ -506,6 +507,7 @@ pub fn pack_bricks(
     opts: &PackOptions,
     directions: usize,
     per_volume_bytes: Option<f64>,
+    progress: crate::progress::Progress<'_>,
 ) -> Result<BrickPack> {
     let grid = BrickGrid::new(dims, size)?;
     let icpp = input_enc.coeffs_per_probe();
@@ -586,6 +588,7 @@ pub fn pack_bricks(
         opts: *opts,
     };
     let nb = grid.count();
+    let phase = crate::progress::Phase::begin(progress, "bricks", nb);
     let mut choice: Vec<Option<usize>> = vec![None; nb];
     let mut trials: Vec<Option<Trial>> = (0..nb).map(|_| None).collect();
     let mut empty = 0;
@@ -602,18 +605,27 @@ pub fn pack_bricks(
             trials[b] = t;
         }
     }
+    phase.step(empty, "bricks without a valid probe");
     for (ci, &c) in search.cands.iter().enumerate() {
         let todo: Vec<usize> = (0..nb).filter(|&b| choice[b].is_none()).collect();
         if todo.is_empty() {
             break;
         }
+        let mut decided = 0;
         for (&b, t) in todo.iter().zip(search.trial(c, &todo)?) {
             if brick_summary(&t.errors).is_none_or(|s| budget.met(&s)) {
                 choice[b] = Some(ci);
                 trials[b] = Some(t);
+                decided += 1;
             }
         }
+        let enc = search.encs[c.enc].prep.encoding.name();
+        phase.step(
+            decided,
+            &format!("{enc} {}", c.storage.map_or("constant", |s| s.name())),
+        );
     }
+    drop(phase);
     if let Some(b) = choice.iter().position(Option::is_none) {
         return Err(Error::input(
             "<argument --budget>",

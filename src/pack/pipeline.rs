@@ -42,6 +42,23 @@ pub struct PackFileOptions {
     pub signal: Option<crate::signal::StoredSignal>,
 }
 
+/// The budget search's default candidates: every default encoding
+/// ([`crate::encoding::default_candidates`]) × every storage ([`Storage::ALL`]).
+pub fn default_candidates() -> Vec<(Encoding, Storage)> {
+    crate::encoding::default_candidates()
+        .into_iter()
+        .flat_map(|e| Storage::ALL.iter().map(move |s| (e.clone(), *s)))
+        .collect()
+}
+
+/// One budget candidate written `ENCODING:TEXTURE` (`pack --candidates`).
+pub fn parse_candidate(s: &str) -> Result<(Encoding, Storage)> {
+    let (e, t) = s
+        .split_once(':')
+        .ok_or_else(|| Error::input("<argument --candidates>", "", "ENCODING:TEXTURE", s))?;
+    Ok((e.parse()?, t.parse()?))
+}
+
 /// A probe set becomes an N × 1 × 1 volume; a volume keeps its grid.
 pub fn volume_meta(data: &ProbeData) -> VolumeMeta {
     let convention = serde_json::to_value(crate::io::native_json::convention_to_doc(
@@ -282,12 +299,31 @@ fn stored_signal(data: &ProbeData, opts: &PackFileOptions) -> Result<crate::sign
 /// candidate that meets it), leaves out what the scene does not need, packs it into
 /// `dir` (textures and `{stem}.json`), decodes the written files and records the
 /// measured error in the manifest. Returns the manifest path and the manifest.
+/// `progress` gets the steps of every phase (probes converted; with a budget,
+/// candidates measured and bricks decided): [`pack_file_with`] tells them apart.
 pub fn pack_file(
     input: &Path,
     dir: &Path,
     stem: &str,
     opts: &PackFileOptions,
     progress: &(dyn Fn(usize) + Sync),
+) -> Result<(PathBuf, Manifest)> {
+    pack_file_with(input, dir, stem, opts, &|e| {
+        if let crate::progress::Event::Advance { n, .. } = e {
+            progress(n as usize)
+        }
+    })
+}
+
+/// [`pack_file`] with its phases reported to `progress`: `"probes"` (the conversion),
+/// or with a budget `"candidates"` (each measured, cheapest first, until one meets the
+/// budget; per volume also with `--per-brick`, for comparison) and `"bricks"`.
+pub fn pack_file_with(
+    input: &Path,
+    dir: &Path,
+    stem: &str,
+    opts: &PackFileOptions,
+    progress: crate::progress::Progress<'_>,
 ) -> Result<(PathBuf, Manifest)> {
     if !super::manifest::is_plain_name(stem) || stem.starts_with('.') {
         return Err(Error::input(
@@ -325,6 +361,7 @@ pub fn pack_file(
             &meta0,
             budget,
             size,
+            progress,
         )?;
         let name = format!("{stem}.json");
         set.commit(&name, &[input])?;
@@ -333,7 +370,9 @@ pub fn pack_file(
     let (to, storage, record, data, prep, textures, stats) = match &opts.budget {
         None => {
             let to = opts.encoding.clone();
-            let (data, _conv) = crate::convert::convert_data(data, &to, progress)?;
+            let phase = crate::progress::Phase::begin(progress, "probes", probes);
+            let (data, _conv) = crate::convert::convert_data(data, &to, &|n| phase.step(n, ""))?;
+            drop(phase);
             let prep = prepare(&to, &data.set().coeffs, meta0.dims, meta0.valid.as_deref());
             let (textures, stats) = prep.pack(meta0.dims, &opts.pack)?;
             (to, opts.pack.storage, None, data, prep, textures, stats)
@@ -347,6 +386,7 @@ pub fn pack_file(
                 &opts.candidates,
                 &opts.pack,
                 opts.directions,
+                progress,
             )?;
             let t = &rec.tried[rec.chosen];
             let storage = Storage::from_name(&t.storage)?;
@@ -406,7 +446,14 @@ pub fn search_budget(
     directions: usize,
 ) -> Result<BudgetRecord> {
     search_budget_packed(
-        input_enc, input, meta, budget, candidates, pack_opts, directions,
+        input_enc,
+        input,
+        meta,
+        budget,
+        candidates,
+        pack_opts,
+        directions,
+        &crate::progress::silent,
     )
     .map(|(r, _)| r)
 }
@@ -420,7 +467,8 @@ struct Chosen {
 }
 
 /// [`search_budget`], also returning the chosen candidate's packing (so it is not
-/// packed again).
+/// packed again); each candidate measured is a step of a `"candidates"` phase.
+#[allow(clippy::too_many_arguments)]
 fn search_budget_packed(
     input_enc: &Encoding,
     input: &[f32],
@@ -429,6 +477,7 @@ fn search_budget_packed(
     candidates: &[(Encoding, Storage)],
     pack_opts: &PackOptions,
     directions: usize,
+    progress: crate::progress::Progress<'_>,
 ) -> Result<(BudgetRecord, Chosen)> {
     let set = DirectionSet::fibonacci(directions);
     let valid = meta.valid.as_deref();
@@ -467,6 +516,7 @@ fn search_budget_packed(
         )
     });
     let mut tried = Vec::new();
+    let phase = crate::progress::Phase::begin(progress, "candidates", order.len());
     for (bytes, ns, k, st) in order {
         let (prep, _, _) = &preps[k];
         let (tex, stats) = prep.pack(
@@ -491,6 +541,7 @@ fn search_budget_packed(
             .map(|l| Budget::measured(l, &s))
             .collect();
         let met = budget.met(&s);
+        phase.step(1, &format!("{} {}", prep.encoding.name(), st.name()));
         let written =
             tex.iter().filter(|t| t.texture.is_some()).count() as f64 * st.bytes_per_texel();
         tried.push(Tried {
@@ -546,9 +597,10 @@ fn pack_file_bricks(
     meta: &VolumeMeta,
     budget: &Budget,
     size: u32,
+    progress: crate::progress::Progress<'_>,
 ) -> Result<(PathBuf, Manifest)> {
     // The per-volume choice, for comparison (none may meet the budget).
-    let per_volume = search_budget(
+    let per_volume = search_budget_packed(
         input_enc,
         input,
         meta,
@@ -556,7 +608,9 @@ fn pack_file_bricks(
         &opts.candidates,
         &opts.pack,
         opts.directions,
+        progress,
     )
+    .map(|(r, _)| r)
     .ok()
     .map(|r| r.tried[r.chosen].bytes_per_probe);
     let bp = super::bricks::pack_bricks(
@@ -570,6 +624,7 @@ fn pack_file_bricks(
         &opts.pack,
         opts.directions,
         per_volume,
+        progress,
     )?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut bm = bp.manifest;

@@ -5,8 +5,10 @@
 //! and against bytes. Outputs: terminal table, JSON (`formats/report-json.md`), CSV,
 //! Markdown, an SVG plot and PNG heat maps.
 
+mod input;
 mod output;
 
+pub use input::ENVMAP_FROM;
 pub use output::write_outputs;
 
 use crate::encoding::{Converter, Encoding};
@@ -272,6 +274,17 @@ fn signal_input(
 
 /// Runs the report.
 pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
+    run_with(input, name, opts, &crate::progress::silent)
+}
+
+/// [`run`], reporting a `"candidates"` phase to `progress`: one step per encoding ×
+/// storage × profile measured, named `"ENCODING STORAGE[ PROFILE]"`.
+pub fn run_with(
+    input: &Input,
+    name: &str,
+    opts: &ReportOptions,
+    progress: crate::progress::Progress<'_>,
+) -> Result<Report> {
     let start = Instant::now();
     let set = DirectionSet::fibonacci(opts.directions);
     if opts.profiles.is_empty() {
@@ -300,6 +313,19 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
         Input::EnvMap(_) => (vec![true], [1, 1, 1], "envmap"),
     };
     let nvalid = valid.iter().filter(|&&v| v).count();
+    let per_encoding: usize = opts
+        .storages
+        .iter()
+        .map(|&st| {
+            if has_profiles(st) {
+                opts.profiles.len()
+            } else {
+                1
+            }
+        })
+        .sum();
+    let phase =
+        crate::progress::Phase::begin(progress, "candidates", opts.encodings.len() * per_encoding);
     // The input in each signal some candidate stores, computed once per signal.
     let mut signals: Vec<SignalInput> = Vec::new();
     let mut candidates = Vec::new();
@@ -361,6 +387,13 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
                 let c = prep.decode(&tex, reference.len())?;
                 let bytes = prep.left_out(&tex, st).bytes_per_probe;
                 stored.push((st, pr.map(|p| p.name()), c, ms(t), bytes));
+                phase.step(
+                    1,
+                    &match pr {
+                        Some(p) => format!("{} {} {}", enc.name(), st.name(), p.name()),
+                        None => format!("{} {}", enc.name(), st.name()),
+                    },
+                );
             }
         }
         // One pass over probes: float reconstruction once, each storage once.
