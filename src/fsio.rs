@@ -302,7 +302,7 @@ impl OutputSet {
         if tmp.exists() {
             std::fs::remove_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
         }
-        create_registered(&tmp, std::fs::create_dir).map_err(|e| Error::io(&tmp, e))?;
+        create_registered(&tmp, |p| std::fs::create_dir(p)).map_err(|e| Error::io(&tmp, e))?;
         Ok(OutputSet {
             dir: dir.to_path_buf(),
             tmp,
