@@ -43,6 +43,22 @@ fn corpus_and_crashes_replay_without_panic_or_hang() {
     );
 }
 
+/// Every reader behind the dispatcher has corpus entries, so the replay (and a
+/// campaign seeded from the corpus) reaches each one.
+#[test]
+fn every_reader_has_corpus_entries() {
+    let mut seen = [0usize; dispatch::TARGETS];
+    for e in std::fs::read_dir("fuzz/corpus/readers").unwrap() {
+        let b = std::fs::read(e.unwrap().path()).unwrap();
+        if let Some(&s) = b.first() {
+            seen[s as usize % dispatch::TARGETS] += 1;
+        }
+    }
+    for (s, &k) in seen.iter().enumerate() {
+        assert!(k > 0, "no corpus entry for reader {}", dispatch::name(s));
+    }
+}
+
 /// Deterministic mutations of every corpus file (byte flips, truncations, insertions),
 /// a cheap stand-in between coverage-guided runs: [`MUTANTS`] per file.
 const MUTANTS: usize = 1000;
@@ -152,6 +168,14 @@ fn write_seed_corpus() {
                 &bytes,
             );
         }
+        if ext == "env" || ext == "ppvol" || ext == "exr" {
+            // Detection by magic, without an extension.
+            save(
+                dispatch::selector("detect").unwrap(),
+                &format!("{}-magic.seed", kind.name()),
+                &bytes,
+            );
+        }
     }
     // The readers without a writer.
     let yaml = {
@@ -171,6 +195,65 @@ fn write_seed_corpus() {
     save(index(FormatKind::BabylonJson), "babylon-json.seed", &header);
     let room = std::fs::read("fixtures/room/room.json").unwrap();
     save(index(FormatKind::RawLayout), "raw-layout.seed", &room);
+    // Environment maps: a lat-long map and a cube cross, RLE (.hdr) and f32/f16 (.exr).
+    let sel = |name: &str| dispatch::selector(name).unwrap();
+    let texel = |x: u32, y: u32| {
+        [
+            0.5 + x as f32 * 0.25,
+            1.0 + y as f32,
+            0.125 * (x * y) as f32,
+        ]
+    };
+    for (w, h, name) in [(16u32, 8u32, "latlong"), (8, 6, "cross")] {
+        let p = tmp.join(format!("{name}.hdr"));
+        image::ImageBuffer::<image::Rgb<f32>, Vec<f32>>::from_fn(w, h, |x, y| {
+            image::Rgb(texel(x, y))
+        })
+        .save(&p)
+        .unwrap();
+        save(
+            sel("envmap-hdr"),
+            &format!("envmap-hdr-{name}.seed"),
+            &std::fs::read(&p).unwrap(),
+        );
+    }
+    let p = tmp.join("f32.exr");
+    exr::prelude::write_rgb_file(&p, 8, 4, |x, y| {
+        let v = texel(x as u32, y as u32);
+        (v[0], v[1], v[2])
+    })
+    .unwrap();
+    save(
+        sel("envmap-exr"),
+        "envmap-exr-f32.seed",
+        &std::fs::read(&p).unwrap(),
+    );
+    let p = tmp.join("f16.exr");
+    exr::prelude::write_rgba_file(&p, 8, 6, |x, y| {
+        let v = texel(x as u32, y as u32);
+        let f = half::f16::from_f32;
+        (f(v[0]), f(v[1]), f(v[2]), f(1.0))
+    })
+    .unwrap();
+    save(
+        sel("envmap-exr"),
+        "envmap-exr-f16.seed",
+        &std::fs::read(&p).unwrap(),
+    );
+    // A raw dump: SH3 interleaved RGB, 2 probes, tightly packed (dispatch::raw_dump).
+    let mut dump = vec![2u8, 0, 2];
+    for v in small_set("sh3", 27, 2).coeffs {
+        dump.extend_from_slice(&v.to_le_bytes());
+    }
+    save(sel("raw-dump"), "raw-dump.seed", &dump);
+    // The PPVOL header as the streamed conversion reads it.
+    let p = tmp.join("stream.ppvol");
+    io::write(&p, FormatKind::NativeBin, &vol, &WriteOptions::default()).unwrap();
+    save(
+        sel("ppvol-stream-header"),
+        "ppvol-stream-header.seed",
+        &std::fs::read(&p).unwrap(),
+    );
     // A packed volume: its DDS, KTX2 and manifest.
     let vol_dir = tmp.join("vol");
     let json = tmp.join("vol.json");

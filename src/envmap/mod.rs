@@ -244,6 +244,16 @@ impl EnvMap {
         read::read(path, policy)
     }
 
+    /// [`EnvMap::read`] on the bytes of one `.hdr` or `.exr` file already in memory:
+    /// `path`'s extension picks the decoder and `path` names the file in errors.
+    pub fn read_bytes(
+        path: &Path,
+        bytes: &[u8],
+        policy: NonFinitePolicy,
+    ) -> Result<(EnvMap, ReadStats)> {
+        read::read_bytes(path, bytes, policy)
+    }
+
     /// The layout.
     pub fn layout(&self) -> Layout {
         self.layout

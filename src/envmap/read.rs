@@ -36,9 +36,14 @@ fn extension(path: &Path) -> Option<String> {
 }
 
 fn read_image(path: &Path) -> Result<Raw> {
+    let bytes = crate::fsio::read_file(path)?;
+    decode_image(path, &bytes)
+}
+
+fn decode_image(path: &Path, bytes: &[u8]) -> Result<Raw> {
     match extension(path).as_deref() {
-        Some("hdr") => read_hdr(path),
-        Some("exr") => read_exr(path),
+        Some("hdr") => read_hdr(path, bytes),
+        Some("exr") => read_exr(path, bytes),
         _ => Err(Error::input(
             path,
             "file name",
@@ -51,10 +56,9 @@ fn read_image(path: &Path) -> Result<Raw> {
     }
 }
 
-fn read_hdr(path: &Path) -> Result<Raw> {
+fn read_hdr(path: &Path, bytes: &[u8]) -> Result<Raw> {
     use image::ImageDecoder;
-    let bytes = crate::fsio::read_file(path)?;
-    let dec = image::codecs::hdr::HdrDecoder::new(Cursor::new(&bytes[..])).map_err(|e| {
+    let dec = image::codecs::hdr::HdrDecoder::new(Cursor::new(bytes)).map_err(|e| {
         Error::input(
             path,
             "header",
@@ -103,10 +107,9 @@ fn read_hdr(path: &Path) -> Result<Raw> {
     })
 }
 
-fn read_exr(path: &Path) -> Result<Raw> {
-    let bytes = crate::fsio::read_file(path)?;
+fn read_exr(path: &Path, bytes: &[u8]) -> Result<Raw> {
     let bad = |pos: &str, expected: &str, found: String| Error::input(path, pos, expected, found);
-    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(&bytes[..]), false)
+    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
         .map_err(|e| bad("header", "an OpenEXR header", e.to_string()))?;
     let header = meta
         .headers
@@ -144,7 +147,7 @@ fn read_exr(path: &Path) -> Result<Raw> {
         .first_valid_layer()
         .all_attributes()
         .non_parallel()
-        .from_buffered(Cursor::new(&bytes[..]))
+        .from_buffered(Cursor::new(bytes))
         .map_err(|e| bad("pixel data", "readable R, G, B channels", e.to_string()))?;
     let size = image.layer_data.size;
     if size.width() != width || size.height() != height {
@@ -210,11 +213,26 @@ fn cross_face(raw: &Raw, n: usize, f: usize) -> Vec<[f32; 3]> {
 }
 
 pub(super) fn read(path: &Path, policy: NonFinitePolicy) -> Result<(EnvMap, ReadStats)> {
-    let mut stats = ReadStats::default();
     if path.is_dir() {
         return read_faces(path, policy);
     }
-    let mut raw = read_image(path)?;
+    let raw = read_image(path)?;
+    from_raw(path, raw, policy)
+}
+
+/// [`read`] on the bytes of one `.hdr` or `.exr` file (`path` picks the decoder by
+/// its extension and names the file in errors).
+pub(super) fn read_bytes(
+    path: &Path,
+    bytes: &[u8],
+    policy: NonFinitePolicy,
+) -> Result<(EnvMap, ReadStats)> {
+    let raw = decode_image(path, bytes)?;
+    from_raw(path, raw, policy)
+}
+
+fn from_raw(path: &Path, mut raw: Raw, policy: NonFinitePolicy) -> Result<(EnvMap, ReadStats)> {
+    let mut stats = ReadStats::default();
     screen(path, &mut raw, policy, &mut stats)?;
     let (w, h) = (raw.width, raw.height);
     if w == 2 * h {
