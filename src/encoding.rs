@@ -197,6 +197,25 @@ impl Encoding {
     }
 }
 
+impl Encoding {
+    /// [`Encoding::from_name`] restricted to the encodings probe data may be stored in
+    /// (what `convert --to` and `pack --encoding` accept): an unknown name, or SH above
+    /// order [`crate::names::MAX_STORED_SH_ORDER`], is an error listing exactly those
+    /// ([`crate::names::stored_encoding_names`]).
+    pub fn from_stored_name(name: &str) -> Result<Encoding> {
+        let e = Encoding::from_name(name).map_err(|e| match e {
+            Error::UnknownName { kind, name, .. } => Error::UnknownName {
+                kind,
+                name,
+                known: crate::names::stored_encoding_names(),
+            },
+            e => e,
+        })?;
+        crate::probe::stored_coeffs(&e)?;
+        Ok(e)
+    }
+}
+
 impl std::str::FromStr for Encoding {
     type Err = Error;
     fn from_str(s: &str) -> Result<Encoding> {

@@ -31,7 +31,7 @@ enum Cmd {
         #[arg(long)]
         from: Option<String>,
         /// Target encoding.
-        #[arg(long, help = format!("Target encoding ({}).", probepack::names::stored_encoding_names()))]
+        #[arg(long, value_parser = probepack::encoding::Encoding::from_stored_name, help = format!("Target encoding ({}).", probepack::names::stored_encoding_names()))]
         to: Option<probepack::encoding::Encoding>,
         /// Output format (unity-json, unity-shader, filament, threejs, gltf, babylon-env, godot, native-json, native-bin, raw-layout, exr-volume).
         #[arg(long)]
@@ -69,7 +69,7 @@ enum Cmd {
         #[arg(long)]
         from: Option<String>,
         /// Encoding to pack.
-        #[arg(long, default_value = "ad-rbf", help = format!("Encoding to pack ({}).", probepack::names::stored_encoding_names()))]
+        #[arg(long, default_value = "ad-rbf", value_parser = probepack::encoding::Encoding::from_stored_name, help = format!("Encoding to pack ({}).", probepack::names::stored_encoding_names()))]
         encoding: probepack::encoding::Encoding,
         /// Texture format.
         #[arg(long, default_value = "bc6h", help = format!("Texture format: {}.", probepack::pack::Storage::names()))]
@@ -214,6 +214,9 @@ enum Cmd {
         /// Print JSON (schema: formats/check-json.md) instead of the table.
         #[arg(long)]
         json: bool,
+        /// Print only the failing cases (nothing when all pass; the exit code says the verdict).
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Print the SH-reproduction metric ||P(SH<-B) P(B<-SH) - I||_F of every basis next to the published table.
     Table {
@@ -791,10 +794,15 @@ fn run() -> Result<()> {
             };
             report_out(&data, &input, &output, &opts, json, quiet)?;
         }
-        Cmd::Check { json } => {
+        Cmd::Check { json, quiet } => {
             let results = probepack::stability::run_battery();
             if json {
                 println!("{}", serde_json::to_string_pretty(&results)?);
+            } else if quiet {
+                let failed: Vec<_> = results.iter().filter(|r| !r.pass).cloned().collect();
+                if !failed.is_empty() {
+                    print!("{}", probepack::stability::render_text(&failed));
+                }
             } else {
                 print!("{}", probepack::stability::render_text(&results));
             }
