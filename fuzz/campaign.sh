@@ -2,8 +2,8 @@
 # One AFL++ campaign per reader, one afl-fuzz process at a time, at the lowest priority:
 #   bash fuzz/campaign.sh SECONDS [READER...]      (default: every reader)
 # Run from the repository root after `cd fuzz && cargo afl build --release`. Limits:
-# -t 1000 (an input running over 1 s is a hang), -m 256 (a process over 256 MB of
-# address space fails its allocation and aborts: a crash). Each run appends
+# -t 1000 (an input running over 1 s is a hang); allocations over 256 MB live abort
+# the target (its global allocator's cap: a crash). Each run appends
 # `reader seconds execs_done saved_crashes saved_hangs` from afl's fuzzer_stats to
 # fuzz/execs.tsv (the totals in fuzz/README.md are sums over that file) and copies
 # crashes and hangs to fuzz/findings/READER/ for minimising (afl-tmin) into fuzz/crashes/.
@@ -17,7 +17,9 @@ if [ ${#readers[@]} -eq 0 ]; then
   mapfile -t readers < <(PROBEPACK_FUZZ_LIST=1 "$bin")
 fi
 export AFL_NO_UI=1 AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1
-export AFL_NO_AFFINITY=1 AFL_SKIP_BIN_CHECK=1
+export AFL_NO_AFFINITY=1
+# The instrumented map is larger than the default 64 KiB (AFL_DUMP_MAP_SIZE=1 prints it).
+export AFL_MAP_SIZE=${AFL_MAP_SIZE:-$(AFL_DUMP_MAP_SIZE=1 "$bin")}
 for r in "${readers[@]}"; do
   seeds=$(mktemp -d)
   # The reader's own corpus entries; the detectors get every entry.
@@ -29,9 +31,10 @@ for r in "${readers[@]}"; do
   done
   [ "$r" = ppvol-stream-header ] && cp corpus/readers/native-bin*.seed "$seeds/"
   out=findings/$r
+  mkdir -p findings
   rm -rf "$out.run"
   PROBEPACK_FUZZ_READER=$r nice -n 19 cargo afl fuzz -i "$seeds" -o "$out.run" \
-    -t 1000 -m 256 -V "$secs" "$bin" >"$out.log" 2>&1 || true
+    -t 1000 -V "$secs" "$bin" >"$out.log" 2>&1 || true
   st=$out.run/default/fuzzer_stats
   if [ -f "$st" ]; then
     get() { awk -F' *: *' -v k="$1" '$1 == k { print $2 }' "$st"; }

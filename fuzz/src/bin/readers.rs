@@ -9,6 +9,47 @@
 #[path = "../dispatch.rs"]
 mod dispatch;
 
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+
+/// The allocation cap: more than 256 MB live at once is a finding. Over it an
+/// allocation returns null, so Rust aborts (`handle_alloc_error`) and AFL records a
+/// crash. (afl-fuzz's own `-m` limits address space, which the instrumented binary
+/// exceeds before it runs an input.)
+const CAP: usize = 256 << 20;
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+struct Capped;
+
+unsafe impl GlobalAlloc for Capped {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if LIVE.fetch_add(l.size(), Relaxed) + l.size() > CAP {
+            LIVE.fetch_sub(l.size(), Relaxed);
+            return std::ptr::null_mut();
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) };
+        LIVE.fetch_sub(l.size(), Relaxed);
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, new: usize) -> *mut u8 {
+        if new > l.size() && LIVE.fetch_add(new - l.size(), Relaxed) + new - l.size() > CAP {
+            LIVE.fetch_sub(new - l.size(), Relaxed);
+            return std::ptr::null_mut();
+        }
+        let q = unsafe { System.realloc(p, l, new) };
+        if q.is_null() && new > l.size() {
+            LIVE.fetch_sub(new - l.size(), Relaxed);
+        } else if !q.is_null() && new < l.size() {
+            LIVE.fetch_sub(l.size() - new, Relaxed);
+        }
+        q
+    }
+}
+
+#[global_allocator]
+static ALLOC: Capped = Capped;
+
 fn main() {
     if std::env::var_os("PROBEPACK_FUZZ_LIST").is_some() {
         (0..dispatch::TARGETS).for_each(|s| println!("{}", dispatch::name(s)));
