@@ -59,7 +59,7 @@ fn every_reader_has_corpus_entries() {
     }
 }
 
-/// Deterministic mutations of every corpus file (byte flips, truncations, insertions),
+/// Deterministic mutations of every seed file (byte flips, truncations, insertions),
 /// a cheap stand-in between coverage-guided runs: [`MUTANTS`] per file.
 const MUTANTS: usize = 1000;
 
@@ -75,7 +75,11 @@ fn mutants_of_the_corpus_never_panic() {
         rng ^= rng << 17;
         rng
     };
-    let mut files: Vec<_> = entries.map(|e| e.unwrap().path()).collect();
+    // The seeds only: the entries AFL found are replayed as they are.
+    let mut files: Vec<_> = entries
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "seed"))
+        .collect();
     files.sort();
     for f in files {
         let good = std::fs::read(&f).unwrap();
@@ -302,4 +306,19 @@ fn write_seed_corpus() {
         }
     }
     std::fs::remove_dir_all(&tmp).unwrap();
+}
+
+/// AFL's crash: an EXR header promising 67 M texels in 736 bytes allocated 805 MB
+/// before reading; now refused at the header, naming the file.
+#[test]
+fn exr_header_larger_than_its_file_is_refused_before_allocating() {
+    let b = std::fs::read("fuzz/crashes/envmap-exr-805mb-header").unwrap();
+    let e = probepack::envmap::EnvMap::read_bytes(
+        Path::new("fuzz.exr"),
+        &b[1..],
+        probepack::envmap::NonFinitePolicy::Reject,
+    )
+    .expect_err("refused")
+    .to_string();
+    assert!(e.contains("fuzz.exr") && e.contains("header"), "{e}");
 }

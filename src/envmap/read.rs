@@ -10,6 +10,10 @@ use std::path::Path;
 /// RGB): anything larger is taken as damage and rejected before allocating.
 pub const MAX_TEXELS: usize = 1 << 26;
 
+/// Largest compression ratio of any OpenEXR codec (deflate's, about 1032:1, for ZIP;
+/// RLE, PIZ, PXR24 and B44 compress less).
+const EXR_MAX_RATIO: usize = 1032;
+
 /// A decoded image: row-major f32 RGB, row 0 at the top.
 struct Raw {
     width: usize,
@@ -131,6 +135,29 @@ fn read_exr(path: &Path, bytes: &[u8]) -> Result<Raw> {
                 format!("channels [{}] (no {ch})", names.join(", ")),
             ));
         }
+    }
+    // The pixel data a header promises must fit the file before it is allocated: one
+    // byte of file holds at most EXR_MAX_RATIO bytes of samples (deflate's limit, the
+    // highest of the codecs), and exactly one when uncompressed.
+    let sample_bytes: usize = header
+        .channels
+        .list
+        .iter()
+        .map(|c| c.sample_type.bytes_per_sample())
+        .sum();
+    let ratio = match header.compression {
+        exr::compression::Compression::Uncompressed => 1,
+        _ => EXR_MAX_RATIO,
+    };
+    let need = (width * height).saturating_mul(sample_bytes);
+    if need > bytes.len().saturating_mul(ratio) {
+        return Err(bad(
+            "header",
+            &format!(
+                "a file that can hold {width}×{height} texels of {sample_bytes} bytes ({need} bytes, at most {ratio}× compressed)"
+            ),
+            format!("a file of {} bytes", bytes.len()),
+        ));
     }
     use exr::prelude::{ReadChannels as _, ReadLayers as _};
     let image = exr::prelude::read()
