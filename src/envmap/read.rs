@@ -10,6 +10,10 @@ use std::path::Path;
 /// RGB): anything larger is taken as damage and rejected before allocating.
 pub const MAX_TEXELS: usize = 1 << 26;
 
+/// Largest compression ratio of any OpenEXR codec (deflate's, about 1032:1, for ZIP;
+/// RLE, PIZ, PXR24 and B44 compress less).
+const EXR_MAX_RATIO: usize = 1032;
+
 /// A decoded image: row-major f32 RGB, row 0 at the top.
 struct Raw {
     width: usize,
@@ -36,9 +40,14 @@ fn extension(path: &Path) -> Option<String> {
 }
 
 fn read_image(path: &Path) -> Result<Raw> {
+    let bytes = crate::fsio::read_file(path)?;
+    decode_image(path, &bytes)
+}
+
+fn decode_image(path: &Path, bytes: &[u8]) -> Result<Raw> {
     match extension(path).as_deref() {
-        Some("hdr") => read_hdr(path),
-        Some("exr") => read_exr(path),
+        Some("hdr") => read_hdr(path, bytes),
+        Some("exr") => read_exr(path, bytes),
         _ => Err(Error::input(
             path,
             "file name",
@@ -51,10 +60,9 @@ fn read_image(path: &Path) -> Result<Raw> {
     }
 }
 
-fn read_hdr(path: &Path) -> Result<Raw> {
+fn read_hdr(path: &Path, bytes: &[u8]) -> Result<Raw> {
     use image::ImageDecoder;
-    let bytes = crate::fsio::read_file(path)?;
-    let dec = image::codecs::hdr::HdrDecoder::new(Cursor::new(&bytes[..])).map_err(|e| {
+    let dec = image::codecs::hdr::HdrDecoder::new(Cursor::new(bytes)).map_err(|e| {
         Error::input(
             path,
             "header",
@@ -103,10 +111,9 @@ fn read_hdr(path: &Path) -> Result<Raw> {
     })
 }
 
-fn read_exr(path: &Path) -> Result<Raw> {
-    let bytes = crate::fsio::read_file(path)?;
+fn read_exr(path: &Path, bytes: &[u8]) -> Result<Raw> {
     let bad = |pos: &str, expected: &str, found: String| Error::input(path, pos, expected, found);
-    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(&bytes[..]), false)
+    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
         .map_err(|e| bad("header", "an OpenEXR header", e.to_string()))?;
     let header = meta
         .headers
@@ -129,6 +136,29 @@ fn read_exr(path: &Path) -> Result<Raw> {
             ));
         }
     }
+    // The pixel data a header promises must fit the file before it is allocated: one
+    // byte of file holds at most EXR_MAX_RATIO bytes of samples (deflate's limit, the
+    // highest of the codecs), and exactly one when uncompressed.
+    let sample_bytes: usize = header
+        .channels
+        .list
+        .iter()
+        .map(|c| c.sample_type.bytes_per_sample())
+        .sum();
+    let ratio = match header.compression {
+        exr::compression::Compression::Uncompressed => 1,
+        _ => EXR_MAX_RATIO,
+    };
+    let need = (width * height).saturating_mul(sample_bytes);
+    if need > bytes.len().saturating_mul(ratio) {
+        return Err(bad(
+            "header",
+            &format!(
+                "a file that can hold {width}×{height} texels of {sample_bytes} bytes ({need} bytes, at most {ratio}× compressed)"
+            ),
+            format!("a file of {} bytes", bytes.len()),
+        ));
+    }
     use exr::prelude::{ReadChannels as _, ReadLayers as _};
     let image = exr::prelude::read()
         .no_deep_data()
@@ -144,7 +174,7 @@ fn read_exr(path: &Path) -> Result<Raw> {
         .first_valid_layer()
         .all_attributes()
         .non_parallel()
-        .from_buffered(Cursor::new(&bytes[..]))
+        .from_buffered(Cursor::new(bytes))
         .map_err(|e| bad("pixel data", "readable R, G, B channels", e.to_string()))?;
     let size = image.layer_data.size;
     if size.width() != width || size.height() != height {
@@ -210,11 +240,26 @@ fn cross_face(raw: &Raw, n: usize, f: usize) -> Vec<[f32; 3]> {
 }
 
 pub(super) fn read(path: &Path, policy: NonFinitePolicy) -> Result<(EnvMap, ReadStats)> {
-    let mut stats = ReadStats::default();
     if path.is_dir() {
         return read_faces(path, policy);
     }
-    let mut raw = read_image(path)?;
+    let raw = read_image(path)?;
+    from_raw(path, raw, policy)
+}
+
+/// [`read`] on the bytes of one `.hdr` or `.exr` file (`path` picks the decoder by
+/// its extension and names the file in errors).
+pub(super) fn read_bytes(
+    path: &Path,
+    bytes: &[u8],
+    policy: NonFinitePolicy,
+) -> Result<(EnvMap, ReadStats)> {
+    let raw = decode_image(path, bytes)?;
+    from_raw(path, raw, policy)
+}
+
+fn from_raw(path: &Path, mut raw: Raw, policy: NonFinitePolicy) -> Result<(EnvMap, ReadStats)> {
+    let mut stats = ReadStats::default();
     screen(path, &mut raw, policy, &mut stats)?;
     let (w, h) = (raw.width, raw.height);
     if w == 2 * h {
