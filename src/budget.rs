@@ -5,12 +5,13 @@
 //! A budget is a list of limits `METRIC-STAT=VALUE`, comma separated, e.g.
 //! `rel-rmse-p95=0.02,negative-fraction-max=0.01`; METRIC ∈ `rel-rmse`, `rmse`,
 //! `max-abs`, `smape`, `rmsle`, `negative-fraction`; STAT ∈ `mean`, `p95`, `max` (over
-//! probes). Errors are the total error (decoded textures against the input), measured
+//! probes); a `between-` prefix (`between-rel-rmse-p95=0.05`) puts the limit on the
+//! error between probes (over sample points, `pack::between`). Errors are the total error (decoded textures against the input), measured
 //! as in [`crate::metrics`]. "Cheapest" means fewest bytes per probe, then the fewest values fetched per
 //! lookup (deterministic; the measured lookup time is recorded beside it).
 
 use crate::error::{Error, Result};
-use crate::metrics::{Metric, Statistic, Summary};
+use crate::metrics::{Metric, Site, Statistic, Summary};
 use serde::{Deserialize, Serialize};
 
 /// One limit.
@@ -18,10 +19,29 @@ use serde::{Deserialize, Serialize};
 pub struct Limit {
     /// The metric.
     pub metric: Metric,
-    /// The statistic over probes.
+    /// The statistic over probes (or sample points).
     pub stat: Statistic,
     /// Largest accepted value (finite, non-negative).
     pub value: f64,
+    /// Where it is measured (`probes` when absent).
+    #[serde(default, skip_serializing_if = "Site::is_probes")]
+    pub at: Site,
+    /// A cap on every brick's own samples (`brick-` prefix, `pack --per-brick` only),
+    /// not a limit over the volume.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub per_brick: bool,
+}
+
+impl Limit {
+    /// The limit's name as parsed (`between-rel-rmse-p95`).
+    pub fn key(&self) -> String {
+        let pre = match self.at {
+            Site::Probes => "",
+            Site::Between => "between-",
+        };
+        let brick = if self.per_brick { "brick-" } else { "" };
+        format!("{brick}{pre}{}-{}", self.metric, self.stat)
+    }
 }
 
 /// A budget: every limit must hold.
@@ -32,7 +52,7 @@ pub struct Budget {
 }
 
 impl Budget {
-    /// Parses `METRIC-STAT=VALUE[,…]`.
+    /// Parses `[brick-][between-]METRIC-STAT=VALUE[,…]`.
     pub fn parse(s: &str) -> Result<Budget> {
         let arg = "<argument --budget>";
         let mut limits = Vec::new();
@@ -40,7 +60,15 @@ impl Budget {
             let (key, val) = part.split_once('=').ok_or_else(|| {
                 Error::input(arg, part, "METRIC-STAT=VALUE, e.g. rel-rmse-p95=0.02", part)
             })?;
-            let (metric, stat) = key
+            let (per_brick, key) = match key.strip_prefix("brick-") {
+                Some(k) => (true, k),
+                None => (false, key),
+            };
+            let (at, k) = match key.strip_prefix("between-") {
+                Some(k) => (Site::Between, k),
+                None => (Site::Probes, key),
+            };
+            let (metric, stat) = k
                 .rsplit_once('-')
                 .and_then(|(m, st)| {
                     Some((m.parse::<Metric>().ok()?, st.parse::<Statistic>().ok()?))
@@ -66,6 +94,8 @@ impl Budget {
                 metric,
                 stat,
                 value,
+                at,
+                per_brick,
             });
         }
         if limits.is_empty() {
@@ -74,14 +104,43 @@ impl Budget {
         Ok(Budget { limits })
     }
 
-    /// The measured value of `limit` in `s`.
+    /// The measured value of `limit`'s metric and statistic in `s` (whatever its site).
     pub fn measured(limit: &Limit, s: &Summary) -> f64 {
         limit.stat.of(limit.metric.stat(s))
     }
 
-    /// True when every limit holds for `s`.
+    /// The measured value of `limit` from the summary at its site (`None` for a
+    /// between limit without a between summary).
+    pub fn value(limit: &Limit, probes: &Summary, between: Option<&Summary>) -> Option<f64> {
+        match limit.at {
+            Site::Probes => Some(Self::measured(limit, probes)),
+            Site::Between => between.map(|b| Self::measured(limit, b)),
+        }
+    }
+
+    /// True when every limit over the volume holds (`brick-` caps are checked per
+    /// brick, not here); a between limit without a between summary fails.
+    pub fn met_at(&self, probes: &Summary, between: Option<&Summary>) -> bool {
+        self.limits
+            .iter()
+            .filter(|l| !l.per_brick)
+            .all(|l| Self::value(l, probes, between).is_some_and(|v| v <= l.value))
+    }
+
+    /// True when some limit is a per-brick cap (`brick-`).
+    pub fn has_brick_caps(&self) -> bool {
+        self.limits.iter().any(|l| l.per_brick)
+    }
+
+    /// True when every limit holds for `s` at the probes (a between limit fails: use
+    /// [`Budget::met_at`]).
     pub fn met(&self, s: &Summary) -> bool {
-        self.limits.iter().all(|l| Self::measured(l, s) <= l.value)
+        self.met_at(s, None)
+    }
+
+    /// True when some limit is measured between probes.
+    pub fn has_between(&self) -> bool {
+        self.limits.iter().any(|l| l.at == Site::Between)
     }
 }
 
@@ -199,12 +258,25 @@ mod tests {
         assert_eq!(b.limits.len(), 2);
         assert_eq!(b.limits[1].metric, Metric::NegativeFraction);
         assert_eq!(b.limits[1].stat, Statistic::Max);
+        assert_eq!(b.limits[0].at, Site::Probes);
+        let b = Budget::parse("between-rel-rmse-p95=0.05").unwrap();
+        assert_eq!(b.limits[0].at, Site::Between);
+        assert_eq!(b.limits[0].key(), "between-rel-rmse-p95");
+        assert!(b.has_between());
+        let b = Budget::parse("rel-rmse-p95=0.2,brick-between-rel-rmse-max=0.5").unwrap();
+        assert!(b.limits[1].per_brick && b.limits[1].at == Site::Between);
+        assert_eq!(b.limits[1].key(), "brick-between-rel-rmse-max");
+        assert!(b.has_brick_caps());
         for bad in [
             "rel-rmse=0.1",
             "foo-p95=1",
             "rel-rmse-p50=1",
             "rel_rmse-p95=1",
             "negative-fractions-max=1",
+            "between-=1",
+            "brick-brick-rmse-max=1",
+            "between-brick-rmse-max=1",
+            "between-between-rmse-max=1",
             "rel-rmse-p95=inf",
             "rel-rmse-p95=-1",
             "rel-rmse-p95=nan",

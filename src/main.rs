@@ -92,7 +92,7 @@ enum Cmd {
         /// Replace NaN/Inf input values with 0 and count them (default: an error).
         #[arg(long)]
         sanitize: bool,
-        /// Error budget, e.g. rel-rmse-p95=0.02[,negative-fraction-max=0.01]: pack the cheapest candidate (bytes per probe, then values fetched per lookup) whose decoded textures meet it; --encoding and --texture are then ignored.
+        /// Error budget, e.g. rel-rmse-p95=0.02[,negative-fraction-max=0.01]: pack the cheapest candidate (bytes per probe, then values fetched per lookup) whose decoded textures meet it; --encoding and --texture are then ignored. A between- prefix (between-rel-rmse-p95=0.05) limits the error between probes (formats/between.md); with --per-brick a brick- prefix caps every brick.
         #[arg(long)]
         budget: Option<String>,
         /// Budget candidates as ENCODING:TEXTURE pairs (default: every default encoding x bc1, bc6h, bc6h-signed, rgba16f, rgba32f).
@@ -129,6 +129,9 @@ enum Cmd {
         /// Apply the thresholds to every probe (the maximum over probes) instead of the mean.
         #[arg(long)]
         per_probe: bool,
+        /// Limits in the --budget syntax, on the total error: [between-]METRIC-STAT=VALUE[,…], e.g. between-rel-rmse-p95=0.05 (between: inside the cells, formats/between.md).
+        #[arg(long)]
+        check: Option<String>,
         /// Directions per probe (1 to 2^20).
         #[arg(long, default_value_t = probepack::metrics::DEFAULT_DIRECTIONS, value_parser = parse_directions)]
         directions: usize,
@@ -568,10 +571,20 @@ fn run() -> Result<()> {
                     t.bytes_per_probe,
                     b.tried.len()
                 );
+                if let Some(pb) = &b.per_brick {
+                    eprintln!(
+                        "  per brick ({}³): {}; the per-volume choice is written",
+                        pb.size,
+                        pb.bytes_per_probe.map_or_else(
+                            || pb.failed.clone().unwrap_or_default(),
+                            |v| format!("{v:.2} bytes/probe, not fewer")
+                        )
+                    );
+                }
             }
             if let Some(b) = &m.bricks {
                 eprintln!(
-                    "  {} bricks of {}³ probes: {} constant ({} without a valid probe), {} upgraded for the volume-wide budget; {:.2} bytes/probe{}",
+                    "  {} bricks of {}³ probes: {} constant ({} without a valid probe), {} moves of the allocation over bricks; {:.2} bytes/probe{}",
                     b.bricks.len(),
                     b.size,
                     b.constant_bricks,
@@ -592,7 +605,7 @@ fn run() -> Result<()> {
                             .limits
                             .iter()
                             .zip(&c.worst)
-                            .map(|(l, w)| format!("{}-{} {w:.3e}", l.metric, l.stat))
+                            .map(|(l, w)| format!("{} {w:.3e}", l.key()))
                             .collect::<Vec<_>>()
                             .join(", ")
                     );
@@ -608,6 +621,12 @@ fn run() -> Result<()> {
                     s.rel_rmse.mean, s.rel_rmse.p95, s.rel_rmse.max, s.rel_rmse.worst, s.rmsle.mean, 100.0 * s.negative_fraction.mean
                 );
             }
+            if let Some(b) = &e.between {
+                eprintln!(
+                    "  between probes ({} points): compression rel-RMSE mean {:.3e} p95 {:.3e}; total mean {:.3e} p95 {:.3e} max {:.3e}",
+                    b.points, b.compression.rel_rmse.mean, b.compression.rel_rmse.p95, b.total.rel_rmse.mean, b.total.rel_rmse.p95, b.total.rel_rmse.max
+                );
+            }
         }
         Cmd::Validate {
             input,
@@ -617,6 +636,7 @@ fn run() -> Result<()> {
             max_abs,
             max_negative_fraction,
             per_probe,
+            check,
             directions,
             signal,
             json,
@@ -636,6 +656,10 @@ fn run() -> Result<()> {
                 .collect(),
                 per_probe,
                 signal: parse_signal(signal.as_deref())?,
+                checks: match check.as_deref() {
+                    Some(c) => probepack::budget::Budget::parse(c)?.limits,
+                    None => Vec::new(),
+                },
             };
             let from = from
                 .as_deref()
@@ -665,8 +689,9 @@ fn run() -> Result<()> {
             }
             for c in v.checks.iter().filter(|c| !quiet || !c.pass) {
                 eprintln!(
-                    "{} {} {} = {:.4e} (threshold {:.4e}){}",
+                    "{} {}{} {} = {:.4e} (threshold {:.4e}){}",
                     if c.pass { "pass" } else { "FAIL" },
+                    if c.at.is_probes() { "" } else { "between " },
                     c.metric,
                     c.statistic,
                     c.value,

@@ -276,6 +276,33 @@ impl std::str::FromStr for Metric {
     }
 }
 
+/// Where an error is measured: at the probe positions, or between them (inside the
+/// cells, with the texture fetches emulated: `pack::between`, `formats/between.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Site {
+    /// At the probe positions (per probe).
+    #[default]
+    Probes,
+    /// Between probes (per sample point).
+    Between,
+}
+
+impl Site {
+    /// `probes` or `between`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Site::Probes => "probes",
+            Site::Between => "between",
+        }
+    }
+
+    /// True for [`Site::Probes`] (the default, left out when serialised).
+    pub fn is_probes(&self) -> bool {
+        *self == Site::Probes
+    }
+}
+
 /// A statistic over probes of one [`Metric`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

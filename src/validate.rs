@@ -7,7 +7,9 @@
 use crate::encoding::Encoding;
 use crate::error::{Error, Result};
 use crate::io::{self, FormatKind, ReadOptions};
-use crate::metrics::{compare_probes, summarize, DirectionSet, Metric, ProbeError, Statistic};
+use crate::metrics::{
+    compare_probes, summarize, DirectionSet, Metric, ProbeError, Site, Statistic,
+};
 use crate::pack::manifest::{read_packed, PackError};
 use serde::Serialize;
 use std::path::Path;
@@ -31,6 +33,10 @@ pub struct Thresholds {
     pub per_probe: bool,
     /// The signal the manifest must store (`--signal`); another one is bad input.
     pub signal: Option<crate::signal::StoredSignal>,
+    /// Limits in the budget syntax (`--check`, [`crate::budget::Budget::parse`]): any
+    /// metric and statistic, at the probes or between them (`between-rel-rmse-p95`),
+    /// on the total error. `brick-` caps are refused.
+    pub checks: Vec<crate::budget::Limit>,
 }
 
 impl Thresholds {
@@ -55,8 +61,10 @@ pub const RECORD_TOLERANCE: f64 = 1e-9;
 pub struct Check {
     /// The metric (`rel-rmse`, `max-abs`, …: [`Metric`]).
     pub metric: Metric,
-    /// `mean` (aggregate) or `max` (per probe).
+    /// `mean` (aggregate) or `max` (per probe), or a `--check` limit's statistic.
     pub statistic: Statistic,
+    /// Where it was measured: `probes` or `between` (sample points between probes).
+    pub at: Site,
     /// Measured value.
     pub value: f64,
     /// Threshold.
@@ -126,6 +134,17 @@ pub fn validate(
     for l in &t.limits {
         crate::metrics::check_threshold(&format!("<argument --max-{}>", l.metric), l.value)?;
     }
+    for l in &t.checks {
+        crate::metrics::check_threshold(&format!("<argument --check {}>", l.key()), l.value)?;
+        if l.per_brick {
+            return Err(Error::input(
+                "<argument --check>",
+                l.key(),
+                "a limit over the volume (brick- caps apply to pack --per-brick)",
+                l.key(),
+            ));
+        }
+    }
     let m = crate::pack::manifest::Manifest::read(manifest)?;
     m.check_files(manifest)?;
     let loaded = io::read(input, from, read)?;
@@ -153,26 +172,31 @@ pub fn validate(
         ));
     }
     let data = crate::signal::to_signal(data, stored)?;
+    // Between probes is measured on volumes (a probe set has no grid).
+    let is_volume = matches!(data, crate::io::ProbeData::Volume(_));
     let input_enc = data.set().encoding.clone();
     let input_coeffs = data.set().coeffs.clone();
     // Decode once; measure at the requested directions and, when the record used
     // other ones, again at the record's.
     let measure: Box<Measure> = if m.bricks.is_some() {
         // Every brick names its own encoding: compare each probe through its owner brick.
-        let (_, parts, valid) = crate::pack::pipeline::read_packed_bricks(manifest)?;
+        let (_, vol, valid) = crate::pack::pipeline::read_packed_bricks(manifest)?;
         let input_enc = input_enc.clone();
         let input_coeffs = input_coeffs.clone();
         Box::new(move |d| {
-            Ok(crate::pack::bricks::parts_error(
+            crate::pack::bricks::volume_error(
                 d,
                 &input_enc,
                 &input_coeffs,
-                &parts,
+                &vol,
                 valid.as_deref(),
-            ))
+                is_volume,
+            )
         })
     } else {
         let (_, decoded, valid) = read_packed(manifest)?;
+        let fs = crate::pack::between::FilterSet::from_manifest(manifest, &m)?;
+        let dims = m.dims;
         let enc = Encoding::from_name(&m.encoding)?;
         let (conv, _) = crate::convert::convert_data(data, &enc, &|_| {})?;
         let converted = conv.set().coeffs.clone();
@@ -198,6 +222,18 @@ pub fn validate(
                         &set, &enc, &converted, &enc, &decoded, v,
                     )),
                     total: summarize(&total_per),
+                    between: if is_volume {
+                        crate::pack::between::measure_volume(
+                            d,
+                            &input_enc,
+                            &input_coeffs,
+                            dims,
+                            v,
+                            &fs,
+                        )
+                    } else {
+                        None
+                    },
                 },
                 total_per,
             ))
@@ -256,11 +292,33 @@ pub fn validate(
         checks.push(Check {
             metric,
             statistic,
+            at: Site::Probes,
             value,
             threshold: thr,
             pass: value <= thr,
             failing_count: failing.len(),
             failing_probes: failing.into_iter().take(100).collect(),
+        });
+    }
+    for l in &t.checks {
+        let between = error.between.as_ref().map(|b| &b.total);
+        let value = crate::budget::Budget::value(l, &error.total, between).ok_or_else(|| {
+            Error::input(
+                "<argument --check>",
+                l.key(),
+                "a volume input with a cell whose corner probes are valid (between is measured inside cells)",
+                "nothing measured between probes",
+            )
+        })?;
+        checks.push(Check {
+            metric: l.metric,
+            statistic: l.stat,
+            at: l.at,
+            value,
+            threshold: l.value,
+            pass: value <= l.value,
+            failing_count: 0,
+            failing_probes: Vec::new(),
         });
     }
     Ok(Verdict {
@@ -278,11 +336,31 @@ pub fn validate(
 /// The first statistic where `now` and `rec` differ by more than [`RECORD_TOLERANCE`]
 /// (relative to the larger magnitude), described for a human; `None` when they agree.
 pub fn record_disagreement(now: &PackError, rec: &PackError) -> Option<String> {
-    let parts = [
+    let mut parts = vec![
         ("total", &now.total, &rec.total),
         ("compression", &now.compression, &rec.compression),
         ("conversion", &now.conversion, &rec.conversion),
     ];
+    // Between probes: compared where the manifest records it (older manifests do not).
+    match (&now.between, &rec.between) {
+        (Some(a), Some(b)) => {
+            if (a.points, a.stride) != (b.points, b.stride) {
+                return Some(format!(
+                    "between: {} points (stride {}) measured, {} (stride {}) recorded",
+                    a.points, a.stride, b.points, b.stride
+                ));
+            }
+            parts.extend([
+                ("between total", &a.total, &b.total),
+                ("between compression", &a.compression, &b.compression),
+                ("between conversion", &a.conversion, &b.conversion),
+            ]);
+        }
+        (None, Some(_)) => {
+            return Some("between: recorded, but the input has no cell to measure".into())
+        }
+        _ => {}
+    }
     for (what, a, b) in parts {
         if a.probes != b.probes {
             return Some(format!(

@@ -383,13 +383,21 @@ fn per_brick_dark_regions_are_constant_bricks_and_the_budget_holds() {
 fn per_brick_stores_every_probe_copy_where_the_manifest_says() {
     // Float storage only: every stored copy of a probe (its owner's and the shared
     // boundary copies of neighbouring bricks) must hold the probe's own coefficients.
+    // Black for x < 10 (constant bricks), so per brick needs fewer bytes than one
+    // float choice for the volume and is written.
     let dir = tmp("bricks-layout");
     let dims = [11, 7, 5];
     let input = scene(
         &dir,
         dims,
         |_, _, _| true,
-        |x, y, z, k, c| smooth(x, y, z, k) + 0.01 * (x * 7 + y * 3 + z + c as u32) as f32,
+        |x, y, z, k, c| {
+            if x < 10 {
+                0.0
+            } else {
+                smooth(x, y, z, k) + 0.01 * (x * 7 + y * 3 + z + c as u32) as f32
+            }
+        },
     );
     let (path, m) = pack_file(
         &input,
@@ -419,7 +427,10 @@ fn per_brick_stores_every_probe_copy_where_the_manifest_says() {
         .collect();
     let mut copies = 0;
     for (bi, e) in b.bricks.iter().enumerate() {
-        let a = e.atlas.unwrap();
+        let Some(a) = e.atlas else {
+            assert!(e.constant.as_ref().unwrap().iter().all(|&v| v == 0.0));
+            continue;
+        };
         for (t, p) in grid.extent(bi) {
             let l = [t % 4, (t / 4) % 4, t / 16].map(|v| v as u32);
             for (slot, texels, size) in &texs {
@@ -438,10 +449,11 @@ fn per_brick_stores_every_probe_copy_where_the_manifest_says() {
             copies += 1;
         }
     }
-    // ⌈10/3⌉ × ⌈6/3⌉ × ⌈4/3⌉ = 4 × 2 × 2 bricks; shared boundaries make more copies
-    // than probes.
+    // ⌈10/3⌉ × ⌈6/3⌉ × ⌈4/3⌉ = 4 × 2 × 2 bricks, the 4 from x = 9 lit; their shared
+    // y and z boundaries make more copies than their 2 × 7 × 5 probes.
     assert_eq!(b.bricks.len(), 16);
-    assert!(copies > 11 * 7 * 5);
+    assert_eq!(b.constant_bricks, 12);
+    assert!(copies > 2 * 7 * 5, "{copies}");
     assert_eq!(m.error.unwrap().total.rmse.max, 0.0);
 }
 
@@ -564,14 +576,18 @@ fn the_room_volume_per_brick() {
         ("sh3", Storage::Rgba16f),
     ];
     let (path, m) = pack_file(room, &dir, "room", &brick_opts(budget, 4, &cands), &|_| {}).unwrap();
-    let b = m.bricks.clone().unwrap();
-    // 18 × 10 × 18 probes: ⌈17/3⌉ × ⌈9/3⌉ × ⌈17/3⌉ bricks.
-    assert_eq!(b.grid, [6, 3, 6]);
+    // The room has no dark or constant region: the allocation over its 108 bricks
+    // needs more bytes than one choice for the volume (the shared copies cost 2.37
+    // texels per probe), so the per-volume choice is written and the per-brick
+    // figure recorded beside it.
+    assert!(m.bricks.is_none());
     assert_eq!(m.left_out.unwrap().invalid_probes_filled, 3240 - 2016);
-    assert_eq!(b.choices.iter().map(|c| c.bricks).sum::<usize>(), 108);
+    let rec = m.budget.unwrap();
+    let pb = rec.per_brick.expect("the per-brick allocation is recorded");
+    assert_eq!(pb.size, 4);
+    assert!(pb.bytes_per_probe.unwrap() >= rec.tried[rec.chosen].bytes_per_probe);
     let total = validated(room, &path);
     assert!(Budget::parse(budget).unwrap().met(&total), "{total:?}");
-    assert!(b.per_volume_bytes_per_probe.is_some());
 }
 
 #[test]

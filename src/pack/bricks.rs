@@ -24,14 +24,19 @@
 //! and while they fail the brick with the worst value of a failing metric moves to its
 //! next costlier candidate that lowers that value.
 
+use super::between::{
+    point_errors, raw_texels, sample_points, BetweenError, FilterSet, FilterTexture, Point,
+};
 use super::manifest::{ManifestTexture, PackError};
 use super::pipeline::{prepare, Prepared};
-use super::{decode_texture, encode_mapped, slot_map, PackOptions, PackStats, Storage};
-use crate::budget::{dilate_invalid, Budget};
+use super::{encode_mapped, slot_map, PackOptions, PackStats, Storage};
+use crate::budget::{dilate_invalid, Budget, Limit};
 use crate::codec::RangeMap;
 use crate::encoding::{ColorSpace, Converter, Encoding};
 use crate::error::{Error, Result};
-use crate::metrics::{compare_probes, summarize, DirectionSet, ProbeError, Summary};
+use crate::metrics::{
+    compare_probes, summarize, DirectionSet, ProbeError, Site, Statistic, Summary,
+};
 use crate::texture::Texture;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -134,6 +139,15 @@ impl BrickGrid {
         (0..3)
             .all(|a| l[a] < ex[a])
             .then(|| l[0] + ex[0] * (l[1] + ex[1] * l[2]))
+    }
+
+    /// The brick whose cells include cell `c` (its lowest corner probe): per axis
+    /// `min(⌊c/(S − 1)⌋, bricks − 1)`; a lookup inside the cell reads that brick.
+    pub fn cell_brick(&self, c: [u32; 3]) -> usize {
+        let b: [usize; 3] =
+            [0, 1, 2].map(|a| (c[a] / (self.size - 1)).min(self.bricks[a] - 1) as usize);
+        let [bx, by, _] = self.bricks.map(|v| v as usize);
+        b[0] + bx * (b[1] + by * b[2])
     }
 
     /// The brick a lookup at probe `p`'s position reads: per axis
@@ -301,35 +315,6 @@ fn arrangement(n: usize) -> [u32; 3] {
     [ax as u32, ay as u32, az as u32]
 }
 
-/// Full coefficients (encoding layout) of the probe at texel `(x, y, z)` of decoded
-/// atlas slots.
-fn texel_coeffs(
-    prep_cpp: usize,
-    cpp: usize,
-    chroma: Option<[f32; 3]>,
-    slots: &[(super::TextureSlot, Vec<[f32; 3]>)],
-    texel: usize,
-) -> Vec<f32> {
-    let mut stored = vec![0.0f32; prep_cpp];
-    for (slot, v) in slots {
-        for (c, ch) in slot.channels.iter().enumerate() {
-            if let Some(i) = *ch {
-                stored[i] = v[texel][c];
-            }
-        }
-    }
-    match chroma {
-        Some(ch) => stored
-            .iter()
-            .flat_map(|&s| [s * ch[0], s * ch[1], s * ch[2]])
-            .collect(),
-        None => {
-            debug_assert_eq!(prep_cpp, cpp);
-            stored
-        }
-    }
-}
-
 struct Search<'a> {
     grid: BrickGrid,
     input_enc: &'a Encoding,
@@ -340,11 +325,19 @@ struct Search<'a> {
     encs: Vec<EncData>,
     cands: Vec<Cand>,
     opts: PackOptions,
+    /// Dims of the volume.
+    dims: [u32; 3],
+    /// Sample points between probes, and per brick the points inside it; empty when
+    /// no limit is measured between probes (the trials then skip them).
+    points: Vec<Point>,
+    by_brick: Vec<Vec<usize>>,
 }
 
-/// What one candidate gives for one brick: the errors of its extent's probes.
+/// What one candidate gives for one brick: the errors of its extent's probe copies,
+/// and of the sample points between probes inside it.
 struct Trial {
     errors: Vec<Option<ProbeError>>,
+    between: Vec<ProbeError>,
 }
 
 impl Search<'_> {
@@ -385,18 +378,23 @@ impl Search<'_> {
         out.iter().map(|&v| v as f32).collect()
     }
 
-    /// Decodes candidate `c` for `bricks`: per brick, the coefficients of each probe of
-    /// its extent (texel order).
-    fn decode(&self, c: Cand, bricks: &[usize]) -> Result<Vec<Vec<Vec<f32>>>> {
+    /// Decodes candidate `c` for `bricks` (side by side in one atlas, slot j at x = jS):
+    /// per brick the coefficients of each probe of its extent (texel order), and the
+    /// atlas as the sampler sees it (`None` for constant bricks).
+    #[allow(clippy::type_complexity)]
+    fn decode(&self, c: Cand, bricks: &[usize]) -> Result<(Vec<Vec<Vec<f32>>>, Option<FilterSet>)> {
         let ed = &self.encs[c.enc];
         let Some(st) = c.storage else {
-            return Ok(bricks
-                .iter()
-                .map(|&b| {
-                    let k = self.constant(c.enc, b);
-                    vec![k; self.grid.extent(b).len()]
-                })
-                .collect());
+            return Ok((
+                bricks
+                    .iter()
+                    .map(|&b| {
+                        let k = self.constant(c.enc, b);
+                        vec![k; self.grid.extent(b).len()]
+                    })
+                    .collect(),
+                None,
+            ));
         };
         let arr = [bricks.len() as u32, 1, 1];
         let s = self.grid.size;
@@ -407,14 +405,25 @@ impl Search<'_> {
         };
         let maps = self.maps(c.enc, st);
         let mut stats = PackStats::default();
-        let mut slots = Vec::new();
+        let mut textures = Vec::new();
         for (slot, map) in ed.prep.slots.iter().zip(maps) {
             let texels = atlas_texels(&self.grid, &ed.prep, slot, bricks, arr);
             let tex = encode_mapped(dims, &texels, map, &opts, &slot.name, &mut stats)?;
-            slots.push((slot.clone(), decode_texture(&tex, map)?));
+            textures.push(FilterTexture {
+                slot: slot.clone(),
+                size: dims,
+                raw: Some(raw_texels(&tex)?),
+                constant: None,
+                map: *map,
+            });
         }
-        let cpp = ed.prep.encoding.coeffs_per_probe();
-        Ok(bricks
+        let fs = FilterSet {
+            encoding: ed.prep.encoding.clone(),
+            stored_cpp: ed.prep.stored_cpp,
+            chroma: ed.prep.chroma,
+            textures,
+        };
+        let copies = bricks
             .iter()
             .enumerate()
             .map(|(j, &b)| {
@@ -424,19 +433,22 @@ impl Search<'_> {
                     .iter()
                     .map(|&(t, _)| {
                         let t = t as u32;
-                        let (lx, ly, lz) = (t % s, (t / s) % s, t / (s * s));
-                        let (x, y, z) = (o[0] + lx, o[1] + ly, o[2] + lz);
-                        let texel = (x + dims[0] * (y + dims[1] * z)) as usize;
-                        texel_coeffs(ed.prep.stored_cpp, cpp, ed.prep.chroma, &slots, texel)
+                        let l = [t % s, (t / s) % s, t / (s * s)];
+                        let at = [0, 1, 2].map(|a| o[a] + l[a]);
+                        fs.coeffs_at(at, [0.0; 3])
+                            .into_iter()
+                            .map(|v| v as f32)
+                            .collect()
                     })
                     .collect()
             })
-            .collect())
+            .collect();
+        Ok((copies, Some(fs)))
     }
 
     /// Decodes and measures candidate `c` for `bricks`.
     fn trial(&self, c: Cand, bricks: &[usize]) -> Result<Vec<Trial>> {
-        let decoded = self.decode(c, bricks)?;
+        let (decoded, fs) = self.decode(c, bricks)?;
         let enc = &self.encs[c.enc].prep.encoding;
         let icpp = self.input_enc.coeffs_per_probe();
         let mut reference = Vec::new();
@@ -457,14 +469,56 @@ impl Search<'_> {
             &test,
             Some(&valid),
         );
+        // Between probes: each point read from its brick's atlas slot (or constant).
+        let mut between: Vec<Vec<ProbeError>> = vec![Vec::new(); bricks.len()];
+        if !self.points.is_empty() {
+            let mut pts: Vec<(usize, usize)> = Vec::new(); // (brick position j, point)
+            for (j, &b) in bricks.iter().enumerate() {
+                pts.extend(self.by_brick[b].iter().map(|&i| (j, i)));
+            }
+            let sub: Vec<Point> = pts.iter().map(|&(_, i)| self.points[i]).collect();
+            let consts: Vec<Option<Vec<f64>>> = bricks
+                .iter()
+                .map(|&b| {
+                    fs.is_none()
+                        .then(|| self.constant(c.enc, b).into_iter().map(f64::from).collect())
+                })
+                .collect();
+            let s = self.grid.size;
+            let errs = point_errors(
+                &self.set,
+                self.input_enc,
+                self.input,
+                self.dims,
+                &sub,
+                std::slice::from_ref(enc),
+                &|k| {
+                    let (j, i) = pts[k];
+                    if let Some(kc) = &consts[j] {
+                        return (0, kc.clone());
+                    }
+                    let p = self.points[i];
+                    let o = self.grid.origin(bricks[j]);
+                    let so = slot_origin(j, [bricks.len() as u32, 1, 1], s);
+                    let at = [0, 1, 2].map(|a| so[a] + p.cell[a] - o[a]);
+                    let fs = fs.as_ref().expect("a textured candidate has an atlas");
+                    (0, fs.coeffs_at(at, p.f))
+                },
+            );
+            for (&(j, _), e) in pts.iter().zip(errs) {
+                between[j].push(e[2]);
+            }
+        }
         let mut at = 0;
         Ok(decoded
             .into_iter()
-            .map(|coeffs| {
+            .zip(between)
+            .map(|(coeffs, between)| {
                 let n = coeffs.len();
                 at += n;
                 Trial {
                     errors: errs[at - n..at].to_vec(),
+                    between,
                 }
             })
             .collect())
@@ -574,6 +628,16 @@ pub fn pack_bricks(
         }
     }
     cands.sort_by(|a, b| a.bytes.total_cmp(&b.bytes).then(a.fetches.cmp(&b.fetches)));
+    let (points, by_brick) = if budget.has_between() {
+        let (points, _) = sample_points(dims, valid);
+        let mut by = vec![Vec::new(); grid.count()];
+        for (i, p) in points.iter().enumerate() {
+            by[grid.cell_brick(p.cell)].push(i);
+        }
+        (points, by)
+    } else {
+        (Vec::new(), vec![Vec::new(); grid.count()])
+    };
     let search = Search {
         grid,
         input_enc,
@@ -584,120 +648,26 @@ pub fn pack_bricks(
         encs,
         cands,
         opts: *opts,
+        dims,
+        points,
+        by_brick,
     };
     let nb = grid.count();
-    let mut choice: Vec<Option<usize>> = vec![None; nb];
-    let mut trials: Vec<Option<Trial>> = (0..nb).map(|_| None).collect();
-    let mut empty = 0;
-    for b in 0..nb {
-        let has_valid = grid
-            .extent(b)
-            .iter()
-            .any(|&(_, p)| valid.is_none_or(|v| v[p]));
-        if !has_valid {
-            empty += 1;
-            let c = search.cands[0];
-            let t = search.trial(c, &[b])?.pop();
-            choice[b] = Some(0);
-            trials[b] = t;
-        }
-    }
-    for (ci, &c) in search.cands.iter().enumerate() {
-        let todo: Vec<usize> = (0..nb).filter(|&b| choice[b].is_none()).collect();
-        if todo.is_empty() {
-            break;
-        }
-        for (&b, t) in todo.iter().zip(search.trial(c, &todo)?) {
-            if brick_summary(&t.errors).is_none_or(|s| budget.met(&s)) {
-                choice[b] = Some(ci);
-                trials[b] = Some(t);
-            }
-        }
-    }
-    if let Some(b) = choice.iter().position(Option::is_none) {
-        return Err(Error::input(
-            "<argument --budget>",
-            format!(
-                "brick {:?} (probes from {:?})",
-                grid.coords(b),
-                grid.origin(b)
-            ),
-            format!(
-                "a budget some candidate meets on this brick ({} candidates tried)",
-                search.cands.len()
-            ),
-            "every candidate over it",
-        ));
-    }
-    let mut choice: Vec<usize> = choice.into_iter().map(|c| c.unwrap_or(0)).collect();
-    let mut trials: Vec<Trial> = trials
-        .into_iter()
-        .map(|t| t.unwrap_or(Trial { errors: Vec::new() }))
+    let all: Vec<usize> = (0..nb).collect();
+    // Every candidate measured on every brick (one atlas per candidate).
+    let table: Vec<Vec<Trial>> = search
+        .cands
+        .iter()
+        .map(|&c| search.trial(c, &all))
+        .collect::<Result<_>>()?;
+    let brick_bytes: Vec<f64> = search
+        .cands
+        .iter()
+        .map(|c| c.bytes * f64::from(size).powi(3))
         .collect();
-    // The whole volume, each probe read from its owner brick.
-    let owned = |trials: &[Trial]| -> Vec<Option<ProbeError>> {
-        (0..probes)
-            .map(|p| {
-                let b = grid.owner(p);
-                trials[b].errors[grid.extent_pos(b, p)?]
-            })
-            .collect()
-    };
-    let mut upgrades = 0;
-    loop {
-        let per = owned(&trials);
-        let s = summarize(&per);
-        let Some(l) = budget
-            .limits
-            .iter()
-            .find(|l| Budget::measured(l, &s) > l.value)
-        else {
-            break;
-        };
-        // Bricks by the worst owned value of the failing metric, worst first.
-        let mut bmax = vec![f64::NEG_INFINITY; nb];
-        for (p, e) in per.iter().enumerate() {
-            if let Some(e) = e {
-                let v = Budget::measured(l, &Summary::of(std::slice::from_ref(e)));
-                let b = grid.owner(p);
-                bmax[b] = bmax[b].max(v);
-            }
-        }
-        let mut worst: Vec<(f64, usize)> = bmax
-            .iter()
-            .enumerate()
-            .filter(|(_, m)| m.is_finite())
-            .map(|(b, &m)| (m, b))
-            .collect();
-        worst.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-        let mut moved = false;
-        'bricks: for &(_, b) in &worst {
-            let now = brick_summary(&trials[b].errors).map_or(0.0, |s| Budget::measured(l, &s));
-            for ci in choice[b] + 1..search.cands.len() {
-                let t = search
-                    .trial(search.cands[ci], &[b])?
-                    .pop()
-                    .expect("one brick");
-                if let Some(s) = brick_summary(&t.errors) {
-                    if budget.met(&s) && Budget::measured(l, &s) < now {
-                        choice[b] = ci;
-                        trials[b] = t;
-                        upgrades += 1;
-                        moved = true;
-                        break 'bricks;
-                    }
-                }
-            }
-        }
-        if !moved {
-            return Err(Error::input(
-                "<argument --budget>",
-                format!("{}-{}", l.metric, l.stat),
-                "a budget the bricks can meet over the whole volume",
-                format!("{} after {upgrades} upgrades", Budget::measured(l, &s)),
-            ));
-        }
-    }
+    let alloc = allocate(&grid, valid, budget, &table, &brick_bytes)?;
+    let (choice, upgrades, empty) = (alloc.choice, alloc.moves, alloc.empty);
+    let trials: Vec<&Trial> = (0..nb).map(|b| &table[choice[b]][b]).collect();
     // The worst measured value of every limit over `bricks`.
     let worst_of = |bricks: &[usize]| -> Vec<f64> {
         budget
@@ -706,8 +676,7 @@ pub fn pack_bricks(
             .map(|l| {
                 bricks
                     .iter()
-                    .filter_map(|&b| brick_summary(&trials[b].errors))
-                    .map(|s| Budget::measured(l, &s))
+                    .filter_map(|&b| brick_value(l, trials[b]))
                     .fold(0.0f64, f64::max)
             })
             .collect()
@@ -826,6 +795,285 @@ pub fn pack_bricks(
     })
 }
 
+/// The value of `l`'s statistic over trial `t`'s own samples (its probe copies, or its
+/// points between probes); `None` when it has none there.
+fn brick_value(l: &Limit, t: &Trial) -> Option<f64> {
+    match l.at {
+        Site::Probes => brick_summary(&t.errors).map(|s| Budget::measured(l, &s)),
+        Site::Between => {
+            (!t.between.is_empty()).then(|| Budget::measured(l, &Summary::of(&t.between)))
+        }
+    }
+}
+
+/// Every limit of `b` holds on trial `t`'s own samples (a site without samples holds).
+fn brick_meets(b: &Budget, t: &Trial) -> bool {
+    b.limits
+        .iter()
+        .all(|l| brick_value(l, t).is_none_or(|v| v <= l.value))
+}
+
+/// Fieldwise maximum of two probe errors (the worst copy, metric by metric).
+pub fn worst_of_copies(a: ProbeError, b: ProbeError) -> ProbeError {
+    ProbeError {
+        rmse: a.rmse.max(b.rmse),
+        rel_rmse: a.rel_rmse.max(b.rel_rmse),
+        max_abs: a.max_abs.max(b.max_abs),
+        smape: a.smape.max(b.smape),
+        rmsle: a.rmsle.max(b.rmsle),
+        negative_fraction: a.negative_fraction.max(b.negative_fraction),
+    }
+}
+
+/// Weight of the hinge term (the summed excess over a p95 limit) beside the count of
+/// samples over it: a tie-breaker, so moves that lower errors still over the limit
+/// (e.g. one copy of a probe whose other copy is over too) are not worth nothing.
+const HINGE_WEIGHT: f64 = 0.01;
+
+/// Smallest byte difference a move is divided by (a move to a candidate of equal size
+/// that helps is nearly free, not infinitely good).
+const BYTE_EPS: f64 = 1e-3;
+
+/// The result of [`allocate`].
+struct Allocation {
+    /// Candidate per brick.
+    choice: Vec<usize>,
+    /// Moves to a costlier candidate.
+    moves: usize,
+    /// Bricks without a valid probe.
+    empty: usize,
+}
+
+/// Allocates the volume's budget over the bricks (`table[c][b]`: candidate `c`
+/// measured on brick `b`; `bytes[c]` its bytes per brick; candidates cheapest first).
+///
+/// A limit on the maximum holds over the volume exactly when it holds on every brick,
+/// so it is, with every `brick-` cap, a constraint on each brick's own samples.
+/// Every brick starts at its cheapest candidate meeting those. While a mean or p95
+/// limit fails over the volume (probes: each probe's worst stored copy; between:
+/// every point, read from its brick), the move of one brick to a costlier candidate
+/// with the largest gain per byte is made; the gain of a move is, summed over the
+/// failing limits, the part of the limit's excess it removes (mean: the summed metric
+/// above `n·limit`; p95: the samples above the limit beyond the 5% allowed, plus
+/// [`HINGE_WEIGHT`] times its share of their summed excess). Moves only go to costlier
+/// candidates, so the loop ends; ties go to the lower brick, then the cheaper
+/// candidate (deterministic).
+fn allocate(
+    grid: &BrickGrid,
+    valid: Option<&[bool]>,
+    budget: &Budget,
+    table: &[Vec<Trial>],
+    bytes: &[f64],
+) -> Result<Allocation> {
+    let nb = grid.count();
+    let nc = table.len();
+    let probes: usize = grid.dims.iter().map(|&d| d as usize).product();
+    let ok = |p: usize| valid.is_none_or(|v| v[p]);
+    let hard = Budget {
+        limits: budget
+            .limits
+            .iter()
+            .filter(|l| l.stat == Statistic::Max || l.per_brick)
+            .cloned()
+            .collect(),
+    };
+    let soft: Vec<&Limit> = budget
+        .limits
+        .iter()
+        .filter(|l| l.stat != Statistic::Max && !l.per_brick)
+        .collect();
+    let mut choice = vec![0usize; nb];
+    let mut empty = 0;
+    for (b, ch) in choice.iter_mut().enumerate() {
+        if !grid.extent(b).iter().any(|&(_, p)| ok(p)) {
+            empty += 1;
+            continue;
+        }
+        *ch = (0..nc)
+            .find(|&c| brick_meets(&hard, &table[c][b]))
+            .ok_or_else(|| {
+                Error::input(
+                    "<argument --budget>",
+                    format!(
+                        "brick {:?} (probes from {:?})",
+                        grid.coords(b),
+                        grid.origin(b)
+                    ),
+                    format!(
+                        "a budget some candidate meets on this brick ({nc} candidates tried; maxima and --brick-cap hold per brick)"
+                    ),
+                    "every candidate over it",
+                )
+            })?;
+    }
+    // Every stored copy of each valid probe: (brick, position in its extent).
+    let mut copies: Vec<Vec<(usize, usize)>> = vec![Vec::new(); probes];
+    for b in 0..nb {
+        for (pos, &(_, p)) in grid.extent(b).iter().enumerate() {
+            if ok(p) {
+                copies[p].push((b, pos));
+            }
+        }
+    }
+    let metric_at = |l: &Limit, c: usize, b: usize, pos: usize| -> f64 {
+        table[c][b].errors[pos].map_or(f64::NAN, |e| l.metric.of(&e))
+    };
+    // Per probe: its worst copy under `choice` (all metrics); the points' errors.
+    let volume = |choice: &[usize]| -> (Summary, Option<Summary>) {
+        let per: Vec<Option<ProbeError>> = copies
+            .iter()
+            .map(|cs| {
+                cs.iter()
+                    .filter_map(|&(b, pos)| table[choice[b]][b].errors[pos])
+                    .reduce(worst_of_copies)
+            })
+            .collect();
+        let pts: Vec<ProbeError> = (0..nb)
+            .flat_map(|b| table[choice[b]][b].between.iter().copied())
+            .collect();
+        (
+            summarize(&per),
+            (!pts.is_empty()).then(|| Summary::of(&pts)),
+        )
+    };
+    let mut moves = 0;
+    loop {
+        let (ps, bs) = volume(&choice);
+        let failing: Vec<&Limit> = soft
+            .iter()
+            .copied()
+            .filter(|l| Budget::value(l, &ps, bs.as_ref()).is_none_or(|v| v > l.value))
+            .collect();
+        if failing.is_empty() {
+            return Ok(Allocation {
+                choice,
+                moves,
+                empty,
+            });
+        }
+        // Per failing limit: its excess and summed hinge now.
+        struct State {
+            excess: f64,
+            hinge: f64,
+        }
+        let states: Vec<State> = failing
+            .iter()
+            .map(|l| {
+                let values: Vec<f64> = match l.at {
+                    Site::Probes => copies
+                        .iter()
+                        .filter(|cs| !cs.is_empty())
+                        .map(|cs| {
+                            cs.iter()
+                                .map(|&(b, pos)| metric_at(l, choice[b], b, pos))
+                                .fold(f64::NEG_INFINITY, f64::max)
+                        })
+                        .collect(),
+                    Site::Between => (0..nb)
+                        .flat_map(|b| table[choice[b]][b].between.iter().map(|e| l.metric.of(e)))
+                        .collect(),
+                };
+                let n = values.len() as f64;
+                let excess = match l.stat {
+                    Statistic::Mean => values.iter().sum::<f64>() - n * l.value,
+                    _ => {
+                        let rank = ((0.95 * n).ceil()).clamp(1.0, n.max(1.0));
+                        values.iter().filter(|&&v| v > l.value).count() as f64 - (n - rank)
+                    }
+                };
+                let hinge = values.iter().map(|&v| (v - l.value).max(0.0)).sum();
+                State {
+                    excess: excess.max(f64::MIN_POSITIVE),
+                    hinge,
+                }
+            })
+            .collect();
+        let mut best: Option<(f64, usize, usize)> = None;
+        for b in 0..nb {
+            let cur = choice[b];
+            let ext = grid.extent(b);
+            // Per failing limit, per extent position: the worst of the probe's other
+            // copies (−∞ for none or an invalid probe).
+            let others: Vec<Vec<f64>> = failing
+                .iter()
+                .map(|l| {
+                    ext.iter()
+                        .map(|&(_, p)| {
+                            copies[p]
+                                .iter()
+                                .filter(|&&(b2, _)| b2 != b)
+                                .map(|&(b2, pos2)| metric_at(l, choice[b2], b2, pos2))
+                                .fold(f64::NEG_INFINITY, f64::max)
+                        })
+                        .collect()
+                })
+                .collect();
+            for c in cur + 1..nc {
+                if !brick_meets(&hard, &table[c][b]) {
+                    continue;
+                }
+                let mut gain = 0.0;
+                for (k, l) in failing.iter().enumerate() {
+                    let (mut dsum, mut dcount, mut dhinge) = (0.0, 0.0, 0.0);
+                    let mut add = |old: f64, new: f64| {
+                        dsum += new - old;
+                        dcount +=
+                            f64::from(u8::from(new > l.value)) - f64::from(u8::from(old > l.value));
+                        dhinge += (new - l.value).max(0.0) - (old - l.value).max(0.0);
+                    };
+                    match l.at {
+                        Site::Probes => {
+                            for (pos, &(_, p)) in ext.iter().enumerate() {
+                                if !ok(p) {
+                                    continue;
+                                }
+                                let o = others[k][pos];
+                                let old = o.max(metric_at(l, cur, b, pos));
+                                let new = o.max(metric_at(l, c, b, pos));
+                                add(old, new);
+                            }
+                        }
+                        Site::Between => {
+                            for (eo, en) in table[cur][b].between.iter().zip(&table[c][b].between) {
+                                add(l.metric.of(eo), l.metric.of(en));
+                            }
+                        }
+                    }
+                    let st = &states[k];
+                    gain += match l.stat {
+                        Statistic::Mean => (-dsum).min(st.excess) / st.excess,
+                        _ => {
+                            (-dcount).min(st.excess) / st.excess
+                                + HINGE_WEIGHT * (-dhinge) / st.hinge.max(f64::MIN_POSITIVE)
+                        }
+                    };
+                }
+                if gain <= 0.0 {
+                    continue;
+                }
+                let ratio = gain / (bytes[c] - bytes[cur]).max(BYTE_EPS);
+                if best.is_none_or(|(r, _, _)| ratio > r) {
+                    best = Some((ratio, b, c));
+                }
+            }
+        }
+        let Some((_, b, c)) = best else {
+            let l = failing[0];
+            return Err(Error::input(
+                "<argument --budget>",
+                l.key(),
+                "a budget the bricks can meet over the whole volume",
+                format!(
+                    "{} after {moves} moves (no move lowers it)",
+                    Budget::value(l, &ps, bs.as_ref()).unwrap_or(f64::NAN)
+                ),
+            ));
+        };
+        choice[b] = c;
+        moves += 1;
+    }
+}
+
 fn color_space_name(enc: &Encoding) -> &'static str {
     match enc.space() {
         ColorSpace::Rgb => "rgb",
@@ -838,7 +1086,8 @@ fn color_space_name(enc: &Encoding) -> &'static str {
 pub struct Part {
     /// The encoding.
     pub encoding: Encoding,
-    /// Probe indices (ascending).
+    /// Probe indices, one per stored copy (a boundary probe appears once per brick
+    /// storing it).
     pub probes: Vec<usize>,
     /// Their coefficients, probe after probe.
     pub coeffs: Vec<f32>,
@@ -926,16 +1175,114 @@ pub fn check(path: &Path, dims: [u32; 3], b: &BrickManifest) -> Result<()> {
     Ok(())
 }
 
-/// Reads the probes of a per-brick volume from its files, each from its owner brick,
-/// grouped by encoding (in order of first use).
-pub fn read_bricks(path: &Path, dims: [u32; 3], b: &BrickManifest) -> Result<Vec<Part>> {
+/// A per-brick volume read from its files: the grid, the bricks and every atlas as
+/// the sampler sees it.
+#[derive(Debug, Clone)]
+pub struct BrickVolume {
+    /// The bricks.
+    pub grid: BrickGrid,
+    /// Every brick's entry (x fastest).
+    pub entries: Vec<BrickEntry>,
+    /// Per group, its atlas.
+    pub groups: Vec<FilterSet>,
+    /// The encodings the bricks use, and per brick the index of its own.
+    pub encodings: Vec<Encoding>,
+    /// Index into `encodings` per brick.
+    pub brick_encoding: Vec<usize>,
+}
+
+impl BrickVolume {
+    /// What a lookup inside brick `b` at its local texel coordinate `l + f` reads: the
+    /// brick's encoding and coefficients (its constant, or its atlas slot filtered).
+    /// The encoding is an index into `encodings`.
+    pub fn lookup(&self, b: usize, l: [u32; 3], f: [f64; 3]) -> Result<(usize, Vec<f64>)> {
+        let e = &self.entries[b];
+        let k = self.brick_encoding[b];
+        match (e.group, e.atlas, &e.constant) {
+            (_, _, Some(c)) => Ok((k, c.iter().map(|&v| f64::from(v)).collect())),
+            (Some(g), Some(a), None) => {
+                let fs = &self.groups[g];
+                let at = [0, 1, 2].map(|k| a[k] + l[k]);
+                Ok((k, fs.coeffs_at(at, f)))
+            }
+            _ => Err(Error::Numeric(format!(
+                "brick {b}: neither an atlas slot nor a constant"
+            ))),
+        }
+    }
+
+    /// Every stored copy of every probe (a probe on a brick boundary is stored by each
+    /// brick it bounds, and a lookup reads its own brick's copy), grouped by encoding in
+    /// order of first use.
+    pub fn parts(&self) -> Result<Vec<Part>> {
+        let mut parts: Vec<Part> = Vec::new();
+        for b in 0..self.grid.count() {
+            let s = self.grid.size;
+            for &(t, p) in &self.grid.extent(b) {
+                let t = t as u32;
+                let l = [t % s, (t / s) % s, t / (s * s)];
+                let (k, c) = self.lookup(b, l, [0.0; 3])?;
+                let enc = &self.encodings[k];
+                let coeffs: Vec<f32> = c.iter().map(|&v| v as f32).collect();
+                match parts.iter_mut().find(|q| q.encoding.name() == enc.name()) {
+                    Some(q) => {
+                        q.probes.push(p);
+                        q.coeffs.extend_from_slice(&coeffs);
+                    }
+                    None => parts.push(Part {
+                        encoding: enc.clone(),
+                        probes: vec![p],
+                        coeffs,
+                    }),
+                }
+            }
+        }
+        Ok(parts)
+    }
+
+    /// The error between probes (`pack::between`): each sample point read from the
+    /// brick whose cells hold it. `None` without a cell with valid corners.
+    pub fn between(
+        &self,
+        directions: usize,
+        input_enc: &Encoding,
+        input: &[f32],
+        valid: Option<&[bool]>,
+    ) -> Result<Option<BetweenError>> {
+        let dims = self.grid.dims;
+        let (points, stride) = sample_points(dims, valid);
+        if points.is_empty() {
+            return Ok(None);
+        }
+        let mut reads = Vec::with_capacity(points.len());
+        for p in &points {
+            let b = self.grid.cell_brick(p.cell);
+            let o = self.grid.origin(b);
+            let l = [0, 1, 2].map(|a| p.cell[a] - o[a]);
+            reads.push(self.lookup(b, l, p.f)?);
+        }
+        let set = DirectionSet::fibonacci(directions);
+        let errs = point_errors(
+            &set,
+            input_enc,
+            input,
+            dims,
+            &points,
+            &self.encodings,
+            &|i| reads[i].clone(),
+        );
+        Ok(Some(super::between::summarize_points(&errs, stride)))
+    }
+}
+
+/// Reads a per-brick volume from its files (every atlas decoded).
+pub fn read_bricks(path: &Path, dims: [u32; 3], b: &BrickManifest) -> Result<BrickVolume> {
     check(path, dims, b)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let grid = BrickGrid::new(dims, b.size)?;
-    // Decode every atlas.
-    let mut decoded: Vec<Vec<(super::TextureSlot, Vec<[f32; 3]>)>> = Vec::new();
+    let mut groups = Vec::new();
     for g in &b.groups {
-        let mut v = Vec::new();
+        let mut textures = Vec::new();
         for t in &g.textures {
             let tp = dir.join(t.file.as_deref().unwrap_or_default());
             let tex = crate::container::read_texture(&tp)?;
@@ -955,58 +1302,51 @@ pub fn read_bricks(path: &Path, dims: [u32; 3], b: &BrickManifest) -> Result<Vec
                     ),
                 ));
             }
-            v.push((t.slot.clone(), decode_texture(&tex, &t.map()?)?));
+            textures.push(FilterTexture {
+                slot: t.slot.clone(),
+                size: t.size,
+                raw: Some(raw_texels(&tex)?),
+                constant: None,
+                map: t.map()?,
+            });
         }
-        decoded.push(v);
+        let enc = Encoding::from_name(&g.encoding)?;
+        let cpp = enc.coeffs_per_probe();
+        groups.push(FilterSet {
+            stored_cpp: if g.mono_chroma.is_some() {
+                cpp / 3
+            } else {
+                cpp
+            },
+            chroma: g.mono_chroma,
+            encoding: enc,
+            textures,
+        });
     }
-    let mut parts: Vec<Part> = Vec::new();
-    let [nx, ny, _] = dims.map(|v| v as usize);
-    let probes: usize = dims.iter().map(|&d| d as usize).product();
-    for p in 0..probes {
-        let bi = grid.owner(p);
-        let e = &b.bricks[bi];
-        let coeffs = match (e.group, e.atlas, &e.constant) {
-            (_, _, Some(k)) => k.clone(),
-            (Some(g), Some(a), None) => {
-                let grp = &b.groups[g];
-                let enc = Encoding::from_name(&grp.encoding)?;
-                let o = grid.origin(bi);
-                let c = [p % nx, (p / nx) % ny, p / (nx * ny)].map(|v| v as u32);
-                let size = grp.atlas_bricks.map(|a| a * b.size);
-                let t = [0, 1, 2].map(|k| a[k] + c[k] - o[k]);
-                let texel = (t[0] + size[0] * (t[1] + size[1] * t[2])) as usize;
-                let scpp = if grp.mono_chroma.is_some() {
-                    enc.coeffs_per_probe() / 3
-                } else {
-                    enc.coeffs_per_probe()
-                };
-                texel_coeffs(
-                    scpp,
-                    enc.coeffs_per_probe(),
-                    grp.mono_chroma,
-                    &decoded[g],
-                    texel,
-                )
+    let mut encodings: Vec<Encoding> = Vec::new();
+    let mut brick_encoding = Vec::with_capacity(b.bricks.len());
+    for e in &b.bricks {
+        let k = match encodings.iter().position(|x| x.name() == e.encoding) {
+            Some(k) => k,
+            None => {
+                encodings.push(Encoding::from_name(&e.encoding)?);
+                encodings.len() - 1
             }
-            _ => unreachable!("checked above"),
         };
-        match parts.iter_mut().find(|q| q.encoding.name() == e.encoding) {
-            Some(q) => {
-                q.probes.push(p);
-                q.coeffs.extend_from_slice(&coeffs);
-            }
-            None => parts.push(Part {
-                encoding: Encoding::from_name(&e.encoding)?,
-                probes: vec![p],
-                coeffs,
-            }),
-        }
+        brick_encoding.push(k);
     }
-    Ok(parts)
+    Ok(BrickVolume {
+        grid,
+        entries: b.bricks.clone(),
+        groups,
+        encodings,
+        brick_encoding,
+    })
 }
 
 /// Errors of a per-brick volume read back as `parts`, per probe of the volume (`None`
-/// for invalid probes): (conversion, compression, total).
+/// for invalid probes): (conversion, compression, total); a probe stored in several
+/// bricks gets the worst of its copies, metric by metric ([`worst_of_copies`]).
 pub fn compare_parts(
     set: &DirectionSet,
     input_enc: &Encoding,
@@ -1035,32 +1375,44 @@ pub fn compare_parts(
         ];
         for (k, errs) in errs.into_iter().enumerate() {
             for (&p, err) in part.probes.iter().zip(errs) {
-                out[k][p] = err;
+                out[k][p] = match (out[k][p], err) {
+                    (Some(a), Some(b)) => Some(worst_of_copies(a, b)),
+                    (a, b) => a.or(b),
+                };
             }
         }
     }
     out
 }
 
-/// [`PackError`] of a per-brick volume read back as `parts`; also the per-probe total.
-pub fn parts_error(
+/// [`PackError`] of a per-brick volume `vol` (every copy of each probe, and between
+/// probes when `between`: the input is a volume); also the per-probe total.
+pub fn volume_error(
     directions: usize,
     input_enc: &Encoding,
     input: &[f32],
-    parts: &[Part],
+    vol: &BrickVolume,
     valid: Option<&[bool]>,
-) -> (PackError, Vec<Option<ProbeError>>) {
+    between: bool,
+) -> Result<(PackError, Vec<Option<ProbeError>>)> {
     let set = DirectionSet::fibonacci(directions);
-    let [conversion, compression, total] = compare_parts(&set, input_enc, input, parts, valid);
-    (
+    let parts = vol.parts()?;
+    let [conversion, compression, total] = compare_parts(&set, input_enc, input, &parts, valid);
+    let between = if between {
+        vol.between(directions, input_enc, input, valid)?
+    } else {
+        None
+    };
+    Ok((
         PackError {
             directions,
             conversion: summarize(&conversion),
             compression: summarize(&compression),
             total: summarize(&total),
+            between,
         },
         total,
-    )
+    ))
 }
 
 #[cfg(test)]

@@ -60,6 +60,10 @@ pub struct PackError {
     pub compression: Summary,
     /// Decoded textures against the input.
     pub total: Summary,
+    /// The same between probes (`formats/between.md`); absent for a probe set (no
+    /// grid), and in manifests written before it was measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub between: Option<super::between::BetweenError>,
 }
 
 /// The manifest.

@@ -26,6 +26,7 @@ use crate::error::{Error, Result};
 use crate::texture::Texture;
 use serde::{Deserialize, Serialize};
 
+pub mod between;
 pub mod bricks;
 pub mod manifest;
 pub mod pipeline;

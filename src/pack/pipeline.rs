@@ -69,15 +69,23 @@ pub fn volume_meta(data: &ProbeData) -> VolumeMeta {
 }
 
 /// The error of a packing, measured from the files at `manifest_path` against the
-/// converted float coefficients and the input.
+/// converted float coefficients and the input; with `between` (the input is a volume,
+/// not a probe set) also between probes (`pack::between`).
 pub fn measure_packed(
     manifest_path: &Path,
     input_enc: &Encoding,
     input: &[f32],
     converted: &[f32],
     directions: usize,
+    between: bool,
 ) -> Result<(Manifest, PackError)> {
     let (m, decoded, valid) = read_packed(manifest_path)?;
+    let between = if between {
+        let fs = super::between::FilterSet::from_manifest(manifest_path, &m)?;
+        super::between::measure_volume(directions, input_enc, input, m.dims, valid.as_deref(), &fs)
+    } else {
+        None
+    };
     let enc = Encoding::from_name(&m.encoding)?;
     let set = DirectionSet::fibonacci(directions);
     let v = valid.as_deref();
@@ -91,6 +99,7 @@ pub fn measure_packed(
             conversion,
             compression,
             total,
+            between,
         },
     ))
 }
@@ -145,6 +154,23 @@ pub struct BudgetRecord {
     pub tried: Vec<Tried>,
     /// Index into `tried` of the choice.
     pub chosen: usize,
+    /// With `--per-brick`: the allocation over bricks, measured and not written
+    /// because it needs at least the bytes of this per-volume choice (or meets no
+    /// budget).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub per_brick: Option<PerBrickTried>,
+}
+
+/// A per-brick allocation that lost to the per-volume choice.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerBrickTried {
+    /// Probes per brick side.
+    pub size: u32,
+    /// Bytes per probe it would have written (`None` when it met no budget).
+    pub bytes_per_probe: Option<f64>,
+    /// Why no allocation met the budget, if none did.
+    pub failed: Option<String>,
 }
 
 /// Coefficients ready to pack: converted, invalid probes filled, single chroma found.
@@ -306,29 +332,109 @@ pub fn pack_file(
     let input_coeffs = data.set().coeffs.clone();
     let meta0 = volume_meta(&data);
     let probes = data.set().probe_count();
+    // Between probes is measured on volumes (a probe set has no grid).
+    let is_volume = matches!(data, ProbeData::Volume(_));
+    if let Some(b) = opts.budget.as_ref().filter(|b| b.has_between()) {
+        let (pts, _) = super::between::sample_points(meta0.dims, meta0.valid.as_deref());
+        if !is_volume || pts.is_empty() {
+            return Err(Error::input(
+                "<argument --budget>",
+                b.limits
+                    .iter()
+                    .find(|l| l.at == crate::metrics::Site::Between)
+                    .map(|l| l.key())
+                    .unwrap_or_default(),
+                "a volume input with a cell whose corner probes are valid (between limits are measured inside cells)",
+                if is_volume { "no such cell" } else { "a probe set (no grid)" },
+            ));
+        }
+    }
     if let Some(size) = opts.per_brick {
-        let budget = opts.budget.as_ref().ok_or_else(|| {
-            Error::input(
-                "<argument --per-brick>",
-                "",
-                "--budget (bricks are chosen against a budget)",
-                "no budget",
-            )
-        })?;
-        let set = crate::fsio::OutputSet::create(dir, stem)?;
-        let (_, m) = pack_file_bricks(
-            set.path(),
-            stem,
-            opts,
+        super::bricks::BrickGrid::new(meta0.dims, size)?;
+    }
+    if opts.per_brick.is_some() && opts.budget.is_none() {
+        return Err(Error::input(
+            "<argument --per-brick>",
+            "",
+            "--budget (bricks are chosen against a budget)",
+            "no budget",
+        ));
+    }
+    if opts.per_brick.is_none() {
+        if let Some(l) = opts
+            .budget
+            .as_ref()
+            .and_then(|b| b.limits.iter().find(|l| l.per_brick))
+        {
+            return Err(Error::input(
+                "<argument --budget>",
+                l.key(),
+                "--per-brick (a brick- limit caps each brick)",
+                "no --per-brick",
+            ));
+        }
+    }
+    // Per brick: the allocation over bricks is written only when it needs fewer bytes
+    // than the per-volume choice; otherwise the per-volume choice is, with the
+    // per-brick figure recorded beside it.
+    let mut searched: Option<(BudgetRecord, Chosen)> = None;
+    if let (Some(size), Some(budget)) = (opts.per_brick, opts.budget.as_ref()) {
+        let per_volume = search_budget_packed(
             &input_enc,
             &input_coeffs,
             &meta0,
             budget,
+            &opts.candidates,
+            &opts.pack,
+            opts.directions,
+        );
+        let pv_bytes = per_volume
+            .as_ref()
+            .ok()
+            .map(|(r, _)| r.tried[r.chosen].bytes_per_probe);
+        let bp = super::bricks::pack_bricks(
+            &input_enc,
+            &input_coeffs,
+            meta0.dims,
+            meta0.valid.as_deref(),
             size,
-        )?;
-        let name = format!("{stem}.json");
-        set.commit(&name, &[input])?;
-        return Ok((dir.join(name), m));
+            budget,
+            &opts.candidates,
+            &opts.pack,
+            opts.directions,
+            pv_bytes,
+        );
+        match bp {
+            Ok(bp) if pv_bytes.is_none_or(|v| bp.manifest.bytes_per_probe < v) => {
+                let set = crate::fsio::OutputSet::create(dir, stem)?;
+                let (_, m) = pack_file_bricks(
+                    set.path(),
+                    stem,
+                    opts,
+                    &input_enc,
+                    &input_coeffs,
+                    &meta0,
+                    bp,
+                    is_volume,
+                )?;
+                let name = format!("{stem}.json");
+                set.commit(&name, &[input])?;
+                return Ok((dir.join(name), m));
+            }
+            bp => {
+                let (mut rec, chosen) = match per_volume {
+                    Ok(pv) => pv,
+                    // Neither meets the budget: the per-brick error names the brick.
+                    Err(e) => return Err(bp.err().unwrap_or(e)),
+                };
+                rec.per_brick = Some(PerBrickTried {
+                    size,
+                    bytes_per_probe: bp.as_ref().ok().map(|b| b.manifest.bytes_per_probe),
+                    failed: bp.err().map(|e| e.to_string()),
+                });
+                searched = Some((rec, chosen));
+            }
+        }
     }
     let (to, storage, record, data, prep, textures, stats) = match &opts.budget {
         None => {
@@ -339,15 +445,18 @@ pub fn pack_file(
             (to, opts.pack.storage, None, data, prep, textures, stats)
         }
         Some(b) => {
-            let (rec, chosen) = search_budget_packed(
-                &input_enc,
-                &input_coeffs,
-                &meta0,
-                b,
-                &opts.candidates,
-                &opts.pack,
-                opts.directions,
-            )?;
+            let (rec, chosen) = match searched.take() {
+                Some(x) => x,
+                None => search_budget_packed(
+                    &input_enc,
+                    &input_coeffs,
+                    &meta0,
+                    b,
+                    &opts.candidates,
+                    &opts.pack,
+                    opts.directions,
+                )?,
+            };
             let t = &rec.tried[rec.chosen];
             let storage = Storage::from_name(&t.storage)?;
             let to = chosen.prep.encoding.clone();
@@ -381,8 +490,14 @@ pub fn pack_file(
         &stats,
         None,
     )?;
-    let (mut m, err) =
-        measure_packed(&path, &input_enc, &input_coeffs, converted, opts.directions)?;
+    let (mut m, err) = measure_packed(
+        &path,
+        &input_enc,
+        &input_coeffs,
+        converted,
+        opts.directions,
+        is_volume,
+    )?;
     debug_assert_eq!(m.probes(), probes);
     m.error = Some(err);
     m.left_out = Some(prep.left_out(&textures, storage));
@@ -485,12 +600,25 @@ fn search_budget_packed(
             &dec,
             valid,
         ));
+        let between = if budget.has_between() {
+            let fs = super::between::FilterSet::from_packed(
+                &prep.encoding,
+                prep.stored_cpp,
+                prep.chroma,
+                &tex,
+                meta.dims,
+            )?;
+            super::between::measure_volume(directions, input_enc, input, meta.dims, valid, &fs)
+                .map(|b| b.total)
+        } else {
+            None
+        };
         let measured: Vec<f64> = budget
             .limits
             .iter()
-            .map(|l| Budget::measured(l, &s))
+            .map(|l| Budget::value(l, &s, between.as_ref()).unwrap_or(f64::NAN))
             .collect();
-        let met = budget.met(&s);
+        let met = budget.met_at(&s, between.as_ref());
         let written =
             tex.iter().filter(|t| t.texture.is_some()).count() as f64 * st.bytes_per_texel();
         tried.push(Tried {
@@ -509,6 +637,7 @@ fn search_budget_packed(
                     budget: budget.clone(),
                     tried,
                     chosen,
+                    per_brick: None,
                 },
                 Chosen {
                     prep,
@@ -535,7 +664,7 @@ fn search_budget_packed(
     ))
 }
 
-/// The `--per-brick` branch of [`pack_file`].
+/// The `--per-brick` branch of [`pack_file`]: writes the allocation `bp`.
 #[allow(clippy::too_many_arguments)]
 fn pack_file_bricks(
     dir: &Path,
@@ -544,33 +673,9 @@ fn pack_file_bricks(
     input_enc: &Encoding,
     input: &[f32],
     meta: &VolumeMeta,
-    budget: &Budget,
-    size: u32,
+    bp: super::bricks::BrickPack,
+    between: bool,
 ) -> Result<(PathBuf, Manifest)> {
-    // The per-volume choice, for comparison (none may meet the budget).
-    let per_volume = search_budget(
-        input_enc,
-        input,
-        meta,
-        budget,
-        &opts.candidates,
-        &opts.pack,
-        opts.directions,
-    )
-    .ok()
-    .map(|r| r.tried[r.chosen].bytes_per_probe);
-    let bp = super::bricks::pack_bricks(
-        input_enc,
-        input,
-        meta.dims,
-        meta.valid.as_deref(),
-        size,
-        budget,
-        &opts.candidates,
-        &opts.pack,
-        opts.directions,
-        per_volume,
-    )?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut bm = bp.manifest;
     for (g, texs) in bm.groups.iter_mut().zip(bp.textures) {
@@ -629,26 +734,32 @@ fn pack_file_bricks(
     let path = dir.join(format!("{stem}.json"));
     write_manifest(&path, &m)?;
     // Measure from the files.
-    let (m2, parts, valid) = read_packed_bricks(&path)?;
-    let (err, _) =
-        super::bricks::parts_error(opts.directions, input_enc, input, &parts, valid.as_deref());
+    let (m2, vol, valid) = read_packed_bricks(&path)?;
+    let (err, _) = super::bricks::volume_error(
+        opts.directions,
+        input_enc,
+        input,
+        &vol,
+        valid.as_deref(),
+        between,
+    )?;
     debug_assert_eq!(m2.probes(), probes);
     m.error = Some(err);
     write_manifest(&path, &m)?;
     Ok((path, m))
 }
 
-/// Reads a per-brick packed volume: the manifest, the probes grouped by encoding (each
-/// from its owner brick) and the validity flags.
+/// Reads a per-brick packed volume: the manifest, the decoded bricks and the validity
+/// flags.
 pub fn read_packed_bricks(
     path: &Path,
-) -> Result<(Manifest, Vec<super::bricks::Part>, Option<Vec<bool>>)> {
+) -> Result<(Manifest, super::bricks::BrickVolume, Option<Vec<bool>>)> {
     let m = Manifest::read(path)?;
     let b = m
         .bricks
         .as_ref()
         .ok_or_else(|| Error::input(path, "bricks", "a per-brick manifest", "no bricks section"))?;
-    let parts = super::bricks::read_bricks(path, m.dims, b)?;
+    let vol = super::bricks::read_bricks(path, m.dims, b)?;
     let valid = super::manifest::read_validity(path, &m)?;
-    Ok((m, parts, valid))
+    Ok((m, vol, valid))
 }

@@ -33,7 +33,8 @@ pub enum Input {
         coeffs: Vec<f32>,
         /// Grid size.
         dims: [u32; 3],
-        /// Validity per probe (`None` = all valid).
+        /// Validity per probe (`None` = all valid). `Some` marks a volume: only then
+        /// is the error between probes measured (a probe set has no grid).
         valid: Option<Vec<bool>>,
         /// What the coefficients store (signal, scale; canonical frame for SH).
         convention: Convention,
@@ -43,8 +44,15 @@ pub enum Input {
 }
 
 /// One storage × profile of a candidate encoding: storage, profile, decoded
-/// coefficients, compression ms, bytes per probe written.
-type Stored = (Storage, Option<&'static str>, Vec<f32>, f64, f64);
+/// coefficients, compression ms, bytes per probe written, error between probes.
+type Stored = (
+    Storage,
+    Option<&'static str>,
+    Vec<f32>,
+    f64,
+    f64,
+    Option<crate::pack::between::BetweenError>,
+);
 /// Per probe: the conversion error and, per storage, (compression, total) errors.
 type ProbeErrors = Option<(ProbeError, Vec<(ProbeError, ProbeError)>)>;
 
@@ -127,6 +135,9 @@ pub struct Candidate {
     pub compression: Summary,
     /// Stored vs the input (or ground truth).
     pub total: Summary,
+    /// Between probes, the fetches emulated (`formats/between.md`); `null` for a probe
+    /// set or an HDR map (no grid).
+    pub between: Option<crate::pack::between::BetweenError>,
     /// On the Pareto front of total mean rel-RMSE against lookup ns.
     pub pareto_lookup: bool,
     /// On the Pareto front of total mean rel-RMSE against bytes per probe.
@@ -360,7 +371,32 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
                 let (tex, _) = prep.pack(dims, &o)?;
                 let c = prep.decode(&tex, reference.len())?;
                 let bytes = prep.left_out(&tex, st).bytes_per_probe;
-                stored.push((st, pr.map(|p| p.name()), c, ms(t), bytes));
+                let between = match input {
+                    // A volume (a probe set has no validity flags and no grid).
+                    Input::Probes {
+                        encoding,
+                        valid: Some(v),
+                        ..
+                    } => {
+                        let fs = crate::pack::between::FilterSet::from_packed(
+                            &enc,
+                            prep.stored_cpp,
+                            prep.chroma,
+                            &tex,
+                            dims,
+                        )?;
+                        crate::pack::between::measure_volume(
+                            opts.directions,
+                            encoding,
+                            &sig.coeffs,
+                            dims,
+                            Some(v),
+                            &fs,
+                        )
+                    }
+                    _ => None,
+                };
+                stored.push((st, pr.map(|p| p.name()), c, ms(t), bytes, between));
             }
         }
         // One pass over probes: float reconstruction once, each storage once.
@@ -374,7 +410,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
                 let conv = probe_error(&set, &reference[p], &f);
                 let st = stored
                     .iter()
-                    .map(|(_, _, c, _, _)| {
+                    .map(|(_, _, c, _, _, _)| {
                         let s = sampler.reconstruct(&c[p * cpp..(p + 1) * cpp]);
                         (
                             probe_error(&set, &f, &s),
@@ -388,7 +424,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
         let conv_errs: Vec<Option<ProbeError>> =
             per_probe.iter().map(|x| x.as_ref().map(|x| x.0)).collect();
         let conversion = crate::metrics::summarize(&conv_errs);
-        for (k, (st, profile, _, cms, bytes)) in stored.iter().enumerate() {
+        for (k, (st, profile, _, cms, bytes, between)) in stored.iter().enumerate() {
             let comp: Vec<Option<ProbeError>> = per_probe
                 .iter()
                 .map(|x| x.as_ref().map(|x| x.1[k].0))
@@ -411,6 +447,7 @@ pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
                 conversion,
                 compression: crate::metrics::summarize(&comp),
                 total: crate::metrics::summarize(&tot),
+                between: between.clone(),
                 pareto_lookup: false,
                 pareto_bytes: false,
             });
@@ -503,7 +540,7 @@ type Column = (&'static str, i32, fn(&Candidate) -> String);
 
 /// The columns of the terminal table and the Markdown report (the CSV holds every
 /// number unformatted).
-pub(crate) const COLUMNS: [Column; 16] = [
+pub(crate) const COLUMNS: [Column; 17] = [
     ("encoding", -13, |c| c.encoding.clone()),
     ("storage", -12, |c| c.storage.clone()),
     ("profile", -7, |c| c.profile.clone().unwrap_or_default()),
@@ -519,6 +556,11 @@ pub(crate) const COLUMNS: [Column; 16] = [
     }),
     ("total rel", 9, |c| format!("{:.3e}", c.total.rel_rmse.mean)),
     ("p95", 9, |c| format!("{:.3e}", c.total.rel_rmse.p95)),
+    ("betw rel", 9, |c| {
+        c.between
+            .as_ref()
+            .map_or("-".into(), |b| format!("{:.3e}", b.total.rel_rmse.mean))
+    }),
     ("max @probe", 15, |c| {
         format!("{:.3e} @{}", c.total.rel_rmse.max, c.total.rel_rmse.worst)
     }),
@@ -558,6 +600,6 @@ pub fn render_text(r: &Report) -> String {
     for c in &r.candidates {
         s.push_str(&text_row(COLUMNS.iter().map(|col| (col.2)(c))));
     }
-    s.push_str("rel = relative RMSE (mean over probes; p95 and max over probes of the total); front: on the Pareto front of error vs lookup ns (L) / bytes (B)\n");
+    s.push_str("rel = relative RMSE (mean over probes; p95 and max over probes of the total); betw rel: total between probes, mean over sample points (formats/between.md); front: on the Pareto front of error vs lookup ns (L) / bytes (B)\n");
     s
 }

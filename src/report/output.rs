@@ -105,7 +105,7 @@ fn markdown(r: &Report) -> String {
         let _ = writeln!(s, "| {} |", cells.join(" | "));
     }
     s.push_str(
-        "\nconv / comp / total rel: relative RMSE (solid-angle weighted RMSE over the mean reference, `src/metrics.rs`) of the conversion, the compression and both, mean over probes; p95 and max @probe: of the total, over probes. ",
+        "\nconv / comp / total rel: relative RMSE (solid-angle weighted RMSE over the mean reference, `src/metrics.rs`) of the conversion, the compression and both, mean over probes; p95 and max @probe: of the total, over probes; betw rel: the total between probes (inside the cells, fetches emulated), mean over sample points (`formats/between.md`). ",
     );
     s.push_str("front: on the Pareto front of total rel-RMSE against lookup cost (L) or bytes per probe (B). ");
     s.push_str("Lookup ns are measured on this machine, one thread, f32.\n\n![error against lookup cost](pareto.svg)\n\n");

@@ -1,0 +1,523 @@
+//! The error between probes (`formats/between.md`) against oracles written here from
+//! first principles: the 8-texel trilinear blend of the written textures' decoded
+//! texels at the cell points, the value mapping applied by hand, and the lookup
+//! evaluated direction by direction; for affine mappings, the bound by the blend of
+//! the corner probes' errors.
+
+use probepack::budget::Budget;
+use probepack::encoding::Encoding;
+use probepack::io::{self, FormatKind, ProbeData};
+use probepack::metrics::DirectionSet;
+use probepack::pack::pipeline::{pack_file, PackFileOptions};
+use probepack::pack::{PackOptions, RangeMap, Storage, Transfer};
+use probepack::probe::{AxisOrder, Convention, ProbeSet, ProbeVolume};
+use std::path::{Path, PathBuf};
+
+const DIRS: usize = 256;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("probepack-between-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A lit SH3 volume with variation across it (written in the native binary format).
+fn scene(dir: &Path, dims: [u32; 3], valid: impl Fn(u32, u32, u32) -> bool) -> PathBuf {
+    let mut coeffs = Vec::new();
+    let mut v = Vec::new();
+    for z in 0..dims[2] {
+        for y in 0..dims[1] {
+            for x in 0..dims[0] {
+                v.push(valid(x, y, z));
+                let t = (x as f32 * 0.9 + y as f32 * 0.5 + z as f32 * 0.7).sin();
+                for k in 0..9 {
+                    for c in 0..3 {
+                        let base = match k {
+                            0 => 2.0 + 0.8 * t,
+                            1..=3 => 0.6 * t * (k as f32 + c as f32).cos(),
+                            _ => 0.2 * (t * k as f32).sin(),
+                        };
+                        coeffs.push(base * [1.0, 0.8, 0.6][c]);
+                    }
+                }
+            }
+        }
+    }
+    let set = ProbeSet::new("sh3", Convention::canonical(), coeffs, 27, None).unwrap();
+    let vol = ProbeVolume::new(
+        set,
+        dims,
+        [0.0; 3],
+        [1.0; 3],
+        AxisOrder::Xyz,
+        v,
+        Path::new("<test>"),
+    )
+    .unwrap();
+    let p = dir.join("scene.ppvol");
+    io::write(
+        &p,
+        FormatKind::NativeBin,
+        &ProbeData::Volume(vol),
+        &Default::default(),
+    )
+    .unwrap();
+    p
+}
+
+fn opts(encoding: &str, storage: Storage, transfer: Transfer) -> PackFileOptions {
+    PackFileOptions {
+        from: None,
+        read: Default::default(),
+        encoding: encoding.parse().unwrap(),
+        pack: PackOptions {
+            storage,
+            bc6h_profile: probepack::bc6h::Bc6hProfile::Fast,
+            bc1_transfer: transfer,
+            ..Default::default()
+        },
+        container: probepack::container::ContainerKind::Dds,
+        profile: probepack::pack::Profile::Fast,
+        directions: DIRS,
+        budget: None,
+        candidates: Vec::new(),
+        per_brick: None,
+        signal: Some(probepack::signal::StoredSignal::Radiance),
+    }
+}
+
+/// The cell fractions sampled (the centre, then a tetrahedron), as the format note
+/// lists them.
+const FRACTIONS: [[f64; 3]; 5] = [
+    [0.5, 0.5, 0.5],
+    [0.25, 0.25, 0.25],
+    [0.75, 0.75, 0.25],
+    [0.75, 0.25, 0.75],
+    [0.25, 0.75, 0.75],
+];
+
+/// RMSE over directions and channels, equal direction weights (a Fibonacci set).
+fn rmse(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    let s: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).powi(2)).sum::<f64>() / 3.0)
+        .sum();
+    (s / a.len() as f64).sqrt()
+}
+
+/// What the oracle needs of a packed volume: per texture its slot, map and decoded
+/// stored texels (before the value mapping).
+struct Written {
+    enc: Encoding,
+    textures: Vec<(probepack::pack::TextureSlot, RangeMap, Vec<[f32; 3]>)>,
+}
+
+fn written(manifest: &Path) -> Written {
+    let m = probepack::pack::manifest::Manifest::read(manifest).unwrap();
+    let dir = manifest.parent().unwrap();
+    let textures = m
+        .textures
+        .iter()
+        .map(|t| {
+            let tex =
+                probepack::container::read_texture(&dir.join(t.file.as_ref().unwrap())).unwrap();
+            let raw = probepack::pack::decode_texture(&tex, &RangeMap::identity(Transfer::Linear))
+                .unwrap();
+            (t.slot.clone(), t.map().unwrap(), raw)
+        })
+        .collect();
+    Written {
+        enc: Encoding::from_name(&m.encoding).unwrap(),
+        textures,
+    }
+}
+
+/// T⁻¹(s)·scale + bias, by hand.
+fn unmap(m: &RangeMap, s: f64, c: usize) -> f64 {
+    let t = match m.transfer {
+        Transfer::Linear => s,
+        Transfer::Sqrt => s * s,
+    };
+    t * f64::from(m.scale[c]) + f64::from(m.bias[c])
+}
+
+/// Coefficients at cell `cell` + `f`: per texture, `filter_first` blends the stored
+/// texels and then maps (the GPU), else maps each texel then blends (the blend of
+/// the decoded probes).
+fn oracle_coeffs(
+    w: &Written,
+    dims: [u32; 3],
+    cell: [u32; 3],
+    f: [f64; 3],
+    filter_first: bool,
+) -> Vec<f64> {
+    let mut out = vec![0.0; w.enc.coeffs_per_probe()];
+    for (slot, map, raw) in &w.textures {
+        for (c, ch) in slot.channels.iter().enumerate() {
+            let Some(k) = ch else { continue };
+            let mut acc = 0.0;
+            for dz in 0..2u32 {
+                for dy in 0..2u32 {
+                    for dx in 0..2u32 {
+                        let d = [dx, dy, dz];
+                        let wgt: f64 = (0..3)
+                            .map(|a| if d[a] == 1 { f[a] } else { 1.0 - f[a] })
+                            .product();
+                        let q: [u32; 3] = [0, 1, 2].map(|a| (cell[a] + d[a]).min(dims[a] - 1));
+                        let i = (q[0] + dims[0] * (q[1] + dims[1] * q[2])) as usize;
+                        let s = f64::from(raw[i][c]);
+                        acc += wgt * if filter_first { s } else { unmap(map, s, c) };
+                    }
+                }
+            }
+            out[*k] = if filter_first {
+                unmap(map, acc, c)
+            } else {
+                acc
+            };
+        }
+    }
+    out
+}
+
+/// Per point (cells in x-fastest order, [`FRACTIONS`] each): the total RMSE of the
+/// oracle lookup against the blended input, and the blend of the corner probes'
+/// decoded RMSEs.
+fn oracle(input: &Path, manifest: &Path, filter_first: bool) -> (Vec<f64>, Vec<f64>) {
+    let data = io::read(input, None, &Default::default()).unwrap().data;
+    let ProbeData::Volume(v) = &data else {
+        panic!("a volume")
+    };
+    let dims = v.dims;
+    let (ienc, icoeffs) = (&v.set.encoding, &v.set.coeffs);
+    let w = written(manifest);
+    let set = DirectionSet::fibonacci(DIRS);
+    let eval = |enc: &Encoding, c: &[f64]| -> Vec<[f64; 3]> {
+        set.dirs.iter().map(|d| enc.eval_rgb(c, *d)).collect()
+    };
+    let probe = |p: usize| -> Vec<f64> {
+        icoeffs[p * 27..(p + 1) * 27]
+            .iter()
+            .map(|&x| f64::from(x))
+            .collect()
+    };
+    // Each probe's own decoded error (texel = probe).
+    let n = (dims[0] * dims[1] * dims[2]) as usize;
+    let probe_err: Vec<f64> = (0..n)
+        .map(|p| {
+            let q = [
+                p as u32 % dims[0],
+                (p as u32 / dims[0]) % dims[1],
+                p as u32 / (dims[0] * dims[1]),
+            ];
+            let dec = oracle_coeffs(&w, dims, q, [0.0; 3], false);
+            rmse(&eval(ienc, &probe(p)), &eval(&w.enc, &dec))
+        })
+        .collect();
+    let (mut errs, mut bound) = (Vec::new(), Vec::new());
+    for z in 0..dims[2] - 1 {
+        for y in 0..dims[1] - 1 {
+            for x in 0..dims[0] - 1 {
+                let cell = [x, y, z];
+                let idx = |d: [u32; 3]| {
+                    ((x + d[0]) + dims[0] * ((y + d[1]) + dims[1] * (z + d[2]))) as usize
+                };
+                if (0..8).any(|i| !v.valid[idx([i & 1, (i >> 1) & 1, i >> 2])]) {
+                    continue;
+                }
+                for f in FRACTIONS {
+                    let mut r = vec![0.0; 27];
+                    let mut b = 0.0;
+                    for i in 0..8u32 {
+                        let d = [i & 1, (i >> 1) & 1, i >> 2];
+                        let wgt: f64 = (0..3)
+                            .map(|a| if d[a] == 1 { f[a] } else { 1.0 - f[a] })
+                            .product();
+                        for (o, x) in r.iter_mut().zip(probe(idx(d))) {
+                            *o += wgt * x;
+                        }
+                        b += wgt * probe_err[idx(d)];
+                    }
+                    let t = oracle_coeffs(&w, dims, cell, f, filter_first);
+                    errs.push(rmse(&eval(ienc, &r), &eval(&w.enc, &t)));
+                    bound.push(b);
+                }
+            }
+        }
+    }
+    (errs, bound)
+}
+
+/// The module filters in f64 and rounds the filtered value to f32 (as a sampler
+/// returns it), the oracle keeps f64: relative agreement of the means to f32 rounding
+/// of O(1) values, summed over 27 coefficients.
+const MEAN_TOL: f64 = 1e-5;
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+#[test]
+fn affine_layouts_are_bounded_by_the_blend_of_their_probes_errors() {
+    let dir = tmp("affine");
+    let dims = [6, 5, 4];
+    let input = scene(&dir, dims, |x, y, z| !(x == 2 && y == 3 && z == 1));
+    let (path, m) = pack_file(
+        &input,
+        &dir.join("out"),
+        "v",
+        &opts("sh3", Storage::Bc6h, Transfer::Linear),
+        &|_| {},
+    )
+    .unwrap();
+    let b = m.error.as_ref().unwrap().between.clone().expect("a volume");
+    let (errs, bound) = oracle(&input, &path, true);
+    // 5 × 4 × 3 cells, 8 of them touch the invalid probe.
+    assert_eq!(b.points, (60 - 8) * 5);
+    assert_eq!(errs.len(), b.points);
+    let got = b.total.rmse.mean;
+    assert!(
+        (got - mean(&errs)).abs() <= MEAN_TOL * got,
+        "{got} vs {}",
+        mean(&errs)
+    );
+    // The RMS error is a norm: at every point at most the blend of the corners'.
+    for (e, bd) in errs.iter().zip(&bound) {
+        assert!(*e <= bd * (1.0 + 1e-9) + 1e-12, "{e} > {bd}");
+    }
+    assert!(b.total.rmse.max > 0.0);
+    // validate re-measures it from the files and agrees with the record.
+    let v = probepack::validate::validate(
+        &input,
+        None,
+        &Default::default(),
+        &path,
+        &probepack::validate::Thresholds {
+            checks: Budget::parse(&format!("between-rmse-mean={}", got * 0.5))
+                .unwrap()
+                .limits,
+            ..Default::default()
+        },
+        DIRS,
+    )
+    .unwrap();
+    assert!(v.record.pass, "{:?}", v.record);
+    assert_eq!(v.error.between.as_ref().unwrap().total, b.total);
+    assert!(
+        !v.pass && !v.checks[0].pass,
+        "half the measured mean must fail"
+    );
+}
+
+#[test]
+fn a_sqrt_mapping_filters_the_stored_values_not_the_probes() {
+    let dir = tmp("sqrt");
+    let dims = [6, 5, 4];
+    let input = scene(&dir, dims, |_, _, _| true);
+    let (path, m) = pack_file(
+        &input,
+        &dir.join("out"),
+        "v",
+        &opts("sh2", Storage::Bc1, Transfer::Sqrt),
+        &|_| {},
+    )
+    .unwrap();
+    let b = m.error.unwrap().between.unwrap();
+    let (gpu, _) = oracle(&input, &path, true);
+    let (blend, _) = oracle(&input, &path, false);
+    let got = b.total.rmse.mean;
+    assert!(
+        (got - mean(&gpu)).abs() <= MEAN_TOL * got,
+        "{got} vs {}",
+        mean(&gpu)
+    );
+    // Filtering √ values then squaring is not the blend of the squared probes: the
+    // figure is the hardware's, not the (wrong) blend of decoded probes.
+    let d = (mean(&gpu) - mean(&blend)).abs();
+    assert!(
+        d > 100.0 * MEAN_TOL * got,
+        "sqrt filtering changed nothing: {d}"
+    );
+}
+
+#[test]
+fn between_limits_in_a_budget_are_met_on_the_files() {
+    let dir = tmp("budget");
+    let input = scene(&dir, [6, 5, 4], |_, _, _| true);
+    let cands: Vec<(Encoding, Storage)> = ["sh2", "sh3"]
+        .iter()
+        .flat_map(|e| {
+            [Storage::Bc1, Storage::Bc6h, Storage::Rgba16f].map(|s| (e.parse().unwrap(), s))
+        })
+        .collect();
+    let base = PackFileOptions {
+        candidates: cands,
+        ..opts("sh3", Storage::Bc6h, Transfer::Linear)
+    };
+    let run = |budget: &str, name: &str| {
+        let o = PackFileOptions {
+            budget: Some(Budget::parse(budget).unwrap()),
+            ..base.clone()
+        };
+        pack_file(&input, &dir.join(name), name, &o, &|_| {})
+            .unwrap()
+            .1
+    };
+    let loose = run("rel-rmse-p95=1", "loose");
+    let lb = loose
+        .error
+        .as_ref()
+        .unwrap()
+        .between
+        .as_ref()
+        .unwrap()
+        .total
+        .rel_rmse
+        .p95;
+    // A between limit below what the loose choice gives picks another candidate
+    // that meets it on the written files.
+    let limit = lb * 0.5;
+    let tight = run(
+        &format!("rel-rmse-p95=1,between-rel-rmse-p95={limit}"),
+        "tight",
+    );
+    let tb = tight.error.unwrap().between.unwrap().total.rel_rmse.p95;
+    assert!(tb <= limit, "{tb} > {limit}");
+    let rec = tight.budget.unwrap();
+    assert!(rec.tried.len() > 1 && rec.tried[rec.chosen].met);
+    assert!(rec.tried[0].measured[1] > limit);
+    // a probe set has no grid: a between limit is refused before anything is written
+    let set_in = dir.join("set.json");
+    let data = io::read(&input, None, &Default::default()).unwrap().data;
+    io::write(
+        &set_in,
+        FormatKind::NativeJson,
+        &ProbeData::Set(data.set().clone()),
+        &Default::default(),
+    )
+    .unwrap();
+    let o = PackFileOptions {
+        budget: Some(Budget::parse("between-rmse-mean=1").unwrap()),
+        ..base.clone()
+    };
+    let e = pack_file(&set_in, &dir.join("set"), "s", &o, &|_| {}).unwrap_err();
+    assert!(e.to_string().contains("between"), "{e}");
+    assert!(!dir.join("set").join("s.json").exists());
+}
+
+/// The record's sums and the oracle's take the same terms in different orders: f64
+/// rounding of O(1) values.
+const SUM_TOL: f64 = 1e-9;
+
+#[test]
+fn per_brick_records_the_worst_stored_copy_of_every_probe() {
+    // Black for x < 30 (constant bricks, so per brick is written), lit beyond in BC6H:
+    // boundary probes are stored by 2 to 4 bricks, each copy coded in its own blocks.
+    let dir = tmp("copies");
+    let dims = [32, 7, 5];
+    let input = {
+        let p = scene(&dir, dims, |_, _, _| true);
+        let data = io::read(&p, None, &Default::default()).unwrap().data;
+        let ProbeData::Volume(mut v) = data else {
+            panic!()
+        };
+        for (i, c) in v.set.coeffs.chunks_exact_mut(27).enumerate() {
+            if (i as u32 % dims[0]) < 30 {
+                c.iter_mut().for_each(|x| *x = 0.0);
+            }
+        }
+        io::write(
+            &p,
+            FormatKind::NativeBin,
+            &ProbeData::Volume(v),
+            &Default::default(),
+        )
+        .unwrap();
+        p
+    };
+    let o = PackFileOptions {
+        per_brick: Some(4),
+        // absolute: black probes beside lit ones in one BC6H brick have a tiny error
+        // that is huge relative to their zero mean
+        budget: Some(Budget::parse("rmse-p95=0.05").unwrap()),
+        candidates: vec![("sh3".parse().unwrap(), Storage::Bc6h)],
+        ..opts("sh3", Storage::Bc6h, Transfer::Linear)
+    };
+    let (path, m) = pack_file(&input, &dir.join("out"), "b", &o, &|_| {}).unwrap();
+    let b = m.bricks.clone().expect("per brick is written");
+    let grid = probepack::pack::bricks::BrickGrid::new(dims, 4).unwrap();
+    let data = io::read(&input, None, &Default::default()).unwrap().data;
+    let coeffs = &data.set().coeffs;
+    let set = DirectionSet::fibonacci(DIRS);
+    let enc: Encoding = "sh3".parse().unwrap();
+    let g = &b.groups[0];
+    let texs: Vec<_> = g
+        .textures
+        .iter()
+        .map(|t| {
+            let tex = probepack::container::read_texture(
+                &path.parent().unwrap().join(t.file.as_ref().unwrap()),
+            )
+            .unwrap();
+            (
+                t.slot.clone(),
+                probepack::pack::decode_texture(&tex, &t.map().unwrap()).unwrap(),
+                t.size,
+            )
+        })
+        .collect();
+    // RMSE of every stored copy, brute force; per probe the worst.
+    let n = (dims[0] * dims[1] * dims[2]) as usize;
+    let mut worst = vec![0.0f64; n];
+    let mut shared = 0;
+    for (bi, e) in b.bricks.iter().enumerate() {
+        for (t, p) in grid.extent(bi) {
+            let dec: Vec<f64> = match (e.atlas, &e.constant) {
+                (Some(a), _) => {
+                    let l = [t % 4, (t / 4) % 4, t / 16].map(|v| v as u32);
+                    let mut c = vec![0.0; 27];
+                    for (slot, texels, size) in &texs {
+                        let [x, y, z] = [0, 1, 2].map(|k| a[k] + l[k]);
+                        let i = (x + size[0] * (y + size[1] * z)) as usize;
+                        for (ch, k) in slot.channels.iter().enumerate() {
+                            if let Some(k) = k {
+                                c[*k] = f64::from(texels[i][ch]);
+                            }
+                        }
+                    }
+                    c
+                }
+                (None, Some(k)) => k.iter().map(|&v| f64::from(v)).collect(),
+                _ => unreachable!(),
+            };
+            let r: Vec<f64> = coeffs[p * 27..(p + 1) * 27]
+                .iter()
+                .map(|&v| f64::from(v))
+                .collect();
+            let rv: Vec<[f64; 3]> = set.dirs.iter().map(|d| enc.eval_rgb(&r, *d)).collect();
+            let tv: Vec<[f64; 3]> = set.dirs.iter().map(|d| enc.eval_rgb(&dec, *d)).collect();
+            let e = rmse(&rv, &tv);
+            if worst[p] != 0.0 && e != worst[p] {
+                shared += 1;
+            }
+            worst[p] = worst[p].max(e);
+        }
+    }
+    assert!(shared > 0, "copies of a boundary probe decode differently");
+    let max = worst.iter().copied().fold(0.0f64, f64::max);
+    let err = m.error.unwrap();
+    let rec = err.total.rmse.max;
+    assert!(
+        (rec - max).abs() <= SUM_TOL * max,
+        "recorded {rec}, worst copy {max}"
+    );
+    let mean = worst.iter().sum::<f64>() / n as f64;
+    let rec_mean = err.total.rmse.mean;
+    assert!(
+        (rec_mean - mean).abs() <= SUM_TOL * mean,
+        "recorded {rec_mean}, {mean}"
+    );
+    assert!(err.between.is_some());
+}
