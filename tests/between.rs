@@ -84,6 +84,7 @@ fn opts(encoding: &str, storage: Storage, transfer: Transfer) -> PackFileOptions
         candidates: Vec::new(),
         per_brick: None,
         signal: Some(probepack::signal::StoredSignal::Radiance),
+        nonnegative: false,
     }
 }
 

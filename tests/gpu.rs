@@ -120,6 +120,7 @@ fn pack_bricks(
             .collect(),
         per_brick: Some(4),
         signal: None,
+        nonnegative: false,
     };
     pack_file(input, dir, "v", &opts, &|_| {}).unwrap().0
 }
