@@ -588,8 +588,8 @@ fn per_brick_volumes() {
         ("ad-ycocg", Storage::Bc6h),
         ("sh3", Storage::Rgba16f),
     ];
-    // The room with its probes at x < 7 dark, in colour and grey (single-chroma
-    // atlases).
+    // The room with its probes at x < 7 dark in colour, and at x < 13 in grey
+    // (single-chroma atlases).
     let dark = |p: usize, v: &mut [f32]| {
         if p % 18 < 7 {
             v.fill(0.0);
@@ -601,7 +601,12 @@ fn per_brick_volumes() {
             let y = 0.25 * t[0] + 0.5 * t[1] + 0.25 * t[2];
             t.fill(y);
         }
-        dark(p, v);
+        // Darker than the colour variant: one single-chroma choice for the whole
+        // volume is cheap, so per brick wins (and is written) only when most bricks
+        // are constants.
+        if p % 18 < 13 {
+            v.fill(0.0);
+        }
     });
     for (k, (src, budget, cands, transfer)) in [
         (
