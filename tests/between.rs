@@ -4,13 +4,14 @@
 //! evaluated direction by direction; for affine mappings, the bound by the blend of
 //! the corner probes' errors.
 
+mod common;
+
 use probepack::budget::Budget;
 use probepack::encoding::Encoding;
 use probepack::io::{self, FormatKind, ProbeData};
 use probepack::metrics::DirectionSet;
 use probepack::pack::pipeline::{pack_file, PackFileOptions};
 use probepack::pack::{PackOptions, RangeMap, Storage, Transfer};
-use probepack::probe::{AxisOrder, Convention, ProbeSet, ProbeVolume};
 use std::path::{Path, PathBuf};
 
 const DIRS: usize = 256;
@@ -44,26 +45,7 @@ fn scene(dir: &Path, dims: [u32; 3], valid: impl Fn(u32, u32, u32) -> bool) -> P
             }
         }
     }
-    let set = ProbeSet::new("sh3", Convention::canonical(), coeffs, 27, None).unwrap();
-    let vol = ProbeVolume::new(
-        set,
-        dims,
-        [0.0; 3],
-        [1.0; 3],
-        AxisOrder::Xyz,
-        v,
-        Path::new("<test>"),
-    )
-    .unwrap();
-    let p = dir.join("scene.ppvol");
-    io::write(
-        &p,
-        FormatKind::NativeBin,
-        &ProbeData::Volume(vol),
-        &Default::default(),
-    )
-    .unwrap();
-    p
+    common::write_sh3_volume(dir, dims, coeffs, v)
 }
 
 fn opts(encoding: &str, storage: Storage, transfer: Transfer) -> PackFileOptions {

@@ -1,12 +1,13 @@
 //! Error-budgeted packing and leave-outs on constructed scenes and the room volume:
 //! each shows the saving and that the budget holds when the written files are decoded.
 
+mod common;
+
 use probepack::budget::Budget;
 use probepack::encoding::Encoding;
-use probepack::io::{self, FormatKind, ProbeData};
+use probepack::io;
 use probepack::pack::pipeline::{pack_file, PackFileOptions};
 use probepack::pack::{PackOptions, Storage};
-use probepack::probe::{AxisOrder, Convention, ProbeSet, ProbeVolume};
 use std::path::{Path, PathBuf};
 
 const DIRS: usize = 256;
@@ -41,26 +42,7 @@ fn scene(
             }
         }
     }
-    let set = ProbeSet::new("sh3", Convention::canonical(), coeffs, 27, None).unwrap();
-    let vol = ProbeVolume::new(
-        set,
-        dims,
-        [0.0; 3],
-        [1.0; 3],
-        AxisOrder::Xyz,
-        v,
-        Path::new("<test>"),
-    )
-    .unwrap();
-    let p = dir.join("scene.ppvol");
-    io::write(
-        &p,
-        FormatKind::NativeBin,
-        &ProbeData::Volume(vol),
-        &Default::default(),
-    )
-    .unwrap();
-    p
+    common::write_sh3_volume(dir, dims, coeffs, v)
 }
 
 fn opts(budget: Option<&str>, encoding: &str, storage: Storage) -> PackFileOptions {
