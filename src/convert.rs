@@ -56,6 +56,9 @@ pub struct ConvertReport {
     pub dering: Option<PolicyCost>,
     /// What the non-negative refit cost, if applied.
     pub nonnegative: Option<PolicyCost>,
+    /// The conversion's exact loss per probe, `‖f_in − f_out‖ / ‖f_in‖` of the stored
+    /// signal summed over R, G, B (`encoding::loss`); `None` for no probes.
+    pub projection_loss: Option<crate::encoding::loss::LossSummary>,
 }
 
 pub use crate::io::canonical;
@@ -465,12 +468,20 @@ pub fn convert_file(
         None => None,
     };
     let input_data = stored_signal(input_data, &to, opts.signal)?;
-    let source = opts.nonnegative.then(|| input_data.clone());
+    let source = input_data.clone();
     let (mut data, conv) = convert_data(input_data, &to, progress)?;
-    let nn_cost = match &source {
-        Some(src) => Some(refit_nonnegative(src, &mut data)?),
-        None => None,
+    let nn_cost = match opts.nonnegative {
+        true => Some(refit_nonnegative(&source, &mut data)?),
+        false => None,
     };
+    // Measured on the stored output (after a non-negative refit), in the orthonormal
+    // scale both sides have here.
+    let dist = match opts.nonnegative {
+        true => crate::encoding::loss::SignalDistance::new(&source.set().encoding, &to),
+        false => crate::encoding::loss::SignalDistance::of_map(&conv),
+    };
+    let projection_loss = dist.summarise(&source.set().coeffs, &data.set().coeffs);
+    drop(source);
     if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
@@ -486,5 +497,6 @@ pub fn convert_file(
         replaced_non_finite: loaded.replaced_non_finite,
         dering: dering_cost,
         nonnegative: nn_cost,
+        projection_loss,
     })
 }

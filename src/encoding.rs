@@ -22,6 +22,7 @@ use crate::projection::cross_projection;
 
 #[cfg(target_arch = "x86_64")]
 mod avx;
+pub mod loss;
 
 /// The colour space of the stored channels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -491,6 +491,15 @@ fn run() -> Result<()> {
                 },
                 output.display()
             );
+            match report.projection_loss {
+                // Below 1e-12 is the quadrature's rounding of an exact representation.
+                Some(l) if l.max >= 1e-12 => eprintln!(
+                    "projection loss (exact, relative L2 of the stored signal): mean {:.3e}, max {:.3e} at probe {}",
+                    l.mean, l.max, l.max_probe
+                ),
+                Some(_) => eprintln!("projection loss: none (below 1e-12: the target holds the input's signal exactly)"),
+                None => {}
+            }
         }
         Cmd::Pack {
             input,

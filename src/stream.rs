@@ -134,6 +134,9 @@ pub(crate) fn convert_ppvol_runs(
     let mut mask = vec![0u8; h.mask_bytes()];
     r.read_exact(&mut mask).map_err(|e| Error::io(input, e))?;
 
+    let dist =
+        crate::encoding::loss::SignalDistance::of_map(&crate::encoding::Converter::new(&from, to));
+    let mut loss = crate::encoding::loss::LossSummary::empty();
     let mut replaced = 0usize;
     let mut condition = 0.0f64;
     let mut rank_deficient = false;
@@ -175,10 +178,14 @@ pub(crate) fn convert_ppvol_runs(
                         opts.signal,
                         policy,
                         progress,
+                        &dist,
                     );
                     (converted, ahead.map(|t| t.join().expect("reader thread")))
                 });
-                let (set, conv, rep) = converted?;
+                let (set, conv, rep, run_loss) = converted?;
+                if let Some(l) = run_loss {
+                    loss.merge(&l, first);
+                }
                 if let Some(a) = ahead {
                     a?;
                 }
@@ -236,6 +243,7 @@ pub(crate) fn convert_ppvol_runs(
         replaced_non_finite: replaced,
         dering: None,
         nonnegative: None,
+        projection_loss: (loss.probes > 0).then_some(loss),
     })
 }
 
@@ -254,7 +262,13 @@ fn convert_run(
     signal: Option<crate::signal::StoredSignal>,
     policy: NonFinitePolicy,
     progress: &(dyn Fn(usize) + Sync),
-) -> Result<(ProbeSet, crate::encoding::Converter, usize)> {
+    dist: &crate::encoding::loss::SignalDistance,
+) -> Result<(
+    ProbeSet,
+    crate::encoding::Converter,
+    usize,
+    Option<crate::encoding::loss::LossSummary>,
+)> {
     native_bin::decode_payload(raw, h.half, vals);
     let cpp = h.coeffs_per_probe;
     let mut replaced = 0;
@@ -288,11 +302,13 @@ fn convert_run(
     // The in-memory path's steps, in its order (convert::convert_file).
     let data = crate::convert::canonical(ProbeData::Set(set))?;
     let data = crate::convert::stored_signal(data, to, signal)?;
+    let source = data.set().coeffs.clone();
     let (data, conv) = crate::convert::convert_data(data, to, progress)?;
     let ProbeData::Set(set) = data else {
         unreachable!("a probe set converts to a probe set")
     };
-    Ok((set, conv, replaced))
+    let loss = dist.summarise(&source, &set.coeffs);
+    Ok((set, conv, replaced, loss))
 }
 
 /// The grid checks of [`crate::probe::ProbeVolume::new`] that do not need the payload.

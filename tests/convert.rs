@@ -1,6 +1,8 @@
 //! Encoding conversion: SH2/SH3 → every Ambient Dice variant and back, any → any,
 //! against independent computations.
 
+mod common;
+
 use probepack::basis::Basis;
 use probepack::encoding::{ColorSpace, Converter, Encoding};
 use probepack::projection::project_fn;
@@ -227,5 +229,45 @@ fn every_storable_encoding_name_converts_to_a_file_and_back() {
     let out = dir.join("sh12.ppvol");
     assert!(convert_file(room, &out, &to("sh12"), &|_| {}).is_err());
     assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn convert_reports_the_exact_projection_loss_streamed_and_in_memory() {
+    use probepack::convert::{convert_file, ConvertOptions};
+    // Closed form: orthonormal SH3 -> SH2 loses exactly band 2, per probe
+    // sqrt(Σ band-2 c² / Σ c²) over R, G, B (radiance kept: SH targets keep the signal).
+    const LOSS_TOL: f64 = 1e-9; // f64 quadrature of exact SH Gram blocks, f32 inputs
+    let dir = std::env::temp_dir().join(format!("probepack-loss-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut next = rng(41);
+    let coeffs: Vec<f32> = (0..27 * 24).map(|_| next() as f32).collect();
+    let input = common::write_sh3_volume(&dir, [4, 3, 2], coeffs.clone(), vec![true; 24]);
+    let rel: Vec<f64> = coeffs
+        .chunks(27)
+        .map(|p| {
+            let sq = |s: &[f32]| s.iter().map(|&x| (x as f64).powi(2)).sum::<f64>();
+            (sq(&p[12..]) / sq(p)).sqrt()
+        })
+        .collect();
+    let mean = rel.iter().sum::<f64>() / rel.len() as f64;
+    let (worst, max) = rel
+        .iter()
+        .enumerate()
+        .fold((0, -1.0), |a, (i, &r)| if r > a.1 { (i, r) } else { a });
+    let opts = ConvertOptions {
+        to: Some("sh2".parse().unwrap()),
+        ..Default::default()
+    };
+    // .ppvol to .ppvol streams; .ppvol to native JSON is the in-memory path.
+    for out in ["sh2.ppvol", "sh2.json"] {
+        let r = convert_file(&input, &dir.join(out), &opts, &|_| {}).unwrap();
+        let l = r.projection_loss.expect("a loss for 24 probes");
+        assert_eq!((l.probes, l.max_probe), (24, worst), "{out}");
+        assert!(
+            (l.mean - mean).abs() <= LOSS_TOL && (l.max - max).abs() <= LOSS_TOL,
+            "{out}: {l:?} vs {mean} {max}"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
