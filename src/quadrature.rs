@@ -340,6 +340,10 @@ impl Neumaier {
     pub fn sum(&self) -> f64 {
         self.sum + self.c
     }
+    /// The running sum and its correction, unrounded into one.
+    pub fn parts(&self) -> (f64, f64) {
+        (self.sum, self.c)
+    }
 }
 
 #[cfg(test)]

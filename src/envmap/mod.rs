@@ -24,6 +24,7 @@ mod cube;
 mod latlong;
 mod quad;
 mod read;
+mod rows;
 
 pub use cube::FACE_NAMES;
 pub use read::MAX_TEXELS;
@@ -119,6 +120,9 @@ pub struct EnvMap {
     texels: Vec<[f32; 3]>,
     rules: Mutex<Vec<Arc<TexelRule>>>,
     moments: OnceLock<Vec<TexelGeom>>,
+    /// Lat-long prefix sums for [`EnvMap::irradiance`] (`rows.rs`); `None` for cube maps
+    /// and maps above `rows::MAX_ROW_SUM_TEXELS`.
+    row_sums: OnceLock<Option<rows::RowSums>>,
 }
 
 /// Per-texel geometry for the irradiance classification, built once.
@@ -139,6 +143,7 @@ impl Clone for EnvMap {
             texels: self.texels.clone(),
             rules: Mutex::new(Vec::new()),
             moments: OnceLock::new(),
+            row_sums: OnceLock::new(),
         }
     }
 }
@@ -234,6 +239,7 @@ impl EnvMap {
             texels,
             rules: Mutex::new(Vec::new()),
             moments: OnceLock::new(),
+            row_sums: OnceLock::new(),
         }
     }
 
@@ -466,12 +472,33 @@ impl EnvMap {
         };
         let gl = quad::Gl::new(CLIP_GL_ORDER);
         let moments = self.moments();
+        if let (Some(sums), Layout::LatLong { width, height }) = (self.row_sums(), self.layout) {
+            return self.irradiance_rows(&gl, moments, sums, n, width, height);
+        }
+        self.irradiance_texelwise(&gl, moments, n)
+    }
+
+    /// The lat-long prefix sums, built once (`None` where `rows.rs` does not apply).
+    fn row_sums(&self) -> Option<&rows::RowSums> {
+        self.row_sums
+            .get_or_init(|| match self.layout {
+                Layout::LatLong { width, .. } if self.texels.len() <= rows::MAX_ROW_SUM_TEXELS => {
+                    Some(rows::RowSums::new(&self.texels, self.moments(), width))
+                }
+                _ => None,
+            })
+            .as_ref()
+    }
+
+    /// [`EnvMap::irradiance`] as a sum over every texel (cube maps, large maps, and the
+    /// oracle the lat-long row sums are tested against).
+    fn irradiance_texelwise(&self, gl: &quad::Gl, moments: &[TexelGeom], n: [f64; 3]) -> [f64; 3] {
         let mut acc = [Neumaier::default(); 3];
         for (t, px) in self.texels.iter().enumerate() {
             if px[0] == 0.0 && px[1] == 0.0 && px[2] == 0.0 {
                 continue;
             }
-            let w = self.cosine_weight(&gl, moments, t, n);
+            let w = self.cosine_weight(gl, moments, t, n);
             if w != 0.0 {
                 for ch in 0..3 {
                     acc[ch].add(px[ch] as f64 * w);
@@ -484,7 +511,7 @@ impl EnvMap {
     /// [`EnvMap::irradiance`] for many normals, in parallel (each value is computed by
     /// one thread in a fixed order, so results do not depend on the thread count).
     pub fn irradiance_many(&self, dirs: &[[f64; 3]]) -> Vec<[f64; 3]> {
-        let _ = self.moments();
+        let _ = self.row_sums();
         dirs.par_iter().map(|&d| self.irradiance(d)).collect()
     }
 }
