@@ -73,9 +73,13 @@ pub mod stability;
 #[doc(hidden)]
 pub mod stream;
 #[doc(hidden)]
+pub mod stream_summary;
+#[doc(hidden)]
 pub mod table;
 pub mod texture;
 pub mod validate;
+#[doc(hidden)]
+pub mod validate_stream;
 
 pub use basis::Basis;
 pub use budget::Budget;

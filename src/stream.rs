@@ -255,8 +255,40 @@ fn convert_run(
     policy: NonFinitePolicy,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<(ProbeSet, crate::encoding::Converter, usize)> {
-    native_bin::decode_payload(raw, h.half, vals);
     let cpp = h.coeffs_per_probe;
+    let replaced = finite_values(input, raw, h.half, cpp, first, policy, vals)?;
+    // The metadata was checked once by `convert_ppvol_runs`, the values just above.
+    let set = ProbeSet {
+        encoding: from.clone(),
+        convention: h.convention,
+        coeffs: std::mem::take(vals),
+        coeffs_per_probe: cpp,
+        positions: None,
+    };
+    // The in-memory path's steps, in its order (convert::convert_file).
+    let data = crate::convert::canonical(ProbeData::Set(set))?;
+    let data = crate::convert::stored_signal(data, to, signal)?;
+    let (data, conv) = crate::convert::convert_data(data, to, progress)?;
+    let ProbeData::Set(set) = data else {
+        unreachable!("a probe set converts to a probe set")
+    };
+    Ok((set, conv, replaced))
+}
+
+/// Decodes one run of stored payload bytes (probes `first..`, `cpp` values each) into
+/// `vals`, rejecting or zeroing non-finite values under `policy` as the in-memory reader
+/// does (an error names the probe by its index in the whole file). Returns the number
+/// of values zeroed.
+pub(crate) fn finite_values(
+    input: &Path,
+    raw: &[u8],
+    half: bool,
+    cpp: usize,
+    first: usize,
+    policy: NonFinitePolicy,
+    vals: &mut Vec<f32>,
+) -> Result<usize> {
+    native_bin::decode_payload(raw, half, vals);
     let mut replaced = 0;
     for (i, x) in vals.iter_mut().enumerate() {
         if !x.is_finite() {
@@ -277,26 +309,11 @@ fn convert_run(
             }
         }
     }
-    // The metadata was checked once by `convert_ppvol_runs`, the values just above.
-    let set = ProbeSet {
-        encoding: from.clone(),
-        convention: h.convention,
-        coeffs: std::mem::take(vals),
-        coeffs_per_probe: cpp,
-        positions: None,
-    };
-    // The in-memory path's steps, in its order (convert::convert_file).
-    let data = crate::convert::canonical(ProbeData::Set(set))?;
-    let data = crate::convert::stored_signal(data, to, signal)?;
-    let (data, conv) = crate::convert::convert_data(data, to, progress)?;
-    let ProbeData::Set(set) = data else {
-        unreachable!("a probe set converts to a probe set")
-    };
-    Ok((set, conv, replaced))
+    Ok(replaced)
 }
 
 /// The grid checks of [`crate::probe::ProbeVolume::new`] that do not need the payload.
-fn check_grid(input: &Path, h: &Header) -> Result<()> {
+pub(crate) fn check_grid(input: &Path, h: &Header) -> Result<()> {
     if h.origin.iter().any(|v| !v.is_finite()) {
         return Err(Error::input(
             input,

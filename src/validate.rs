@@ -112,8 +112,9 @@ pub struct Verdict {
     pub error: PackError,
 }
 
-/// The error of the decoded files at a direction count, and the per-probe total error.
-type Measure = dyn Fn(usize) -> Result<(PackError, Vec<Option<ProbeError>>)>;
+/// The error of the decoded files at a direction count, and per threshold of a
+/// per-probe check the probes over it (count, first 100).
+type Measure = dyn Fn(usize) -> Result<(PackError, crate::validate_stream::Failing)>;
 
 /// Validates the packed volume at `manifest` against `input`: checks the manifest
 /// against itself and its files, recomputes the errors from the files, compares them
@@ -147,6 +148,21 @@ pub fn validate(
     }
     let m = crate::pack::manifest::Manifest::read(manifest)?;
     m.check_files(manifest)?;
+    // Per-probe limits, for the probes over them.
+    let limits: Vec<(Metric, f64)> = if t.per_probe {
+        t.limits.iter().map(|l| (l.metric, l.value)).collect()
+    } else {
+        Vec::new()
+    };
+    // A PPVOL input streams (`validate_stream`), with the same numbers.
+    if let Some(plan) = crate::validate_stream::plan(input, from, read, manifest, &m)? {
+        let stored = manifest_signal(manifest, &m.convention)?;
+        check_signal(t, stored, manifest)?;
+        if plan.streams_in(stored) {
+            let measure: Box<Measure> = Box::new(move |d| plan.measure(stored, d, &limits));
+            return finish(manifest, &m, t, directions, stored, &*measure);
+        }
+    }
     let loaded = io::read(input, from, read)?;
     let data = crate::convert::canonical(loaded.data)?;
     if m.probes() != data.set().probe_count() {
@@ -163,14 +179,7 @@ pub fn validate(
     }
     // The input, in the signal the manifest stores, is the reference.
     let stored = manifest_signal(manifest, &m.convention)?;
-    if let Some(want) = t.signal.filter(|w| *w != stored) {
-        return Err(Error::input(
-            "<argument --signal>",
-            "",
-            format!("{} (what {} stores)", stored.name(), manifest.display()),
-            want.name(),
-        ));
-    }
+    check_signal(t, stored, manifest)?;
     let data = crate::signal::to_signal(data, stored)?;
     // Between probes is measured on volumes (a probe set has no grid).
     let is_volume = matches!(data, crate::io::ProbeData::Volume(_));
@@ -184,14 +193,15 @@ pub fn validate(
         let input_enc = input_enc.clone();
         let input_coeffs = input_coeffs.clone();
         Box::new(move |d| {
-            crate::pack::bricks::volume_error(
+            let (e, per) = crate::pack::bricks::volume_error(
                 d,
                 &input_enc,
                 &input_coeffs,
                 &vol,
                 valid.as_deref(),
                 is_volume,
-            )
+            )?;
+            Ok((e, failing(&per, &limits)))
         })
     } else {
         let (_, decoded, valid) = read_packed(manifest)?;
@@ -235,11 +245,59 @@ pub fn validate(
                         None
                     },
                 },
-                total_per,
+                failing(&total_per, &limits),
             ))
         })
     };
-    let (error, total_per) = measure(directions)?;
+    finish(manifest, &m, t, directions, stored, &*measure)
+}
+
+/// Refuses a `--signal` other than the one the manifest stores.
+fn check_signal(
+    t: &Thresholds,
+    stored: crate::signal::StoredSignal,
+    manifest: &Path,
+) -> Result<()> {
+    match t.signal.filter(|w| *w != stored) {
+        Some(want) => Err(Error::input(
+            "<argument --signal>",
+            "",
+            format!("{} (what {} stores)", stored.name(), manifest.display()),
+            want.name(),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// Per limit, the probes of `per` over it: their count and the first 100.
+fn failing(
+    per: &[Option<ProbeError>],
+    limits: &[(Metric, f64)],
+) -> crate::validate_stream::Failing {
+    limits
+        .iter()
+        .map(|&(metric, thr)| {
+            let over: Vec<usize> = per
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| e.is_some_and(|e| metric.of(&e) > thr))
+                .map(|(i, _)| i)
+                .collect();
+            (over.len(), over.into_iter().take(100).collect())
+        })
+        .collect()
+}
+
+/// The record check and the threshold checks of a measured pack.
+fn finish(
+    manifest: &Path,
+    m: &crate::pack::manifest::Manifest,
+    t: &Thresholds,
+    directions: usize,
+    stored: crate::signal::StoredSignal,
+    measure: &Measure,
+) -> Result<Verdict> {
+    let (error, failing_per) = measure(directions)?;
     let record = match &m.error {
         None => RecordCheck {
             pass: false,
@@ -276,19 +334,10 @@ pub fn validate(
     } else {
         Statistic::Mean
     };
-    for l in &t.limits {
+    for (k, l) in t.limits.iter().enumerate() {
         let (metric, thr) = (l.metric, l.value);
         let value = statistic.of(metric.stat(&error.total));
-        let failing: Vec<usize> = if t.per_probe {
-            total_per
-                .iter()
-                .enumerate()
-                .filter(|(_, e)| e.is_some_and(|e| metric.of(&e) > thr))
-                .map(|(i, _)| i)
-                .collect()
-        } else {
-            Vec::new()
-        };
+        let (failing_count, failing_probes) = failing_per.get(k).cloned().unwrap_or_default();
         checks.push(Check {
             metric,
             statistic,
@@ -296,8 +345,8 @@ pub fn validate(
             value,
             threshold: thr,
             pass: value <= thr,
-            failing_count: failing.len(),
-            failing_probes: failing.into_iter().take(100).collect(),
+            failing_count,
+            failing_probes,
         });
     }
     for l in &t.checks {
@@ -385,7 +434,10 @@ pub fn record_disagreement(now: &PackError, rec: &PackError) -> Option<String> {
 }
 
 /// The signal a manifest's `convention` records (radiance for a manifest without one).
-fn manifest_signal(path: &Path, c: &serde_json::Value) -> Result<crate::signal::StoredSignal> {
+pub(crate) fn manifest_signal(
+    path: &Path,
+    c: &serde_json::Value,
+) -> Result<crate::signal::StoredSignal> {
     use crate::signal::StoredSignal;
     if c.is_null() {
         return Ok(StoredSignal::Radiance);

@@ -19,6 +19,7 @@
 
 pub mod dds;
 pub mod ktx2;
+pub mod rows;
 
 pub use self::dds::{decode_dds, encode_dds, read_dds, write_dds};
 pub use self::ktx2::{
