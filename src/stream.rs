@@ -145,6 +145,7 @@ pub(crate) fn convert_ppvol_runs(
         let mut raw = Vec::new();
         let mut spare = Vec::new();
         let mut vals = Vec::new();
+        let mut out = Vec::new();
         let mut bytes = Vec::new();
         // The run being converted is read ahead of the next one on another thread.
         let read_run = |r: &mut BufReader<File>, first: usize, raw: &mut Vec<u8>| -> Result<()> {
@@ -170,6 +171,7 @@ pub(crate) fn convert_ppvol_runs(
                         &from,
                         &raw,
                         &mut vals,
+                        &mut out,
                         first,
                         to,
                         opts.signal,
@@ -205,6 +207,7 @@ pub(crate) fn convert_ppvol_runs(
                     half,
                 )?;
                 w.write_all(&bytes).map_err(|e| Error::io(output, e))?;
+                out = set.coeffs;
                 spare = std::mem::replace(&mut raw, next_raw);
                 first = next;
             }
@@ -241,7 +244,10 @@ pub(crate) fn convert_ppvol_runs(
 
 /// Converts one run of stored payload bytes (probes `first..`) to `to` with the
 /// in-memory path's per-probe transform. Non-finite values are rejected or zeroed
-/// here, so an error names the probe's index in the whole file.
+/// here, so an error names the probe's index in the whole file. `vals` and `out` are
+/// buffers kept from run to run (the converted set's coefficients are `out`'s, to be
+/// given back): a fresh allocation per run costs page faults and the kernel's zeroing
+/// of every page, which `perf` put at a third of a streamed conversion's time.
 #[allow(clippy::too_many_arguments)]
 fn convert_run(
     input: &Path,
@@ -249,6 +255,7 @@ fn convert_run(
     from: &Encoding,
     raw: &[u8],
     vals: &mut Vec<f32>,
+    out: &mut Vec<f32>,
     first: usize,
     to: &Encoding,
     signal: Option<crate::signal::StoredSignal>,
@@ -265,11 +272,19 @@ fn convert_run(
         coeffs_per_probe: cpp,
         positions: None,
     };
-    // The in-memory path's steps, in its order (convert::convert_file).
+    // The in-memory path's steps, in its order (convert::convert_file), with
+    // convert::convert_data's own steps written out to convert into `out`.
     let data = crate::convert::canonical(ProbeData::Set(set))?;
     let data = crate::convert::stored_signal(data, to, signal)?;
-    let (data, conv) = crate::convert::convert_data(data, to, progress)?;
-    let ProbeData::Set(set) = data else {
+    let ProbeData::Set(mut set) = crate::convert::canonical(data)? else {
+        unreachable!("a probe set stays a probe set")
+    };
+    let conv = crate::encoding::Converter::new(&set.encoding, to);
+    let mut o = std::mem::take(out);
+    o.resize(set.probe_count() * to.coeffs_per_probe(), 0.0);
+    conv.apply_par(&set.coeffs, &mut o, progress);
+    *vals = std::mem::take(&mut set.coeffs);
+    let ProbeData::Set(set) = crate::convert::with_coeffs(ProbeData::Set(set), to, o)? else {
         unreachable!("a probe set converts to a probe set")
     };
     Ok((set, conv, replaced))
