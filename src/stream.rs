@@ -148,6 +148,7 @@ pub(crate) fn convert_ppvol_runs(
         let mut raw = Vec::new();
         let mut spare = Vec::new();
         let mut vals = Vec::new();
+        let mut out = Vec::new();
         let mut bytes = Vec::new();
         // The run being converted is read ahead of the next one on another thread.
         let read_run = |r: &mut BufReader<File>, first: usize, raw: &mut Vec<u8>| -> Result<()> {
@@ -173,6 +174,7 @@ pub(crate) fn convert_ppvol_runs(
                         &from,
                         &raw,
                         &mut vals,
+                        &mut out,
                         first,
                         to,
                         opts.signal,
@@ -212,6 +214,7 @@ pub(crate) fn convert_ppvol_runs(
                     half,
                 )?;
                 w.write_all(&bytes).map_err(|e| Error::io(output, e))?;
+                out = set.coeffs;
                 spare = std::mem::replace(&mut raw, next_raw);
                 first = next;
             }
@@ -249,7 +252,10 @@ pub(crate) fn convert_ppvol_runs(
 
 /// Converts one run of stored payload bytes (probes `first..`) to `to` with the
 /// in-memory path's per-probe transform. Non-finite values are rejected or zeroed
-/// here, so an error names the probe's index in the whole file.
+/// here, so an error names the probe's index in the whole file. `vals` and `out` are
+/// buffers kept from run to run (the converted set's coefficients are `out`'s, to be
+/// given back): a fresh allocation per run costs page faults and the kernel's zeroing
+/// of every page, which `perf` put at a third of a streamed conversion's time.
 #[allow(clippy::too_many_arguments)]
 fn convert_run(
     input: &Path,
@@ -257,6 +263,7 @@ fn convert_run(
     from: &Encoding,
     raw: &[u8],
     vals: &mut Vec<f32>,
+    out: &mut Vec<f32>,
     first: usize,
     to: &Encoding,
     signal: Option<crate::signal::StoredSignal>,
@@ -269,8 +276,49 @@ fn convert_run(
     usize,
     Option<crate::encoding::loss::LossSummary>,
 )> {
-    native_bin::decode_payload(raw, h.half, vals);
     let cpp = h.coeffs_per_probe;
+    let replaced = finite_values(input, raw, h.half, cpp, first, policy, vals)?;
+    // The metadata was checked once by `convert_ppvol_runs`, the values just above.
+    let set = ProbeSet {
+        encoding: from.clone(),
+        convention: h.convention,
+        coeffs: std::mem::take(vals),
+        coeffs_per_probe: cpp,
+        positions: None,
+    };
+    // The in-memory path's steps, in its order (convert::convert_file), with
+    // convert::convert_data's own steps written out to convert into `out`.
+    let data = crate::convert::canonical(ProbeData::Set(set))?;
+    let data = crate::convert::stored_signal(data, to, signal)?;
+    let ProbeData::Set(mut set) = crate::convert::canonical(data)? else {
+        unreachable!("a probe set stays a probe set")
+    };
+    let conv = crate::encoding::Converter::new(&set.encoding, to);
+    let mut o = std::mem::take(out);
+    o.resize(set.probe_count() * to.coeffs_per_probe(), 0.0);
+    conv.apply_par(&set.coeffs, &mut o, progress);
+    let loss = dist.summarise(&set.coeffs, &o);
+    *vals = std::mem::take(&mut set.coeffs);
+    let ProbeData::Set(set) = crate::convert::with_coeffs(ProbeData::Set(set), to, o)? else {
+        unreachable!("a probe set converts to a probe set")
+    };
+    Ok((set, conv, replaced, loss))
+}
+
+/// Decodes one run of stored payload bytes (probes `first..`, `cpp` values each) into
+/// `vals`, rejecting or zeroing non-finite values under `policy` as the in-memory reader
+/// does (an error names the probe by its index in the whole file). Returns the number
+/// of values zeroed.
+pub(crate) fn finite_values(
+    input: &Path,
+    raw: &[u8],
+    half: bool,
+    cpp: usize,
+    first: usize,
+    policy: NonFinitePolicy,
+    vals: &mut Vec<f32>,
+) -> Result<usize> {
+    native_bin::decode_payload(raw, half, vals);
     let mut replaced = 0;
     for (i, x) in vals.iter_mut().enumerate() {
         if !x.is_finite() {
@@ -291,28 +339,11 @@ fn convert_run(
             }
         }
     }
-    // The metadata was checked once by `convert_ppvol_runs`, the values just above.
-    let set = ProbeSet {
-        encoding: from.clone(),
-        convention: h.convention,
-        coeffs: std::mem::take(vals),
-        coeffs_per_probe: cpp,
-        positions: None,
-    };
-    // The in-memory path's steps, in its order (convert::convert_file).
-    let data = crate::convert::canonical(ProbeData::Set(set))?;
-    let data = crate::convert::stored_signal(data, to, signal)?;
-    let source = data.set().coeffs.clone();
-    let (data, conv) = crate::convert::convert_data(data, to, progress)?;
-    let ProbeData::Set(set) = data else {
-        unreachable!("a probe set converts to a probe set")
-    };
-    let loss = dist.summarise(&source, &set.coeffs);
-    Ok((set, conv, replaced, loss))
+    Ok(replaced)
 }
 
 /// The grid checks of [`crate::probe::ProbeVolume::new`] that do not need the payload.
-fn check_grid(input: &Path, h: &Header) -> Result<()> {
+pub(crate) fn check_grid(input: &Path, h: &Header) -> Result<()> {
     if h.origin.iter().any(|v| !v.is_finite()) {
         return Err(Error::input(
             input,
