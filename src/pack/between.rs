@@ -29,13 +29,12 @@
 //! a layout storing a nonlinear mapping (BC1 `sqrt`: filtering √ values, then
 //! squaring) or a product has no such bound, and this measures what it gives.
 
-use super::manifest::Manifest;
+use super::records::Manifest;
 use super::{PackedTexture, TextureSlot};
 use crate::codec::{RangeMap, Storage};
 use crate::encoding::{Converter, Encoding};
 use crate::error::{Error, Result};
-use crate::metrics::{probe_error, summarize, DirectionSet, ProbeError, Sampler, Summary};
-use serde::{Deserialize, Serialize};
+use crate::metrics::{probe_error, summarize, DirectionSet, ProbeError, Sampler};
 use std::path::Path;
 
 /// Fractions of a cell where it is sampled: the centre (farthest from the probes),
@@ -112,21 +111,7 @@ pub fn weights(f: [f64; 3]) -> [f64; 8] {
     })
 }
 
-/// The errors between probes: sample counts and the three summaries over points.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BetweenError {
-    /// Sample points measured (cells × [`INTERIOR`] points).
-    pub points: usize,
-    /// Every `stride`-th cell of those with valid corners was sampled (1 = all).
-    pub stride: usize,
-    /// The converted blend against the input's blend.
-    pub conversion: Summary,
-    /// The emulated fetch against the converted blend.
-    pub compression: Summary,
-    /// The emulated fetch against the input's blend.
-    pub total: Summary,
-}
+pub use super::records::BetweenError;
 
 /// One texture as the sampler sees it: the stored (decoded, not yet mapped) texels of
 /// a `size` grid, or the constant of a texture that was left out.

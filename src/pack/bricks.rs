@@ -24,22 +24,24 @@
 //! and while they fail the brick with the worst value of a failing metric moves to its
 //! next costlier candidate that lowers that value.
 
-use super::between::{
-    point_errors, raw_texels, sample_points, BetweenError, FilterSet, FilterTexture, Point,
-};
-use super::manifest::{ManifestTexture, PackError};
-use super::pipeline::{prepare, Prepared};
+mod allocate;
+mod assemble;
+mod read;
+
+use super::between::{point_errors, raw_texels, sample_points, FilterSet, FilterTexture, Point};
+use super::prepare::{prepare, Prepared};
+use super::records::ManifestTexture;
 use super::{encode_mapped, slot_map, PackOptions, PackStats, Storage};
-use crate::budget::{dilate_invalid, Budget, Limit};
+use crate::budget::{dilate_invalid, Budget};
 use crate::codec::RangeMap;
 use crate::encoding::{ColorSpace, Converter, Encoding};
 use crate::error::{Error, Result};
-use crate::metrics::{
-    compare_probes, summarize, DirectionSet, ProbeError, Site, Statistic, Summary,
-};
+use crate::metrics::{compare_probes, DirectionSet, ProbeError};
 use crate::texture::Texture;
-use serde::{Deserialize, Serialize};
-use std::path::Path;
+use allocate::allocate;
+
+pub use allocate::worst_of_copies;
+pub use read::{check, compare_parts, read_bricks, volume_error, BrickVolume, Part};
 
 /// Probes per brick side when `--per-brick` is given without a value (4 × 4 × 4 probes,
 /// 3 cells per axis, as Unity APV).
@@ -162,91 +164,7 @@ impl BrickGrid {
     }
 }
 
-/// One atlas: the bricks of one encoding × storage.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BrickGroup {
-    /// Encoding name.
-    pub encoding: String,
-    /// Values per probe in the encoding's layout.
-    pub coeffs_per_probe: usize,
-    /// `rgb` or `ycocg`.
-    pub color_space: String,
-    /// Texture format.
-    pub storage: String,
-    /// One chroma for the whole volume: texture channels index the scalar field,
-    /// `rgb = scalar · mono_chroma` (as the top-level `mono_chroma`).
-    #[serde(default)]
-    pub mono_chroma: Option<[f32; 3]>,
-    /// Brick slots along x, y, z of the atlas (slot j at `(j mod ax, ⌊j/ax⌋ mod ay,
-    /// ⌊j/(ax·ay)⌋)`).
-    pub atlas_bricks: [u32; 3],
-    /// The atlas textures (`size` = `atlas_bricks · S` texels).
-    pub textures: Vec<ManifestTexture>,
-}
-
-/// How one brick is stored.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BrickEntry {
-    /// Encoding of the brick.
-    pub encoding: String,
-    /// Index into `groups`, for a brick stored in an atlas.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub group: Option<usize>,
-    /// Texel offset of the brick's slot in its atlas.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub atlas: Option<[u32; 3]>,
-    /// The one coefficient vector of a constant brick (encoding layout, f32).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub constant: Option<Vec<f32>>,
-}
-
-/// How many bricks took one candidate.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BrickChoice {
-    /// Encoding.
-    pub encoding: String,
-    /// Storage name, or `constant`.
-    pub storage: String,
-    /// Bricks.
-    pub bricks: usize,
-    /// Bytes written for them (atlas textures including unused slots, or the constants).
-    pub bytes: u64,
-    /// What it cost: per budget limit (in budget order), the worst value among these
-    /// bricks of the limit's statistic over each brick's valid probes.
-    pub worst: Vec<f64>,
-}
-
-/// The per-brick section of a manifest.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BrickManifest {
-    /// Probes per brick side (S); bricks cover S − 1 cells and share boundary probes.
-    pub size: u32,
-    /// Bricks along x, y, z (brick (i, j, k) starts at probe `(i, j, k)·(S − 1)`).
-    pub grid: [u32; 3],
-    /// The atlases.
-    pub groups: Vec<BrickGroup>,
-    /// Every brick, x fastest.
-    pub bricks: Vec<BrickEntry>,
-    /// The budget.
-    pub budget: Budget,
-    /// Bricks per candidate, in cost order.
-    pub choices: Vec<BrickChoice>,
-    /// Bricks stored as one value.
-    pub constant_bricks: usize,
-    /// Bricks without a valid probe (stored as one value).
-    pub empty_bricks: usize,
-    /// Bricks moved to a costlier candidate to meet the budget over the whole volume.
-    pub upgrades: usize,
-    /// Bytes written (textures and constants) per probe of the volume.
-    pub bytes_per_probe: f64,
-    /// Bytes per probe of the cheapest single choice for the whole volume that meets
-    /// the budget (for comparison), if one does.
-    pub per_volume_bytes_per_probe: Option<f64>,
-}
+pub use super::records::{BrickChoice, BrickEntry, BrickGroup, BrickManifest};
 
 /// One candidate of the per-brick search.
 #[derive(Debug, Clone, Copy)]
@@ -319,7 +237,10 @@ struct Search<'a> {
     grid: BrickGrid,
     input_enc: &'a Encoding,
     input: &'a [f32],
+    /// The input with invalid probes filled by dilation.
     dilated: Vec<f32>,
+    /// Invalid probes filled.
+    filled: usize,
     valid: Option<&'a [bool]>,
     set: DirectionSet,
     encs: Vec<EncData>,
@@ -525,13 +446,6 @@ impl Search<'_> {
     }
 }
 
-fn brick_summary(errors: &[Option<ProbeError>]) -> Option<Summary> {
-    errors
-        .iter()
-        .any(Option::is_some)
-        .then(|| summarize(errors))
-}
-
 /// The result of [`pack_bricks`]: what to write.
 pub struct BrickPack {
     /// The manifest section (without texture file names filled in until written).
@@ -564,525 +478,147 @@ pub fn pack_bricks(
     progress: crate::progress::Progress<'_>,
 ) -> Result<BrickPack> {
     let grid = BrickGrid::new(dims, size)?;
-    let icpp = input_enc.coeffs_per_probe();
-    let probes = input.len() / icpp;
-    let mut dilated = input.to_vec();
-    let filled = valid.map_or(0, |v| dilate_invalid(dims, icpp, &mut dilated, v));
-    let mut encs: Vec<EncData> = Vec::new();
-    let mut cands = Vec::new();
-    for (enc, st) in candidates {
-        let e = match encs
-            .iter()
-            .position(|d| d.prep.encoding.name() == enc.name())
-        {
-            Some(e) => e,
-            None => {
-                let conv = Converter::new(input_enc, enc);
-                let mut c = vec![0.0f32; probes * enc.coeffs_per_probe()];
-                conv.apply_par(&dilated, &mut c, &|_| {});
-                let prep = prepare(enc, &c, dims, None);
-                let fetches = enc.fetches_per_lookup();
-                let cpp = enc.coeffs_per_probe() as f64;
-                encs.push(EncData {
-                    conv,
-                    prep,
-                    fetches,
-                    maps: Vec::new(),
-                });
-                let e = encs.len() - 1;
-                // A constant brick stores its coefficients once.
-                cands.push(Cand {
-                    enc: e,
-                    storage: None,
-                    bytes: 4.0 * cpp / f64::from(size).powi(3),
-                    fetches,
-                });
-                e
-            }
-        };
-        if !encs[e].maps.iter().any(|(s, _)| s == st) {
-            let prep = &encs[e].prep;
-            let maps = prep
-                .slots
-                .iter()
-                .map(|slot| {
-                    let texels: Vec<[f32; 3]> = prep
-                        .stored
-                        .chunks_exact(prep.stored_cpp)
-                        .map(|p| slot.channels.map(|c| c.map_or(0.0, |i| p[i])))
-                        .collect();
-                    slot_map(
-                        &PackOptions {
-                            storage: *st,
-                            ..*opts
-                        },
-                        &texels,
-                    )
-                })
-                .collect::<Result<Vec<_>>>()?;
-            encs[e].maps.push((*st, maps));
-            cands.push(Cand {
-                enc: e,
-                storage: Some(*st),
-                bytes: encs[e].prep.slots.len() as f64 * st.bytes_per_texel(),
-                fetches: encs[e].fetches,
-            });
-        }
-    }
-    cands.sort_by(|a, b| a.bytes.total_cmp(&b.bytes).then(a.fetches.cmp(&b.fetches)));
-    let (points, by_brick) = if budget.has_between() {
-        let (points, _) = sample_points(dims, valid);
-        let mut by = vec![Vec::new(); grid.count()];
-        for (i, p) in points.iter().enumerate() {
-            by[grid.cell_brick(p.cell)].push(i);
-        }
-        (points, by)
-    } else {
-        (Vec::new(), vec![Vec::new(); grid.count()])
-    };
-    let search = Search {
-        grid,
-        input_enc,
-        input,
-        dilated,
-        valid,
-        set: DirectionSet::fibonacci(directions),
-        encs,
-        cands,
-        opts: *opts,
-        dims,
-        points,
-        by_brick,
-    };
-    let nb = grid.count();
-    let all: Vec<usize> = (0..nb).collect();
-    // Every candidate measured on every brick (one atlas per candidate), a step each.
-    let phase = crate::progress::Phase::begin(progress, "candidates", search.cands.len());
-    let table: Vec<Vec<Trial>> = search
-        .cands
-        .iter()
-        .map(|&c| {
-            let t = search.trial(c, &all);
-            let enc = search.encs[c.enc].prep.encoding.name();
-            phase.step(
-                1,
-                &format!("{enc} {}", c.storage.map_or("constant", |s| s.name())),
-            );
-            t
-        })
-        .collect::<Result<_>>()?;
-    drop(phase);
+    let search = Search::new(
+        grid, input_enc, input, valid, budget, candidates, opts, directions,
+    )?;
+    let table = search.measure(progress)?;
     let brick_bytes: Vec<f64> = search
         .cands
         .iter()
         .map(|c| c.bytes * f64::from(size).powi(3))
         .collect();
     let alloc = allocate(&grid, valid, budget, &table, &brick_bytes)?;
-    let (choice, upgrades, empty) = (alloc.choice, alloc.moves, alloc.empty);
-    let trials: Vec<&Trial> = (0..nb).map(|b| &table[choice[b]][b]).collect();
-    // The worst measured value of every limit over `bricks`.
-    let worst_of = |bricks: &[usize]| -> Vec<f64> {
-        budget
-            .limits
-            .iter()
-            .map(|l| {
-                bricks
+    search.assemble(budget, &table, &alloc, per_volume_bytes)
+}
+
+impl<'a> Search<'a> {
+    /// The search's first phase: the input's invalid probes filled by dilation, each
+    /// candidate encoding converted and prepared once, the value mapping of every
+    /// texture slot fixed over the whole volume per storage, the candidates (a constant
+    /// per encoding, then each storage) ordered by bytes per probe, then values fetched
+    /// per lookup, and, with a limit between probes, the sample points of each brick.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        grid: BrickGrid,
+        input_enc: &'a Encoding,
+        input: &'a [f32],
+        valid: Option<&'a [bool]>,
+        budget: &Budget,
+        candidates: &[(Encoding, Storage)],
+        opts: &PackOptions,
+        directions: usize,
+    ) -> Result<Search<'a>> {
+        let (dims, size) = (grid.dims, grid.size);
+        let icpp = input_enc.coeffs_per_probe();
+        let probes = input.len() / icpp;
+        let mut dilated = input.to_vec();
+        let filled = valid.map_or(0, |v| dilate_invalid(dims, icpp, &mut dilated, v));
+        let mut encs: Vec<EncData> = Vec::new();
+        let mut cands = Vec::new();
+        for (enc, st) in candidates {
+            let e = match encs
+                .iter()
+                .position(|d| d.prep.encoding.name() == enc.name())
+            {
+                Some(e) => e,
+                None => {
+                    let conv = Converter::new(input_enc, enc);
+                    let mut c = vec![0.0f32; probes * enc.coeffs_per_probe()];
+                    conv.apply_par(&dilated, &mut c, &|_| {});
+                    let prep = prepare(enc, &c, dims, None);
+                    let fetches = enc.fetches_per_lookup();
+                    let cpp = enc.coeffs_per_probe() as f64;
+                    encs.push(EncData {
+                        conv,
+                        prep,
+                        fetches,
+                        maps: Vec::new(),
+                    });
+                    let e = encs.len() - 1;
+                    // A constant brick stores its coefficients once.
+                    cands.push(Cand {
+                        enc: e,
+                        storage: None,
+                        bytes: 4.0 * cpp / f64::from(size).powi(3),
+                        fetches,
+                    });
+                    e
+                }
+            };
+            if !encs[e].maps.iter().any(|(s, _)| s == st) {
+                let prep = &encs[e].prep;
+                let maps = prep
+                    .slots
                     .iter()
-                    .filter_map(|&b| brick_value(l, trials[b]))
-                    .fold(0.0f64, f64::max)
-            })
-            .collect()
-    };
-    // Assemble: atlases per textured candidate, constants inline.
-    let mut entries: Vec<Option<BrickEntry>> = vec![None; nb];
-    let mut groups = Vec::new();
-    let mut textures = Vec::new();
-    let mut stats = PackStats::default();
-    let mut choices = Vec::new();
-    let mut total_bytes = 0u64;
-    let mut constant_bricks = 0;
-    for (ci, c) in search.cands.iter().enumerate() {
-        let bricks: Vec<usize> = (0..nb).filter(|&b| choice[b] == ci).collect();
-        if bricks.is_empty() {
-            continue;
-        }
-        let ed = &search.encs[c.enc];
-        let enc = &ed.prep.encoding;
-        let Some(st) = c.storage else {
-            let mut bytes = 0u64;
-            for &b in &bricks {
-                let k = search.constant(c.enc, b);
-                bytes += 4 * k.len() as u64;
-                entries[b] = Some(BrickEntry {
-                    encoding: enc.name().into(),
-                    group: None,
-                    atlas: None,
-                    constant: Some(k),
+                    .map(|slot| {
+                        let texels: Vec<[f32; 3]> = prep
+                            .stored
+                            .chunks_exact(prep.stored_cpp)
+                            .map(|p| slot.channels.map(|c| c.map_or(0.0, |i| p[i])))
+                            .collect();
+                        slot_map(
+                            &PackOptions {
+                                storage: *st,
+                                ..*opts
+                            },
+                            &texels,
+                        )
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                encs[e].maps.push((*st, maps));
+                cands.push(Cand {
+                    enc: e,
+                    storage: Some(*st),
+                    bytes: encs[e].prep.slots.len() as f64 * st.bytes_per_texel(),
+                    fetches: encs[e].fetches,
                 });
             }
-            constant_bricks += bricks.len();
-            total_bytes += bytes;
-            choices.push(BrickChoice {
-                encoding: enc.name().into(),
-                storage: "constant".into(),
-                bricks: bricks.len(),
-                bytes,
-                worst: worst_of(&bricks),
-            });
-            continue;
-        };
-        let arr = arrangement(bricks.len());
-        let dims_t = arr.map(|a| a * size);
-        let popts = PackOptions {
-            storage: st,
-            ..*opts
-        };
-        let mut texs = Vec::new();
-        let mut bytes = 0u64;
-        for (slot, map) in ed.prep.slots.iter().zip(search.maps(c.enc, st)) {
-            let texels = atlas_texels(&grid, &ed.prep, slot, &bricks, arr);
-            let tex = encode_mapped(dims_t, &texels, map, &popts, &slot.name, &mut stats)?;
-            stats.textures_scaled += map.scale.iter().any(|&s| s != 1.0) as u64;
-            stats.textures_biased += map.bias.iter().any(|&b| b != 0.0) as u64;
-            bytes += tex.data.len() as u64;
-            texs.push((
-                ManifestTexture {
-                    file: None,
-                    constant: None,
-                    slot: slot.clone(),
-                    format: st.name().into(),
-                    size: dims_t,
-                    scale: map.scale,
-                    bias: map.bias,
-                    transfer: map.transfer.name().into(),
-                },
-                tex,
-            ));
         }
-        let g = groups.len();
-        for (j, &b) in bricks.iter().enumerate() {
-            entries[b] = Some(BrickEntry {
-                encoding: enc.name().into(),
-                group: Some(g),
-                atlas: Some(slot_origin(j, arr, size)),
-                constant: None,
-            });
-        }
-        groups.push(BrickGroup {
-            encoding: enc.name().into(),
-            coeffs_per_probe: enc.coeffs_per_probe(),
-            color_space: color_space_name(enc).into(),
-            storage: st.name().into(),
-            mono_chroma: ed.prep.chroma,
-            atlas_bricks: arr,
-            textures: Vec::new(),
-        });
-        textures.push(texs);
-        total_bytes += bytes;
-        choices.push(BrickChoice {
-            encoding: enc.name().into(),
-            storage: st.name().into(),
-            bricks: bricks.len(),
-            bytes,
-            worst: worst_of(&bricks),
-        });
-    }
-    Ok(BrickPack {
-        manifest: BrickManifest {
-            size,
-            grid: grid.bricks,
-            groups,
-            bricks: entries.into_iter().flatten().collect(),
-            budget: budget.clone(),
-            choices,
-            constant_bricks,
-            empty_bricks: empty,
-            upgrades,
-            bytes_per_probe: total_bytes as f64 / probes as f64,
-            per_volume_bytes_per_probe: per_volume_bytes,
-        },
-        textures,
-        stats,
-        filled,
-    })
-}
-
-/// The value of `l`'s statistic over trial `t`'s own samples (its probe copies, or its
-/// points between probes); `None` when it has none there.
-fn brick_value(l: &Limit, t: &Trial) -> Option<f64> {
-    match l.at {
-        Site::Probes => brick_summary(&t.errors).map(|s| Budget::measured(l, &s)),
-        Site::Between => {
-            (!t.between.is_empty()).then(|| Budget::measured(l, &Summary::of(&t.between)))
-        }
-    }
-}
-
-/// Every limit of `b` holds on trial `t`'s own samples (a site without samples holds).
-fn brick_meets(b: &Budget, t: &Trial) -> bool {
-    b.limits
-        .iter()
-        .all(|l| brick_value(l, t).is_none_or(|v| v <= l.value))
-}
-
-/// Fieldwise maximum of two probe errors (the worst copy, metric by metric).
-pub fn worst_of_copies(a: ProbeError, b: ProbeError) -> ProbeError {
-    ProbeError {
-        rmse: a.rmse.max(b.rmse),
-        rel_rmse: a.rel_rmse.max(b.rel_rmse),
-        max_abs: a.max_abs.max(b.max_abs),
-        smape: a.smape.max(b.smape),
-        rmsle: a.rmsle.max(b.rmsle),
-        negative_fraction: a.negative_fraction.max(b.negative_fraction),
-    }
-}
-
-/// Weight of the hinge term (the summed excess over a p95 limit) beside the count of
-/// samples over it: a tie-breaker, so moves that lower errors still over the limit
-/// (e.g. one copy of a probe whose other copy is over too) are not worth nothing.
-const HINGE_WEIGHT: f64 = 0.01;
-
-/// Smallest byte difference a move is divided by (a move to a candidate of equal size
-/// that helps is nearly free, not infinitely good).
-const BYTE_EPS: f64 = 1e-3;
-
-/// The result of [`allocate`].
-struct Allocation {
-    /// Candidate per brick.
-    choice: Vec<usize>,
-    /// Moves to a costlier candidate.
-    moves: usize,
-    /// Bricks without a valid probe.
-    empty: usize,
-}
-
-/// Allocates the volume's budget over the bricks (`table[c][b]`: candidate `c`
-/// measured on brick `b`; `bytes[c]` its bytes per brick; candidates cheapest first).
-///
-/// A limit on the maximum holds over the volume exactly when it holds on every brick,
-/// so it is, with every `brick-` cap, a constraint on each brick's own samples.
-/// Every brick starts at its cheapest candidate meeting those. While a mean or p95
-/// limit fails over the volume (probes: each probe's worst stored copy; between:
-/// every point, read from its brick), the move of one brick to a costlier candidate
-/// with the largest gain per byte is made; the gain of a move is, summed over the
-/// failing limits, the part of the limit's excess it removes (mean: the summed metric
-/// above `n·limit`; p95: the samples above the limit beyond the 5% allowed, plus
-/// [`HINGE_WEIGHT`] times its share of their summed excess). Moves only go to costlier
-/// candidates, so the loop ends; ties go to the lower brick, then the cheaper
-/// candidate (deterministic).
-fn allocate(
-    grid: &BrickGrid,
-    valid: Option<&[bool]>,
-    budget: &Budget,
-    table: &[Vec<Trial>],
-    bytes: &[f64],
-) -> Result<Allocation> {
-    let nb = grid.count();
-    let nc = table.len();
-    let probes: usize = grid.dims.iter().map(|&d| d as usize).product();
-    let ok = |p: usize| valid.is_none_or(|v| v[p]);
-    let hard = Budget {
-        limits: budget
-            .limits
-            .iter()
-            .filter(|l| l.stat == Statistic::Max || l.per_brick)
-            .cloned()
-            .collect(),
-    };
-    let soft: Vec<&Limit> = budget
-        .limits
-        .iter()
-        .filter(|l| l.stat != Statistic::Max && !l.per_brick)
-        .collect();
-    let mut choice = vec![0usize; nb];
-    let mut empty = 0;
-    for (b, ch) in choice.iter_mut().enumerate() {
-        if !grid.extent(b).iter().any(|&(_, p)| ok(p)) {
-            empty += 1;
-            continue;
-        }
-        *ch = (0..nc)
-            .find(|&c| brick_meets(&hard, &table[c][b]))
-            .ok_or_else(|| {
-                Error::input(
-                    "<argument --budget>",
-                    format!(
-                        "brick {:?} (probes from {:?})",
-                        grid.coords(b),
-                        grid.origin(b)
-                    ),
-                    format!(
-                        "a budget some candidate meets on this brick ({nc} candidates tried; maxima and --brick-cap hold per brick)"
-                    ),
-                    "every candidate over it",
-                )
-            })?;
-    }
-    // Every stored copy of each valid probe: (brick, position in its extent).
-    let mut copies: Vec<Vec<(usize, usize)>> = vec![Vec::new(); probes];
-    for b in 0..nb {
-        for (pos, &(_, p)) in grid.extent(b).iter().enumerate() {
-            if ok(p) {
-                copies[p].push((b, pos));
+        cands.sort_by(|a, b| a.bytes.total_cmp(&b.bytes).then(a.fetches.cmp(&b.fetches)));
+        let (points, by_brick) = if budget.has_between() {
+            let (points, _) = sample_points(dims, valid);
+            let mut by = vec![Vec::new(); grid.count()];
+            for (i, p) in points.iter().enumerate() {
+                by[grid.cell_brick(p.cell)].push(i);
             }
-        }
-    }
-    let metric_at = |l: &Limit, c: usize, b: usize, pos: usize| -> f64 {
-        table[c][b].errors[pos].map_or(f64::NAN, |e| l.metric.of(&e))
-    };
-    // Per probe: its worst copy under `choice` (all metrics); the points' errors.
-    let volume = |choice: &[usize]| -> (Summary, Option<Summary>) {
-        let per: Vec<Option<ProbeError>> = copies
-            .iter()
-            .map(|cs| {
-                cs.iter()
-                    .filter_map(|&(b, pos)| table[choice[b]][b].errors[pos])
-                    .reduce(worst_of_copies)
-            })
-            .collect();
-        let pts: Vec<ProbeError> = (0..nb)
-            .flat_map(|b| table[choice[b]][b].between.iter().copied())
-            .collect();
-        (
-            summarize(&per),
-            (!pts.is_empty()).then(|| Summary::of(&pts)),
-        )
-    };
-    let mut moves = 0;
-    loop {
-        let (ps, bs) = volume(&choice);
-        let failing: Vec<&Limit> = soft
-            .iter()
-            .copied()
-            .filter(|l| Budget::value(l, &ps, bs.as_ref()).is_none_or(|v| v > l.value))
-            .collect();
-        if failing.is_empty() {
-            return Ok(Allocation {
-                choice,
-                moves,
-                empty,
-            });
-        }
-        // Per failing limit: its excess and summed hinge now.
-        struct State {
-            excess: f64,
-            hinge: f64,
-        }
-        let states: Vec<State> = failing
-            .iter()
-            .map(|l| {
-                let values: Vec<f64> = match l.at {
-                    Site::Probes => copies
-                        .iter()
-                        .filter(|cs| !cs.is_empty())
-                        .map(|cs| {
-                            cs.iter()
-                                .map(|&(b, pos)| metric_at(l, choice[b], b, pos))
-                                .fold(f64::NEG_INFINITY, f64::max)
-                        })
-                        .collect(),
-                    Site::Between => (0..nb)
-                        .flat_map(|b| table[choice[b]][b].between.iter().map(|e| l.metric.of(e)))
-                        .collect(),
-                };
-                let n = values.len() as f64;
-                let excess = match l.stat {
-                    Statistic::Mean => values.iter().sum::<f64>() - n * l.value,
-                    _ => {
-                        let rank = ((0.95 * n).ceil()).clamp(1.0, n.max(1.0));
-                        values.iter().filter(|&&v| v > l.value).count() as f64 - (n - rank)
-                    }
-                };
-                let hinge = values.iter().map(|&v| (v - l.value).max(0.0)).sum();
-                State {
-                    excess: excess.max(f64::MIN_POSITIVE),
-                    hinge,
-                }
-            })
-            .collect();
-        let mut best: Option<(f64, usize, usize)> = None;
-        for b in 0..nb {
-            let cur = choice[b];
-            let ext = grid.extent(b);
-            // Per failing limit, per extent position: the worst of the probe's other
-            // copies (−∞ for none or an invalid probe).
-            let others: Vec<Vec<f64>> = failing
-                .iter()
-                .map(|l| {
-                    ext.iter()
-                        .map(|&(_, p)| {
-                            copies[p]
-                                .iter()
-                                .filter(|&&(b2, _)| b2 != b)
-                                .map(|&(b2, pos2)| metric_at(l, choice[b2], b2, pos2))
-                                .fold(f64::NEG_INFINITY, f64::max)
-                        })
-                        .collect()
-                })
-                .collect();
-            for c in cur + 1..nc {
-                if !brick_meets(&hard, &table[c][b]) {
-                    continue;
-                }
-                let mut gain = 0.0;
-                for (k, l) in failing.iter().enumerate() {
-                    let (mut dsum, mut dcount, mut dhinge) = (0.0, 0.0, 0.0);
-                    let mut add = |old: f64, new: f64| {
-                        dsum += new - old;
-                        dcount +=
-                            f64::from(u8::from(new > l.value)) - f64::from(u8::from(old > l.value));
-                        dhinge += (new - l.value).max(0.0) - (old - l.value).max(0.0);
-                    };
-                    match l.at {
-                        Site::Probes => {
-                            for (pos, &(_, p)) in ext.iter().enumerate() {
-                                if !ok(p) {
-                                    continue;
-                                }
-                                let o = others[k][pos];
-                                let old = o.max(metric_at(l, cur, b, pos));
-                                let new = o.max(metric_at(l, c, b, pos));
-                                add(old, new);
-                            }
-                        }
-                        Site::Between => {
-                            for (eo, en) in table[cur][b].between.iter().zip(&table[c][b].between) {
-                                add(l.metric.of(eo), l.metric.of(en));
-                            }
-                        }
-                    }
-                    let st = &states[k];
-                    gain += match l.stat {
-                        Statistic::Mean => (-dsum).min(st.excess) / st.excess,
-                        _ => {
-                            (-dcount).min(st.excess) / st.excess
-                                + HINGE_WEIGHT * (-dhinge) / st.hinge.max(f64::MIN_POSITIVE)
-                        }
-                    };
-                }
-                if gain <= 0.0 {
-                    continue;
-                }
-                let ratio = gain / (bytes[c] - bytes[cur]).max(BYTE_EPS);
-                if best.is_none_or(|(r, _, _)| ratio > r) {
-                    best = Some((ratio, b, c));
-                }
-            }
-        }
-        let Some((_, b, c)) = best else {
-            let l = failing[0];
-            return Err(Error::input(
-                "<argument --budget>",
-                l.key(),
-                "a budget the bricks can meet over the whole volume",
-                format!(
-                    "{} after {moves} moves (no move lowers it)",
-                    Budget::value(l, &ps, bs.as_ref()).unwrap_or(f64::NAN)
-                ),
-            ));
+            (points, by)
+        } else {
+            (Vec::new(), vec![Vec::new(); grid.count()])
         };
-        choice[b] = c;
-        moves += 1;
+        Ok(Search {
+            grid,
+            input_enc,
+            input,
+            dilated,
+            filled,
+            valid,
+            set: DirectionSet::fibonacci(directions),
+            encs,
+            cands,
+            opts: *opts,
+            dims,
+            points,
+            by_brick,
+        })
+    }
+
+    /// The second phase: every candidate measured on every brick (one atlas per
+    /// candidate), `table[c][b]`, a step of a `"candidates"` phase each.
+    fn measure(&self, progress: crate::progress::Progress<'_>) -> Result<Vec<Vec<Trial>>> {
+        let all: Vec<usize> = (0..self.grid.count()).collect();
+        let phase = crate::progress::Phase::begin(progress, "candidates", self.cands.len());
+        self.cands
+            .iter()
+            .map(|&c| {
+                let t = self.trial(c, &all);
+                let enc = self.encs[c.enc].prep.encoding.name();
+                phase.step(
+                    1,
+                    &format!("{enc} {}", c.storage.map_or("constant", |s| s.name())),
+                );
+                t
+            })
+            .collect()
     }
 }
 
@@ -1091,340 +627,6 @@ fn color_space_name(enc: &Encoding) -> &'static str {
         ColorSpace::Rgb => "rgb",
         ColorSpace::YCoCg => "ycocg",
     }
-}
-
-/// Probes of one encoding read back from a per-brick volume.
-#[derive(Debug, Clone)]
-pub struct Part {
-    /// The encoding.
-    pub encoding: Encoding,
-    /// Probe indices, one per stored copy (a boundary probe appears once per brick
-    /// storing it).
-    pub probes: Vec<usize>,
-    /// Their coefficients, probe after probe.
-    pub coeffs: Vec<f32>,
-}
-
-/// Checks the per-brick section of the manifest at `path` against `dims`.
-pub fn check(path: &Path, dims: [u32; 3], b: &BrickManifest) -> Result<()> {
-    let grid = BrickGrid::new(dims, b.size).map_err(|_| {
-        Error::input(
-            path,
-            "bricks.size",
-            format!("a multiple of 4 in 4..={MAX_BRICK}"),
-            b.size.to_string(),
-        )
-    })?;
-    if grid.bricks != b.grid || b.bricks.len() != grid.count() {
-        return Err(Error::input(
-            path,
-            "bricks.grid",
-            format!("{:?} bricks ({} entries)", grid.bricks, grid.count()),
-            format!("{:?} ({} entries)", b.grid, b.bricks.len()),
-        ));
-    }
-    for (gi, g) in b.groups.iter().enumerate() {
-        let enc = Encoding::from_name(&g.encoding)?;
-        let scpp = if g.mono_chroma.is_some() {
-            enc.coeffs_per_probe() / 3
-        } else {
-            enc.coeffs_per_probe()
-        };
-        let size = g.atlas_bricks.map(|a| a.saturating_mul(b.size));
-        if g.coeffs_per_probe != enc.coeffs_per_probe() || g.atlas_bricks.contains(&0) {
-            return Err(Error::input(
-                path,
-                format!("bricks.groups[{gi}]"),
-                format!(
-                    "{} values per probe, a non-empty atlas",
-                    enc.coeffs_per_probe()
-                ),
-                format!("{} values, atlas {:?}", g.coeffs_per_probe, g.atlas_bricks),
-            ));
-        }
-        for (ti, t) in g.textures.iter().enumerate() {
-            let at = format!("bricks.groups[{gi}].textures[{ti}]");
-            if t.size != size
-                || t.slot.channels.iter().flatten().any(|&c| c >= scpp)
-                || t.file
-                    .as_deref()
-                    .is_none_or(|f| Path::new(f).components().count() != 1)
-            {
-                return Err(Error::input(
-                    path,
-                    at,
-                    format!("a plain file name, size {size:?}, channels below {scpp}"),
-                    format!("{:?}, {:?}, {:?}", t.file, t.size, t.slot.channels),
-                ));
-            }
-        }
-    }
-    let slots_of =
-        |g: &BrickGroup| -> u64 { g.atlas_bricks.iter().map(|&a| u64::from(a)).product() };
-    for (i, e) in b.bricks.iter().enumerate() {
-        let at = format!("bricks.bricks[{i}]");
-        let enc = Encoding::from_name(&e.encoding)?;
-        let ok = match (e.group, e.atlas, &e.constant) {
-            (Some(g), Some(a), None) => b.groups.get(g).is_some_and(|g| {
-                g.encoding == e.encoding
-                    && (0..3).all(|k| a[k] % b.size == 0 && a[k] / b.size < g.atlas_bricks[k])
-                    && slots_of(g) > 0
-            }),
-            (None, None, Some(k)) => {
-                k.len() == enc.coeffs_per_probe() && k.iter().all(|v| v.is_finite())
-            }
-            _ => false,
-        };
-        if !ok {
-            return Err(Error::input(
-                path,
-                at,
-                "an atlas slot of a group of its encoding, or a finite constant of its encoding",
-                format!("{e:?}"),
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// A per-brick volume read from its files: the grid, the bricks and every atlas as
-/// the sampler sees it.
-#[derive(Debug, Clone)]
-pub struct BrickVolume {
-    /// The bricks.
-    pub grid: BrickGrid,
-    /// Every brick's entry (x fastest).
-    pub entries: Vec<BrickEntry>,
-    /// Per group, its atlas.
-    pub groups: Vec<FilterSet>,
-    /// The encodings the bricks use, and per brick the index of its own.
-    pub encodings: Vec<Encoding>,
-    /// Index into `encodings` per brick.
-    pub brick_encoding: Vec<usize>,
-}
-
-impl BrickVolume {
-    /// What a lookup inside brick `b` at its local texel coordinate `l + f` reads: the
-    /// brick's encoding and coefficients (its constant, or its atlas slot filtered).
-    /// The encoding is an index into `encodings`.
-    pub fn lookup(&self, b: usize, l: [u32; 3], f: [f64; 3]) -> Result<(usize, Vec<f64>)> {
-        let e = &self.entries[b];
-        let k = self.brick_encoding[b];
-        match (e.group, e.atlas, &e.constant) {
-            (_, _, Some(c)) => Ok((k, c.iter().map(|&v| f64::from(v)).collect())),
-            (Some(g), Some(a), None) => {
-                let fs = &self.groups[g];
-                let at = [0, 1, 2].map(|k| a[k] + l[k]);
-                Ok((k, fs.coeffs_at(at, f)))
-            }
-            _ => Err(Error::Numeric(format!(
-                "brick {b}: neither an atlas slot nor a constant"
-            ))),
-        }
-    }
-
-    /// Every stored copy of every probe (a probe on a brick boundary is stored by each
-    /// brick it bounds, and a lookup reads its own brick's copy), grouped by encoding in
-    /// order of first use.
-    pub fn parts(&self) -> Result<Vec<Part>> {
-        let mut parts: Vec<Part> = Vec::new();
-        for b in 0..self.grid.count() {
-            let s = self.grid.size;
-            for &(t, p) in &self.grid.extent(b) {
-                let t = t as u32;
-                let l = [t % s, (t / s) % s, t / (s * s)];
-                let (k, c) = self.lookup(b, l, [0.0; 3])?;
-                let enc = &self.encodings[k];
-                let coeffs: Vec<f32> = c.iter().map(|&v| v as f32).collect();
-                match parts.iter_mut().find(|q| q.encoding.name() == enc.name()) {
-                    Some(q) => {
-                        q.probes.push(p);
-                        q.coeffs.extend_from_slice(&coeffs);
-                    }
-                    None => parts.push(Part {
-                        encoding: enc.clone(),
-                        probes: vec![p],
-                        coeffs,
-                    }),
-                }
-            }
-        }
-        Ok(parts)
-    }
-
-    /// The error between probes (`pack::between`): each sample point read from the
-    /// brick whose cells hold it. `None` without a cell with valid corners.
-    pub fn between(
-        &self,
-        directions: usize,
-        input_enc: &Encoding,
-        input: &[f32],
-        valid: Option<&[bool]>,
-    ) -> Result<Option<BetweenError>> {
-        let dims = self.grid.dims;
-        let (points, stride) = sample_points(dims, valid);
-        if points.is_empty() {
-            return Ok(None);
-        }
-        let mut reads = Vec::with_capacity(points.len());
-        for p in &points {
-            let b = self.grid.cell_brick(p.cell);
-            let o = self.grid.origin(b);
-            let l = [0, 1, 2].map(|a| p.cell[a] - o[a]);
-            reads.push(self.lookup(b, l, p.f)?);
-        }
-        let set = DirectionSet::fibonacci(directions);
-        let errs = point_errors(
-            &set,
-            input_enc,
-            input,
-            dims,
-            &points,
-            &self.encodings,
-            &|i| reads[i].clone(),
-        );
-        Ok(Some(super::between::summarize_points(&errs, stride)))
-    }
-}
-
-/// Reads a per-brick volume from its files (every atlas decoded).
-pub fn read_bricks(path: &Path, dims: [u32; 3], b: &BrickManifest) -> Result<BrickVolume> {
-    check(path, dims, b)?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let grid = BrickGrid::new(dims, b.size)?;
-    let mut groups = Vec::new();
-    for g in &b.groups {
-        let mut textures = Vec::new();
-        for t in &g.textures {
-            let tp = dir.join(t.file.as_deref().unwrap_or_default());
-            let tex = crate::container::read_texture(&tp)?;
-            if [tex.width, tex.height, tex.shape.slices()] != t.size
-                || tex.format.name() != Storage::from_name(&t.format)?.format().name()
-            {
-                return Err(Error::input(
-                    &tp,
-                    "header",
-                    format!("a {} texture of {:?}", t.format, t.size),
-                    format!(
-                        "{} of {}×{}×{}",
-                        tex.format.name(),
-                        tex.width,
-                        tex.height,
-                        tex.shape.slices()
-                    ),
-                ));
-            }
-            textures.push(FilterTexture {
-                slot: t.slot.clone(),
-                size: t.size,
-                raw: Some(raw_texels(&tex)?),
-                constant: None,
-                map: t.map()?,
-            });
-        }
-        let enc = Encoding::from_name(&g.encoding)?;
-        let cpp = enc.coeffs_per_probe();
-        groups.push(FilterSet {
-            stored_cpp: if g.mono_chroma.is_some() {
-                cpp / 3
-            } else {
-                cpp
-            },
-            chroma: g.mono_chroma,
-            encoding: enc,
-            textures,
-        });
-    }
-    let mut encodings: Vec<Encoding> = Vec::new();
-    let mut brick_encoding = Vec::with_capacity(b.bricks.len());
-    for e in &b.bricks {
-        let k = match encodings.iter().position(|x| x.name() == e.encoding) {
-            Some(k) => k,
-            None => {
-                encodings.push(Encoding::from_name(&e.encoding)?);
-                encodings.len() - 1
-            }
-        };
-        brick_encoding.push(k);
-    }
-    Ok(BrickVolume {
-        grid,
-        entries: b.bricks.clone(),
-        groups,
-        encodings,
-        brick_encoding,
-    })
-}
-
-/// Errors of a per-brick volume read back as `parts`, per probe of the volume (`None`
-/// for invalid probes): (conversion, compression, total); a probe stored in several
-/// bricks gets the worst of its copies, metric by metric ([`worst_of_copies`]).
-pub fn compare_parts(
-    set: &DirectionSet,
-    input_enc: &Encoding,
-    input: &[f32],
-    parts: &[Part],
-    valid: Option<&[bool]>,
-) -> [Vec<Option<ProbeError>>; 3] {
-    let icpp = input_enc.coeffs_per_probe();
-    let probes = input.len() / icpp;
-    let mut out = [vec![None; probes], vec![None; probes], vec![None; probes]];
-    for part in parts {
-        let reference: Vec<f32> = part
-            .probes
-            .iter()
-            .flat_map(|&p| input[p * icpp..(p + 1) * icpp].iter().copied())
-            .collect();
-        let v: Option<Vec<bool>> = valid.map(|v| part.probes.iter().map(|&p| v[p]).collect());
-        let conv = Converter::new(input_enc, &part.encoding);
-        let mut converted = vec![0.0f32; part.probes.len() * part.encoding.coeffs_per_probe()];
-        conv.apply_par(&reference, &mut converted, &|_| {});
-        let e = &part.encoding;
-        let errs = [
-            compare_probes(set, input_enc, &reference, e, &converted, v.as_deref()),
-            compare_probes(set, e, &converted, e, &part.coeffs, v.as_deref()),
-            compare_probes(set, input_enc, &reference, e, &part.coeffs, v.as_deref()),
-        ];
-        for (k, errs) in errs.into_iter().enumerate() {
-            for (&p, err) in part.probes.iter().zip(errs) {
-                out[k][p] = match (out[k][p], err) {
-                    (Some(a), Some(b)) => Some(worst_of_copies(a, b)),
-                    (a, b) => a.or(b),
-                };
-            }
-        }
-    }
-    out
-}
-
-/// [`PackError`] of a per-brick volume `vol` (every copy of each probe, and between
-/// probes when `between`: the input is a volume); also the per-probe total.
-pub fn volume_error(
-    directions: usize,
-    input_enc: &Encoding,
-    input: &[f32],
-    vol: &BrickVolume,
-    valid: Option<&[bool]>,
-    between: bool,
-) -> Result<(PackError, Vec<Option<ProbeError>>)> {
-    let set = DirectionSet::fibonacci(directions);
-    let parts = vol.parts()?;
-    let [conversion, compression, total] = compare_parts(&set, input_enc, input, &parts, valid);
-    let between = if between {
-        vol.between(directions, input_enc, input, valid)?
-    } else {
-        None
-    };
-    Ok((
-        PackError {
-            directions,
-            conversion: summarize(&conversion),
-            compression: summarize(&compression),
-            total: summarize(&total),
-            between,
-        },
-        total,
-    ))
 }
 
 #[cfg(test)]

@@ -28,8 +28,11 @@ use serde::{Deserialize, Serialize};
 
 pub mod between;
 pub mod bricks;
+pub mod evaluate;
 pub mod manifest;
 pub mod pipeline;
+pub mod prepare;
+pub mod records;
 
 /// One texture of a layout: which probe values go into its three channels.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]

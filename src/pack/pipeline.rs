@@ -1,16 +1,17 @@
 //! `probepack pack`: read, convert, pack, write, then decode the written files and
 //! measure the error the packing added.
 
-use super::manifest::{read_packed, write_manifest, write_packed, Manifest, PackError, VolumeMeta};
-use super::{PackOptions, PackedTexture, Profile, Storage, TextureSlot};
-use crate::budget::{dilate_invalid, single_chroma, Budget};
+use super::evaluate::{evaluate_candidate, Against};
+use super::manifest::{read_packed, write_manifest, write_packed, VolumeMeta};
+use super::records::{Manifest, PackError};
+use super::{PackOptions, PackedTexture, Profile, Storage};
+use crate::budget::Budget;
 use crate::container::ContainerKind;
 use crate::encoding::Encoding;
 use crate::error::Error;
 use crate::error::Result;
 use crate::io::{self, FormatKind, ProbeData, ReadOptions};
 use crate::metrics::{compare_probes, summarize, DirectionSet};
-use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Options of [`pack_file`].
@@ -125,189 +126,8 @@ pub fn measure_packed(
     ))
 }
 
-/// What a pack left out because the scene does not need it, with what it saved.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LeftOut {
-    /// Invalid probes (inside geometry): not measured, filled by dilation from valid
-    /// neighbours so trilinear filtering does not bleed zeros into valid probes.
-    pub invalid_probes_filled: usize,
-    /// The scene has a single chroma (grey, or one tint): stored as one scalar field.
-    pub single_chroma: Option<[f32; 3]>,
-    /// Textures saved by storing one channel instead of three.
-    pub textures_saved_by_chroma: usize,
-    /// Textures left out because every texel holds the same value.
-    pub constant_textures: usize,
-    /// Bricks stored as one value (`--per-brick`).
-    #[serde(default)]
-    pub constant_bricks: usize,
-    /// Bytes per probe of the full layout.
-    pub full_bytes_per_probe: f64,
-    /// Bytes per probe written.
-    pub bytes_per_probe: f64,
-}
-
-/// One candidate the budget search measured.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Tried {
-    /// Encoding.
-    pub encoding: String,
-    /// Storage.
-    pub storage: String,
-    /// Bytes per probe (after leave-outs).
-    pub bytes_per_probe: f64,
-    /// Measured ns per lookup.
-    pub lookup_ns: f64,
-    /// Every limit held.
-    pub met: bool,
-    /// Measured value of each limit, in budget order.
-    pub measured: Vec<f64>,
-    /// Fitted with non-negative coefficients (`pack --nonnegative`).
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub nonnegative: bool,
-}
-
-/// The budget record of a manifest.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BudgetRecord {
-    /// The limits.
-    pub budget: Budget,
-    /// Candidates measured, cheapest first, until one met the budget.
-    pub tried: Vec<Tried>,
-    /// Index into `tried` of the choice.
-    pub chosen: usize,
-    /// With `--per-brick`: the allocation over bricks, measured and not written
-    /// because it needs at least the bytes of this per-volume choice (or meets no
-    /// budget).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub per_brick: Option<PerBrickTried>,
-}
-
-/// A per-brick allocation that lost to the per-volume choice.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PerBrickTried {
-    /// Probes per brick side.
-    pub size: u32,
-    /// Bytes per probe it would have written (`None` when it met no budget).
-    pub bytes_per_probe: Option<f64>,
-    /// Why no allocation met the budget, if none did.
-    pub failed: Option<String>,
-}
-
-/// Coefficients ready to pack: converted, invalid probes filled, single chroma found.
-#[derive(Debug, Clone)]
-pub struct Prepared {
-    /// Encoding.
-    pub encoding: Encoding,
-    /// Values stored per probe (`cpp`, or `cpp/3` for a single-chroma scene).
-    pub stored_cpp: usize,
-    /// Stored values (probe-major).
-    pub stored: Vec<f32>,
-    /// The texture layout.
-    pub slots: Vec<TextureSlot>,
-    /// Single chroma, if found.
-    pub chroma: Option<[f32; 3]>,
-    /// Invalid probes filled.
-    pub filled: usize,
-}
-
-/// Relative tolerance for the single-chroma test: f32 rounding of the conversion.
-pub const CHROMA_TOL: f64 = 1e-6;
-
-/// Prepares `coeffs` (encoding `enc`, probe-major) of a volume for packing.
-pub fn prepare(enc: &Encoding, coeffs: &[f32], dims: [u32; 3], valid: Option<&[bool]>) -> Prepared {
-    let cpp = enc.coeffs_per_probe();
-    let mut c = coeffs.to_vec();
-    let filled = valid.map_or(0, |v| dilate_invalid(dims, cpp, &mut c, v));
-    let rgb = enc.space() == crate::encoding::ColorSpace::Rgb
-        && enc.layout() == crate::encoding::Layout::Interleaved;
-    let chroma = if rgb {
-        single_chroma(&c, cpp, valid, CHROMA_TOL)
-    } else {
-        None
-    };
-    match chroma {
-        Some(ch) => {
-            let n2: f32 = ch.iter().map(|x| x * x).sum();
-            let stored: Vec<f32> = c
-                .chunks_exact(3)
-                .map(|t| (t[0] * ch[0] + t[1] * ch[1] + t[2] * ch[2]) / n2)
-                .collect();
-            let n = cpp / 3;
-            let slots = (0..n.div_ceil(3))
-                .map(|j| {
-                    let ch = [0, 1, 2].map(|k| (3 * j + k < n).then_some(3 * j + k));
-                    TextureSlot {
-                        name: format!("m{j:02}"),
-                        channels: ch,
-                        meaning: ch.map(|x| x.map_or("unused".into(), |k| format!("c{k}"))),
-                    }
-                })
-                .collect();
-            Prepared {
-                encoding: enc.clone(),
-                stored_cpp: n,
-                stored,
-                slots,
-                chroma,
-                filled,
-            }
-        }
-        None => Prepared {
-            encoding: enc.clone(),
-            stored_cpp: cpp,
-            stored: c,
-            slots: super::layout(enc),
-            chroma: None,
-            filled,
-        },
-    }
-}
-
-impl Prepared {
-    /// Packs with `opts`.
-    pub fn pack(
-        &self,
-        dims: [u32; 3],
-        opts: &PackOptions,
-    ) -> Result<(Vec<PackedTexture>, super::PackStats)> {
-        super::pack_slots(dims, &self.slots, self.stored_cpp, &self.stored, opts)
-    }
-
-    /// Decodes packed textures back to full coefficients (`encoding.coeffs_per_probe()`).
-    pub fn decode(&self, textures: &[PackedTexture], probes: usize) -> Result<Vec<f32>> {
-        let dec = textures
-            .iter()
-            .map(|t| Ok((t.slot.clone(), t.decode(probes)?)))
-            .collect::<Result<Vec<_>>>()?;
-        let v = super::unpack(probes, self.stored_cpp, &dec)?;
-        Ok(match self.chroma {
-            Some(ch) => v
-                .iter()
-                .flat_map(|&s| [s * ch[0], s * ch[1], s * ch[2]])
-                .collect(),
-            None => v,
-        })
-    }
-
-    /// The leave-out record for `textures` written in `storage`.
-    pub fn left_out(&self, textures: &[PackedTexture], storage: Storage) -> LeftOut {
-        let full = super::layout(&self.encoding).len();
-        let written = textures.iter().filter(|t| t.texture.is_some()).count();
-        LeftOut {
-            invalid_probes_filled: self.filled,
-            single_chroma: self.chroma,
-            textures_saved_by_chroma: full - self.slots.len(),
-            constant_textures: textures.len() - written,
-            constant_bricks: 0,
-            full_bytes_per_probe: full as f64 * storage.bytes_per_texel(),
-            bytes_per_probe: written as f64 * storage.bytes_per_texel(),
-        }
-    }
-}
+pub use super::prepare::{prepare, Prepared, CHROMA_TOL};
+pub use super::records::{BudgetRecord, LeftOut, PerBrickTried, Tried};
 
 /// The signal `pack` stores for `data` (canonical) with `opts`.
 fn stored_signal(data: &ProbeData, opts: &PackFileOptions) -> Result<crate::signal::StoredSignal> {
@@ -629,9 +449,16 @@ fn search_budget_packed(
     nonnegative: bool,
     progress: crate::progress::Progress<'_>,
 ) -> Result<(BudgetRecord, Chosen)> {
-    let set = DirectionSet::fibonacci(directions);
     let valid = meta.valid.as_deref();
     let probes = input.len() / input_enc.coeffs_per_probe();
+    let against = Against {
+        encoding: input_enc,
+        coeffs: input,
+        valid,
+        directions,
+        probes: true,
+        between: budget.has_between(),
+    };
     // Convert and prepare each encoding (and fit) once; order candidates by cost.
     let mut preps: Vec<(Prepared, Vec<f32>, f64, bool)> = Vec::new();
     let mut order: Vec<(f64, f64, usize, Storage)> = Vec::new();
@@ -675,35 +502,19 @@ fn search_budget_packed(
     let phase = crate::progress::Phase::begin(progress, "candidates", order.len());
     for (bytes, ns, k, st) in order {
         let (prep, _, _, nn) = &preps[k];
-        let (tex, stats) = prep.pack(
+        let ev = evaluate_candidate(
+            prep,
             meta.dims,
             &PackOptions {
                 storage: st,
                 ..*pack_opts
             },
+            Some(&against),
         )?;
-        let dec = prep.decode(&tex, probes)?;
-        let s = summarize(&compare_probes(
-            &set,
-            input_enc,
-            input,
-            &prep.encoding,
-            &dec,
-            valid,
-        ));
-        let between = if budget.has_between() {
-            let fs = super::between::FilterSet::from_packed(
-                &prep.encoding,
-                prep.stored_cpp,
-                prep.chroma,
-                &tex,
-                meta.dims,
-            )?;
-            super::between::measure_volume(directions, input_enc, input, meta.dims, valid, &fs)
-                .map(|b| b.total)
-        } else {
-            None
-        };
+        let s = ev
+            .probes
+            .expect("the budget search summarises every candidate at the probes");
+        let between = ev.between.map(|b| b.total);
         let measured: Vec<f64> = budget
             .limits
             .iter()
@@ -711,12 +522,10 @@ fn search_budget_packed(
             .collect();
         let met = budget.met_at(&s, between.as_ref());
         phase.step(1, &format!("{} {}", prep.encoding.name(), st.name()));
-        let written =
-            tex.iter().filter(|t| t.texture.is_some()).count() as f64 * st.bytes_per_texel();
         tried.push(Tried {
             encoding: prep.encoding.name().into(),
             storage: st.name().into(),
-            bytes_per_probe: written.min(bytes),
+            bytes_per_probe: ev.bytes_per_probe.min(bytes),
             lookup_ns: ns,
             met,
             measured,
@@ -735,8 +544,8 @@ fn search_budget_packed(
                 Chosen {
                     prep,
                     converted,
-                    textures: tex,
-                    stats,
+                    textures: ev.textures,
+                    stats: ev.stats,
                 },
             ));
         }

@@ -402,35 +402,32 @@ pub fn run_with(
                 let o = pr.map_or(base, |p| {
                     PackOptions::with_profile(st, p, base.bc1_transfer)
                 });
-                let (tex, _) = prep.pack(dims, &o)?;
-                let c = prep.decode(&tex, reference.len())?;
-                let bytes = prep.left_out(&tex, st).bytes_per_probe;
-                let between = match input {
-                    // A volume (a probe set has no validity flags and no grid).
+                // Between probes on a volume (a probe set has no validity flags and
+                // no grid); the errors at the probes are measured below, in one pass.
+                let against = match input {
                     Input::Probes {
                         encoding,
                         valid: Some(v),
                         ..
-                    } => {
-                        let fs = crate::pack::between::FilterSet::from_packed(
-                            &enc,
-                            prep.stored_cpp,
-                            prep.chroma,
-                            &tex,
-                            dims,
-                        )?;
-                        crate::pack::between::measure_volume(
-                            opts.directions,
-                            encoding,
-                            &sig.coeffs,
-                            dims,
-                            Some(v),
-                            &fs,
-                        )
-                    }
+                    } => Some(pack::evaluate::Against {
+                        encoding,
+                        coeffs: &sig.coeffs,
+                        valid: Some(v),
+                        directions: opts.directions,
+                        probes: false,
+                        between: true,
+                    }),
                     _ => None,
                 };
-                stored.push((st.name(), pr.map(|p| p.name()), c, ms(t), bytes, between));
+                let ev = pack::evaluate::evaluate_candidate(&prep, dims, &o, against.as_ref())?;
+                stored.push((
+                    st.name(),
+                    pr.map(|p| p.name()),
+                    ev.decoded,
+                    ms(t),
+                    ev.bytes_per_probe,
+                    ev.between,
+                ));
                 phase.step(
                     1,
                     &match pr {

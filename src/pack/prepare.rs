@@ -1,0 +1,121 @@
+//! Coefficients made ready to pack: converted coefficients of a volume with invalid
+//! probes filled by dilation and a single chroma found, laid out in texture slots; the
+//! packing and decoding of one such volume in one storage, and what it left out.
+
+use super::records::LeftOut;
+use super::{PackOptions, PackedTexture, Storage, TextureSlot};
+use crate::budget::{dilate_invalid, single_chroma};
+use crate::encoding::Encoding;
+use crate::error::Result;
+
+/// Coefficients ready to pack: converted, invalid probes filled, single chroma found.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// Encoding.
+    pub encoding: Encoding,
+    /// Values stored per probe (`cpp`, or `cpp/3` for a single-chroma scene).
+    pub stored_cpp: usize,
+    /// Stored values (probe-major).
+    pub stored: Vec<f32>,
+    /// The texture layout.
+    pub slots: Vec<TextureSlot>,
+    /// Single chroma, if found.
+    pub chroma: Option<[f32; 3]>,
+    /// Invalid probes filled.
+    pub filled: usize,
+}
+
+/// Relative tolerance for the single-chroma test: f32 rounding of the conversion.
+pub const CHROMA_TOL: f64 = 1e-6;
+
+/// Prepares `coeffs` (encoding `enc`, probe-major) of a volume for packing.
+pub fn prepare(enc: &Encoding, coeffs: &[f32], dims: [u32; 3], valid: Option<&[bool]>) -> Prepared {
+    let cpp = enc.coeffs_per_probe();
+    let mut c = coeffs.to_vec();
+    let filled = valid.map_or(0, |v| dilate_invalid(dims, cpp, &mut c, v));
+    let rgb = enc.space() == crate::encoding::ColorSpace::Rgb
+        && enc.layout() == crate::encoding::Layout::Interleaved;
+    let chroma = if rgb {
+        single_chroma(&c, cpp, valid, CHROMA_TOL)
+    } else {
+        None
+    };
+    match chroma {
+        Some(ch) => {
+            let n2: f32 = ch.iter().map(|x| x * x).sum();
+            let stored: Vec<f32> = c
+                .chunks_exact(3)
+                .map(|t| (t[0] * ch[0] + t[1] * ch[1] + t[2] * ch[2]) / n2)
+                .collect();
+            let n = cpp / 3;
+            let slots = (0..n.div_ceil(3))
+                .map(|j| {
+                    let ch = [0, 1, 2].map(|k| (3 * j + k < n).then_some(3 * j + k));
+                    TextureSlot {
+                        name: format!("m{j:02}"),
+                        channels: ch,
+                        meaning: ch.map(|x| x.map_or("unused".into(), |k| format!("c{k}"))),
+                    }
+                })
+                .collect();
+            Prepared {
+                encoding: enc.clone(),
+                stored_cpp: n,
+                stored,
+                slots,
+                chroma,
+                filled,
+            }
+        }
+        None => Prepared {
+            encoding: enc.clone(),
+            stored_cpp: cpp,
+            stored: c,
+            slots: super::layout(enc),
+            chroma: None,
+            filled,
+        },
+    }
+}
+
+impl Prepared {
+    /// Packs with `opts`.
+    pub fn pack(
+        &self,
+        dims: [u32; 3],
+        opts: &PackOptions,
+    ) -> Result<(Vec<PackedTexture>, super::PackStats)> {
+        super::pack_slots(dims, &self.slots, self.stored_cpp, &self.stored, opts)
+    }
+
+    /// Decodes packed textures back to full coefficients (`encoding.coeffs_per_probe()`).
+    pub fn decode(&self, textures: &[PackedTexture], probes: usize) -> Result<Vec<f32>> {
+        let dec = textures
+            .iter()
+            .map(|t| Ok((t.slot.clone(), t.decode(probes)?)))
+            .collect::<Result<Vec<_>>>()?;
+        let v = super::unpack(probes, self.stored_cpp, &dec)?;
+        Ok(match self.chroma {
+            Some(ch) => v
+                .iter()
+                .flat_map(|&s| [s * ch[0], s * ch[1], s * ch[2]])
+                .collect(),
+            None => v,
+        })
+    }
+
+    /// The leave-out record for `textures` written in `storage`.
+    pub fn left_out(&self, textures: &[PackedTexture], storage: Storage) -> LeftOut {
+        let full = super::layout(&self.encoding).len();
+        let written = textures.iter().filter(|t| t.texture.is_some()).count();
+        LeftOut {
+            invalid_probes_filled: self.filled,
+            single_chroma: self.chroma,
+            textures_saved_by_chroma: full - self.slots.len(),
+            constant_textures: textures.len() - written,
+            constant_bricks: 0,
+            full_bytes_per_probe: full as f64 * storage.bytes_per_texel(),
+            bytes_per_probe: written as f64 * storage.bytes_per_texel(),
+        }
+    }
+}
