@@ -48,6 +48,30 @@ pub enum NonFinitePolicy {
     Zero,
 }
 
+impl NonFinitePolicy {
+    /// The policy applied to `values`: under `Zero` every NaN and ±Inf becomes 0 and
+    /// the number replaced is returned; under `Reject` nothing changes and the first
+    /// non-finite value comes back as `Err((index, value))`, for the caller's error
+    /// naming its position. The one implementation: the probe readers
+    /// (`probe::ProbeSet::new_checked`), the environment-map readers and
+    /// `stability::sanitize` (which the stability battery checks) all run it.
+    pub fn apply(self, values: &mut [f32]) -> std::result::Result<u64, (usize, f32)> {
+        let mut replaced = 0;
+        for (i, v) in values.iter_mut().enumerate() {
+            if !v.is_finite() {
+                match self {
+                    NonFinitePolicy::Reject => return Err((i, *v)),
+                    NonFinitePolicy::Zero => {
+                        *v = 0.0;
+                        replaced += 1;
+                    }
+                }
+            }
+        }
+        Ok(replaced)
+    }
+}
+
 /// Every error the library returns.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {

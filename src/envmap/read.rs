@@ -199,28 +199,24 @@ fn screen(
     stats: &mut ReadStats,
 ) -> Result<()> {
     let w = raw.width;
-    for (t, px) in raw.texels.iter_mut().enumerate() {
-        for (c, v) in px.iter_mut().enumerate() {
-            if !v.is_finite() {
-                match policy {
-                    NonFinitePolicy::Reject => {
-                        return Err(Error::NonFinite {
-                            at: Location::new(
-                                path,
-                                format!("texel (x {}, y {}), channel {c}", t % w, t / w),
-                            ),
-                            found: format!("{v}"),
-                        })
-                    }
-                    NonFinitePolicy::Zero => {
-                        *v = 0.0;
-                        stats.non_finite += 1;
-                    }
-                }
-            } else if *v < 0.0 {
-                stats.negative += 1;
-                stats.most_negative = stats.most_negative.min(*v);
-            }
+    match policy.apply(raw.texels.as_flattened_mut()) {
+        Ok(replaced) => stats.non_finite += replaced as usize,
+        Err((i, v)) => {
+            let (t, c) = (i / 3, i % 3);
+            return Err(Error::NonFinite {
+                at: Location::new(
+                    path,
+                    format!("texel (x {}, y {}), channel {c}", t % w, t / w),
+                ),
+                found: format!("{v}"),
+            });
+        }
+    }
+    // Replaced values are 0: the negatives are the finite input's.
+    for &v in raw.texels.as_flattened() {
+        if v < 0.0 {
+            stats.negative += 1;
+            stats.most_negative = stats.most_negative.min(v);
         }
     }
     Ok(())

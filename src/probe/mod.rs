@@ -152,25 +152,16 @@ pub(crate) fn sanitize(
     what: &str,
     policy: NonFinitePolicy,
 ) -> Result<usize> {
-    let mut replaced = 0;
-    for (i, x) in v.iter_mut().enumerate() {
-        if !x.is_finite() {
-            match policy {
-                NonFinitePolicy::Reject => {
-                    let (p, c) = (i / per_probe.max(1), i % per_probe.max(1));
-                    return Err(Error::NonFinite {
-                        at: Location::new(source, format!("probe {p}, {what} {c}")),
-                        found: format!("{x}"),
-                    });
-                }
-                NonFinitePolicy::Zero => {
-                    *x = 0.0;
-                    replaced += 1;
-                }
-            }
+    match policy.apply(v) {
+        Ok(replaced) => Ok(replaced as usize),
+        Err((i, x)) => {
+            let (p, c) = (i / per_probe.max(1), i % per_probe.max(1));
+            Err(Error::NonFinite {
+                at: Location::new(source, format!("probe {p}, {what} {c}")),
+                found: format!("{x}"),
+            })
         }
     }
-    Ok(replaced)
 }
 
 impl ProbeSet {

@@ -148,35 +148,17 @@ pub struct SanitizeStats {
 
 /// Applies `policy` to `values`. `what` names the data (a file, `<argument>`); an error
 /// names it and the index of the first non-finite value (`value 17`).
+/// This is [`NonFinitePolicy::apply`], the readers' own policy, with its error.
 pub fn sanitize(values: &mut [f32], policy: NonFinitePolicy, what: &str) -> Result<SanitizeStats> {
-    let mut stats = SanitizeStats::default();
-    for (i, v) in values.iter_mut().enumerate() {
-        if v.is_finite() {
-            continue;
-        }
-        match policy {
-            NonFinitePolicy::Reject => {
-                return Err(Error::NonFinite {
-                    at: Location::new(what, format!("value {i}")),
-                    found: describe_non_finite(*v),
-                })
-            }
-            NonFinitePolicy::Zero => {
-                *v = 0.0;
-                stats.replaced += 1;
-            }
-        }
-    }
-    Ok(stats)
-}
-
-fn describe_non_finite(v: f32) -> String {
-    if v.is_nan() {
-        "NaN".into()
-    } else if v > 0.0 {
-        "inf".into()
-    } else {
-        "-inf".into()
+    match policy.apply(values) {
+        Ok(replaced) => Ok(SanitizeStats {
+            replaced,
+            clamped: 0,
+        }),
+        Err((i, v)) => Err(Error::NonFinite {
+            at: Location::new(what, format!("value {i}")),
+            found: format!("{v}"),
+        }),
     }
 }
 
