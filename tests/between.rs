@@ -49,24 +49,13 @@ fn scene(dir: &Path, dims: [u32; 3], valid: impl Fn(u32, u32, u32) -> bool) -> P
 }
 
 fn opts(encoding: &str, storage: Storage, transfer: Transfer) -> PackFileOptions {
+    let profile = probepack::pack::Profile::Fast;
     PackFileOptions {
-        from: None,
-        read: Default::default(),
-        encoding: encoding.parse().unwrap(),
-        pack: PackOptions {
-            storage,
-            bc6h_profile: probepack::bc6h::Bc6hProfile::Fast,
-            bc1_transfer: transfer,
-            ..Default::default()
-        },
-        container: probepack::container::ContainerKind::Dds,
-        profile: probepack::pack::Profile::Fast,
+        pack: PackOptions::with_profile(storage, profile, transfer),
         directions: DIRS,
-        budget: None,
         candidates: Vec::new(),
-        per_brick: None,
         signal: Some(probepack::signal::StoredSignal::Radiance),
-        nonnegative: false,
+        ..PackFileOptions::new(encoding.parse().unwrap(), storage, profile)
     }
 }
 

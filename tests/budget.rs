@@ -7,7 +7,7 @@ use probepack::budget::Budget;
 use probepack::encoding::Encoding;
 use probepack::io;
 use probepack::pack::pipeline::{pack_file, PackFileOptions};
-use probepack::pack::{PackOptions, Storage};
+use probepack::pack::{Profile, Storage};
 use std::path::{Path, PathBuf};
 
 const DIRS: usize = 256;
@@ -53,22 +53,10 @@ fn opts(budget: Option<&str>, encoding: &str, storage: Storage) -> PackFileOptio
         })
         .collect();
     PackFileOptions {
-        from: None,
-        read: Default::default(),
-        encoding: encoding.parse().unwrap(),
-        pack: PackOptions {
-            storage,
-            bc6h_profile: probepack::bc6h::Bc6hProfile::Fast,
-            ..Default::default()
-        },
-        container: probepack::container::ContainerKind::Dds,
-        profile: probepack::pack::Profile::Fast,
         directions: DIRS,
         budget: budget.map(|b| Budget::parse(b).unwrap()),
         candidates,
-        per_brick: None,
-        signal: None,
-        nonnegative: false,
+        ..PackFileOptions::new(encoding.parse().unwrap(), storage, Profile::Fast)
     }
 }
 

@@ -273,23 +273,13 @@ fn write_seed_corpus() {
         ("ktx2", FormatKind::ALL.len() + 3),
     ] {
         let opts = probepack::pack::pipeline::PackFileOptions {
-            from: None,
-            read: Default::default(),
-            encoding: "sh2".parse().unwrap(),
-            pack: probepack::pack::PackOptions {
-                storage: probepack::pack::Storage::Bc6h,
-                bc6h_profile: probepack::bc6h::Bc6hProfile::Fast,
-                bc1_profile: probepack::bc1::Bc1Profile::RangeFit,
-                bc1_transfer: probepack::bc1::Transfer::Linear,
-            },
             container: container.parse().unwrap(),
-            profile: probepack::pack::Profile::Fast,
             directions: 16,
-            budget: None,
-            candidates: Vec::new(),
-            per_brick: None,
-            signal: None,
-            nonnegative: false,
+            ..probepack::pack::pipeline::PackFileOptions::new(
+                "sh2".parse().unwrap(),
+                probepack::pack::Storage::Bc6h,
+                probepack::pack::Profile::Fast,
+            )
         };
         let d = vol_dir.join(container);
         let (manifest, m) =

@@ -1,11 +1,10 @@
 //! `pack` and `validate` end to end on the bundled room volume: files are written,
 //! decoded from disk, and the recorded error is the error of the files.
 
-use probepack::bc1::{Bc1Profile, Transfer};
-use probepack::bc6h::Bc6hProfile;
+use probepack::bc1::Transfer;
 use probepack::metrics::Metric;
 use probepack::pack::pipeline::{pack_file, PackFileOptions};
-use probepack::pack::{PackOptions, Storage};
+use probepack::pack::{Profile, Storage};
 use probepack::validate::{validate, Thresholds};
 use std::path::{Path, PathBuf};
 
@@ -22,23 +21,9 @@ fn tmp(name: &str) -> PathBuf {
 
 fn opts(encoding: &str, storage: Storage, container: &str) -> PackFileOptions {
     PackFileOptions {
-        from: None,
-        read: Default::default(),
-        encoding: encoding.parse().unwrap(),
-        pack: PackOptions {
-            storage,
-            bc6h_profile: Bc6hProfile::Fast,
-            bc1_profile: Bc1Profile::RangeFit,
-            bc1_transfer: Transfer::Linear,
-        },
         container: container.parse().unwrap(),
-        profile: probepack::pack::Profile::Fast,
         directions: DIRS,
-        budget: None,
-        candidates: Vec::new(),
-        per_brick: None,
-        signal: None,
-        nonnegative: false,
+        ..PackFileOptions::new(encoding.parse().unwrap(), storage, Profile::Fast)
     }
 }
 

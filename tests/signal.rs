@@ -439,24 +439,15 @@ fn an_hdr_map_converts_to_the_exact_irradiance_fit_report_uses() {
 #[test]
 fn pack_records_the_signal_and_validate_measures_it() {
     use probepack::pack::pipeline::{pack_file, PackFileOptions};
-    use probepack::pack::{PackOptions, Storage};
+    use probepack::pack::{Profile, Storage};
     let dir = tmp("pack");
     let opts = PackFileOptions {
-        from: None,
-        read: Default::default(),
-        encoding: "ad-rbf".parse().unwrap(),
-        pack: PackOptions {
-            storage: Storage::Rgba16f,
-            ..Default::default()
-        },
-        container: probepack::container::ContainerKind::Dds,
-        profile: probepack::pack::Profile::Default,
         directions: 256,
-        budget: None,
-        candidates: Vec::new(),
-        per_brick: None,
-        signal: None,
-        nonnegative: false,
+        ..PackFileOptions::new(
+            "ad-rbf".parse().unwrap(),
+            Storage::Rgba16f,
+            Profile::Default,
+        )
     };
     let (path, m) = pack_file(Path::new(ROOM), &dir, "room", &opts, &|_| {}).unwrap();
     assert_eq!(m.convention["signal"], "irradiance");

@@ -47,6 +47,30 @@ pub struct PackFileOptions {
     pub nonnegative: bool,
 }
 
+impl PackFileOptions {
+    /// A pack of `encoding` into `storage` with `profile` (its codec settings,
+    /// [`PackOptions::with_profile`], linear BC1 transfer) and the defaults of `probepack
+    /// pack` otherwise: the input format detected, the default reader options, DDS files,
+    /// [`crate::metrics::DEFAULT_DIRECTIONS`] directions, no budget (and the default
+    /// candidates for one), per volume, the default signal, a least-squares fit.
+    pub fn new(encoding: Encoding, storage: Storage, profile: Profile) -> PackFileOptions {
+        PackFileOptions {
+            from: None,
+            read: ReadOptions::default(),
+            encoding,
+            pack: PackOptions::with_profile(storage, profile, crate::codec::Transfer::Linear),
+            container: ContainerKind::Dds,
+            profile,
+            directions: crate::metrics::DEFAULT_DIRECTIONS,
+            budget: None,
+            candidates: default_candidates(),
+            per_brick: None,
+            signal: None,
+            nonnegative: false,
+        }
+    }
+}
+
 /// The budget search's default candidates: every default encoding
 /// ([`crate::encoding::default_candidates`]) × every storage ([`Storage::ALL`]).
 pub fn default_candidates() -> Vec<(Encoding, Storage)> {
