@@ -1089,3 +1089,82 @@ fn linear_measure_on_reproducer_blocks() {
         }
     }
 }
+
+/// A 16 × 16 surface whose texels span 10⁴ in level within every block (a bright
+/// texel beside dark ones), with smooth colour variation: the absolute measure spends
+/// the block's precision on the bright texels.
+fn mixed_levels(rng: &mut Rng) -> (Vec<[f32; 3]>, Vec<f32>) {
+    let mut px = Vec::new();
+    let mut level = Vec::new();
+    for y in 0..16 {
+        for x in 0..16 {
+            let l = 10f64.powf(4.0 * rng.unit()) as f32 * 0.01;
+            let t = (x as f32 * 0.3 + y as f32 * 0.2).sin();
+            px.push([l * (1.0 + 0.2 * t), l * (0.8 - 0.1 * t), l * 0.6]);
+            level.push(l);
+        }
+    }
+    (px, level)
+}
+
+#[test]
+fn importance_weights_trade_absolute_for_relative_error() {
+    use probepack::bc6h::{encode_surface_weighted, encode_surface_with, Bc6hSettings};
+    let mut rng = Rng(0x5eed_1234_abcd_0001);
+    let (px, level) = mixed_levels(&mut rng);
+    let iw: Vec<f32> = level.iter().map(|l| 1.0 / (l * l)).collect();
+    for variant in VARIANTS {
+        for profile in [Bc6hProfile::Fast, Bc6hProfile::Default] {
+            let s = Bc6hSettings {
+                variant,
+                profile,
+                measure: Bc6hMeasure::Linear,
+                non_finite: NonFinitePolicy::Reject,
+            };
+            // No weights: the same bytes as the unweighted entry point.
+            let (plain, _) = encode_surface_with(16, 16, &px, &s, "mixed").unwrap();
+            let (same, _) = encode_surface_weighted(16, 16, &px, None, &s, "mixed").unwrap();
+            assert_eq!(plain, same);
+            // Uniform weights change nothing either (they are normalised per block).
+            let ones = vec![3.0f32; 256];
+            let (u, _) = encode_surface_weighted(16, 16, &px, Some(&ones), &s, "m").unwrap();
+            assert_eq!(plain, u, "{variant:?} {profile:?}");
+            let (wt, _) = encode_surface_weighted(16, 16, &px, Some(&iw), &s, "m").unwrap();
+            // The relative error per texel, by hand from the decode.
+            let rel = |blocks: &[u8]| -> (f64, f64) {
+                let d = decode_surface(16, 16, blocks, variant).unwrap();
+                let e: Vec<f64> = (0..256)
+                    .map(|i| {
+                        let se: f64 = (0..3)
+                            .map(|c| (f64::from(d[i][c]) - f64::from(px[i][c])).powi(2))
+                            .sum();
+                        (se / 3.0).sqrt() / f64::from(level[i])
+                    })
+                    .collect();
+                let mean = e.iter().sum::<f64>() / 256.0;
+                (mean, e.iter().fold(0.0f64, |m, &x| m.max(x)))
+            };
+            let (pm, px_max) = rel(&plain);
+            let (wm, w_max) = rel(&wt);
+            // Weighted by 1/level², the block minimises the relative error: both its
+            // mean and its worst texel must come out lower, by a margin.
+            assert!(wm < 0.8 * pm, "{variant:?} {profile:?}: mean {wm} vs {pm}");
+            assert!(
+                w_max < px_max,
+                "{variant:?} {profile:?}: max {w_max} vs {px_max}"
+            );
+        }
+    }
+    // Bad weights are refused, naming the texel.
+    let s = probepack::bc6h::Bc6hSettings::default();
+    let mut bad = vec![1.0f32; 256];
+    bad[37] = f32::NAN;
+    let e = encode_surface_weighted(16, 16, &px, Some(&bad), &s, "mixed")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("texel 37") && e.contains("mixed"), "{e}");
+    let e = encode_surface_weighted(16, 16, &px, Some(&bad[..10]), &s, "mixed")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("256 weights"), "{e}");
+}

@@ -504,3 +504,194 @@ fn per_brick_records_the_worst_stored_copy_of_every_probe() {
     );
     assert!(err.between.is_some());
 }
+
+/// An in-memory SH3 volume whose level spans 10³ along x (so neighbouring probes'
+/// scales differ by ~2.7×), probe-major.
+fn graded(dims: [u32; 3]) -> Vec<f32> {
+    let mut c = Vec::new();
+    for z in 0..dims[2] {
+        for y in 0..dims[1] {
+            for x in 0..dims[0] {
+                let level = 10f32.powf(x as f32 * 3.0 / (dims[0] - 1) as f32);
+                let t = (x as f32 * 0.9 + y as f32 * 0.5 + z as f32 * 0.7).sin();
+                for k in 0..9 {
+                    for ch in 0..3 {
+                        let base = match k {
+                            0 => 2.0 + 0.8 * t,
+                            1..=3 => 0.6 * t * (k as f32 + ch as f32).cos(),
+                            _ => 0.2 * (t * k as f32).sin(),
+                        };
+                        c.push(level * base * [1.0, 0.8, 0.6][ch]);
+                    }
+                }
+            }
+        }
+    }
+    c
+}
+
+#[test]
+fn normalised_layout_filters_scale_and_values_separately() {
+    use probepack::codec::normalised::Normalised;
+    let dims = [7, 5, 2];
+    let enc: Encoding = "sh3".parse().unwrap();
+    let cpp = 27;
+    let coeffs = graded(dims);
+    let n = coeffs.len() / cpp;
+    let prep = probepack::pack::pipeline::prepare(&enc, &coeffs, dims, None);
+    for layout in Normalised::ALL {
+        let o = PackOptions::with_profile(
+            layout.values(),
+            probepack::pack::Profile::Fast,
+            Transfer::Linear,
+        );
+        let vol = layout.pack(&prep, dims, &o, "graded").unwrap();
+        assert_eq!(vol.bytes_per_probe, 9.0 + 2.0, "{}", layout.name());
+        // The scale texture by hand: little-endian binary16 per probe, times the map.
+        let t = &vol.scale_texture;
+        assert_eq!(t.format, probepack::texture::TextureFormat::R16Float);
+        assert_eq!(t.data.len(), 2 * n);
+        let scale: Vec<f64> = t
+            .data
+            .chunks(2)
+            .map(|b| {
+                f64::from(half::f16::from_le_bytes([b[0], b[1]]).to_f32())
+                    * f64::from(vol.scale_map.scale[0])
+            })
+            .collect();
+        for p in 0..n {
+            let m = coeffs[p * cpp..(p + 1) * cpp]
+                .iter()
+                .fold(0f64, |m, &v| m.max(f64::from(v).abs()));
+            // Rounded up to the next half: at least the maximum, within one half ulp.
+            assert!(
+                scale[p] >= m && scale[p] <= m * (1.0 + 1.0 / 1024.0),
+                "probe {p}"
+            );
+        }
+        // The value textures by hand: BC6H decode per slice, then the value mapping.
+        let per = (dims[0] * dims[1]) as usize;
+        let mut raw = Vec::new();
+        for pt in &vol.textures {
+            let tex = pt.texture.as_ref().unwrap();
+            let variant = match layout {
+                Normalised::Bc6h => probepack::bc6h::Bc6hVariant::Unsigned,
+                Normalised::Bc6hSigned => probepack::bc6h::Bc6hVariant::Signed,
+            };
+            let mut v = Vec::new();
+            for z in 0..dims[2] as usize {
+                let bytes = tex.data.len() / dims[2] as usize;
+                v.extend(
+                    probepack::bc6h::decode_surface(
+                        dims[0] as usize,
+                        dims[1] as usize,
+                        &tex.data[z * bytes..(z + 1) * bytes],
+                        variant,
+                    )
+                    .unwrap(),
+                );
+            }
+            assert_eq!(v.len(), per * dims[2] as usize);
+            raw.push((pt.slot.clone(), pt.map, v));
+        }
+        // At the probes: scale × mapped value; normalised values stay near [−1, 1].
+        for p in 0..n {
+            for (slot, map, v) in &raw {
+                for (c, ch) in slot.channels.iter().enumerate() {
+                    let i = ch.unwrap();
+                    let nv = unmap(map, f64::from(v[p][c]), c);
+                    assert!(nv.abs() <= 1.05, "{} probe {p}: {nv}", layout.name());
+                    let want = nv * scale[p];
+                    let got = f64::from(vol.decoded[p * cpp + i]);
+                    assert!((got - want).abs() <= 1e-6 * scale[p], "probe {p} {i}");
+                }
+            }
+        }
+        // Between: (Σ w·scale)·map(Σ w·raw), not the blend of the decoded probes.
+        let mut far = 0f64;
+        for cell in [[0, 0, 0], [2, 1, 0], [5, 3, 0]] {
+            for f in FRACTIONS {
+                let w = probepack::pack::between::weights(f);
+                let corners = probepack::pack::between::corners(dims, cell);
+                let s: f64 = corners.iter().zip(w).map(|(&q, wi)| wi * scale[q]).sum();
+                let got = vol.coeffs_at(cell, f);
+                for (slot, map, v) in &raw {
+                    for (c, ch) in slot.channels.iter().enumerate() {
+                        let i = ch.unwrap();
+                        let fr: f64 = corners
+                            .iter()
+                            .zip(w)
+                            .map(|(&q, wi)| wi * f64::from(v[q][c]))
+                            .sum();
+                        let want = s * unmap(map, fr, c);
+                        // f32 rounding of the filtered values as they leave the sampler.
+                        let tol = 1e-6 * s.abs().max(1.0);
+                        assert!((got[i] - want).abs() <= tol, "{cell:?} {f:?} {i}");
+                        let blend: f64 = corners
+                            .iter()
+                            .zip(w)
+                            .map(|(&q, wi)| wi * f64::from(vol.decoded[q * cpp + i]))
+                            .sum();
+                        far = far.max((got[i] - blend).abs() / s);
+                    }
+                }
+            }
+        }
+        // With scales 2.7× apart per probe, the product differs from the blend by far
+        // more than compression error (values near 1).
+        assert!(far > 0.05, "{}: {far}", layout.name());
+    }
+}
+
+#[test]
+fn report_csv_carries_the_between_columns_of_the_json() {
+    use probepack::report::{self, Input, Normalised, ReportOptions};
+    let dims = [5, 4, 3];
+    let enc: Encoding = "sh3".parse().unwrap();
+    let coeffs = graded(dims);
+    let n = (dims[0] * dims[1] * dims[2]) as usize;
+    let input = Input::Probes {
+        encoding: enc.clone(),
+        coeffs,
+        dims,
+        valid: Some(vec![true; n]),
+        convention: Default::default(),
+    };
+    let opts = ReportOptions {
+        encodings: vec![enc],
+        storages: vec![Storage::Rgba32f, Storage::Bc6hSigned],
+        directions: 64,
+        profiles: vec![probepack::pack::Profile::Fast],
+        signal: Some(probepack::signal::StoredSignal::Radiance),
+        lookup_samples: 1000,
+        peers: Vec::new(),
+        normalised: vec![Normalised::Bc6hSigned],
+        weighted: Vec::new(),
+        ..Default::default()
+    };
+    let r = report::run(&input, "graded", &opts).unwrap();
+    let dir = tmp("csv");
+    report::write_outputs(&dir, &r).unwrap();
+    let csv = std::fs::read_to_string(dir.join("report.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let (st, pts, tot) = (
+        col("storage"),
+        col("between_points"),
+        col("between_total_rel_rmse_mean"),
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3);
+    for (row, c) in rows.iter().zip(&r.candidates) {
+        assert_eq!(row.len(), head.len());
+        assert_eq!(row[st], c.storage);
+        let b = c.between.as_ref().unwrap();
+        assert_eq!(row[pts].parse::<usize>().unwrap(), b.points);
+        assert_eq!(row[tot].parse::<f64>().unwrap(), b.total.rel_rmse.mean);
+    }
+    let norm = &r.candidates[2];
+    assert_eq!(norm.storage, "norm-bc6h-signed");
+    assert_eq!((norm.bytes_per_probe, norm.textures), (11.0, 10));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

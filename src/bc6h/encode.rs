@@ -147,6 +147,9 @@ pub(crate) struct Block {
     w: [[f32; 3]; 16],
     /// Each texel's fitting weight, the mean of its channels' `w` ([`texel_weight`]).
     tw: [f32; 16],
+    /// Each texel's importance: its squared error counts `iw` times in the block error
+    /// and the fits (1 unless [`Block::with_importance`] set it; mean 1 otherwise).
+    iw: [f32; 16],
     /// The error measure's floor (linear value): the block's median texel magnitude
     /// (largest channel) times 2^-[`FLOOR_STOPS`], at least [`MIN_FLOOR`].
     floor: f32,
@@ -262,6 +265,27 @@ impl Block {
     /// bit, at most 0x7BFF; SF16: magnitude at most 0x7BFF).
     pub(crate) fn from_halfs(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure) -> Block {
         prepare(bits, signed, measure, isa_available())
+    }
+
+    /// The block with per-texel importance `iw` (finite, ≥ 0): texel t's squared error
+    /// counts `iw[t] / mean(iw)` times in the block error and in every fit (normalised
+    /// to mean 1 so that the profiles' error thresholds keep their scale). An
+    /// all-zero or non-finite `iw` leaves the block as it is. Each texel's index is
+    /// the nearest palette entry either way (a positive factor does not move it).
+    pub(crate) fn with_importance(mut self, iw: &[f32; 16]) -> Block {
+        let mean = iw.iter().sum::<f32>() / 16.0;
+        if !(mean > 0.0 && mean.is_finite()) {
+            return self;
+        }
+        for t in 0..16 {
+            let k = iw[t] / mean;
+            self.iw[t] = k;
+            for c in 0..3 {
+                self.w[t][c] *= k;
+            }
+            self.tw[t] *= k;
+        }
+        self
     }
 
     /// The half bits the block was prepared from (magnitudes at most 0x7BFF; a
@@ -428,6 +452,7 @@ fn from_halfs_body(bits: &[[u16; 3]; 16], signed: bool, measure: Bc6hMeasure, is
         hs,
         w,
         tw,
+        iw: [1.0; 16],
         floor,
         linear,
         signed,
@@ -750,7 +775,7 @@ fn select_n<const N: usize>(
     let mut err = 0f64;
     for t in 0..16 {
         idx[t] = bk[t] as u8;
-        err += bd[t] as f64;
+        err += bd[t] as f64 * blk.iw[t] as f64;
     }
     (idx, err)
 }
@@ -1020,7 +1045,7 @@ fn ls_fit_body(blk: &Block, c: &Cand, mi: &ModeInfo) -> Fit {
                 let (d, h) = (p[ch] as f32, blk.hf[t][ch]);
                 if (d - h).abs() >= 1.0 {
                     let s = (blk.gm(d as i32) - blk.g[t][ch]) / (d - h);
-                    wts[t][ch] = s * s;
+                    wts[t][ch] = s * s * blk.iw[t];
                 }
             }
         }
@@ -1414,7 +1439,7 @@ pub(crate) fn encode(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
 }
 
 /// The per-block search.
-fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
+pub(crate) fn encode_one(blk: &Block, profile: Bc6hProfile) -> [u8; 16] {
     let cfg = config(profile, blk.measure());
     // The two-region delta modes' search: `refine_two_delta` rounds.
     let cfg2 = Config {

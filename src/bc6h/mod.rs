@@ -318,6 +318,22 @@ pub fn encode_surface_with(
     settings: &Bc6hSettings,
     what: &str,
 ) -> Result<(Vec<u8>, Bc6hStats)> {
+    encode_surface_weighted(width, height, rgb, None, settings, what)
+}
+
+/// [`encode_surface_with`] with a per-texel importance (`importance[i]` for texel i,
+/// row-major, finite and ≥ 0): each texel's squared error counts in proportion to it
+/// within its block (so `1/level²` minimises the relative error of texels of
+/// different levels). Weighted blocks take the per-block search. `None`: the same
+/// bytes as [`encode_surface_with`].
+pub fn encode_surface_weighted(
+    width: usize,
+    height: usize,
+    rgb: &[[f32; 3]],
+    importance: Option<&[f32]>,
+    settings: &Bc6hSettings,
+    what: &str,
+) -> Result<(Vec<u8>, Bc6hStats)> {
     let Bc6hSettings {
         variant,
         profile,
@@ -340,6 +356,24 @@ pub fn encode_surface_with(
             format!("{width}×{height} texels"),
             format!("{} texels", rgb.len()),
         ));
+    }
+    if let Some(iw) = importance {
+        if iw.len() != rgb.len() {
+            return Err(Error::input(
+                what,
+                "importance",
+                format!("{} weights", rgb.len()),
+                format!("{} weights", iw.len()),
+            ));
+        }
+        if let Some(i) = iw.iter().position(|w| !(w.is_finite() && *w >= 0.0)) {
+            return Err(Error::input(
+                what,
+                format!("importance of texel {i}"),
+                "a finite weight ≥ 0",
+                iw[i].to_string(),
+            ));
+        }
     }
     let signed = is_signed(variant);
     let rows: Vec<(Vec<[[u16; 3]; 16]>, Bc6hStats)> = (0..bh)
@@ -409,16 +443,40 @@ pub fn encode_surface_with(
     }
     // Runs of blocks in raster order (a block's bytes do not depend on its run).
     let isa = encode::isa_available();
+    // Block i's importance (edge texels repeated as the texels are).
+    let block_iw = |i: usize, iw: &[f32]| -> [f32; 16] {
+        let (bx, by) = (i % bw, i / bw);
+        std::array::from_fn(|t| {
+            let x = (bx * 4 + t % 4).min(width - 1);
+            let y = (by * 4 + t / 4).min(height - 1);
+            iw[y * width + x]
+        })
+    };
     let encoded: Vec<Vec<[u8; 16]>> = all
         .par_chunks(encode::RUN)
-        .map(|run| {
-            if encode::batch::applies(profile, measure) {
+        .enumerate()
+        .map(|(r, run)| {
+            if importance.is_none() && encode::batch::applies(profile, measure) {
                 return encode::batch::encode_bits(run, signed, profile, isa);
             }
             let blks: Vec<encode::Block> = run
                 .iter()
-                .map(|bits| encode::Block::from_halfs(bits, signed, measure))
+                .enumerate()
+                .map(|(k, bits)| {
+                    let b = encode::Block::from_halfs(bits, signed, measure);
+                    match importance {
+                        Some(iw) => b.with_importance(&block_iw(r * encode::RUN + k, iw)),
+                        None => b,
+                    }
+                })
                 .collect();
+            if importance.is_some() {
+                // The per-block search (the lanes search has no weights).
+                return blks
+                    .iter()
+                    .map(|b| encode::encode_one(b, profile))
+                    .collect();
+            }
             encode::encode_run(&blks, profile)
         })
         .collect();

@@ -80,16 +80,46 @@ impl Codec for Bc6h {
         opts: &PackOptions,
         name: &str,
     ) -> Result<(Texture, Clamps)> {
+        self.encode_weighted(dims, mapped, None, opts, name)
+    }
+
+    fn decode(&self, t: &Texture) -> Result<Vec<[f32; 3]>> {
+        self.decode_texels(t)
+    }
+}
+
+impl Bc6h {
+    /// [`Codec::encode`] with a per-texel importance (`importance[i]` for texel i, x
+    /// fastest, then y, then z; finite, ≥ 0): within each block a texel's squared error
+    /// counts in proportion to it ([`bc6h::encode_surface_weighted`]). `None`: the
+    /// same bytes as [`Codec::encode`].
+    pub fn encode_weighted(
+        &self,
+        dims: [u32; 3],
+        mapped: &[[f32; 3]],
+        importance: Option<&[f32]>,
+        opts: &PackOptions,
+        name: &str,
+    ) -> Result<(Texture, Clamps)> {
         let [w, h, d] = dims;
+        if importance.is_some_and(|iw| iw.len() != mapped.len()) {
+            return Err(Error::input(
+                name,
+                "importance",
+                format!("{} weights", mapped.len()),
+                "another count",
+            ));
+        }
         let settings = self.settings(opts);
         let per = (w as usize) * (h as usize);
         let mut data = Vec::new();
         let mut clamps = Clamps::default();
         for z in 0..d as usize {
-            let (blocks, s) = bc6h::encode_surface_with(
+            let (blocks, s) = bc6h::encode_surface_weighted(
                 w as usize,
                 h as usize,
                 &mapped[z * per..(z + 1) * per],
+                importance.map(|iw| &iw[z * per..(z + 1) * per]),
                 &settings,
                 name,
             )?;
@@ -101,7 +131,7 @@ impl Codec for Bc6h {
         Ok((Texture::new(self.format(), w, h, shape, data)?, clamps))
     }
 
-    fn decode(&self, t: &Texture) -> Result<Vec<[f32; 3]>> {
+    fn decode_texels(&self, t: &Texture) -> Result<Vec<[f32; 3]>> {
         let (w, h) = (t.width, t.height);
         let slices = t.shape.slices();
         let mut v = Vec::with_capacity((w * h * slices) as usize);

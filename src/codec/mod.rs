@@ -18,9 +18,11 @@ pub mod bc1;
 pub mod bc6h;
 pub mod float;
 pub mod map;
+pub mod normalised;
 pub mod peers;
 pub mod r11g11b10f;
 pub mod rgb9e5;
+pub mod weighted;
 
 pub use map::{RangeMap, Transfer};
 

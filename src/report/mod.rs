@@ -11,7 +11,9 @@ mod output;
 pub use input::ENVMAP_FROM;
 pub use output::write_outputs;
 
+pub use crate::codec::normalised::Normalised;
 pub use crate::codec::peers::Peer;
+pub use crate::codec::weighted::Weighted;
 use crate::encoding::{Converter, Encoding};
 use crate::envmap::EnvMap;
 use crate::error::Result;
@@ -82,6 +84,12 @@ pub struct ReportOptions {
     /// Engine layouts measured next to the storages, for the candidate encodings they
     /// store (`sh2`: Unity APV L1; `sh3`: Unity APV L2, Unreal VLM).
     pub peers: Vec<Peer>,
+    /// Per-probe normalised layouts (a scale texture times normalised values),
+    /// measured once per profile, between probes included (`formats/pack-layouts.md`).
+    pub normalised: Vec<Normalised>,
+    /// BC6H weighted by each probe's level (the plain layout, per-probe relative error
+    /// minimised), measured once per profile.
+    pub weighted: Vec<Weighted>,
 }
 
 impl Default for ReportOptions {
@@ -103,6 +111,8 @@ impl Default for ReportOptions {
             signal: None,
             lookup_samples: 200_000,
             peers: Peer::ALL.to_vec(),
+            normalised: Normalised::ALL.to_vec(),
+            weighted: Weighted::ALL.to_vec(),
         }
     }
 }
@@ -342,7 +352,8 @@ pub fn run_with(
                 1
             }
         })
-        .sum();
+        .sum::<usize>()
+        + (opts.normalised.len() + opts.weighted.len()) * opts.profiles.len();
     let phase =
         crate::progress::Phase::begin(progress, "candidates", opts.encodings.len() * per_encoding);
     // The input in each signal some candidate stores, computed once per signal.
@@ -440,6 +451,68 @@ pub fn run_with(
                 );
             }
         }
+        // Per-probe normalised layouts: decoded at the probes, and between them with the
+        // scale and the values filtered separately, as hardware does.
+        for &nl in &opts.normalised {
+            for &pr in &opts.profiles {
+                let t = Instant::now();
+                let o = PackOptions::with_profile(nl.values(), pr, opts.pack.bc1_transfer);
+                let vol = nl.pack(&prep, dims, &o, name)?;
+                let between = match input {
+                    Input::Probes {
+                        encoding,
+                        valid: Some(v),
+                        ..
+                    } => vol.between(opts.directions, encoding, &sig.coeffs, Some(v)),
+                    _ => None,
+                };
+                let bytes = vol.bytes_per_probe;
+                stored.push((
+                    nl.name(),
+                    Some(pr.name()),
+                    vol.decoded,
+                    ms(t),
+                    bytes,
+                    between,
+                ));
+                phase.step(1, &format!("{} {} {}", enc.name(), nl.name(), pr.name()));
+            }
+        }
+        // Level-weighted BC6H: the plain layout (affine per texture).
+        for &wl in &opts.weighted {
+            for &pr in &opts.profiles {
+                let t = Instant::now();
+                let o = PackOptions::with_profile(wl.storage(), pr, opts.pack.bc1_transfer);
+                let (tex, c) = wl.pack(&prep, dims, &o, name)?;
+                let between = match input {
+                    Input::Probes {
+                        encoding,
+                        valid: Some(v),
+                        ..
+                    } => {
+                        let fs = crate::pack::between::FilterSet::from_packed(
+                            &enc,
+                            prep.stored_cpp,
+                            prep.chroma,
+                            &tex,
+                            dims,
+                        )?;
+                        crate::pack::between::measure_volume(
+                            opts.directions,
+                            encoding,
+                            &sig.coeffs,
+                            dims,
+                            Some(v),
+                            &fs,
+                        )
+                    }
+                    _ => None,
+                };
+                let bytes = tex.len() as f64 * wl.storage().bytes_per_texel();
+                stored.push((wl.name(), Some(pr.name()), c, ms(t), bytes, between));
+                phase.step(1, &format!("{} {} {}", enc.name(), wl.name(), pr.name()));
+            }
+        }
         // Engine layouts, quantised and decoded as the engines do.
         for &peer in opts.peers.iter().filter(|p| p.applies_to(&enc)) {
             let t = Instant::now();
@@ -487,7 +560,12 @@ pub fn run_with(
                 signal: signal.name().into(),
                 bytes_per_probe: *bytes,
                 fetches_per_lookup: enc.fetches_per_lookup(),
-                textures: Peer::from_name(st).map_or(ntex, Peer::textures),
+                textures: match (Peer::from_name(st), Normalised::from_name(st)) {
+                    (Ok(p), _) => p.textures(),
+                    // The value textures and the scale.
+                    (_, Ok(_)) => ntex + 1,
+                    _ => ntex,
+                },
                 lookup_ns: lk_ns,
                 convert_ms,
                 compress_ms: *cms,

@@ -54,12 +54,25 @@ pub fn write_outputs(dir: &Path, r: &Report) -> Result<Vec<PathBuf>> {
 
 fn csv(r: &Report) -> String {
     let mut s = String::from(
-        "encoding,storage,profile,signal,bytes_per_probe,fetches_per_lookup,textures,lookup_ns,convert_ms,compress_ms,conversion_rel_rmse_mean,conversion_rel_rmse_p95,compression_rel_rmse_mean,total_rel_rmse_mean,total_rel_rmse_p95,total_rel_rmse_max,total_worst_probe,total_rmse_mean,total_max_abs_max,total_smape_mean,total_rmsle_mean,total_negative_fraction_mean,pareto_lookup,pareto_bytes\n",
+        "encoding,storage,profile,signal,bytes_per_probe,fetches_per_lookup,textures,lookup_ns,convert_ms,compress_ms,conversion_rel_rmse_mean,conversion_rel_rmse_p95,compression_rel_rmse_mean,total_rel_rmse_mean,total_rel_rmse_p95,total_rel_rmse_max,total_worst_probe,total_rmse_mean,total_max_abs_max,total_smape_mean,total_rmsle_mean,total_negative_fraction_mean,between_points,between_conversion_rel_rmse_mean,between_compression_rel_rmse_mean,between_total_rel_rmse_mean,between_total_rel_rmse_p95,between_total_rel_rmse_max,pareto_lookup,pareto_bytes\n",
     );
     for c in &r.candidates {
+        // Between probes: empty cells where it is not measured (no grid).
+        let between = match &c.between {
+            Some(b) => format!(
+                "{},{:e},{:e},{:e},{:e},{:e}",
+                b.points,
+                b.conversion.rel_rmse.mean,
+                b.compression.rel_rmse.mean,
+                b.total.rel_rmse.mean,
+                b.total.rel_rmse.p95,
+                b.total.rel_rmse.max
+            ),
+            None => ",,,,,".into(),
+        };
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{:.3},{:.3},{:.3},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{}",
+            "{},{},{},{},{},{},{},{:.3},{:.3},{:.3},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{},{}",
             c.encoding,
             c.storage,
             c.profile.as_deref().unwrap_or(""),
@@ -82,6 +95,7 @@ fn csv(r: &Report) -> String {
             c.total.smape.mean,
             c.total.rmsle.mean,
             c.total.negative_fraction.mean,
+            between,
             c.pareto_lookup,
             c.pareto_bytes
         );
