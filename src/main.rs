@@ -209,12 +209,9 @@ enum Cmd {
         /// Engine layouts measured next to the storages, for the sh2/sh3 candidates: unity-apv-l1 (sh2), unity-apv-l2, unreal-vlm (sh3), or none (default: all).
         #[arg(long, value_delimiter = ',')]
         peers: Vec<String>,
-        /// Per-probe normalised layouts (an R16F scale texture times the coefficients over it in BC6H), each a candidate per profile: norm-bc6h, norm-bc6h-signed, or none (default: all).
+        /// Per-probe normalised layouts, each a candidate per profile: norm-bc6h, norm-bc6h-signed (an R16F scale texture times the coefficients over it in BC6H), norm-ycocg-chroma-bc1 (ad-ycocg: Co/Y, Cg/Y in BC1), or none (default: all).
         #[arg(long, value_delimiter = ',')]
         normalised: Vec<String>,
-        /// BC6H weighted by each probe's level (the plain layout, relative error per probe minimised), each a candidate per profile: bc6h-weighted, bc6h-signed-weighted, or none (default: all).
-        #[arg(long, value_delimiter = ',')]
-        weighted: Vec<String>,
         /// Print the JSON report on stdout instead of the table.
         #[arg(long)]
         json: bool,
@@ -769,12 +766,11 @@ fn run() -> Result<()> {
             signal,
             peers,
             normalised,
-            weighted,
             json,
             sanitize,
             quiet,
         } => {
-            use probepack::report::{Input, Normalised, Peer, ReportOptions, Weighted};
+            use probepack::report::{Input, Normalised, Peer, ReportOptions};
             let mut opts = ReportOptions {
                 directions,
                 ..Default::default()
@@ -813,17 +809,6 @@ fn run() -> Result<()> {
                 opts.normalised = normalised
                     .iter()
                     .map(|p| Normalised::from_name(p).context("--normalised"))
-                    .collect::<Result<_>>()?;
-            }
-            if weighted.iter().any(|p| p == "none") {
-                if weighted.len() > 1 {
-                    anyhow::bail!("--weighted: 'none' cannot be combined with other storages");
-                }
-                opts.weighted.clear();
-            } else if !weighted.is_empty() {
-                opts.weighted = weighted
-                    .iter()
-                    .map(|p| Weighted::from_name(p).context("--weighted"))
                     .collect::<Result<_>>()?;
             }
             let data = Input::read(&input, from.as_deref(), &read_options(sanitize))?;

@@ -539,7 +539,8 @@ fn normalised_layout_filters_scale_and_values_separately() {
     let coeffs = graded(dims);
     let n = coeffs.len() / cpp;
     let prep = probepack::pack::pipeline::prepare(&enc, &coeffs, dims, None);
-    for layout in Normalised::ALL {
+    for layout in [Normalised::Bc6h, Normalised::Bc6hSigned] {
+        assert!(layout.applies_to(&enc) && !Normalised::YcocgChromaBc1.applies_to(&enc));
         let o = PackOptions::with_profile(
             layout.values(),
             probepack::pack::Profile::Fast,
@@ -548,7 +549,8 @@ fn normalised_layout_filters_scale_and_values_separately() {
         let vol = layout.pack(&prep, dims, &o, "graded").unwrap();
         assert_eq!(vol.bytes_per_probe, 9.0 + 2.0, "{}", layout.name());
         // The scale texture by hand: little-endian binary16 per probe, times the map.
-        let t = &vol.scale_texture;
+        let sc = vol.scale.as_ref().unwrap();
+        let t = &sc.texture;
         assert_eq!(t.format, probepack::texture::TextureFormat::R16Float);
         assert_eq!(t.data.len(), 2 * n);
         let scale: Vec<f64> = t
@@ -556,7 +558,7 @@ fn normalised_layout_filters_scale_and_values_separately() {
             .chunks(2)
             .map(|b| {
                 f64::from(half::f16::from_le_bytes([b[0], b[1]]).to_f32())
-                    * f64::from(vol.scale_map.scale[0])
+                    * f64::from(sc.map.scale[0])
             })
             .collect();
         for p in 0..n {
@@ -576,7 +578,7 @@ fn normalised_layout_filters_scale_and_values_separately() {
             let tex = pt.texture.as_ref().unwrap();
             let variant = match layout {
                 Normalised::Bc6h => probepack::bc6h::Bc6hVariant::Unsigned,
-                Normalised::Bc6hSigned => probepack::bc6h::Bc6hVariant::Signed,
+                _ => probepack::bc6h::Bc6hVariant::Signed,
             };
             let mut v = Vec::new();
             for z in 0..dims[2] as usize {
@@ -666,7 +668,6 @@ fn report_csv_carries_the_between_columns_of_the_json() {
         lookup_samples: 1000,
         peers: Vec::new(),
         normalised: vec![Normalised::Bc6hSigned],
-        weighted: Vec::new(),
         ..Default::default()
     };
     let r = report::run(&input, "graded", &opts).unwrap();
@@ -694,4 +695,116 @@ fn report_csv_carries_the_between_columns_of_the_json() {
     assert_eq!(norm.storage, "norm-bc6h-signed");
     assert_eq!((norm.bytes_per_probe, norm.textures), (11.0, 10));
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn chroma_over_y_multiplies_the_filtered_ratio_by_the_filtered_y() {
+    use probepack::codec::normalised::Normalised;
+    let dims = [6, 5, 2];
+    let sh3: Encoding = "sh3".parse().unwrap();
+    let enc: Encoding = "ad-ycocg".parse().unwrap();
+    let src = graded(dims);
+    let cpp = enc.coeffs_per_probe();
+    let n = src.len() / 27;
+    let mut coeffs = vec![0.0f32; n * cpp];
+    probepack::encoding::Converter::new(&sh3, &enc).apply_many_f32(&src, &mut coeffs);
+    let layout = Normalised::YcocgChromaBc1;
+    assert!(layout.applies_to(&enc));
+    let prep = probepack::pack::pipeline::prepare(&enc, &coeffs, dims, None);
+    let o = PackOptions::with_profile(
+        Storage::Bc6h,
+        probepack::pack::Profile::Fast,
+        Transfer::Linear,
+    );
+    let vol = layout.pack(&prep, dims, &o, "graded").unwrap();
+    // 12 Y textures in BC6H (1 B) and 12 chroma textures in BC1 (0.5 B).
+    assert_eq!(vol.bytes_per_probe, 18.0);
+    assert!(vol.scale.is_none());
+    let raw: Vec<_> = vol
+        .textures
+        .iter()
+        .map(|t| {
+            let tex = t.texture.as_ref().unwrap();
+            let want = if t.slot.channels[2].is_some() {
+                probepack::texture::TextureFormat::Bc6hUf16
+            } else {
+                probepack::texture::TextureFormat::Bc1Unorm
+            };
+            assert_eq!(tex.format, want, "{}", t.slot.name);
+            let r = probepack::pack::decode_texture(tex, &RangeMap::identity(Transfer::Linear))
+                .unwrap();
+            (t.slot.clone(), t.map, r)
+        })
+        .collect();
+    // The stored value at position i of probe p (Y, or a ratio), mapped by hand, and
+    // its blend over a cell (filtering the stored texels, then mapping).
+    let at = |i: usize, texel: &dyn Fn(&[[f32; 3]], usize) -> f64| -> f64 {
+        for (slot, map, r) in &raw {
+            for (c, ch) in slot.channels.iter().enumerate() {
+                if *ch == Some(i) {
+                    return unmap(map, texel(r, c), c);
+                }
+            }
+        }
+        panic!("position {i} not stored")
+    };
+    let mut chroma_err = 0.0f64;
+    let mut count = 0usize;
+    for p in 0..n {
+        // The probe's luminance level: its largest vertex Y.
+        let ymax = (0..12)
+            .map(|v| f64::from(coeffs[p * cpp + enc.offset(0, 3 * v)]))
+            .fold(0.0f64, f64::max);
+        for v in 0..12 {
+            let (y, c) = (enc.offset(0, 3 * v), [enc.offset(1, v), enc.offset(2, v)]);
+            let yd = at(y, &|r, ch| f64::from(r[p][ch]));
+            for (k, &ci) in c.iter().enumerate() {
+                let ratio = at(ci, &|r, ch| f64::from(r[p][ch]));
+                // BC1's range mapping covers the clamped ratios.
+                assert!(ratio.abs() <= [2.0, 1.0][k] + 1e-3, "probe {p} vertex {v}");
+                let got = f64::from(vol.decoded[p * cpp + ci]);
+                assert!((got - ratio * yd).abs() <= 1e-5 * yd.abs().max(1.0));
+                if ymax > 0.0 {
+                    chroma_err += (got - f64::from(coeffs[p * cpp + ci])).abs() / ymax;
+                    count += 1;
+                }
+            }
+        }
+    }
+    // BC1's 5–6-bit endpoints over each texture's ratio range (|ratio| ≤ 2): a few
+    // percent of the probe's luminance.
+    const CHROMA_TOL: f64 = 0.05;
+    assert!(
+        chroma_err / (count as f64) < CHROMA_TOL,
+        "{}",
+        chroma_err / count as f64
+    );
+    for cell in [[0, 0, 0], [3, 2, 0]] {
+        for f in FRACTIONS {
+            let w = probepack::pack::between::weights(f);
+            let corners = probepack::pack::between::corners(dims, cell);
+            let blend = |i: usize| {
+                at(i, &|r, ch| {
+                    corners
+                        .iter()
+                        .zip(w)
+                        .map(|(&q, wi)| wi * f64::from(r[q][ch]))
+                        .sum()
+                })
+            };
+            let got = vol.coeffs_at(cell, f);
+            for v in 0..12 {
+                let (y, c) = (enc.offset(0, 3 * v), [enc.offset(1, v), enc.offset(2, v)]);
+                let yf = blend(y);
+                assert!((got[y] - yf).abs() <= 1e-5 * yf.abs().max(1.0));
+                for ci in c {
+                    let want = blend(ci) * yf;
+                    assert!(
+                        (got[ci] - want).abs() <= 1e-5 * yf.abs().max(1.0),
+                        "{cell:?} {f:?}"
+                    );
+                }
+            }
+        }
+    }
 }

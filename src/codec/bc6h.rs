@@ -4,7 +4,9 @@
 //! minimum; both variants scale by a power of two when the data exceed the half range
 //! ([`RangeMap::half_range`]). Texels are encoded minimising the linear error
 //! ([`Bc6hMeasure::Linear`]): a shader weights and sums the coefficients, so their
-//! absolute error matters, not a log-like one.
+//! absolute error matters, not a log-like one. `pack` weighs each texel by its
+//! probe's importance ([`Codec::encode_weighted`], `crate::codec::weighted`), so that
+//! a block minimises its probes' relative errors.
 
 use super::{Clamps, Codec, PackOptions, RangeMap, Storage};
 use crate::bc6h::{self, Bc6hMeasure, Bc6hSettings, Bc6hVariant, NonFinitePolicy};
@@ -86,14 +88,10 @@ impl Codec for Bc6h {
     fn decode(&self, t: &Texture) -> Result<Vec<[f32; 3]>> {
         self.decode_texels(t)
     }
-}
 
-impl Bc6h {
-    /// [`Codec::encode`] with a per-texel importance (`importance[i]` for texel i, x
-    /// fastest, then y, then z; finite, ≥ 0): within each block a texel's squared error
-    /// counts in proportion to it ([`bc6h::encode_surface_weighted`]). `None`: the
-    /// same bytes as [`Codec::encode`].
-    pub fn encode_weighted(
+    /// Within each block a texel's squared error counts in proportion to its
+    /// importance ([`bc6h::encode_surface_weighted`]).
+    fn encode_weighted(
         &self,
         dims: [u32; 3],
         mapped: &[[f32; 3]],
@@ -130,7 +128,9 @@ impl Bc6h {
         let shape = TextureShape::Volume { depth: d };
         Ok((Texture::new(self.format(), w, h, shape, data)?, clamps))
     }
+}
 
+impl Bc6h {
     fn decode_texels(&self, t: &Texture) -> Result<Vec<[f32; 3]>> {
         let (w, h) = (t.width, t.height);
         let slices = t.shape.slices();

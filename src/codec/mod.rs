@@ -69,6 +69,22 @@ pub trait Codec: Sync {
         name: &str,
     ) -> Result<(Texture, Clamps)>;
 
+    /// [`Codec::encode`] with a per-texel importance (`importance[i]` for texel i, in
+    /// the texel order of `mapped`; finite, ≥ 0): codecs that can weigh their error
+    /// (BC6H) count each texel's squared error in proportion to it; the others ignore
+    /// it. `None`: the same bytes as [`Codec::encode`].
+    fn encode_weighted(
+        &self,
+        dims: [u32; 3],
+        mapped: &[[f32; 3]],
+        importance: Option<&[f32]>,
+        opts: &PackOptions,
+        name: &str,
+    ) -> Result<(Texture, Clamps)> {
+        let _ = importance;
+        self.encode(dims, mapped, opts, name)
+    }
+
     /// Decodes a texture of this codec's format to stored (mapped) values, texel-major
     /// (x fastest, y, then slices).
     fn decode(&self, t: &Texture) -> Result<Vec<[f32; 3]>>;

@@ -33,6 +33,9 @@ pub enum Normalised {
     Bc6h,
     /// Values in BC6H SF16.
     Bc6hSigned,
+    /// `ad-ycocg` only: its Y textures in BC6H UF16 as `bc6h` stores them, its chroma
+    /// textures holding Co/Y and Cg/Y in BC1 (no scale texture).
+    YcocgChromaBc1,
 }
 
 /// Bytes per probe of the scale texture (R16F).
@@ -40,13 +43,30 @@ pub const SCALE_BYTES: f64 = 2.0;
 
 impl Normalised {
     /// Every layout.
-    pub const ALL: [Normalised; 2] = [Normalised::Bc6h, Normalised::Bc6hSigned];
+    pub const ALL: [Normalised; 3] = [
+        Normalised::Bc6h,
+        Normalised::Bc6hSigned,
+        Normalised::YcocgChromaBc1,
+    ];
 
     /// Name (`norm-bc6h`, `norm-bc6h-signed`), as `report` shows it.
     pub fn name(self) -> &'static str {
         match self {
             Normalised::Bc6h => "norm-bc6h",
             Normalised::Bc6hSigned => "norm-bc6h-signed",
+            Normalised::YcocgChromaBc1 => "norm-ycocg-chroma-bc1",
+        }
+    }
+
+    /// Whether it stores `enc`: the scale layouts every encoding, the chroma one the
+    /// YCoCg encodings with per-vertex chroma textures (`ad-ycocg`).
+    pub fn applies_to(self, enc: &Encoding) -> bool {
+        match self {
+            Normalised::YcocgChromaBc1 => {
+                enc.space() == crate::encoding::ColorSpace::YCoCg
+                    && enc.channel(0).len() == 3 * enc.channel(1).len()
+            }
+            _ => true,
         }
     }
 
@@ -67,10 +87,10 @@ impl Normalised {
             })
     }
 
-    /// The storage of the value textures.
+    /// The storage of the value textures (the Y textures of the chroma layout).
     pub fn values(self) -> Storage {
         match self {
-            Normalised::Bc6h => Storage::Bc6h,
+            Normalised::Bc6h | Normalised::YcocgChromaBc1 => Storage::Bc6h,
             Normalised::Bc6hSigned => Storage::Bc6hSigned,
         }
     }
@@ -85,6 +105,9 @@ impl Normalised {
         opts: &PackOptions,
         name: &str,
     ) -> Result<Volume> {
+        if self == Normalised::YcocgChromaBc1 {
+            return chroma_over_y(prep, dims, opts);
+        }
         let n = prep.stored.len() / prep.stored_cpp.max(1);
         let cpp = prep.stored_cpp;
         let raw: Vec<f32> = (0..n)
@@ -153,15 +176,87 @@ impl Normalised {
         )?;
         Ok(Volume {
             dims,
-            scale_map: map,
-            scale_stored: stored,
-            scale_texture,
+            scale: Some(Scale {
+                map,
+                stored,
+                texture: scale_texture,
+            }),
+            chroma_over_y: Vec::new(),
             textures,
             filter,
             decoded,
             bytes_per_probe: written as f64 * self.values().bytes_per_texel() + SCALE_BYTES,
         })
     }
+}
+
+/// Bounds of Co/Y and Cg/Y for non-negative RGB (`Y = R/4 + G/2 + B/4`, `Co = R/2 −
+/// B/2`, `Cg = −R/4 + G/2 − B/4`: |Co| ≤ 2Y at pure red or blue, |Cg| ≤ Y).
+pub const CHROMA_BOUNDS: [f32; 2] = [2.0, 1.0];
+
+/// The chroma-over-luminance layout of `ad-ycocg` (see [`Normalised::YcocgChromaBc1`]).
+fn chroma_over_y(prep: &Prepared, dims: [u32; 3], opts: &PackOptions) -> Result<Volume> {
+    let enc = &prep.encoding;
+    let cpp = prep.stored_cpp;
+    let n = prep.stored.len() / cpp.max(1);
+    // (Y_i, [Co_i, Cg_i]) positions per vertex.
+    let pairs: Vec<(usize, [usize; 2])> = (0..enc.channel(1).len())
+        .map(|i| (enc.offset(0, 3 * i), [enc.offset(1, i), enc.offset(2, i)]))
+        .collect();
+    let mut values = prep.clone();
+    for p in 0..n {
+        let v = &mut values.stored[p * cpp..(p + 1) * cpp];
+        for &(y, c) in &pairs {
+            for (k, &ci) in c.iter().enumerate() {
+                // Y ≤ 0 (a vertex of a ringing fit) has no meaningful ratio: chroma 0.
+                let b = CHROMA_BOUNDS[k];
+                v[ci] = if v[y] > 0.0 {
+                    (v[ci] / v[y]).clamp(-b, b)
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+    let (ys, cs): (Vec<_>, Vec<_>) = prep
+        .slots
+        .iter()
+        .cloned()
+        .partition(|s| s.channels[2].is_some());
+    let yo = PackOptions {
+        storage: Storage::Bc6h,
+        ..*opts
+    };
+    let co = PackOptions {
+        storage: Storage::Bc1,
+        bc1_transfer: super::Transfer::Linear,
+        ..*opts
+    };
+    let (mut textures, _) = crate::pack::pack_slots(dims, &ys, cpp, &values.stored, &yo)?;
+    let (tc, _) = crate::pack::pack_slots(dims, &cs, cpp, &values.stored, &co)?;
+    let bytes_per_probe = textures.iter().filter(|t| t.texture.is_some()).count() as f64
+        * Storage::Bc6h.bytes_per_texel()
+        + tc.iter().filter(|t| t.texture.is_some()).count() as f64 * Storage::Bc1.bytes_per_texel();
+    textures.extend(tc);
+    let mut decoded = values.decode(&textures, n)?;
+    for p in 0..n {
+        let v = &mut decoded[p * cpp..(p + 1) * cpp];
+        for &(y, c) in &pairs {
+            for ci in c {
+                v[ci] = (f64::from(v[ci]) * f64::from(v[y])) as f32;
+            }
+        }
+    }
+    let filter = FilterSet::from_packed(enc, cpp, None, &textures, dims)?;
+    Ok(Volume {
+        dims,
+        scale: None,
+        chroma_over_y: pairs,
+        textures,
+        filter,
+        decoded,
+        bytes_per_probe,
+    })
 }
 
 /// The smallest binary16 at or above `v` (`v` ≥ 0, at most [`HALF_MAX`]), as f32.
@@ -174,17 +269,27 @@ fn round_up_half(v: f32) -> f32 {
     }
 }
 
+/// The scale texture of a scale layout.
+#[derive(Debug, Clone)]
+pub struct Scale {
+    /// Its value mapping (`scale = stored · map.scale[0]`).
+    pub map: RangeMap,
+    /// Stored scale per probe (the R16F texels).
+    pub stored: Vec<f32>,
+    /// The texture (R16F).
+    pub texture: Texture,
+}
+
 /// A packed normalised volume.
 #[derive(Debug, Clone)]
 pub struct Volume {
     /// Probes along x, y, z (= texels of every texture).
     pub dims: [u32; 3],
-    /// The scale texture's value mapping (`scale = stored · map.scale[0]`).
-    pub scale_map: RangeMap,
-    /// Stored scale per probe (the R16F texels).
-    pub scale_stored: Vec<f32>,
-    /// The scale texture (R16F).
-    pub scale_texture: Texture,
+    /// The per-probe scale (the scale layouts).
+    pub scale: Option<Scale>,
+    /// The chroma layout: per vertex, the positions of Y and of (Co, Cg), whose
+    /// textures hold Co/Y and Cg/Y.
+    pub chroma_over_y: Vec<(usize, [usize; 2])>,
     /// The value textures (the plain layout's, holding the normalised values).
     pub textures: Vec<PackedTexture>,
     /// The value textures as the sampler sees them.
@@ -200,21 +305,29 @@ impl Volume {
     /// [`FilterSet::coeffs_at`]): the filtered scale (rounded to f32 as it leaves the
     /// sampler, then mapped) times the filtered, mapped values.
     pub fn coeffs_at(&self, base: [u32; 3], f: [f64; 3]) -> Vec<f64> {
-        let w = between::weights(f);
-        let [sx, sy, _] = self.dims.map(|v| v as usize);
-        let mut acc = 0.0f64;
-        for (i, &wi) in w.iter().enumerate() {
-            if wi == 0.0 {
-                continue;
-            }
-            let q: [usize; 3] =
-                [0, 1, 2].map(|a| (base[a] + ((i >> a) & 1) as u32).min(self.dims[a] - 1) as usize);
-            acc += wi * f64::from(self.scale_stored[q[0] + sx * (q[1] + sy * q[2])]);
-        }
-        let s = f64::from(self.scale_map.decode_value(acc as f32, 0));
         let mut v = self.filter.coeffs_at(base, f);
-        for x in &mut v {
-            *x *= s;
+        if let Some(sc) = &self.scale {
+            let w = between::weights(f);
+            let [sx, sy, _] = self.dims.map(|v| v as usize);
+            let mut acc = 0.0f64;
+            for (i, &wi) in w.iter().enumerate() {
+                if wi == 0.0 {
+                    continue;
+                }
+                let q: [usize; 3] = [0, 1, 2]
+                    .map(|a| (base[a] + ((i >> a) & 1) as u32).min(self.dims[a] - 1) as usize);
+                acc += wi * f64::from(sc.stored[q[0] + sx * (q[1] + sy * q[2])]);
+            }
+            let s = f64::from(sc.map.decode_value(acc as f32, 0));
+            for x in &mut v {
+                *x *= s;
+            }
+        }
+        // The filtered ratios times the filtered Y (the shader's product).
+        for &(y, c) in &self.chroma_over_y {
+            for ci in c {
+                v[ci] *= v[y];
+            }
         }
         v
     }

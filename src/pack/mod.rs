@@ -177,6 +177,8 @@ pub fn pack_slots(
     let [w, h, d] = dims;
     let mut stats = PackStats::default();
     let mut out = Vec::new();
+    // Each probe's importance for the codecs that weigh texels (BC6H).
+    let importance = crate::codec::weighted::importance(coeffs, cpp);
     for slot in slots.iter().cloned() {
         let texels = gather(coeffs, cpp, &slot);
         // A single probe is trivially constant: it is stored as a texture so its
@@ -196,7 +198,15 @@ pub fn pack_slots(
         let map = slot_map(opts, &texels)?;
         stats.textures_scaled += map.scale.iter().any(|&s| s != 1.0) as u64;
         stats.textures_biased += map.bias.iter().any(|&b| b != 0.0) as u64;
-        let texture = encode_mapped([w, h, d], &texels, &map, opts, &slot.name, &mut stats)?;
+        let texture = encode_mapped_weighted(
+            [w, h, d],
+            &texels,
+            &map,
+            Some(&importance),
+            opts,
+            &slot.name,
+            &mut stats,
+        )?;
         out.push(PackedTexture {
             slot,
             texture: Some(texture),
@@ -226,11 +236,27 @@ pub fn encode_mapped(
     name: &str,
     stats: &mut PackStats,
 ) -> Result<Texture> {
+    encode_mapped_weighted(dims, texels, map, None, opts, name, stats)
+}
+
+/// [`encode_mapped`] with a per-texel importance ([`crate::codec::Codec::encode_weighted`]).
+pub fn encode_mapped_weighted(
+    dims: [u32; 3],
+    texels: &[[f32; 3]],
+    map: &RangeMap,
+    importance: Option<&[f32]>,
+    opts: &PackOptions,
+    name: &str,
+    stats: &mut PackStats,
+) -> Result<Texture> {
     let mapped: Vec<[f32; 3]> = texels
         .iter()
         .map(|t| [0, 1, 2].map(|c| map.encode_value(t[c], c)))
         .collect();
-    let (texture, clamps) = opts.storage.codec().encode(dims, &mapped, opts, name)?;
+    let (texture, clamps) = opts
+        .storage
+        .codec()
+        .encode_weighted(dims, &mapped, importance, opts, name)?;
     stats.negatives_clamped += clamps.negatives;
     stats.above_max_clamped += clamps.above_max;
     Ok(texture)

@@ -13,7 +13,6 @@ pub use output::write_outputs;
 
 pub use crate::codec::normalised::Normalised;
 pub use crate::codec::peers::Peer;
-pub use crate::codec::weighted::Weighted;
 use crate::encoding::{Converter, Encoding};
 use crate::envmap::EnvMap;
 use crate::error::Result;
@@ -87,9 +86,6 @@ pub struct ReportOptions {
     /// Per-probe normalised layouts (a scale texture times normalised values),
     /// measured once per profile, between probes included (`formats/pack-layouts.md`).
     pub normalised: Vec<Normalised>,
-    /// BC6H weighted by each probe's level (the plain layout, per-probe relative error
-    /// minimised), measured once per profile.
-    pub weighted: Vec<Weighted>,
 }
 
 impl Default for ReportOptions {
@@ -112,7 +108,6 @@ impl Default for ReportOptions {
             lookup_samples: 200_000,
             peers: Peer::ALL.to_vec(),
             normalised: Normalised::ALL.to_vec(),
-            weighted: Weighted::ALL.to_vec(),
         }
     }
 }
@@ -353,7 +348,7 @@ pub fn run_with(
             }
         })
         .sum::<usize>()
-        + (opts.normalised.len() + opts.weighted.len()) * opts.profiles.len();
+        + opts.normalised.len() * opts.profiles.len();
     let phase =
         crate::progress::Phase::begin(progress, "candidates", opts.encodings.len() * per_encoding);
     // The input in each signal some candidate stores, computed once per signal.
@@ -453,7 +448,7 @@ pub fn run_with(
         }
         // Per-probe normalised layouts: decoded at the probes, and between them with the
         // scale and the values filtered separately, as hardware does.
-        for &nl in &opts.normalised {
+        for &nl in opts.normalised.iter().filter(|n| n.applies_to(&enc)) {
             for &pr in &opts.profiles {
                 let t = Instant::now();
                 let o = PackOptions::with_profile(nl.values(), pr, opts.pack.bc1_transfer);
@@ -476,41 +471,6 @@ pub fn run_with(
                     between,
                 ));
                 phase.step(1, &format!("{} {} {}", enc.name(), nl.name(), pr.name()));
-            }
-        }
-        // Level-weighted BC6H: the plain layout (affine per texture).
-        for &wl in &opts.weighted {
-            for &pr in &opts.profiles {
-                let t = Instant::now();
-                let o = PackOptions::with_profile(wl.storage(), pr, opts.pack.bc1_transfer);
-                let (tex, c) = wl.pack(&prep, dims, &o, name)?;
-                let between = match input {
-                    Input::Probes {
-                        encoding,
-                        valid: Some(v),
-                        ..
-                    } => {
-                        let fs = crate::pack::between::FilterSet::from_packed(
-                            &enc,
-                            prep.stored_cpp,
-                            prep.chroma,
-                            &tex,
-                            dims,
-                        )?;
-                        crate::pack::between::measure_volume(
-                            opts.directions,
-                            encoding,
-                            &sig.coeffs,
-                            dims,
-                            Some(v),
-                            &fs,
-                        )
-                    }
-                    _ => None,
-                };
-                let bytes = tex.len() as f64 * wl.storage().bytes_per_texel();
-                stored.push((wl.name(), Some(pr.name()), c, ms(t), bytes, between));
-                phase.step(1, &format!("{} {} {}", enc.name(), wl.name(), pr.name()));
             }
         }
         // Engine layouts, quantised and decoded as the engines do.
