@@ -100,14 +100,70 @@ fn values_beyond_the_half_range_are_scaled_not_clamped() {
     assert!((h[0] - 2.0e5).abs() < 2.0e5 * 1e-3, "{}", h[0]);
 }
 
+/// [`round_trip`] without `pack`'s per-probe importance: each texture through
+/// `encode_mapped` (the codec's plain absolute-error encode).
+fn round_trip_unweighted(
+    enc: &Encoding,
+    dims: [u32; 3],
+    coeffs: &[f32],
+    storage: Storage,
+) -> Vec<f32> {
+    let opts = PackOptions {
+        storage,
+        ..Default::default()
+    };
+    let cpp = enc.coeffs_per_probe();
+    let mut out = vec![0.0f32; coeffs.len()];
+    for slot in pack::layout(enc) {
+        let texels: Vec<[f32; 3]> = coeffs
+            .chunks(cpp)
+            .map(|p| slot.channels.map(|c| c.map_or(0.0, |i| p[i])))
+            .collect();
+        let map = pack::slot_map(&opts, &texels).unwrap();
+        let mut stats = pack::PackStats::default();
+        let tex = pack::encode_mapped(dims, &texels, &map, &opts, &slot.name, &mut stats).unwrap();
+        for (p, d) in pack::decode_texture(&tex, &map).unwrap().iter().enumerate() {
+            for (c, ch) in slot.channels.iter().enumerate() {
+                if let Some(i) = ch {
+                    out[p * cpp + i] = d[c];
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The largest absolute error, and the largest over probes of the probe's largest
+/// error over its level (its largest input magnitude).
+fn max_errors(cpp: usize, c: &[f32], r: &[f32]) -> (f32, f32) {
+    let abs = c
+        .iter()
+        .zip(r)
+        .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+    let rel = c
+        .chunks(cpp)
+        .zip(r.chunks(cpp))
+        .map(|(a, b)| {
+            let l = a.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+            a.iter()
+                .zip(b)
+                .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()))
+                / l
+        })
+        .fold(0.0f32, f32::max);
+    (abs, rel)
+}
+
 #[test]
 fn bc6h_unsigned_and_signed_reproduce_signed_coefficients() {
     let dims = [8, 8, 2];
     let enc = Encoding::from_name("ad-rbf").unwrap();
     let c = volume(&enc, dims, 3);
     let range = 4.2f32; // the data span about [-2.05, 2.05]
+    let cpp = enc.coeffs_per_probe();
 
-    // Bounds as fractions of `range`, linear-measure BC6H, Default profile.
+    // Bounds as fractions of `range`, linear-measure BC6H, Default profile, without
+    // the importance weights (absolute error minimised).
     // UF16: a biased block can span over a stop, where the half-bit palette's top
     // steps are ~2× its mean step, plus the ±0.05 noise off the line; measured 0.061.
     const UF16_MAX: f32 = 0.075;
@@ -115,12 +171,19 @@ fn bc6h_unsigned_and_signed_reproduce_signed_coefficients() {
     // value (tests/bc6h.rs `signed_ramp_through_zero`); measured 0.104.
     const SF16_MAX: f32 = 0.125;
     for (storage, bound) in [(Storage::Bc6h, UF16_MAX), (Storage::Bc6hSigned, SF16_MAX)] {
-        let r = round_trip(&enc, dims, &c, storage);
-        let max = c
-            .iter()
-            .zip(&r)
-            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
-        assert!(max < bound * range, "{}: max error {max}", storage.name());
+        let plain = round_trip_unweighted(&enc, dims, &c, storage);
+        let (abs, plain_rel) = max_errors(cpp, &c, &plain);
+        assert!(abs < bound * range, "{}: max error {abs}", storage.name());
+        // `pack` weighs each probe by 1/level²: this volume's levels span 40× (0.05
+        // of noise where the sine crosses 0, to 2), and the worst probe's error over
+        // its level must come out lower than without the weights.
+        let weighted = round_trip(&enc, dims, &c, storage);
+        let (_, rel) = max_errors(cpp, &c, &weighted);
+        assert!(
+            rel < plain_rel,
+            "{}: worst relative error {rel} vs {plain_rel}",
+            storage.name()
+        );
     }
 }
 
