@@ -39,6 +39,7 @@ fn opts() -> ReportOptions {
         directions: 256,
         lookup_samples: 20_000,
         peers: Vec::new(),
+        normalised: Vec::new(),
         ..Default::default()
     }
 }
