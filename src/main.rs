@@ -209,6 +209,9 @@ enum Cmd {
         /// Engine layouts measured next to the storages, for the sh2/sh3 candidates: unity-apv-l1 (sh2), unity-apv-l2, unreal-vlm (sh3), or none (default: all).
         #[arg(long, value_delimiter = ',')]
         peers: Vec<String>,
+        /// Per-probe normalised layouts, each a candidate per profile: norm-bc6h, norm-bc6h-signed (an R16F scale texture times the coefficients over it in BC6H), norm-ycocg-chroma-bc1 (ad-ycocg: Co/Y, Cg/Y in BC1), or none (default: all).
+        #[arg(long, value_delimiter = ',')]
+        normalised: Vec<String>,
         /// Print the JSON report on stdout instead of the table.
         #[arg(long)]
         json: bool,
@@ -771,11 +774,12 @@ fn run() -> Result<()> {
             profiles,
             signal,
             peers,
+            normalised,
             json,
             sanitize,
             quiet,
         } => {
-            use probepack::report::{Input, Peer, ReportOptions};
+            use probepack::report::{Input, Normalised, Peer, ReportOptions};
             let mut opts = ReportOptions {
                 directions,
                 ..Default::default()
@@ -803,6 +807,17 @@ fn run() -> Result<()> {
                 opts.peers = peers
                     .iter()
                     .map(|p| Peer::from_name(p).context("--peers"))
+                    .collect::<Result<_>>()?;
+            }
+            if normalised.iter().any(|p| p == "none") {
+                if normalised.len() > 1 {
+                    anyhow::bail!("--normalised: 'none' cannot be combined with other layouts");
+                }
+                opts.normalised.clear();
+            } else if !normalised.is_empty() {
+                opts.normalised = normalised
+                    .iter()
+                    .map(|p| Normalised::from_name(p).context("--normalised"))
                     .collect::<Result<_>>()?;
             }
             let data = Input::read(&input, from.as_deref(), &read_options(sanitize))?;

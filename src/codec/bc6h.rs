@@ -4,7 +4,9 @@
 //! minimum; both variants scale by a power of two when the data exceed the half range
 //! ([`RangeMap::half_range`]). Texels are encoded minimising the linear error
 //! ([`Bc6hMeasure::Linear`]): a shader weights and sums the coefficients, so their
-//! absolute error matters, not a log-like one.
+//! absolute error matters, not a log-like one. `pack` weighs each texel by its
+//! probe's importance ([`Codec::encode_weighted`], `crate::codec::weighted`), so that
+//! a block minimises its probes' relative errors.
 
 use super::{Clamps, Codec, PackOptions, RangeMap, Storage};
 use crate::bc6h::{self, Bc6hMeasure, Bc6hSettings, Bc6hVariant, NonFinitePolicy};
@@ -80,16 +82,42 @@ impl Codec for Bc6h {
         opts: &PackOptions,
         name: &str,
     ) -> Result<(Texture, Clamps)> {
+        self.encode_weighted(dims, mapped, None, opts, name)
+    }
+
+    fn decode(&self, t: &Texture) -> Result<Vec<[f32; 3]>> {
+        self.decode_texels(t)
+    }
+
+    /// Within each block a texel's squared error counts in proportion to its
+    /// importance ([`bc6h::encode_surface_weighted`]).
+    fn encode_weighted(
+        &self,
+        dims: [u32; 3],
+        mapped: &[[f32; 3]],
+        importance: Option<&[f32]>,
+        opts: &PackOptions,
+        name: &str,
+    ) -> Result<(Texture, Clamps)> {
         let [w, h, d] = dims;
+        if importance.is_some_and(|iw| iw.len() != mapped.len()) {
+            return Err(Error::input(
+                name,
+                "importance",
+                format!("{} weights", mapped.len()),
+                "another count",
+            ));
+        }
         let settings = self.settings(opts);
         let per = (w as usize) * (h as usize);
         let mut data = Vec::new();
         let mut clamps = Clamps::default();
         for z in 0..d as usize {
-            let (blocks, s) = bc6h::encode_surface_with(
+            let (blocks, s) = bc6h::encode_surface_weighted(
                 w as usize,
                 h as usize,
                 &mapped[z * per..(z + 1) * per],
+                importance.map(|iw| &iw[z * per..(z + 1) * per]),
                 &settings,
                 name,
             )?;
@@ -100,8 +128,10 @@ impl Codec for Bc6h {
         let shape = TextureShape::Volume { depth: d };
         Ok((Texture::new(self.format(), w, h, shape, data)?, clamps))
     }
+}
 
-    fn decode(&self, t: &Texture) -> Result<Vec<[f32; 3]>> {
+impl Bc6h {
+    fn decode_texels(&self, t: &Texture) -> Result<Vec<[f32; 3]>> {
         let (w, h) = (t.width, t.height);
         let slices = t.shape.slices();
         let mut v = Vec::with_capacity((w * h * slices) as usize);

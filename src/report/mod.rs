@@ -11,6 +11,7 @@ mod output;
 pub use input::ENVMAP_FROM;
 pub use output::write_outputs;
 
+pub use crate::codec::normalised::Normalised;
 pub use crate::codec::peers::Peer;
 use crate::encoding::{Converter, Encoding};
 use crate::envmap::EnvMap;
@@ -82,6 +83,9 @@ pub struct ReportOptions {
     /// Engine layouts measured next to the storages, for the candidate encodings they
     /// store (`sh2`: Unity APV L1; `sh3`: Unity APV L2, Unreal VLM).
     pub peers: Vec<Peer>,
+    /// Per-probe normalised layouts (a scale texture times normalised values),
+    /// measured once per profile, between probes included (`formats/pack-layouts.md`).
+    pub normalised: Vec<Normalised>,
 }
 
 impl Default for ReportOptions {
@@ -103,6 +107,7 @@ impl Default for ReportOptions {
             signal: None,
             lookup_samples: 200_000,
             peers: Peer::ALL.to_vec(),
+            normalised: Normalised::ALL.to_vec(),
         }
     }
 }
@@ -342,7 +347,8 @@ pub fn run_with(
                 1
             }
         })
-        .sum();
+        .sum::<usize>()
+        + opts.normalised.len() * opts.profiles.len();
     let phase =
         crate::progress::Phase::begin(progress, "candidates", opts.encodings.len() * per_encoding);
     // The input in each signal some candidate stores, computed once per signal.
@@ -437,6 +443,33 @@ pub fn run_with(
                 );
             }
         }
+        // Per-probe normalised layouts: decoded at the probes, and between them with the
+        // scale and the values filtered separately, as hardware does.
+        for &nl in opts.normalised.iter().filter(|n| n.applies_to(&enc)) {
+            for &pr in &opts.profiles {
+                let t = Instant::now();
+                let o = PackOptions::with_profile(nl.values(), pr, opts.pack.bc1_transfer);
+                let vol = nl.pack(&prep, dims, &o, name)?;
+                let between = match input {
+                    Input::Probes {
+                        encoding,
+                        valid: Some(v),
+                        ..
+                    } => vol.between(opts.directions, encoding, &sig.coeffs, Some(v)),
+                    _ => None,
+                };
+                let bytes = vol.bytes_per_probe;
+                stored.push((
+                    nl.name(),
+                    Some(pr.name()),
+                    vol.decoded,
+                    ms(t),
+                    bytes,
+                    between,
+                ));
+                phase.step(1, &format!("{} {} {}", enc.name(), nl.name(), pr.name()));
+            }
+        }
         // Engine layouts, quantised and decoded as the engines do.
         for &peer in opts.peers.iter().filter(|p| p.applies_to(&enc)) {
             let t = Instant::now();
@@ -484,7 +517,12 @@ pub fn run_with(
                 signal: signal.name().into(),
                 bytes_per_probe: *bytes,
                 fetches_per_lookup: enc.fetches_per_lookup(),
-                textures: Peer::from_name(st).map_or(ntex, Peer::textures),
+                textures: match (Peer::from_name(st), Normalised::from_name(st)) {
+                    (Ok(p), _) => p.textures(),
+                    // The value textures and the scale.
+                    (_, Ok(_)) => ntex + 1,
+                    _ => ntex,
+                },
                 lookup_ns: lk_ns,
                 convert_ms,
                 compress_ms: *cms,
