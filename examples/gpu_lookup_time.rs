@@ -8,17 +8,15 @@
 //! `cargo run --release --example gpu_lookup_time [-- LOOKUPS ROUNDS]`
 //! (defaults 32768 lookups, 5 rounds). Packs `fixtures/room/room.json` (18×10×18
 //! probes) with `pack`'s library API; queries are random positions inside the volume
-//! with random normals, the same for every variant.
-
-#[path = "../tests/gpu/harness.rs"]
-mod harness;
+//! with random normals, the same for every variant. The timing is the library's
+//! (`probepack::gpu::Gpu::time_passes`, the harness of `report`'s `gpu ns` column).
 
 use probepack::bc1::{Bc1Profile, Transfer};
 use probepack::bc6h::Bc6hProfile;
+use probepack::gpu::{best_and_median, random_queries, Gpu};
 use probepack::pack::pipeline::{pack_file, PackFileOptions};
 use probepack::pack::{PackOptions, Storage};
 use std::path::Path;
-use std::time::Instant;
 
 const ROOM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/room/room.json");
 const ENCODINGS: [&str; 7] = [
@@ -36,14 +34,14 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let lookups: usize = args.get(1).map_or(1 << 15, |s| s.parse().expect("LOOKUPS"));
     let rounds: usize = args.get(2).map_or(5, |s| s.parse().expect("ROUNDS"));
-    let gpu = match harness::gpu() {
+    let gpu = match Gpu::new() {
         Ok(g) => g,
         Err(e) => {
             eprintln!("no usable GPU adapter: {e}");
             std::process::exit(2);
         }
     };
-    println!("adapter: {}", gpu.name);
+    println!("adapter: {}", gpu.name());
     let dir = std::env::temp_dir().join(format!("probepack-gpu-time-{}", std::process::id()));
     let mut variants = Vec::new();
     for storage in STORAGES {
@@ -69,66 +67,41 @@ fn main() {
             };
             let d = dir.join(format!("{enc}-{}", storage.name()));
             let (path, _) = pack_file(Path::new(ROOM), &d, "v", &opts, &|_| {}).expect("pack");
-            variants.push((enc, storage, harness::bind(&gpu, &path)));
+            let (b, spec, m) = gpu.bind_manifest(&path).expect("bind");
+            variants.push((enc, storage, b, spec, m));
         }
     }
-    // Random positions inside the volume (18×10×18 probes, spacing 0.5, origin −0.25),
-    // random unit normals.
-    let mut s = 0x2545_F491_4F6C_DD1Du64;
-    let mut next = || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 40) as f32 / (1u64 << 24) as f32
+    // Random positions inside the volume, random unit normals.
+    let m = &variants[0].4;
+    let place = probepack::shader::VolumePlacement {
+        origin: m.origin,
+        spacing: m.spacing,
+        dims: m.dims,
     };
-    let m = &variants[0].2.manifest;
-    let (dims, origin, spacing) = (m.dims, m.origin, m.spacing);
-    let mut queries = Vec::with_capacity(lookups);
-    while queries.len() < lookups {
-        let p = [0, 1, 2].map(|a| origin[a] + next() * (dims[a] - 1) as f32 * spacing[a]);
-        let n = [0; 3].map(|_| next() * 2.0 - 1.0);
-        let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-        if l > 0.1 && l <= 1.0 {
-            queries.push((p, n.map(|v| v / l)));
-        }
-    }
+    let queries = random_queries(&place, lookups, probepack::gpu::cost::GPU_QUERY_SEED);
     let batches: Vec<_> = variants
         .iter()
-        .map(|(_, _, b)| harness::batch(&gpu, b, &queries))
+        .map(|v| gpu.batch(&v.2, &queries).expect("batch"))
         .collect();
-    // Warm up: the driver compiles each pipeline's variant on first use.
-    for ((_, _, b), batch) in variants.iter().zip(&batches) {
-        harness::dispatch(&gpu, b, batch, false);
-    }
-    let mut times = vec![Vec::new(); variants.len()];
-    for _ in 0..rounds {
-        for (i, ((_, _, b), batch)) in variants.iter().zip(&batches).enumerate() {
-            let t = Instant::now();
-            harness::dispatch(&gpu, b, batch, false);
-            times[i].push(t.elapsed().as_secs_f64());
-        }
-    }
+    let passes: Vec<_> = variants.iter().map(|v| &v.2).zip(&batches).collect();
+    let times = gpu.time_passes(&passes, rounds).expect("timed passes");
     println!("{lookups} lookups per pass, {rounds} rounds, interleaved; ns per lookup");
     println!("| storage | encoding | textures | fetches | ALU ops | best ns | median ns | best / sh3 | median / sh3 |");
     println!("|---|---|---|---|---|---|---|---|---|");
-    let stat = |t: &Vec<f64>| {
-        let mut v = t.clone();
-        v.sort_by(f64::total_cmp);
-        (v[0], v[v.len() / 2])
-    };
-    for (i, (enc, storage, b)) in variants.iter().enumerate() {
+    let stat = |t: &Vec<f64>| best_and_median(t);
+    for (i, (enc, storage, _, spec, m)) in variants.iter().enumerate() {
         let base = variants
             .iter()
-            .position(|(e, s, _)| *e == "sh3" && s == storage)
+            .position(|v| v.0 == "sh3" && v.1 == *storage)
             .unwrap();
         let (best, med) = stat(&times[i]);
         let (b0, m0) = stat(&times[base]);
         let ns = |t: f64| t * 1e9 / lookups as f64;
-        let c = b.spec.static_counts().expect("counts");
+        let c = spec.static_counts().expect("counts");
         println!(
             "| {} | {enc} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} |",
             storage.name(),
-            b.manifest.textures.len(),
+            m.textures.len(),
             c.texture_fetches,
             c.alu_ops,
             ns(best),

@@ -13,7 +13,8 @@
 //!   ([`PackFileOptions`], [`Storage`], [`Profile`], [`ContainerKind`], [`Budget`]),
 //!   writing a [`Manifest`]; check it with [`validate::validate`];
 //! - compare candidates: [`report::run`] ([`ReportOptions`]);
-//! - the lookup shaders of packed layouts: [`shader`].
+//! - the lookup shaders of packed layouts: [`shader`]; run on a GPU API (feature `gpu`):
+//!   [`gpu`].
 //!
 //! Long runs report [`Progress`] to a callback; the library never prints. Errors are
 //! one typed [`Error`] that names the file, the position and what was expected.
@@ -46,6 +47,7 @@ pub mod envproj;
 pub mod error;
 #[doc(hidden)]
 pub mod fsio;
+pub mod gpu;
 #[doc(hidden)]
 pub mod ico;
 pub mod io;

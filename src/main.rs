@@ -209,6 +209,12 @@ enum Cmd {
         /// Engine layouts measured next to the storages, for the sh2/sh3 candidates: unity-apv-l1 (sh2), unity-apv-l2, unreal-vlm (sh3), or none (default: all).
         #[arg(long, value_delimiter = ',')]
         peers: Vec<String>,
+        /// Lookups per timed GPU pass of each candidate's shader (the `gpu ns` column; 0: not timed). Without a usable adapter the column says n/a and why.
+        #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u32).range(0..=1 << 22))]
+        gpu_lookups: u32,
+        /// Also render each candidate's middle z-slice as lit spheres through its shader: preview_*_{reference,packed,difference}.png (volumes; needs a GPU adapter).
+        #[arg(long)]
+        preview: bool,
         /// Print the JSON report on stdout instead of the table.
         #[arg(long)]
         json: bool,
@@ -374,6 +380,9 @@ fn report_out(
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else if !quiet {
         print!("{}", probepack::report::render_text(&r));
+    }
+    if let Some(why) = &r.preview_na {
+        eprintln!("no preview images: {why}");
     }
     if !quiet {
         eprintln!("wrote {} files into {}", files.len(), output.display());
@@ -762,6 +771,8 @@ fn run() -> Result<()> {
             profiles,
             signal,
             peers,
+            gpu_lookups,
+            preview,
             json,
             sanitize,
             quiet,
@@ -769,6 +780,8 @@ fn run() -> Result<()> {
             use probepack::report::{Input, Peer, ReportOptions};
             let mut opts = ReportOptions {
                 directions,
+                gpu_lookups: gpu_lookups as usize,
+                preview,
                 ..Default::default()
             };
             if !encodings.is_empty() {

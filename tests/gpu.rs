@@ -45,7 +45,7 @@ fn tmp(name: &str) -> PathBuf {
 fn gpu_or_skip() -> Option<harness::Gpu> {
     match harness::gpu() {
         Ok(g) => {
-            eprintln!("GPU adapter: {}", g.name);
+            eprintln!("GPU adapter: {}", g.name());
             Some(g)
         }
         Err(e) => {
@@ -575,17 +575,12 @@ fn single_chroma_volumes() {
 fn per_brick_volumes() {
     let gpu = gpu_or_skip();
     // The budget spreads the bricks over several atlases (BC6H, BC1 with the √
-    // transfer, RGBA16F; RGB and YCoCg encodings); dark bricks are constants. Each set
-    // binds at most 37 textures (lavapipe's limit per stage).
-    let colour_cands = [
-        ("ambient-cube", Storage::Bc6h),
-        ("sh2", Storage::Bc1),
-        ("sh3", Storage::Bc6h),
-        ("ad-rbf", Storage::Rgba16f),
-    ];
+    // transfer, RGBA16F; colour and single-chroma); dark bricks are constants. Each set
+    // binds at most 16 textures (`shader::MAX_TEXTURES_PER_STAGE`).
+    let colour_cands = [("sh2", Storage::Bc1), ("sh3", Storage::Bc6h)];
     let grey_cands = [
         ("sh2", Storage::Bc1),
-        ("ad-ycocg", Storage::Bc6h),
+        ("ad-rbf", Storage::Bc6h),
         ("sh3", Storage::Rgba16f),
     ];
     // The room with its probes at x < 7 dark in colour, and at x < 13 in grey
@@ -608,13 +603,35 @@ fn per_brick_volumes() {
             v.fill(0.0);
         }
     });
+    // Over the limit (sh3/bc6h with 9 textures and ad-rbf/rgba16f with 12 here), per
+    // brick is refused by name and the per-volume choice written.
+    let over = [
+        ("ambient-cube", Storage::Bc6h),
+        ("sh2", Storage::Bc1),
+        ("sh3", Storage::Bc6h),
+        ("ad-rbf", Storage::Rgba16f),
+    ];
+    let dir = tmp("bricks-over");
+    let path = pack_bricks(
+        &colour,
+        &dir,
+        "rel-rmse-p95=0.1",
+        &over,
+        Transfer::Sqrt,
+        "dds",
+    );
+    let m = probepack::pack::manifest::Manifest::read(&path).unwrap();
+    assert!(m.bricks.is_none());
+    let failed = m.budget.unwrap().per_brick.unwrap().failed.unwrap();
+    assert!(
+        failed.contains("16 sampled textures per shader stage")
+            && failed.contains("maxSampledTexturesPerShaderStage"),
+        "{failed}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
     for (k, (src, budget, cands, transfer)) in [
-        (
-            &colour,
-            "rel-rmse-p95=0.1",
-            &colour_cands[..],
-            Transfer::Sqrt,
-        ),
+        // Absolute: a lit probe beside a black one has a huge relative error.
+        (&colour, "rmse-p95=0.003", &colour_cands[..], Transfer::Sqrt),
         (&grey, "rel-rmse-p95=0.1", &grey_cands[..], Transfer::Linear),
     ]
     .into_iter()
@@ -646,6 +663,13 @@ fn per_brick_volumes() {
             .unwrap_err()
             .to_string();
         assert!(e.contains("bricks.groups[0].textures[0]"), "{e}");
+        // Within the stage limit every WebGPU implementation allows.
+        let groups: Vec<(String, usize)> = bm
+            .groups
+            .iter()
+            .map(|g| (g.encoding.clone(), g.textures.len()))
+            .collect();
+        shader::check_texture_limit(&groups).unwrap();
         if let Some(gpu) = &gpu {
             report(&entry, check_bricks(gpu, &path, 1500, 1500));
         }
@@ -818,4 +842,81 @@ fn probe_lookup(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
     assert_eq!(c.texture_fetches, 1);
     assert_eq!(c.loops, 1);
     assert_eq!(c.alu_ops, 5 + 2 * 3, "{c:?}");
+}
+
+/// The preview's difference of an exact layout against the input, in 8-bit steps: the
+/// shader's f32 arithmetic on the same coefficients differs by ~1e-6 of the white,
+/// far below the step of `DIFF_GAIN`·255 (one step is 1/2040 of the white).
+const PREVIEW_EXACT_STEPS: u8 = 1;
+/// A BC6H volume's difference must show: its error (~1e-2 of the white) is ≥ 20 steps;
+/// at least this many steps somewhere.
+const PREVIEW_LOSSY_STEPS: u8 = 4;
+
+#[test]
+fn report_times_each_shader_and_renders_previews() {
+    use probepack::gpu::preview::CELL_PX;
+    use probepack::report::{run, write_outputs, Input, Profile, ReportOptions};
+    let gpu = gpu_or_skip();
+    let data = Input::read(Path::new(ROOM), None, &Default::default()).unwrap();
+    let opts = ReportOptions {
+        encodings: vec![Encoding::from_name("sh3").unwrap()],
+        storages: vec![Storage::Rgba32f, Storage::Bc6h],
+        profiles: vec![Profile::Fast],
+        directions: 64,
+        lookup_samples: 2000,
+        peers: vec![probepack::report::Peer::ALL[1]],
+        gpu_lookups: 2048,
+        preview: true,
+        ..Default::default()
+    };
+    let r = run(&data, "room", &opts).unwrap();
+    let dir = tmp("report-preview");
+    let files = write_outputs(&dir, &r).unwrap();
+    let csv = std::fs::read_to_string(dir.join("report.csv")).unwrap();
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",gpu_ns,gpu_texture_fetches,gpu_alu_ops"));
+    for c in &r.candidates {
+        if c.storage.starts_with("unity") || c.storage.starts_with("unreal") {
+            // Engine layouts have no shipped shader.
+            assert!(c.gpu.ns.is_none() && c.gpu.na.is_some(), "{c:?}");
+            continue;
+        }
+        // Static counts come from naga, adapter or not: sh3 reads 9 textures.
+        assert_eq!(c.gpu.texture_fetches, Some(9), "{}", c.storage);
+        assert!(c.gpu.alu_ops.unwrap() > 9);
+        if gpu.is_some() {
+            let ns = c.gpu.ns.unwrap_or_else(|| panic!("{:?}", c.gpu.na));
+            assert!(ns > 0.0 && ns.is_finite());
+        } else {
+            assert!(c.gpu.ns.is_none() && c.gpu.na.is_some());
+        }
+    }
+    if gpu.is_none() {
+        // No adapter: n/a with the reason, never a failed report.
+        assert!(r.gpu_adapter.starts_with("n/a: "), "{}", r.gpu_adapter);
+        assert!(r.preview_na.is_some() && r.previews.is_empty());
+        assert!(csv.contains(",n/a,9,"), "{csv}");
+        return;
+    }
+    assert!(r.preview_na.is_none(), "{:?}", r.preview_na);
+    let read = |name: &str| {
+        let p = dir.join(name);
+        assert!(files.contains(&p), "{name} written");
+        let img = image::open(&p).unwrap().to_rgb8();
+        // 18 × 10 probes per slice, CELL_PX pixels each.
+        assert_eq!(img.dimensions(), (18 * CELL_PX, 10 * CELL_PX), "{name}");
+        img.into_raw()
+    };
+    let exact = read("preview_sh3_rgba32f_difference.png");
+    let lossy = read("preview_sh3_bc6h_fast_difference.png");
+    let reference = read("preview_sh3_rgba32f_reference.png");
+    let packed = read("preview_sh3_bc6h_fast_packed.png");
+    let max = |v: &[u8]| v.iter().copied().max().unwrap();
+    assert!(max(&reference) > 128 && max(&packed) > 128, "lit spheres");
+    assert!(max(&exact) <= PREVIEW_EXACT_STEPS, "exact: {}", max(&exact));
+    assert!(max(&lossy) >= PREVIEW_LOSSY_STEPS, "bc6h: {}", max(&lossy));
+    let _ = std::fs::remove_dir_all(&dir);
 }

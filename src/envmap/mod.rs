@@ -531,7 +531,7 @@ fn check_image_args(path: &Path, width: usize, height: usize, len: usize) -> Res
     }
 }
 
-fn encode_png(path: &Path, w: u32, h: u32, rgb8: &[u8]) -> Result<()> {
+pub(crate) fn encode_png(path: &Path, w: u32, h: u32, rgb8: &[u8]) -> Result<()> {
     use image::ImageEncoder;
     let mut bytes = Vec::new();
     image::codecs::png::PngEncoder::new(&mut bytes)
@@ -541,7 +541,7 @@ fn encode_png(path: &Path, w: u32, h: u32, rgb8: &[u8]) -> Result<()> {
 }
 
 /// sRGB transfer of a linear value in [0, 1] to 8 bits.
-fn srgb8(v: f32) -> u8 {
+pub(crate) fn srgb8(v: f32) -> u8 {
     let v = if v.is_finite() {
         v.clamp(0.0, 1.0)
     } else {

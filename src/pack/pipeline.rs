@@ -458,8 +458,19 @@ pub fn pack_file_with(
             pv_bytes,
             progress,
         );
+        // A shader must bind every atlas: over the stage limit, per brick is refused
+        // (its bytes still recorded).
+        let over_limit = bp.as_ref().ok().and_then(|b| {
+            let groups: Vec<(String, usize)> = (b.manifest.groups.iter().zip(&b.textures))
+                .map(|(g, t)| (format!("{}/{}", g.encoding, g.storage), t.len()))
+                .collect();
+            crate::shader::check_texture_limit(&groups).err()
+        });
         match bp {
-            Ok(bp) if pv_bytes.is_none_or(|v| bp.manifest.bytes_per_probe < v) => {
+            Ok(bp)
+                if over_limit.is_none()
+                    && pv_bytes.is_none_or(|v| bp.manifest.bytes_per_probe < v) =>
+            {
                 let set = crate::fsio::OutputSet::create(dir, stem)?;
                 let (_, m) = pack_file_bricks(
                     set.path(),
@@ -478,13 +489,14 @@ pub fn pack_file_with(
             bp => {
                 let (mut rec, chosen) = match per_volume {
                     Ok(pv) => pv,
-                    // Neither meets the budget: the per-brick error names the brick.
-                    Err(e) => return Err(bp.err().unwrap_or(e)),
+                    // Neither meets the budget: the per-brick error names the brick
+                    // (or the texture limit that refused it).
+                    Err(e) => return Err(bp.err().or(over_limit).unwrap_or(e)),
                 };
                 rec.per_brick = Some(PerBrickTried {
                     size,
                     bytes_per_probe: bp.as_ref().ok().map(|b| b.manifest.bytes_per_probe),
-                    failed: bp.err().map(|e| e.to_string()),
+                    failed: bp.err().or(over_limit).map(|e| e.to_string()),
                 });
                 searched = Some((rec, chosen));
             }

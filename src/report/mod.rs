@@ -5,6 +5,7 @@
 //! and against bytes. Outputs: terminal table, JSON (`formats/report-json.md`), CSV,
 //! Markdown, an SVG plot and PNG heat maps.
 
+mod gpu;
 mod input;
 mod output;
 
@@ -82,6 +83,11 @@ pub struct ReportOptions {
     /// Engine layouts measured next to the storages, for the candidate encodings they
     /// store (`sh2`: Unity APV L1; `sh3`: Unity APV L2, Unreal VLM).
     pub peers: Vec<Peer>,
+    /// Lookups per timed GPU pass (`gpu` column, [`crate::gpu::cost`]); 0: not timed.
+    pub gpu_lookups: usize,
+    /// Render preview PNGs of each candidate of a volume through its shader
+    /// ([`crate::gpu::preview`]; needs an adapter, else the report says why).
+    pub preview: bool,
 }
 
 impl Default for ReportOptions {
@@ -103,6 +109,8 @@ impl Default for ReportOptions {
             signal: None,
             lookup_samples: 200_000,
             peers: Peer::ALL.to_vec(),
+            gpu_lookups: 0,
+            preview: false,
         }
     }
 }
@@ -134,6 +142,9 @@ pub struct Candidate {
     pub textures: usize,
     /// Measured CPU ns per RGB lookup (this machine, one thread, f32).
     pub lookup_ns: f64,
+    /// GPU cost of the candidate's shipped shader: ns per lookup on the report's
+    /// adapter and static counts (`n/a` with the reason where not measured).
+    pub gpu: crate::gpu::cost::GpuCost,
     /// Conversion (or fitting) time, ms, all probes.
     pub convert_ms: f64,
     /// Compression time (encode) plus decode, ms, all probes.
@@ -181,6 +192,14 @@ pub struct Report {
     pub candidates: Vec<Candidate>,
     /// Wall time of the whole report, s.
     pub seconds: f64,
+    /// The adapter of the `gpu` column, or `n/a: ` and why there is none.
+    pub gpu_adapter: String,
+    /// Why no preview images were rendered (`null` when they were, or were not asked
+    /// for).
+    pub preview_na: Option<String>,
+    /// Preview images per candidate (reference, packed, difference).
+    #[serde(skip)]
+    pub previews: Vec<(String, crate::gpu::preview::Preview)>,
     /// The worst probe per encoding (by total rel-RMSE of the float storage), for the
     /// heat maps.
     #[serde(skip)]
@@ -345,6 +364,7 @@ pub fn run_with(
         .sum();
     let phase =
         crate::progress::Phase::begin(progress, "candidates", opts.encodings.len() * per_encoding);
+    let mut gpu = gpu::GpuSide::new(opts.gpu_lookups, opts.preview, input);
     // The input in each signal some candidate stores, computed once per signal.
     let mut signals: Vec<SignalInput> = Vec::new();
     let mut candidates = Vec::new();
@@ -361,6 +381,9 @@ pub fn run_with(
         };
         let sig = &signals[si];
         let reference = &sig.reference;
+        if let Input::Probes { encoding, .. } = input {
+            gpu.reference(encoding, &sig.coeffs, dims, Some(valid.as_slice()));
+        }
         let t = Instant::now();
         let coeffs: Vec<f32> = match input {
             Input::Probes { encoding, .. } => {
@@ -387,6 +410,7 @@ pub fn run_with(
         let prep = pack::pipeline::prepare(&enc, &coeffs, dims, Some(valid.as_slice()));
         // Decoded coefficients and bytes per probe written, per storage × profile.
         let mut stored: Vec<Stored> = Vec::new();
+        let mut gpu_costs = Vec::new();
         for &st in &opts.storages {
             let profiles: Vec<Option<Profile>> = if has_profiles(st) {
                 opts.profiles.iter().copied().map(Some).collect()
@@ -403,6 +427,11 @@ pub fn run_with(
                     PackOptions::with_profile(st, p, base.bc1_transfer)
                 });
                 let (tex, _) = prep.pack(dims, &o)?;
+                let label = match pr {
+                    Some(p) => format!("{}_{}_{}", enc.name(), st.name(), p.name()),
+                    None => format!("{}_{}", enc.name(), st.name()),
+                };
+                gpu_costs.push(gpu.candidate(&label, &prep, st, dims, &tex));
                 let c = prep.decode(&tex, reference.len())?;
                 let bytes = prep.left_out(&tex, st).bytes_per_probe;
                 let between = match input {
@@ -445,6 +474,9 @@ pub fn run_with(
             let t = Instant::now();
             let c = peer.round_trip(&enc, &coeffs)?;
             stored.push((peer.name(), None, c, ms(t), peer.bytes_per_probe(), None));
+            gpu_costs.push(crate::gpu::cost::GpuCost::na(
+                "engine layout: no shipped shader",
+            ));
         }
         // One pass over probes: float reconstruction once, each storage once.
         let per_probe: Vec<ProbeErrors> = (0..reference.len())
@@ -489,6 +521,7 @@ pub fn run_with(
                 fetches_per_lookup: enc.fetches_per_lookup(),
                 textures: Peer::from_name(st).map_or(ntex, Peer::textures),
                 lookup_ns: lk_ns,
+                gpu: gpu_costs[k].clone(),
                 convert_ms,
                 compress_ms: *cms,
                 conversion,
@@ -512,6 +545,7 @@ pub fn run_with(
         }
     }
     mark_pareto(&mut candidates);
+    let (gpu_adapter, preview_na, previews) = gpu.finish();
     Ok(Report {
         input: name.into(),
         input_kind: kind.into(),
@@ -519,6 +553,9 @@ pub fn run_with(
         directions: opts.directions,
         candidates,
         seconds: start.elapsed().as_secs_f64(),
+        gpu_adapter,
+        preview_na,
+        previews,
         heat,
     })
 }
@@ -587,7 +624,7 @@ type Column = (&'static str, i32, fn(&Candidate) -> String);
 
 /// The columns of the terminal table and the Markdown report (the CSV holds every
 /// number unformatted).
-pub(crate) const COLUMNS: [Column; 17] = [
+pub(crate) const COLUMNS: [Column; 18] = [
     ("encoding", -13, |c| c.encoding.clone()),
     ("storage", -12, |c| c.storage.clone()),
     ("profile", -7, |c| c.profile.clone().unwrap_or_default()),
@@ -595,6 +632,7 @@ pub(crate) const COLUMNS: [Column; 17] = [
     ("B/probe", 7, |c| format!("{:.1}", c.bytes_per_probe)),
     ("fetch", 5, |c| c.fetches_per_lookup.to_string()),
     ("ns/look", 7, |c| format!("{:.1}", c.lookup_ns)),
+    ("gpu ns", 7, |c| c.gpu.cell()),
     ("conv rel", 9, |c| {
         format!("{:.3e}", c.conversion.rel_rmse.mean)
     }),
@@ -647,6 +685,10 @@ pub fn render_text(r: &Report) -> String {
     for c in &r.candidates {
         s.push_str(&text_row(COLUMNS.iter().map(|col| (col.2)(c))));
     }
+    s.push_str(&format!(
+        "gpu ns: one compute pass of the shipped shader per lookup on {}\n",
+        r.gpu_adapter
+    ));
     s.push_str("rel = relative RMSE (mean over probes; p95 and max over probes of the total); betw rel: total between probes, mean over sample points (formats/between.md); front: on the Pareto front of error vs lookup ns (L) / bytes (B)\n");
     s
 }

@@ -49,17 +49,24 @@ pub fn write_outputs(dir: &Path, r: &Report) -> Result<Vec<PathBuf>> {
         crate::envmap::write_heatmap_png(&pe, w, hh, &err, emax)?;
         files.extend([pr, pc, pe]);
     }
+    for (stem, p) in &r.previews {
+        files.extend(crate::gpu::preview::write(
+            dir,
+            &format!("preview_{stem}"),
+            p,
+        )?);
+    }
     Ok(files)
 }
 
 fn csv(r: &Report) -> String {
     let mut s = String::from(
-        "encoding,storage,profile,signal,bytes_per_probe,fetches_per_lookup,textures,lookup_ns,convert_ms,compress_ms,conversion_rel_rmse_mean,conversion_rel_rmse_p95,compression_rel_rmse_mean,total_rel_rmse_mean,total_rel_rmse_p95,total_rel_rmse_max,total_worst_probe,total_rmse_mean,total_max_abs_max,total_smape_mean,total_rmsle_mean,total_negative_fraction_mean,pareto_lookup,pareto_bytes\n",
+        "encoding,storage,profile,signal,bytes_per_probe,fetches_per_lookup,textures,lookup_ns,convert_ms,compress_ms,conversion_rel_rmse_mean,conversion_rel_rmse_p95,compression_rel_rmse_mean,total_rel_rmse_mean,total_rel_rmse_p95,total_rel_rmse_max,total_worst_probe,total_rmse_mean,total_max_abs_max,total_smape_mean,total_rmsle_mean,total_negative_fraction_mean,pareto_lookup,pareto_bytes,gpu_ns,gpu_texture_fetches,gpu_alu_ops\n",
     );
     for c in &r.candidates {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{:.3},{:.3},{:.3},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{}",
+            "{},{},{},{},{},{},{},{:.3},{:.3},{:.3},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{}",
             c.encoding,
             c.storage,
             c.profile.as_deref().unwrap_or(""),
@@ -83,7 +90,10 @@ fn csv(r: &Report) -> String {
             c.total.rmsle.mean,
             c.total.negative_fraction.mean,
             c.pareto_lookup,
-            c.pareto_bytes
+            c.pareto_bytes,
+            c.gpu.ns.map_or("n/a".into(), |v| format!("{v:.3}")),
+            c.gpu.texture_fetches.map_or("n/a".into(), |v| v.to_string()),
+            c.gpu.alu_ops.map_or("n/a".into(), |v| v.to_string())
         );
     }
     s
@@ -108,6 +118,11 @@ fn markdown(r: &Report) -> String {
         "\nconv / comp / total rel: relative RMSE (solid-angle weighted RMSE over the mean reference, `src/metrics.rs`) of the conversion, the compression and both, mean over probes; p95 and max @probe: of the total, over probes; betw rel: the total between probes (inside the cells, fetches emulated), mean over sample points (`formats/between.md`). ",
     );
     s.push_str("front: on the Pareto front of total rel-RMSE against lookup cost (L) or bytes per probe (B). ");
+    let _ = write!(
+        s,
+        "GPU ns: one compute pass of the shipped shader per lookup on {}. ",
+        r.gpu_adapter
+    );
     s.push_str("Lookup ns are measured on this machine, one thread, f32.\n\n![error against lookup cost](pareto.svg)\n\n");
     for h in &r.heat {
         let stem = format!("{}_probe{}", h.encoding, h.probe);

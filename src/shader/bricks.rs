@@ -141,6 +141,27 @@ impl BrickShaderSpec {
     }
 }
 
+/// Sampled textures per shader stage that every WebGPU implementation allows
+/// (`maxSampledTexturesPerShaderStage`'s default; Vulkan's
+/// `maxPerStageDescriptorSampledImages`, D3D11 allows 128, lavapipe 37): the most a
+/// per-brick shader may bind.
+pub const MAX_TEXTURES_PER_STAGE: usize = 16;
+
+/// An error naming the limit when the shader of a per-brick allocation, whose groups
+/// (`ENCODING/STORAGE`, textures) are `groups`, binds more than
+/// [`MAX_TEXTURES_PER_STAGE`] textures (the sum of its groups').
+pub fn check_texture_limit(groups: &[(String, usize)]) -> Result<()> {
+    let n: usize = groups.iter().map(|g| g.1).sum();
+    if n <= MAX_TEXTURES_PER_STAGE {
+        return Ok(());
+    }
+    let names: Vec<String> = groups.iter().map(|(g, k)| format!("{g} {k}")).collect();
+    Err(Error::Unsupported(format!(
+        "the per-brick allocation's shader binds {n} textures ({}); WebGPU guarantees {MAX_TEXTURES_PER_STAGE} sampled textures per shader stage (maxSampledTexturesPerShaderStage; Vulkan maxPerStageDescriptorSampledImages): give fewer candidates or candidates with fewer textures",
+        names.join(" + ")
+    )))
+}
+
 /// The manifest's `shader` entry of the per-brick volume `m` (see
 /// [`BrickShaderSpec::entry`]).
 pub fn brick_entry(m: &Manifest, path: &Path) -> Result<String> {

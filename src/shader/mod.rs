@@ -30,8 +30,9 @@ use std::path::Path;
 
 pub use bricks::BRICK_UNIFORM_HEADER_WORDS;
 pub use bricks::{brick_entry, brick_table, brick_uniform_words, BrickShaderSpec};
+pub use bricks::{check_texture_limit, MAX_TEXTURES_PER_STAGE};
 pub use bricks::{BRICK_CONSTANTS_BINDING, BRICK_TABLE_BINDING, BRICK_TEXTURE_BINDING0};
-pub use translate::{static_counts as wgsl_static_counts, Lang, StaticCounts};
+pub use translate::{static_counts as wgsl_static_counts, Lang, StaticCounts, BATCH_ENTRY};
 
 /// Bind group of the volume (sampler, uniform block, one texture per slot).
 pub const VOLUME_GROUP: u32 = 0;
@@ -259,30 +260,86 @@ pub fn allocated_size(storage: Storage, dims: [u32; 3]) -> [u32; 3] {
 /// bias; bind any texture there (a 1×1×1 zero texture).
 pub fn uniform_values(m: &Manifest) -> Result<Vec<f32>> {
     let storage = Storage::from_name(&m.storage)?;
-    let alloc = allocated_size(storage, m.dims);
-    let mut v =
-        Vec::with_capacity(UNIFORM_HEADER_FLOATS + UNIFORM_FLOATS_PER_TEXTURE * m.textures.len());
-    v.extend(m.origin);
+    let maps: Vec<TextureValues> = m
+        .textures
+        .iter()
+        .map(|t| match t.constant {
+            Some(c) if t.file.is_none() => TextureValues::Constant(c),
+            _ => TextureValues::Mapped {
+                scale: t.scale,
+                bias: t.bias,
+            },
+        })
+        .collect();
+    Ok(uniform_block(
+        &VolumePlacement {
+            origin: m.origin,
+            spacing: m.spacing,
+            dims: m.dims,
+        },
+        storage,
+        m.mono_chroma,
+        &maps,
+    ))
+}
+
+/// Where a volume's probes are: probe (0, 0, 0) at `origin`, `spacing` apart, `dims`
+/// of them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VolumePlacement {
+    /// World position of probe (0, 0, 0).
+    pub origin: [f32; 3],
+    /// Distance between neighbouring probes per axis (> 0).
+    pub spacing: [f32; 3],
+    /// Probes per axis (≥ 1).
+    pub dims: [u32; 3],
+}
+
+/// How the shader maps one texture's filtered values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TextureValues {
+    /// `decoded = T⁻¹(filtered)·scale + bias`.
+    Mapped {
+        /// Per channel.
+        scale: [f32; 3],
+        /// Per channel.
+        bias: [f32; 3],
+    },
+    /// Left out: every texel holds this value (bound as any texture, scale 0).
+    Constant([f32; 3]),
+}
+
+/// The `ProbeVolume` uniform block (see [`uniform_values`]) of a volume at `place`
+/// stored in `storage`, single-chroma with `chroma`, one entry of `maps` per texture.
+pub fn uniform_block(
+    place: &VolumePlacement,
+    storage: Storage,
+    chroma: Option<[f32; 3]>,
+    maps: &[TextureValues],
+) -> Vec<f32> {
+    let alloc = allocated_size(storage, place.dims);
+    let mut v = Vec::with_capacity(UNIFORM_HEADER_FLOATS + UNIFORM_FLOATS_PER_TEXTURE * maps.len());
+    v.extend(place.origin);
     v.push(0.0);
-    v.extend(m.spacing.map(|s| 1.0 / s));
+    v.extend(place.spacing.map(|s| 1.0 / s));
     v.push(0.0);
-    v.extend(m.dims.map(|d| (d - 1) as f32));
+    v.extend(place.dims.map(|d| d.saturating_sub(1) as f32));
     v.push(0.0);
     v.extend(alloc.map(|d| 1.0 / d as f32));
     v.push(0.0);
-    v.extend(m.mono_chroma.unwrap_or([1.0; 3]));
+    v.extend(chroma.unwrap_or([1.0; 3]));
     v.push(0.0);
-    for t in &m.textures {
-        let (scale, bias) = match t.constant {
-            Some(c) if t.file.is_none() => ([0.0; 3], c),
-            _ => (t.scale, t.bias),
+    for t in maps {
+        let (scale, bias) = match *t {
+            TextureValues::Constant(c) => ([0.0; 3], c),
+            TextureValues::Mapped { scale, bias } => (scale, bias),
         };
         v.extend(scale);
         v.push(0.0);
         v.extend(bias);
         v.push(0.0);
     }
-    Ok(v)
+    v
 }
 
 /// What `probepack shader` was asked for.
