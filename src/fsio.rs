@@ -45,6 +45,28 @@ fn unregister(p: &Path) {
     }
 }
 
+/// Creates a scratch file at `path` (a name with our marker, [`TEMP_MARK`]) that a
+/// signal's cleanup removes with the other temporaries; [`remove_scratch`] deletes it.
+pub(crate) fn create_scratch(path: &Path) -> std::io::Result<std::fs::File> {
+    create_registered(path, |p| std::fs::File::create(p))
+}
+
+/// Whether `path` is one of this process's registered temporaries.
+#[cfg(test)]
+pub(crate) fn is_registered(path: &Path) -> bool {
+    TEMPS
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .iter()
+        .any(|q| q == path)
+}
+
+/// Removes a scratch file of [`create_scratch`] and forgets it.
+pub(crate) fn remove_scratch(path: &Path) {
+    let _ = std::fs::remove_file(path);
+    unregister(path);
+}
+
 /// Removes every temporary file and folder this process has open (the outputs stay as
 /// they were before the run). Returns how many it removed.
 pub fn remove_temporaries() -> usize {

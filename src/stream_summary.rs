@@ -98,7 +98,7 @@ struct Spill {
 impl Drop for Spill {
     fn drop(&mut self) {
         self.w = None;
-        let _ = std::fs::remove_file(&self.path);
+        crate::fsio::remove_scratch(&self.path);
     }
 }
 
@@ -111,13 +111,15 @@ pub struct SummaryStream {
 
 impl SummaryStream {
     /// A stream of `k` summaries; creates its spill file in the system's temporary
-    /// folder.
+    /// folder (removed when the stream is dropped, and by the signal cleanup of
+    /// [`crate::fsio`] when a run is interrupted).
     pub fn new(k: usize) -> Result<SummaryStream> {
         static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        // Our temporaries' naming, registered so that an interrupted run removes it.
         let path =
-            std::env::temp_dir().join(format!(".probepack-errors-{}-{n}.tmp", std::process::id()));
-        let f = std::fs::File::create(&path).map_err(|e| Error::io(&path, e))?;
+            std::env::temp_dir().join(format!(".errors-{n}.probepack-{}.tmp", std::process::id()));
+        let f = crate::fsio::create_scratch(&path).map_err(|e| Error::io(&path, e))?;
         Ok(SummaryStream {
             cols: (0..k * METRICS).map(|_| Column::new()).collect(),
             spill: Spill {
@@ -301,6 +303,16 @@ impl SummaryStream {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_spill_file_is_a_registered_temporary_until_dropped() {
+        // Registered: the signal cleanup of an interrupted run removes it.
+        let st = SummaryStream::new(1).unwrap();
+        let path = st.spill.path.clone();
+        assert!(path.exists() && crate::fsio::is_registered(&path));
+        drop(st);
+        assert!(!path.exists() && !crate::fsio::is_registered(&path));
+    }
 
     /// Deterministic values (xorshift64*), in [0, 1).
     fn values(seed: u64, n: usize) -> Vec<f64> {

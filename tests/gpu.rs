@@ -867,6 +867,8 @@ fn report_times_each_shader_and_renders_previews() {
         peers: vec![probepack::report::Peer::ALL[1]],
         gpu_lookups: 2048,
         preview: true,
+        // Normalised layouts have no shader yet (their cost is n/a); not timed here.
+        normalised: vec![],
         ..Default::default()
     };
     let r = run(&data, "room", &opts).unwrap();
