@@ -85,13 +85,7 @@ fn main() {
             to: Some("ad-rbf".parse().unwrap()),
             ..Default::default()
         };
-        let step = |n: usize| {
-            cb(Event::Advance {
-                n: n as u64,
-                item: "",
-            })
-        };
-        probepack::convert::convert_file(grace, &out.join("g.ppvol"), &opts, &step)
+        probepack::convert::convert_file_with(grace, &out.join("g.ppvol"), &opts, cb)
             .expect("convert");
     });
     let _ = std::fs::remove_dir_all(&out);

@@ -318,13 +318,23 @@ pub struct ConvertOptions {
 
 /// An HDR environment map as one probe in encoding `enc`, storing `--signal` (default
 /// [`crate::signal::default_signal`] of a radiance input): see [`envmap_coeffs`].
-fn envmap_probe(input: &Path, opts: &ConvertOptions, enc: &Encoding) -> Result<io::Loaded> {
+fn envmap_probe(
+    input: &Path,
+    opts: &ConvertOptions,
+    enc: &Encoding,
+    events: crate::progress::Progress<'_>,
+) -> Result<io::Loaded> {
     let policy = opts.read.non_finite;
     let (map, stats) = crate::envmap::EnvMap::read(input, policy)?;
     let signal = opts
         .signal
         .unwrap_or_else(|| crate::signal::default_signal(&Convention::canonical(), [enc]));
-    let c = envmap_coeffs(&map, enc, signal);
+    let c = envmap_coeffs_with(&map, enc, signal, &|done, total| {
+        events(crate::progress::Event::Advance {
+            n: 0,
+            item: &format!("exact irradiance: {done}/{total} normals"),
+        })
+    });
     let set = ProbeSet::new(
         enc,
         signal.on(&Convention::canonical()),
@@ -348,9 +358,20 @@ pub fn envmap_coeffs(
     enc: &Encoding,
     signal: StoredSignal,
 ) -> Vec<f64> {
+    envmap_coeffs_with(map, enc, signal, &|_, _| {})
+}
+
+/// [`envmap_coeffs`], calling `tick(done, total)` through the exact irradiance fit
+/// (normals done of the fit's rule; see [`crate::envproj::project_irradiance_with`]).
+pub fn envmap_coeffs_with(
+    map: &crate::envmap::EnvMap,
+    enc: &Encoding,
+    signal: StoredSignal,
+    tick: &(dyn Fn(usize, usize) + Sync),
+) -> Vec<f64> {
     let mut c = match signal {
         StoredSignal::Radiance => crate::envproj::project_radiance(map, enc).0,
-        _ => crate::envproj::project_irradiance(map, enc).0,
+        _ => crate::envproj::project_irradiance_with(map, enc, tick).0,
     };
     c.iter_mut().for_each(|v| *v *= signal.scale());
     c
@@ -393,13 +414,36 @@ pub fn stored_signal(
     crate::signal::to_signal(data, signal)
 }
 
-/// Reads `input`, converts, writes `output` (atomically).
+/// Reads `input`, converts, writes `output` (atomically). `progress` is called with the
+/// number of probes finished per work item.
 pub fn convert_file(
     input: &Path,
     output: &Path,
     opts: &ConvertOptions,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<ConvertReport> {
+    convert_file_with(input, output, opts, &|e| {
+        if let crate::progress::Event::Advance { n, .. } = e {
+            progress(n as usize)
+        }
+    })
+}
+
+/// [`convert_file`] with its progress as events: `Advance` per work item of probes
+/// (`n` probes), and for an environment map, steps of `n = 0` naming how far the exact
+/// irradiance fit is (`"exact irradiance: DONE/TOTAL normals"`), which takes seconds.
+pub fn convert_file_with(
+    input: &Path,
+    output: &Path,
+    opts: &ConvertOptions,
+    events: crate::progress::Progress<'_>,
+) -> Result<ConvertReport> {
+    let progress = &|n: usize| {
+        events(crate::progress::Event::Advance {
+            n: n as u64,
+            item: "",
+        })
+    };
     crate::fsio::ensure_not_input(input, output)?;
     crate::fsio::output_target(output)?;
     let kind = match opts.to_format.or_else(|| output_kind(output)) {
@@ -449,7 +493,7 @@ pub fn convert_file(
             .to
             .clone()
             .unwrap_or_else(|| crate::probe::sh_encoding(3));
-        (envmap_probe(input, opts, &enc)?, "hdr".to_string())
+        (envmap_probe(input, opts, &enc, events)?, "hdr".to_string())
     } else {
         let (l, k) = io::read_detected(input, opts.from, &opts.read)?;
         (l, k.name().to_string())

@@ -62,17 +62,29 @@ pub fn project_radiance(map: &EnvMap, enc: &Encoding) -> (Vec<f64>, SolveInfo) {
 
 /// Least-squares coefficients (in `enc`'s layout) of the map's exact irradiance.
 pub fn project_irradiance(map: &EnvMap, enc: &Encoding) -> (Vec<f64>, SolveInfo) {
+    project_irradiance_with(map, enc, &|_, _| {})
+}
+
+/// [`project_irradiance`], calling `tick(done, total)` as the exact irradiance at the
+/// rule's points is computed (none when the map already holds them: the values at a
+/// rule are computed once per map, [`EnvMap`]'s cache).
+pub fn project_irradiance_with(
+    map: &EnvMap,
+    enc: &Encoding,
+    tick: &(dyn Fn(usize, usize) + Sync),
+) -> (Vec<f64>, SolveInfo) {
     solve_channels(enc, |b| {
-        let rule = crate::quadrature::SphereRule::cached(crate::quadrature::RuleSpec {
+        let spec = crate::quadrature::RuleSpec {
             kinks: b.kinks().into(),
             order: IRRADIANCE_RULE_ORDER,
             subdiv: 1,
-        });
-        let e = map.irradiance_many(&rule.points);
+        };
+        let rule = crate::quadrature::SphereRule::cached(spec);
+        let e = map.irradiance_at_rule(spec, &rule.points, tick);
         let n = b.len();
         let mut rhs = vec![[0.0f64; 3]; n];
         let mut w = vec![0.0; n];
-        for ((p, &wt), ev) in rule.points.iter().zip(&rule.weights).zip(&e) {
+        for ((p, &wt), ev) in rule.points.iter().zip(&rule.weights).zip(e.iter()) {
             b.eval_dense(*p, &mut w);
             for k in 0..n {
                 for c in 0..3 {

@@ -459,12 +459,8 @@ fn run() -> Result<()> {
                 phase: "probes",
                 total: 0,
             });
-            let report = probepack::convert_file(&input, &output, &opts, &|n| {
-                bar.event(Event::Advance {
-                    n: n as u64,
-                    item: "",
-                })
-            })?;
+            let report =
+                probepack::convert::convert_file_with(&input, &output, &opts, &|e| bar.event(e))?;
             bar.event(Event::End);
             if quiet {
                 return Ok(());
@@ -701,14 +697,17 @@ fn run() -> Result<()> {
                 .as_deref()
                 .map(probepack::io::FormatKind::from_name)
                 .transpose()?;
-            let v = probepack::validate::validate(
+            let bar = Bar::new(quiet);
+            let v = probepack::validate::validate_with(
                 &input,
                 from,
                 &read_options(sanitize),
                 &manifest,
                 &t,
                 directions,
+                &|e| bar.event(e),
             )?;
+            bar.event(Event::End);
             if json {
                 println!("{}", serde_json::to_string_pretty(&v)?);
             }

@@ -114,7 +114,7 @@ pub struct Verdict {
 
 /// The error of the decoded files at a direction count, and per threshold of a
 /// per-probe check the probes over it (count, first 100).
-type Measure = dyn Fn(usize) -> Result<(PackError, crate::validate_stream::Failing)>;
+type Measure<'a> = dyn Fn(usize) -> Result<(PackError, crate::validate_stream::Failing)> + 'a;
 
 /// Validates the packed volume at `manifest` against `input`: checks the manifest
 /// against itself and its files, recomputes the errors from the files, compares them
@@ -130,6 +130,30 @@ pub fn validate(
     manifest: &Path,
     t: &Thresholds,
     directions: usize,
+) -> Result<Verdict> {
+    validate_with(
+        input,
+        from,
+        read,
+        manifest,
+        t,
+        directions,
+        &crate::progress::silent,
+    )
+}
+
+/// [`validate`], reporting to `progress` a `"measuring"` phase per direction count
+/// measured (the requested one, and the record's when it differs): one step per
+/// measurement of the decoded files, named by what it measured, with steps of `n = 0`
+/// through the measurement between probes.
+pub fn validate_with(
+    input: &Path,
+    from: Option<FormatKind>,
+    read: &ReadOptions,
+    manifest: &Path,
+    t: &Thresholds,
+    directions: usize,
+    progress: crate::progress::Progress<'_>,
 ) -> Result<Verdict> {
     crate::metrics::check_directions("<argument --directions>", directions)?;
     for l in &t.limits {
@@ -159,7 +183,12 @@ pub fn validate(
         let stored = manifest_signal(manifest, &m.convention)?;
         check_signal(t, stored, manifest)?;
         if plan.streams_in(stored) {
-            let measure: Box<Measure> = Box::new(move |d| plan.measure(stored, d, &limits));
+            let measure: Box<Measure> = Box::new(move |d| {
+                let phase = crate::progress::Phase::begin(progress, "measuring", 1);
+                let r = plan.measure(stored, d, &limits);
+                phase.step(1, "streamed the input and the files");
+                r
+            });
             return finish(manifest, &m, t, directions, stored, &*measure);
         }
     }
@@ -193,6 +222,7 @@ pub fn validate(
         let input_enc = input_enc.clone();
         let input_coeffs = input_coeffs.clone();
         Box::new(move |d| {
+            let phase = crate::progress::Phase::begin(progress, "measuring", 1);
             let (e, per) = crate::pack::bricks::volume_error(
                 d,
                 &input_enc,
@@ -201,6 +231,7 @@ pub fn validate(
                 valid.as_deref(),
                 is_volume,
             )?;
+            phase.step(1, "errors at and between the probes, every stored copy");
             Ok((e, failing(&per, &limits)))
         })
     } else {
@@ -213,37 +244,46 @@ pub fn validate(
         let input_enc = input_enc.clone();
         let input_coeffs = input_coeffs.clone();
         Box::new(move |d| {
+            let phase =
+                crate::progress::Phase::begin(progress, "measuring", 3 + usize::from(is_volume));
             let set = DirectionSet::fibonacci(d);
             let v = valid.as_deref();
             let total_per: Vec<Option<ProbeError>> =
                 compare_probes(&set, &input_enc, &input_coeffs, &enc, &decoded, v);
+            phase.step(1, "total error at the probes");
+            let conversion = summarize(&compare_probes(
+                &set,
+                &input_enc,
+                &input_coeffs,
+                &enc,
+                &converted,
+                v,
+            ));
+            phase.step(1, "conversion error at the probes");
+            let compression = summarize(&compare_probes(&set, &enc, &converted, &enc, &decoded, v));
+            phase.step(1, "compression error at the probes");
+            let between = if is_volume {
+                let b = crate::pack::between::measure_volume_with(
+                    d,
+                    &input_enc,
+                    &input_coeffs,
+                    dims,
+                    v,
+                    &fs,
+                    &|k, n| phase.step(0, &format!("between probes: {k}/{n} points")),
+                );
+                phase.step(1, "between probes");
+                b
+            } else {
+                None
+            };
             Ok((
                 PackError {
                     directions: d,
-                    conversion: summarize(&compare_probes(
-                        &set,
-                        &input_enc,
-                        &input_coeffs,
-                        &enc,
-                        &converted,
-                        v,
-                    )),
-                    compression: summarize(&compare_probes(
-                        &set, &enc, &converted, &enc, &decoded, v,
-                    )),
+                    conversion,
+                    compression,
                     total: summarize(&total_per),
-                    between: if is_volume {
-                        crate::pack::between::measure_volume(
-                            d,
-                            &input_enc,
-                            &input_coeffs,
-                            dims,
-                            v,
-                            &fs,
-                        )
-                    } else {
-                        None
-                    },
+                    between,
                 },
                 failing(&total_per, &limits),
             ))

@@ -797,3 +797,84 @@ fn chroma_over_y_multiplies_the_filtered_ratio_by_the_filtered_y() {
         }
     }
 }
+
+/// The between measurement reports its points in chunks (`BETWEEN_TICK`) and gets the
+/// numbers of one pass over every point; `validate_with` reports a `measuring` phase
+/// that ends, with the same verdict as `validate`.
+#[test]
+fn between_ticks_through_its_points_without_changing_them() {
+    use probepack::pack::between::{self, FilterSet, BETWEEN_TICK};
+    use probepack::progress::Event;
+    use std::sync::Mutex;
+    let dir = tmp("ticks");
+    let dims = [14, 14, 4];
+    let input = scene(&dir, dims, |_, _, _| true);
+    let (path, m) = pack_file(
+        &input,
+        &dir.join("out"),
+        "v",
+        &opts("sh3", Storage::Rgba16f, Transfer::Linear),
+        &|_| {},
+    )
+    .unwrap();
+    let fs = FilterSet::from_manifest(&path, &m).unwrap();
+    let loaded = io::read(&input, None, &Default::default()).unwrap();
+    let set = loaded.data.set();
+    let (points, stride) = between::sample_points(dims, None);
+    assert!(points.len() > BETWEEN_TICK, "{} points", points.len());
+    let ticks = Mutex::new(Vec::new());
+    let got = between::measure_volume_with(
+        DIRS,
+        &set.encoding,
+        &set.coeffs,
+        dims,
+        None,
+        &fs,
+        &|d, t| ticks.lock().unwrap().push((d, t)),
+    )
+    .unwrap();
+    let n = points.len();
+    assert_eq!(
+        ticks.into_inner().unwrap(),
+        (1..=n.div_ceil(BETWEEN_TICK))
+            .map(|k| ((k * BETWEEN_TICK).min(n), n))
+            .collect::<Vec<_>>()
+    );
+    let all = between::point_errors(
+        &DirectionSet::fibonacci(DIRS),
+        &set.encoding,
+        &set.coeffs,
+        dims,
+        &points,
+        std::slice::from_ref(&fs.encoding),
+        &|i| (0, fs.coeffs_at(points[i].cell, points[i].f)),
+    );
+    let want = between::summarize_points(&all, stride);
+    assert_eq!(
+        serde_json::to_string(&got).unwrap(),
+        serde_json::to_string(&want).unwrap()
+    );
+    let log = Mutex::new(Vec::new());
+    let v = probepack::validate::validate_with(
+        &input,
+        None,
+        &Default::default(),
+        &path,
+        &Default::default(),
+        DIRS,
+        &|e| {
+            log.lock().unwrap().push(match e {
+                Event::Begin { phase, .. } => format!("begin {phase}"),
+                Event::Advance { n, .. } => format!("advance {n}"),
+                Event::End => "end".into(),
+            })
+        },
+    )
+    .unwrap();
+    let log = log.into_inner().unwrap();
+    assert_eq!(log.first().map(String::as_str), Some("begin measuring"));
+    assert_eq!(log.last().map(String::as_str), Some("end"));
+    // The input streams (`.ppvol`): one step for the pass over input and files.
+    assert!(log.iter().any(|e| e == "advance 1"), "{log:?}");
+    assert!(v.pass && v.record.pass, "{:?}", v.record);
+}

@@ -1025,3 +1025,49 @@ fn png_writers_round_trip() {
     assert!(write_heatmap_png(&h, 2, 2, &[0.0; 3], 1.0).is_err());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The exact irradiance fit reports its normals as it goes (every
+/// `IRRADIANCE_TICK`, up to the rule's size), and a map computes the irradiance at a
+/// rule once: a second encoding on the same rule (SH2 after SH3) ticks no more and gets
+/// bit for bit the coefficients a fresh map gives.
+#[test]
+fn irradiance_fit_ticks_and_shares_its_rule_between_encodings() {
+    use probepack::envmap::IRRADIANCE_TICK;
+    use probepack::envproj::project_irradiance_with;
+    use std::sync::Mutex;
+    let mut rng = Rng(11);
+    let texels: Vec<[f32; 3]> = (0..32 * 16)
+        .map(|_| {
+            [
+                rng.next() as f32,
+                rng.next() as f32,
+                4.0 * rng.next() as f32,
+            ]
+        })
+        .collect();
+    let map = EnvMap::latlong(32, 16, texels).unwrap();
+    let ticks = Mutex::new(Vec::new());
+    let tick = |d: usize, t: usize| ticks.lock().unwrap().push((d, t));
+    let sh3 = "sh3".parse().unwrap();
+    let sh2 = "sh2".parse().unwrap();
+    project_irradiance_with(&map, &sh3, &tick);
+    let mut got = std::mem::take(&mut *ticks.lock().unwrap());
+    got.sort();
+    let total = got.last().unwrap().1;
+    assert!(total > IRRADIANCE_TICK, "a rule of {total} points");
+    assert_eq!(got.len(), total.div_ceil(IRRADIANCE_TICK));
+    assert!(got.iter().all(|&(_, t)| t == total));
+    // Counts done so far, from whichever thread finished a chunk: distinct, at most a
+    // chunk apart, the last one the whole rule.
+    assert!(got
+        .windows(2)
+        .all(|w| w[0].0 < w[1].0 && w[1].0 - w[0].0 <= IRRADIANCE_TICK));
+    assert!(got[0].0 <= IRRADIANCE_TICK);
+    let (shared, _) = project_irradiance_with(&map, &sh2, &tick);
+    assert!(
+        ticks.lock().unwrap().is_empty(),
+        "SH2 re-evaluated SH3's rule"
+    );
+    let (fresh, _) = project_irradiance_with(&map.clone(), &sh2, &|_, _| {});
+    assert_eq!(shared, fresh);
+}

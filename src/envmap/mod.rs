@@ -38,6 +38,10 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// Texels per parallel work item (fixed, so sums are grouped the same on any machine).
 const CHUNK: usize = 1024;
 
+/// Normals per progress tick of [`EnvMap::irradiance_many_with`]: one exact irradiance
+/// costs about a millisecond on a 256×128 map, so a tick comes every few tens of ms.
+pub const IRRADIANCE_TICK: usize = 16;
+
 /// Gauss–Legendre order for the outer θ integral of horizon-crossed lat-long texels.
 const CLIP_GL_ORDER: usize = 8;
 
@@ -123,6 +127,10 @@ pub struct EnvMap {
     /// Lat-long prefix sums for [`EnvMap::irradiance`] (`rows.rs`); `None` for cube maps
     /// and maps above `rows::MAX_ROW_SUM_TEXELS`.
     row_sums: OnceLock<Option<rows::RowSums>>,
+    /// The exact irradiance at the points of each cell rule an irradiance fit used
+    /// ([`EnvMap::irradiance_at_rule`]): encodings whose bases share a rule (SH2 and
+    /// SH3; the Ambient Dice family) evaluate it once per map.
+    at_rules: Mutex<Vec<(crate::quadrature::RuleSpec, Arc<Vec<[f64; 3]>>)>>,
 }
 
 /// Per-texel geometry for the irradiance classification, built once.
@@ -144,6 +152,7 @@ impl Clone for EnvMap {
             rules: Mutex::new(Vec::new()),
             moments: OnceLock::new(),
             row_sums: OnceLock::new(),
+            at_rules: Mutex::new(Vec::new()),
         }
     }
 }
@@ -240,6 +249,7 @@ impl EnvMap {
             rules: Mutex::new(Vec::new()),
             moments: OnceLock::new(),
             row_sums: OnceLock::new(),
+            at_rules: Mutex::new(Vec::new()),
         }
     }
 
@@ -511,8 +521,48 @@ impl EnvMap {
     /// [`EnvMap::irradiance`] for many normals, in parallel (each value is computed by
     /// one thread in a fixed order, so results do not depend on the thread count).
     pub fn irradiance_many(&self, dirs: &[[f64; 3]]) -> Vec<[f64; 3]> {
+        self.irradiance_many_with(dirs, &|_, _| {})
+    }
+
+    /// [`EnvMap::irradiance_many`], calling `tick(done, total)` (from any worker thread)
+    /// each time another [`IRRADIANCE_TICK`] normals are done, so a caller can show
+    /// progress through a fit that takes seconds. The values do not depend on `tick`.
+    pub fn irradiance_many_with(
+        &self,
+        dirs: &[[f64; 3]],
+        tick: &(dyn Fn(usize, usize) + Sync),
+    ) -> Vec<[f64; 3]> {
         let _ = self.row_sums();
-        dirs.par_iter().map(|&d| self.irradiance(d)).collect()
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let mut out = vec![[0.0; 3]; dirs.len()];
+        out.par_chunks_mut(IRRADIANCE_TICK)
+            .zip(dirs.par_chunks(IRRADIANCE_TICK))
+            .for_each(|(o, d)| {
+                for (o, &d) in o.iter_mut().zip(d) {
+                    *o = self.irradiance(d);
+                }
+                let n = done.fetch_add(d.len(), std::sync::atomic::Ordering::Relaxed) + d.len();
+                tick(n, dirs.len());
+            });
+        out
+    }
+
+    /// [`EnvMap::irradiance_many_with`] at the points of the cell rule `spec`, computed
+    /// once per map and rule and then shared (the fit of every encoding whose bases use
+    /// that rule reads the same values).
+    pub(crate) fn irradiance_at_rule(
+        &self,
+        spec: crate::quadrature::RuleSpec,
+        points: &[[f64; 3]],
+        tick: &(dyn Fn(usize, usize) + Sync),
+    ) -> Arc<Vec<[f64; 3]>> {
+        let lock = || self.at_rules.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, v)) = lock().iter().find(|(s, _)| *s == spec) {
+            return v.clone();
+        }
+        let v = Arc::new(self.irradiance_many_with(points, tick));
+        lock().push((spec, v.clone()));
+        v
     }
 }
 

@@ -344,20 +344,45 @@ pub fn measure_volume(
     valid: Option<&[bool]>,
     fs: &FilterSet,
 ) -> Option<BetweenError> {
+    measure_volume_with(directions, input_enc, input, dims, valid, fs, &|_, _| {})
+}
+
+/// Points per progress tick of [`measure_volume_with`] (a tick every few tens of
+/// milliseconds at the default 1024 directions).
+pub const BETWEEN_TICK: usize = 2048;
+
+/// [`measure_volume`], calling `tick(done, total)` after each [`BETWEEN_TICK`] points.
+/// The points are measured in the same order, so the result does not depend on it.
+pub fn measure_volume_with(
+    directions: usize,
+    input_enc: &Encoding,
+    input: &[f32],
+    dims: [u32; 3],
+    valid: Option<&[bool]>,
+    fs: &FilterSet,
+    tick: &(dyn Fn(usize, usize) + Sync),
+) -> Option<BetweenError> {
     let (points, stride) = sample_points(dims, valid);
     if points.is_empty() {
         return None;
     }
     let set = DirectionSet::fibonacci(directions);
-    let errs = point_errors(
-        &set,
-        input_enc,
-        input,
-        dims,
-        &points,
-        std::slice::from_ref(&fs.encoding),
-        &|i| (0, fs.coeffs_at(points[i].cell, points[i].f)),
-    );
+    let mut errs = Vec::with_capacity(points.len());
+    for (c, chunk) in points.chunks(BETWEEN_TICK).enumerate() {
+        errs.extend(point_errors(
+            &set,
+            input_enc,
+            input,
+            dims,
+            chunk,
+            std::slice::from_ref(&fs.encoding),
+            &|i| (0, fs.coeffs_at(chunk[i].cell, chunk[i].f)),
+        ));
+        tick(
+            (c * BETWEEN_TICK + chunk.len()).min(points.len()),
+            points.len(),
+        );
+    }
     Some(summarize_points(&errs, stride))
 }
 

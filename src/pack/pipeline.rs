@@ -125,10 +125,45 @@ pub fn measure_packed(
     directions: usize,
     between: bool,
 ) -> Result<(Manifest, PackError)> {
+    measure_packed_with(
+        manifest_path,
+        input_enc,
+        input,
+        converted,
+        directions,
+        between,
+        &crate::progress::silent,
+    )
+}
+
+/// [`measure_packed`], reporting a `"measuring"` phase to `progress`: one step per
+/// measurement, named by what it measured (the files decoded, between probes, then
+/// the conversion, compression and total errors at the probes).
+pub fn measure_packed_with(
+    manifest_path: &Path,
+    input_enc: &Encoding,
+    input: &[f32],
+    converted: &[f32],
+    directions: usize,
+    between: bool,
+    progress: crate::progress::Progress<'_>,
+) -> Result<(Manifest, PackError)> {
+    let phase = crate::progress::Phase::begin(progress, "measuring", 4 + usize::from(between));
     let (m, decoded, valid) = read_packed(manifest_path)?;
+    phase.step(1, "decoded the written files");
     let between = if between {
         let fs = super::between::FilterSet::from_manifest(manifest_path, &m)?;
-        super::between::measure_volume(directions, input_enc, input, m.dims, valid.as_deref(), &fs)
+        let b = super::between::measure_volume_with(
+            directions,
+            input_enc,
+            input,
+            m.dims,
+            valid.as_deref(),
+            &fs,
+            &|d, t| phase.step(0, &format!("between probes: {d}/{t} points")),
+        );
+        phase.step(1, "between probes");
+        b
     } else {
         None
     };
@@ -136,8 +171,11 @@ pub fn measure_packed(
     let set = DirectionSet::fibonacci(directions);
     let v = valid.as_deref();
     let conversion = summarize(&compare_probes(&set, input_enc, input, &enc, converted, v));
+    phase.step(1, "conversion error at the probes");
     let compression = summarize(&compare_probes(&set, &enc, converted, &enc, &decoded, v));
+    phase.step(1, "compression error at the probes");
     let total = summarize(&compare_probes(&set, input_enc, input, &enc, &decoded, v));
+    phase.step(1, "total error at the probes");
     Ok((
         m,
         PackError {
@@ -325,6 +363,7 @@ pub fn pack_file_with(
                     &meta0,
                     bp,
                     is_volume,
+                    progress,
                 )?;
                 let name = format!("{stem}.json");
                 set.commit(&name, &[input])?;
@@ -417,13 +456,14 @@ pub fn pack_file_with(
         &stats,
         None,
     )?;
-    let (mut m, err) = measure_packed(
+    let (mut m, err) = measure_packed_with(
         &path,
         &input_enc,
         &input_coeffs,
         converted,
         opts.directions,
         is_volume,
+        progress,
     )?;
     debug_assert_eq!(m.probes(), probes);
     m.error = Some(err);
@@ -613,6 +653,7 @@ fn pack_file_bricks(
     meta: &VolumeMeta,
     bp: super::bricks::BrickPack,
     between: bool,
+    progress: crate::progress::Progress<'_>,
 ) -> Result<(PathBuf, Manifest)> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut bm = bp.manifest;
@@ -673,7 +714,9 @@ fn pack_file_bricks(
     m.shader = Some(crate::shader::brick_entry(&m, &path)?);
     write_manifest(&path, &m)?;
     // Measure from the files.
+    let phase = crate::progress::Phase::begin(progress, "measuring", 2);
     let (m2, vol, valid) = read_packed_bricks(&path)?;
+    phase.step(1, "decoded the written files");
     let (err, _) = super::bricks::volume_error(
         opts.directions,
         input_enc,
@@ -682,6 +725,8 @@ fn pack_file_bricks(
         valid.as_deref(),
         between,
     )?;
+    phase.step(1, "errors at and between the probes, every stored copy");
+    drop(phase);
     debug_assert_eq!(m2.probes(), probes);
     m.error = Some(err);
     write_manifest(&path, &m)?;

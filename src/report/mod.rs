@@ -239,6 +239,9 @@ struct SignalInput {
     /// Probe input in `signal` (empty for an HDR map).
     coeffs: Vec<f32>,
     reference: Vec<Vec<[f64; 3]>>,
+    /// An HDR map's values at the heat-map texels, computed once per signal (every
+    /// encoding's heat map shows the same reference).
+    heat_reference: std::sync::OnceLock<Vec<[f32; 3]>>,
 }
 
 /// The signal a candidate stores: `opts.signal`, else what `convert`/`pack` store for
@@ -255,11 +258,16 @@ fn candidate_signal(input: &Input, enc: &Encoding, opts: &ReportOptions) -> Stor
 
 /// Ground-truth values of an HDR map in `signal` at `dirs`: the texel radiance, or the
 /// exact irradiance (over π).
-fn map_values(map: &EnvMap, signal: StoredSignal, dirs: &[[f64; 3]]) -> Vec<[f64; 3]> {
+fn map_values(
+    map: &EnvMap,
+    signal: StoredSignal,
+    dirs: &[[f64; 3]],
+    tick: &(dyn Fn(usize, usize) + Sync),
+) -> Vec<[f64; 3]> {
     match signal {
         StoredSignal::Radiance => dirs.iter().map(|&d| map.sample(d)).collect(),
         s => map
-            .irradiance_many(dirs)
+            .irradiance_many_with(dirs, tick)
             .into_iter()
             .map(|v| v.map(|x| x * s.scale()))
             .collect(),
@@ -272,6 +280,7 @@ fn signal_input(
     signal: StoredSignal,
     set: &DirectionSet,
     valid: &[bool],
+    tick: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<SignalInput> {
     Ok(match input {
         Input::Probes {
@@ -305,15 +314,21 @@ fn signal_input(
                 signal,
                 coeffs,
                 reference,
+                heat_reference: Default::default(),
             }
         }
         Input::EnvMap(map) => SignalInput {
             signal,
             coeffs: Vec::new(),
-            reference: vec![map_values(map, signal, &set.dirs)],
+            reference: vec![map_values(map, signal, &set.dirs, tick)],
+            heat_reference: Default::default(),
         },
     })
 }
+
+/// Probes per progress step of the per-probe error pass (each probe reconstructs every
+/// stored candidate at every direction: about a millisecond).
+const PROBE_TICK: usize = 64;
 
 /// Runs the report.
 pub fn run(input: &Input, name: &str, opts: &ReportOptions) -> Result<Report> {
@@ -381,7 +396,13 @@ pub fn run_with(
         let si = match signals.iter().position(|x| x.signal == signal) {
             Some(i) => i,
             None => {
-                signals.push(signal_input(input, signal, &set, &valid)?);
+                let tick = |done: usize, total: usize| {
+                    phase.step(
+                        0,
+                        &format!("reference: exact irradiance {done}/{total} normals"),
+                    )
+                };
+                signals.push(signal_input(input, signal, &set, &valid, &tick)?);
                 signals.len() - 1
             }
         };
@@ -391,6 +412,7 @@ pub fn run_with(
             gpu.reference(encoding, &sig.coeffs, dims, Some(valid.as_slice()));
         }
         let t = Instant::now();
+        phase.step(0, &format!("{}: converting", enc.name()));
         let coeffs: Vec<f32> = match input {
             Input::Probes { encoding, .. } => {
                 let conv = Converter::new(encoding, &enc);
@@ -402,14 +424,20 @@ pub fn run_with(
                 conv.apply_par(&sig.coeffs, &mut out, &|_| {});
                 out
             }
-            Input::EnvMap(map) => crate::convert::envmap_coeffs(map, &enc, signal)
-                .into_iter()
-                .map(|v| v as f32)
-                .collect(),
+            Input::EnvMap(map) => crate::convert::envmap_coeffs_with(map, &enc, signal, &|d, t| {
+                phase.step(
+                    0,
+                    &format!("{}: exact irradiance fit {d}/{t} normals", enc.name()),
+                )
+            })
+            .into_iter()
+            .map(|v| v as f32)
+            .collect(),
         };
         let convert_ms = ms(t);
         let cpp = enc.coeffs_per_probe();
         let sampler = Sampler::new(&enc, &set);
+        phase.step(0, &format!("{}: timing the CPU lookup", enc.name()));
         let lk_ns = lookup_ns(&enc, opts.lookup_samples);
         let ntex = pack::layout(&enc).len();
         // What `pack` writes: invalid probes filled, a single chroma stored once.
@@ -512,11 +540,20 @@ pub fn run_with(
             ));
         }
         // One pass over probes: float reconstruction once, each storage once.
+        phase.step(0, &format!("{}: errors at the probes", enc.name()));
+        let measured = std::sync::atomic::AtomicUsize::new(0);
         let per_probe: Vec<ProbeErrors> = (0..reference.len())
             .into_par_iter()
             .map(|p| {
                 if !valid[p] {
                     return None;
+                }
+                let k = measured.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                if k % PROBE_TICK == 0 {
+                    phase.step(
+                        0,
+                        &format!("{}: errors at the probes {k}/{nvalid}", enc.name()),
+                    );
                 }
                 let f = sampler.reconstruct(&coeffs[p * cpp..(p + 1) * cpp]);
                 let conv = probe_error(&set, &reference[p], &f);
@@ -573,12 +610,14 @@ pub fn run_with(
         // Heat map of the worst probe (by conversion rel-RMSE).
         let worst = conversion.rel_rmse.worst;
         if valid.get(worst).copied().unwrap_or(false) {
+            phase.step(0, &format!("{}: heat map of probe {worst}", enc.name()));
             heat.push(heat_probe(
                 input,
                 sig,
                 &enc,
                 &coeffs[worst * cpp..(worst + 1) * cpp],
                 worst,
+                &|d, t| phase.step(0, &format!("heat map: exact irradiance {d}/{t} normals")),
             ));
         }
     }
@@ -607,6 +646,7 @@ fn heat_probe(
     enc: &Encoding,
     probe: &[f32],
     index: usize,
+    tick: &(dyn Fn(usize, usize) + Sync),
 ) -> HeatProbe {
     let (w, h) = HEAT_SIZE;
     let dirs = crate::envmap::latlong_directions(w, h);
@@ -618,10 +658,15 @@ fn heat_probe(
                 .map(|d| encoding.eval_rgb(p, *d).map(|v| v as f32))
                 .collect()
         }
-        Input::EnvMap(map) => map_values(map, sig.signal, &dirs)
-            .into_iter()
-            .map(|v| v.map(|x| x as f32))
-            .collect(),
+        Input::EnvMap(map) => sig
+            .heat_reference
+            .get_or_init(|| {
+                map_values(map, sig.signal, &dirs, tick)
+                    .into_iter()
+                    .map(|v| v.map(|x| x as f32))
+                    .collect()
+            })
+            .clone(),
     };
     let reconstruction = dirs
         .iter()
