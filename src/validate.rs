@@ -206,6 +206,16 @@ pub fn validate(
     } else {
         let (_, decoded, valid) = read_packed(manifest)?;
         let fs = crate::pack::between::FilterSet::from_manifest(manifest, &m)?;
+        // A normalised layout: the scale filtered apart from the values.
+        let scaled = match m.probe_scale {
+            Some(_) => Some(crate::codec::normalised::Volume::read(
+                manifest,
+                &m,
+                fs.clone(),
+                decoded.clone(),
+            )?),
+            None => None,
+        };
         let dims = m.dims;
         let enc = Encoding::from_name(&m.encoding)?;
         let (conv, _) = crate::convert::convert_data(data, &enc, &|_| {})?;
@@ -232,7 +242,9 @@ pub fn validate(
                         &set, &enc, &converted, &enc, &decoded, v,
                     )),
                     total: summarize(&total_per),
-                    between: if is_volume {
+                    between: if let (true, Some(vol)) = (is_volume, &scaled) {
+                        vol.between(d, &input_enc, &input_coeffs, v)
+                    } else if is_volume {
                         crate::pack::between::measure_volume(
                             d,
                             &input_enc,

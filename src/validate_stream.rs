@@ -76,7 +76,11 @@ pub fn plan(
     manifest: &Path,
     m: &Manifest,
 ) -> Result<Option<Plan>> {
-    if m.bricks.is_some() || from.is_some_and(|k| k != FormatKind::NativeBin) {
+    // Normalised layouts (a scale texture) are validated in memory.
+    if m.bricks.is_some()
+        || m.probe_scale.is_some()
+        || from.is_some_and(|k| k != FormatKind::NativeBin)
+    {
         return Ok(None);
     }
     let Ok(mut f) = File::open(input) else {

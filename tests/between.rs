@@ -797,3 +797,198 @@ fn chroma_over_y_multiplies_the_filtered_ratio_by_the_filtered_y() {
         }
     }
 }
+
+/// BC6H blocks of one slice decoded by bcdec's half-float path (not the crate's f32
+/// path that `pack` uses): texel-major f32, `w × h` texels.
+fn bc6h_slice_by_halves(data: &[u8], w: usize, h: usize, signed: bool) -> Vec<[f32; 3]> {
+    let bx = w.div_ceil(4);
+    let mut out = vec![[0.0f32; 3]; w * h];
+    for (b, block) in data.chunks_exact(16).enumerate() {
+        let mut px = [0u16; 48];
+        bcdec_rs::bc6h_half(block, &mut px, 12, signed);
+        let (x0, y0) = (4 * (b % bx), 4 * (b / bx));
+        for j in 0..4 {
+            for i in 0..4 {
+                if x0 + i < w && y0 + j < h {
+                    let t = &px[3 * (4 * j + i)..3 * (4 * j + i) + 3];
+                    out[(y0 + j) * w + x0 + i] =
+                        [0, 1, 2].map(|c| half::f16::from_bits(t[c]).to_f32());
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Decoded values against the independent reconstruction: f32 rounding of a product
+/// of O(1) values with the scale (relative).
+const NORM_DECODE_TOL: f64 = 1e-6;
+
+#[test]
+fn normalised_layouts_pack_validate_and_decode_as_scale_times_values() {
+    let dir = tmp("norm-pack");
+    let dims = [6, 5, 4];
+    let input = scene(&dir, dims, |x, y, z| !(x == 2 && y == 3 && z == 1));
+    let n = (dims[0] * dims[1] * dims[2]) as usize;
+    for (storage, container) in [
+        (Storage::NormBc6h, "dds"),
+        (Storage::NormBc6hSigned, "ktx2"),
+    ] {
+        let o = PackFileOptions {
+            container: container.parse().unwrap(),
+            ..opts("ad-rbf", storage, Transfer::Linear)
+        };
+        let out = dir.join(storage.name());
+        let (path, m) = pack_file(&input, &out, "v", &o, &|_| {}).unwrap();
+        assert_eq!(m.storage, storage.name());
+        assert_eq!(
+            m.shader.as_deref(),
+            Some(&*format!("ad-rbf/{}", storage.name()))
+        );
+        assert!(m
+            .textures
+            .iter()
+            .all(|t| t.format == storage.values().name()));
+        let lo = m.left_out.as_ref().unwrap();
+        let written = m.textures.iter().filter(|t| t.file.is_some()).count();
+        assert_eq!(
+            lo.bytes_per_probe,
+            written as f64 + 2.0,
+            "values + R16F scale"
+        );
+        let ps = m.probe_scale.clone().expect("a scale texture");
+        assert_eq!((ps.format.as_str(), ps.size), ("r16f", dims));
+        // validate recomputes the manifest's record from the files, between included.
+        let v = probepack::validate::validate(
+            &input,
+            None,
+            &Default::default(),
+            &path,
+            &Default::default(),
+            DIRS,
+        )
+        .unwrap();
+        assert!(v.pass);
+        assert_eq!(&v.error, m.error.as_ref().unwrap());
+        let b = v.error.between.as_ref().expect("a volume");
+        assert_eq!(b.points, (60 - 8) * 5);
+        // Independent reconstruction: the R16F texels as little-endian halves from
+        // the file's payload, each BC6H texture by bcdec's half path, the manifest's
+        // value mapping, then scale × value.
+        let st = probepack::container::read_texture(&out.join(&ps.file)).unwrap();
+        assert_eq!(st.data.len(), 2 * n);
+        let scale: Vec<f64> = st
+            .data
+            .chunks_exact(2)
+            .map(|b| {
+                f64::from(half::f16::from_le_bytes([b[0], b[1]]).to_f32()) * f64::from(ps.scale)
+            })
+            .collect();
+        let (_, decoded, _) = probepack::pack::manifest::read_packed(&path).unwrap();
+        let cpp = m.coeffs_per_probe;
+        let mut checked = 0;
+        for t in &m.textures {
+            let Some(f) = &t.file else { continue };
+            let tex = probepack::container::read_texture(&out.join(f)).unwrap();
+            let per = tex.data.len() / dims[2] as usize;
+            let signed = storage == Storage::NormBc6hSigned;
+            let texels: Vec<[f32; 3]> = (0..dims[2] as usize)
+                .flat_map(|z| {
+                    bc6h_slice_by_halves(
+                        &tex.data[z * per..(z + 1) * per],
+                        dims[0] as usize,
+                        dims[1] as usize,
+                        signed,
+                    )
+                })
+                .collect();
+            for p in 0..n {
+                for (c, ch) in t.slot.channels.iter().enumerate() {
+                    let Some(i) = *ch else { continue };
+                    let value =
+                        f64::from(texels[p][c]) * f64::from(t.scale[c]) + f64::from(t.bias[c]);
+                    let want = scale[p] * value;
+                    let got = f64::from(decoded[p * cpp + i]);
+                    assert!(
+                        (got - want).abs() <= NORM_DECODE_TOL * scale[p].max(1e-30),
+                        "{} probe {p} value {i}: {got} vs {want}",
+                        storage.name()
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked >= n * 3 * 6, "{checked}");
+        // A scale texture that is not the dims is refused, naming the manifest field.
+        let mut bad = m.clone();
+        bad.probe_scale.as_mut().unwrap().size = [1, 1, 1];
+        let bp = out.join("bad.json");
+        probepack::pack::manifest::write_manifest(&bp, &bad).unwrap();
+        let e = probepack::pack::manifest::read_packed(&bp)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("probe_scale"), "{e}");
+        // Without the scale texture the manifest is refused.
+        bad.probe_scale = None;
+        probepack::pack::manifest::write_manifest(&bp, &bad).unwrap();
+        let e = probepack::pack::manifest::Manifest::read(&bp)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("probe_scale"), "{e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn budgets_choose_normalised_layouts_by_bytes_and_per_brick_refuses_them() {
+    let dir = tmp("norm-budget");
+    let dims = [6, 5, 4];
+    let input = scene(&dir, dims, |_, _, _| true);
+    let cands = |s: &str| {
+        s.split(',')
+            .map(|c| probepack::pack::pipeline::parse_candidate(c).unwrap())
+            .collect::<Vec<_>>()
+    };
+    // A budget every candidate meets: the cheapest wins, the R16F scale counted.
+    let o = PackFileOptions {
+        budget: Some(Budget::parse("rel-rmse-p95=10").unwrap()),
+        candidates: cands("sh3:rgba16f,sh3:norm-bc6h-signed,sh3:bc6h"),
+        ..opts("sh3", Storage::Bc6h, Transfer::Linear)
+    };
+    let (path, m) = pack_file(&input, &dir.join("a"), "v", &o, &|_| {}).unwrap();
+    let rec = m.budget.as_ref().unwrap();
+    assert_eq!(rec.tried[rec.chosen].storage, "bc6h");
+    // Without the 9-byte storage the 11-byte normalised layout is chosen and written.
+    let o2 = PackFileOptions {
+        candidates: cands("sh3:rgba16f,sh3:norm-bc6h-signed"),
+        ..o.clone()
+    };
+    let (path2, m2) = pack_file(&input, &dir.join("b"), "v", &o2, &|_| {}).unwrap();
+    let rec = m2.budget.as_ref().unwrap();
+    assert_eq!(rec.tried.len(), 1);
+    assert_eq!(
+        (rec.tried[0].storage.as_str(), rec.tried[0].bytes_per_probe),
+        ("norm-bc6h-signed", 11.0)
+    );
+    assert_eq!(m2.storage, "norm-bc6h-signed");
+    assert!(m2.probe_scale.is_some());
+    let v = probepack::validate::validate(
+        &input,
+        None,
+        &Default::default(),
+        &path2,
+        &Default::default(),
+        DIRS,
+    )
+    .unwrap();
+    assert_eq!(&v.error, m2.error.as_ref().unwrap());
+    let _ = path;
+    // Per brick: a normalised candidate is refused (exit 2), naming it.
+    let o3 = PackFileOptions {
+        per_brick: Some(4),
+        ..o2
+    };
+    let e = pack_file(&input, &dir.join("c"), "v", &o3, &|_| {}).unwrap_err();
+    assert!(e.to_string().contains("sh3:norm-bc6h-signed"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

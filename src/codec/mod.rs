@@ -107,6 +107,13 @@ pub enum Storage {
     R11g11b10f,
     /// RGB9E5: 9-bit mantissas with a shared exponent, 4 bytes per texel.
     Rgb9e5,
+    /// Per-probe normalised (`norm-bc6h`, [`normalised`]): an R16F scale texture and
+    /// the coefficients over it in BC6H UF16. Not a texture format: the value textures
+    /// are [`Storage::Bc6h`] ([`Storage::values`]), and packing goes through
+    /// [`normalised::Normalised::pack`], never through [`Storage::codec`] alone.
+    NormBc6h,
+    /// `norm-bc6h-signed`: as [`Storage::NormBc6h`] with the values in BC6H SF16.
+    NormBc6hSigned,
 }
 
 impl Storage {
@@ -121,11 +128,42 @@ impl Storage {
         Storage::Rgba32f,
     ];
 
-    /// The codec registered for this storage: the one table of the seam.
+    /// The per-probe normalised layouts `pack` writes (not in [`Storage::ALL`]: they
+    /// are no texture format of their own; `pack --texture`, `--candidates`).
+    pub const NORMALISED: [Storage; 2] = [Storage::NormBc6h, Storage::NormBc6hSigned];
+
+    /// The normalised layout this storage stands for, if it is one.
+    pub fn normalised(self) -> Option<normalised::Normalised> {
+        match self {
+            Storage::NormBc6h => Some(normalised::Normalised::Bc6h),
+            Storage::NormBc6hSigned => Some(normalised::Normalised::Bc6hSigned),
+            _ => None,
+        }
+    }
+
+    /// The storage of the value textures: itself, or a normalised layout's.
+    pub fn values(self) -> Storage {
+        self.normalised()
+            .map_or(self, normalised::Normalised::values)
+    }
+
+    /// Bytes per probe of `textures` value textures written in this storage (plus the
+    /// scale texture of a normalised layout).
+    pub fn bytes_per_probe(self, textures: usize) -> f64 {
+        let scale = if self.normalised().is_some() {
+            normalised::SCALE_BYTES
+        } else {
+            0.0
+        };
+        textures as f64 * self.bytes_per_texel() + scale
+    }
+
+    /// The codec registered for this storage: the one table of the seam (for a
+    /// normalised layout, its value textures' codec).
     pub fn codec(self) -> &'static dyn Codec {
         match self {
-            Storage::Bc6h => &bc6h::UF16,
-            Storage::Bc6hSigned => &bc6h::SF16,
+            Storage::Bc6h | Storage::NormBc6h => &bc6h::UF16,
+            Storage::Bc6hSigned | Storage::NormBc6hSigned => &bc6h::SF16,
             Storage::Bc1 => &bc1::BC1,
             Storage::Rgba16f => &float::RGBA16F,
             Storage::Rgba32f => &float::RGBA32F,
@@ -141,18 +179,28 @@ impl Storage {
 
     /// CLI / manifest name.
     pub fn name(self) -> &'static str {
-        self.codec().name()
+        match self.normalised() {
+            Some(n) => n.name(),
+            None => self.codec().name(),
+        }
     }
 
-    /// The names, comma separated (for help texts and errors).
+    /// The names, comma separated (for help texts and errors): the texture formats,
+    /// then the normalised layouts.
     pub fn names() -> String {
-        crate::error::join_names(Storage::ALL.map(Storage::name))
+        crate::error::join_names(
+            Storage::ALL
+                .into_iter()
+                .chain(Storage::NORMALISED)
+                .map(Storage::name),
+        )
     }
 
-    /// By name.
+    /// By name (a texture format or a normalised layout).
     pub fn from_name(s: &str) -> Result<Storage> {
         Storage::ALL
             .into_iter()
+            .chain(Storage::NORMALISED)
             .find(|x| x.name() == s)
             .ok_or_else(|| Error::UnknownName {
                 kind: "texture format",
@@ -301,6 +349,17 @@ mod tests {
         }
         let e = "bc7".parse::<Storage>().unwrap_err().to_string();
         assert!(e.contains(&Storage::names()), "{e}");
+        for s in Storage::NORMALISED {
+            let n = s.normalised().unwrap();
+            assert_eq!(s.name(), n.name());
+            assert_eq!(s.name().parse::<Storage>().unwrap(), s);
+            assert!(!Storage::ALL.contains(&s), "not a texture format");
+            assert_eq!(s.values(), n.values());
+            assert_eq!(s.format(), n.values().format());
+            // 12 BC6H value textures and the R16F scale.
+            assert_eq!(s.bytes_per_probe(12), 14.0);
+        }
+        assert_eq!(Storage::Bc6h.bytes_per_probe(12), 12.0);
     }
 
     #[test]

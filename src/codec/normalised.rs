@@ -87,6 +87,14 @@ impl Normalised {
             })
     }
 
+    /// The [`Storage`] `pack` writes this layout as (the scale layouts; the chroma
+    /// layout is a `report` candidate only).
+    pub fn storage(self) -> Option<Storage> {
+        Storage::NORMALISED
+            .into_iter()
+            .find(|s| s.normalised() == Some(self))
+    }
+
     /// The storage of the value textures (the Y textures of the chroma layout).
     pub fn values(self) -> Storage {
         match self {
@@ -155,18 +163,15 @@ impl Normalised {
             storage: self.values(),
             ..*opts
         };
-        let (textures, _) = values.pack(dims, &vopts)?;
+        let (textures, stats) = values.pack(dims, &vopts)?;
         let written = textures.iter().filter(|t| t.texture.is_some()).count();
-        let norm = values.decode(&textures, n)?;
-        let ecpp = prep.encoding.coeffs_per_probe();
-        let decoded: Vec<f32> = (0..n)
-            .flat_map(|p| {
-                let s = scales[p];
-                norm[p * ecpp..(p + 1) * ecpp]
-                    .iter()
-                    .map(move |&v| (f64::from(v) * f64::from(s)) as f32)
-            })
-            .collect();
+        let mut decoded = values.decode(&textures, n)?;
+        let scale = Scale {
+            map,
+            stored,
+            texture: scale_texture,
+        };
+        apply_scale(&mut decoded, prep.encoding.coeffs_per_probe(), &scale);
         let filter = FilterSet::from_packed(
             &prep.encoding,
             prep.stored_cpp,
@@ -176,13 +181,10 @@ impl Normalised {
         )?;
         Ok(Volume {
             dims,
-            scale: Some(Scale {
-                map,
-                stored,
-                texture: scale_texture,
-            }),
+            scale: Some(scale),
             chroma_over_y: Vec::new(),
             textures,
+            stats,
             filter,
             decoded,
             bytes_per_probe: written as f64 * self.values().bytes_per_texel() + SCALE_BYTES,
@@ -232,8 +234,13 @@ fn chroma_over_y(prep: &Prepared, dims: [u32; 3], opts: &PackOptions) -> Result<
         bc1_transfer: super::Transfer::Linear,
         ..*opts
     };
-    let (mut textures, _) = crate::pack::pack_slots(dims, &ys, cpp, &values.stored, &yo)?;
-    let (tc, _) = crate::pack::pack_slots(dims, &cs, cpp, &values.stored, &co)?;
+    let (mut textures, mut stats) = crate::pack::pack_slots(dims, &ys, cpp, &values.stored, &yo)?;
+    let (tc, sc) = crate::pack::pack_slots(dims, &cs, cpp, &values.stored, &co)?;
+    stats.negatives_clamped += sc.negatives_clamped;
+    stats.above_max_clamped += sc.above_max_clamped;
+    stats.textures_scaled += sc.textures_scaled;
+    stats.textures_biased += sc.textures_biased;
+    stats.constant_textures += sc.constant_textures;
     let bytes_per_probe = textures.iter().filter(|t| t.texture.is_some()).count() as f64
         * Storage::Bc6h.bytes_per_texel()
         + tc.iter().filter(|t| t.texture.is_some()).count() as f64 * Storage::Bc1.bytes_per_texel();
@@ -253,6 +260,7 @@ fn chroma_over_y(prep: &Prepared, dims: [u32; 3], opts: &PackOptions) -> Result<
         scale: None,
         chroma_over_y: pairs,
         textures,
+        stats,
         filter,
         decoded,
         bytes_per_probe,
@@ -290,8 +298,11 @@ pub struct Volume {
     /// The chroma layout: per vertex, the positions of Y and of (Co, Cg), whose
     /// textures hold Co/Y and Cg/Y.
     pub chroma_over_y: Vec<(usize, [usize; 2])>,
-    /// The value textures (the plain layout's, holding the normalised values).
+    /// The value textures (the plain layout's, holding the normalised values; empty
+    /// for a volume read back by [`Volume::read`]).
     pub textures: Vec<PackedTexture>,
+    /// What packing the value textures clamped or rescaled.
+    pub stats: crate::pack::PackStats,
     /// The value textures as the sampler sees them.
     pub filter: FilterSet,
     /// Decoded coefficients at the probes (encoding layout, probe-major).
@@ -357,6 +368,133 @@ impl Volume {
             &|i| (0, self.coeffs_at(points[i].cell, points[i].f)),
         );
         Some(between::summarize_points(&errs, stride))
+    }
+}
+
+/// The format name of the scale texture in manifests.
+pub const SCALE_FORMAT: &str = "r16f";
+
+impl Scale {
+    /// The manifest record of this scale texture, written to `file`.
+    pub fn record(&self, file: String) -> crate::pack::records::ProbeScale {
+        crate::pack::records::ProbeScale {
+            file,
+            format: SCALE_FORMAT.into(),
+            size: [
+                self.texture.width,
+                self.texture.height,
+                self.texture.shape.slices(),
+            ],
+            scale: self.map.scale[0],
+        }
+    }
+
+    /// The scale texture a manifest at `path` names in `rec`, read and checked: an
+    /// R16F volume texture of `dims` whose texels are finite and ≥ 0, and a finite
+    /// positive `scale`.
+    pub fn read(
+        path: &std::path::Path,
+        rec: &crate::pack::records::ProbeScale,
+        dims: [u32; 3],
+    ) -> Result<Scale> {
+        if rec.format != SCALE_FORMAT || rec.size != dims {
+            return Err(Error::input(
+                path,
+                "probe_scale",
+                format!("format {SCALE_FORMAT}, size {dims:?} (the dims)"),
+                format!("format {}, size {:?}", rec.format, rec.size),
+            ));
+        }
+        if !(rec.scale.is_finite() && rec.scale > 0.0) {
+            return Err(Error::input(
+                path,
+                "probe_scale.scale",
+                "a finite positive number",
+                rec.scale.to_string(),
+            ));
+        }
+        let dir = path.parent().unwrap_or(std::path::Path::new("."));
+        let tp = dir.join(&rec.file);
+        let texture = crate::container::read_texture(&tp)?;
+        if texture.format != TextureFormat::R16Float
+            || [texture.width, texture.height, texture.shape.slices()] != dims
+        {
+            return Err(Error::input(
+                &tp,
+                "header",
+                format!("an r16f texture of {dims:?} (manifest probe_scale)"),
+                format!(
+                    "{} of {}×{}×{}",
+                    texture.format.name(),
+                    texture.width,
+                    texture.height,
+                    texture.shape.slices()
+                ),
+            ));
+        }
+        let stored = texture.to_f32()?;
+        if let Some(p) = stored.iter().position(|s| !(s.is_finite() && *s >= 0.0)) {
+            return Err(Error::input(
+                &tp,
+                format!("texel {p}"),
+                "a finite scale ≥ 0",
+                stored[p].to_string(),
+            ));
+        }
+        let mut map = RangeMap::identity(super::Transfer::Linear);
+        map.scale[0] = rec.scale;
+        Ok(Scale {
+            map,
+            stored,
+            texture,
+        })
+    }
+
+    /// The scale of probe `p` (`stored · map.scale`), as the packer multiplied.
+    pub fn at(&self, p: usize) -> f32 {
+        self.stored[p] * self.map.scale[0]
+    }
+}
+
+/// `decoded` (value textures decoded, encoding layout, probe-major, `cpp` per probe)
+/// times each probe's scale, in f64 rounded to f32: what [`Normalised::pack`] decodes.
+pub fn apply_scale(decoded: &mut [f32], cpp: usize, scale: &Scale) {
+    for (p, c) in decoded.chunks_exact_mut(cpp).enumerate() {
+        let s = f64::from(scale.at(p));
+        for v in c {
+            *v = (f64::from(*v) * s) as f32;
+        }
+    }
+}
+
+impl Volume {
+    /// A scale layout read back from a manifest at `path`: its value textures
+    /// (`filter`, from [`FilterSet::from_manifest`]), its scale texture, and
+    /// `decoded`, the coefficients as `pack::manifest::read_packed` gives them (value
+    /// textures decoded, times the scale).
+    pub fn read(
+        path: &std::path::Path,
+        m: &crate::pack::records::Manifest,
+        filter: FilterSet,
+        decoded: Vec<f32>,
+    ) -> Result<Volume> {
+        let rec = m
+            .probe_scale
+            .as_ref()
+            .ok_or_else(|| Error::input(path, "probe_scale", "a scale texture", "none"))?;
+        let scale = Scale::read(path, rec, m.dims)?;
+        let storage = Storage::from_name(&m.storage)?;
+        let written = m.textures.iter().filter(|t| t.file.is_some()).count();
+        Ok(Volume {
+            dims: m.dims,
+            scale: Some(scale),
+            chroma_over_y: Vec::new(),
+            textures: Vec::new(),
+            stats: m.stats.clone(),
+            filter,
+            decoded,
+            bytes_per_probe: storage.bytes_per_probe(written),
+        })
     }
 }
 

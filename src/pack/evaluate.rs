@@ -46,6 +46,8 @@ pub struct Evaluated {
     pub probes: Option<Summary>,
     /// Between probes, when asked for and the volume has a cell with valid corners.
     pub between: Option<BetweenError>,
+    /// The scale texture of a normalised layout (`textures` then hold the values).
+    pub scale: Option<crate::codec::normalised::Scale>,
 }
 
 /// Packs `prep` (a `dims` volume) with `opts`, decodes the textures, counts the bytes
@@ -56,6 +58,9 @@ pub fn evaluate_candidate(
     opts: &PackOptions,
     against: Option<&Against<'_>>,
 ) -> Result<Evaluated> {
+    if let Some(nl) = opts.storage.normalised() {
+        return super::normalised::evaluate(nl, prep, dims, opts, against);
+    }
     let probes = dims.iter().map(|&d| d as usize).product::<usize>();
     let (textures, stats) = prep.pack(dims, opts)?;
     let decoded = prep.decode(&textures, probes)?;
@@ -90,5 +95,6 @@ pub fn evaluate_candidate(
         bytes_per_probe,
         probes: summary,
         between,
+        scale: None,
     })
 }

@@ -137,6 +137,26 @@ impl Manifest {
         }
         let storage = super::Storage::from_name(&self.storage)
             .map_err(|e| Error::input(path, "storage", "a known storage", e.to_string()))?;
+        // A normalised layout names a scale texture; its value textures are in the
+        // layout's value storage.
+        match (storage.normalised(), &self.probe_scale) {
+            (Some(_), Some(s)) if is_plain_name(&s.file) => {}
+            (None, None) => {}
+            (n, s) => {
+                return bad(
+                    "probe_scale",
+                    match n {
+                        Some(_) => format!(
+                        "a scale texture (a plain file name beside the manifest) for storage {}",
+                        self.storage
+                    ),
+                        None => format!("none (storage {} has no scale texture)", self.storage),
+                    },
+                    format!("{:?}", s.as_ref().map(|s| &s.file)),
+                )
+            }
+        }
+        let storage = storage.values();
         let slots = super::layout(&enc).len();
         if self.textures.is_empty() || self.textures.len() > slots {
             return bad(
@@ -184,6 +204,9 @@ impl Manifest {
                     .unwrap_or(0);
                 files.push((f.clone(), t.format.as_str(), need));
             }
+        }
+        if let Some(s) = &self.probe_scale {
+            files.push((s.file.clone(), s.format.as_str(), 2 * probes));
         }
         if let Some(b) = &self.bricks {
             for g in &b.groups {
@@ -320,10 +343,26 @@ pub fn write_packed(
     container: &str,
     profile: &str,
     textures: &[PackedTexture],
+    scale: Option<&crate::codec::normalised::Scale>,
     stats: &PackStats,
     error: Option<PackError>,
 ) -> Result<(PathBuf, Manifest)> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    if storage.normalised().is_some() != scale.is_some() {
+        return Err(Error::Numeric(format!(
+            "storage {} written {} a scale texture",
+            storage.name(),
+            if scale.is_some() { "with" } else { "without" }
+        )));
+    }
+    let probe_scale = match scale {
+        Some(sc) => {
+            let file = format!("{stem}_scale.{container}");
+            crate::container::write_texture(&dir.join(&file), &sc.texture)?;
+            Some(sc.record(file))
+        }
+        None => None,
+    };
     let mut entries = Vec::new();
     for t in textures {
         let file = match &t.texture {
@@ -338,7 +377,7 @@ pub fn write_packed(
             file,
             constant: t.constant,
             slot: t.slot.clone(),
-            format: storage.name().into(),
+            format: storage.values().name().into(),
             size: meta.dims,
             scale: t.map.scale,
             bias: t.map.bias,
@@ -378,6 +417,7 @@ pub fn write_packed(
         budget: None,
         bricks: None,
         shader: Some(shader),
+        probe_scale,
     };
     let path = dir.join(format!("{stem}.json"));
     write_manifest(&path, &m)?;
@@ -455,6 +495,16 @@ pub fn read_packed(path: &Path) -> Result<(Manifest, Vec<f32>, Option<Vec<bool>>
                 .collect()
         }
         None => super::unpack(m.probes(), m.coeffs_per_probe, &decoded)?,
+    };
+    // A normalised layout: the values times each probe's scale.
+    let coeffs = match &m.probe_scale {
+        Some(rec) => {
+            let scale = crate::codec::normalised::Scale::read(path, rec, m.dims)?;
+            let mut c = coeffs;
+            crate::codec::normalised::apply_scale(&mut c, m.coeffs_per_probe, &scale);
+            c
+        }
+        None => coeffs,
     };
     let valid = read_validity(path, &m)?;
     Ok((m, coeffs, valid))

@@ -30,6 +30,7 @@ pub mod between;
 pub mod bricks;
 pub mod evaluate;
 pub mod manifest;
+pub mod normalised;
 pub mod pipeline;
 pub mod prepare;
 pub mod records;
@@ -176,6 +177,12 @@ pub fn pack_slots(
             ),
             found: coeffs[i].to_string(),
         });
+    }
+    if opts.storage.normalised().is_some() {
+        return Err(Error::Unsupported(format!(
+            "{} through pack_slots: a normalised layout is packed by codec::normalised::Normalised::pack",
+            opts.storage.name()
+        )));
     }
     let [w, h, d] = dims;
     let mut stats = PackStats::default();

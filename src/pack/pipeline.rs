@@ -127,8 +127,15 @@ pub fn measure_packed(
 ) -> Result<(Manifest, PackError)> {
     let (m, decoded, valid) = read_packed(manifest_path)?;
     let between = if between {
-        let fs = super::between::FilterSet::from_manifest(manifest_path, &m)?;
-        super::between::measure_volume(directions, input_enc, input, m.dims, valid.as_deref(), &fs)
+        between_from_files(
+            manifest_path,
+            &m,
+            &decoded,
+            directions,
+            input_enc,
+            input,
+            valid.as_deref(),
+        )?
     } else {
         None
     };
@@ -148,6 +155,27 @@ pub fn measure_packed(
             between,
         },
     ))
+}
+
+/// The error between probes of the per-volume manifest `m` at `path` (its decoded
+/// coefficients `decoded`) against `input`: the filtered value textures, times the
+/// filtered scale for a normalised layout (`codec::normalised::Volume::coeffs_at`).
+pub fn between_from_files(
+    path: &Path,
+    m: &Manifest,
+    decoded: &[f32],
+    directions: usize,
+    input_enc: &Encoding,
+    input: &[f32],
+    valid: Option<&[bool]>,
+) -> Result<Option<super::records::BetweenError>> {
+    let fs = super::between::FilterSet::from_manifest(path, m)?;
+    Ok(if m.probe_scale.is_some() {
+        let vol = crate::codec::normalised::Volume::read(path, m, fs, decoded.to_vec())?;
+        vol.between(directions, input_enc, input, valid)
+    } else {
+        super::between::measure_volume(directions, input_enc, input, m.dims, valid, &fs)
+    })
 }
 
 pub use super::prepare::{prepare, Prepared, CHROMA_TOL};
@@ -246,6 +274,18 @@ pub fn pack_file_with(
     }
     if let Some(size) = opts.per_brick {
         super::bricks::BrickGrid::new(meta0.dims, size)?;
+        if let Some((e, st)) = opts
+            .candidates
+            .iter()
+            .find(|(_, st)| st.normalised().is_some())
+        {
+            return Err(Error::input(
+                "<argument --candidates>",
+                format!("{}:{}", e.name(), st.name()),
+                "storages of per-brick atlases (a normalised layout is per volume only)",
+                st.name(),
+            ));
+        }
     }
     if opts.per_brick.is_some() && opts.budget.is_none() {
         return Err(Error::input(
@@ -346,7 +386,7 @@ pub fn pack_file_with(
             }
         }
     }
-    let (to, storage, record, data, prep, textures, stats) = match &opts.budget {
+    let (to, storage, record, data, prep, (textures, scale), stats) = match &opts.budget {
         None => {
             let to = opts.encoding.clone();
             let phase = crate::progress::Phase::begin(progress, "probes", probes);
@@ -366,8 +406,22 @@ pub fn pack_file_with(
                 data = crate::convert::with_coeffs(data, &to, c)?;
             }
             let prep = prepare(&to, &data.set().coeffs, meta0.dims, meta0.valid.as_deref());
-            let (textures, stats) = prep.pack(meta0.dims, &opts.pack)?;
-            (to, opts.pack.storage, None, data, prep, textures, stats)
+            let (textures, scale, stats) = if opts.pack.storage.normalised().is_some() {
+                let ev = evaluate_candidate(&prep, meta0.dims, &opts.pack, None)?;
+                (ev.textures, ev.scale, ev.stats)
+            } else {
+                let (t, s) = prep.pack(meta0.dims, &opts.pack)?;
+                (t, None, s)
+            };
+            (
+                to,
+                opts.pack.storage,
+                None,
+                data,
+                prep,
+                (textures, scale),
+                stats,
+            )
         }
         Some(b) => {
             let (rec, chosen) = match searched.take() {
@@ -394,7 +448,7 @@ pub fn pack_file_with(
                 Some(rec),
                 data,
                 chosen.prep,
-                chosen.textures,
+                (chosen.textures, chosen.scale),
                 chosen.stats,
             )
         }
@@ -414,6 +468,7 @@ pub fn pack_file_with(
         opts.container.name(),
         opts.profile.name(),
         &textures,
+        scale.as_ref(),
         &stats,
         None,
     )?;
@@ -466,6 +521,7 @@ struct Chosen {
     prep: Prepared,
     converted: Vec<f32>,
     textures: Vec<PackedTexture>,
+    scale: Option<crate::codec::normalised::Scale>,
     stats: super::PackStats,
 }
 
@@ -518,7 +574,7 @@ fn search_budget_packed(
                     preps.len() - 1
                 }
             };
-            let bytes = preps[k].0.slots.len() as f64 * st.bytes_per_texel();
+            let bytes = st.bytes_per_probe(preps[k].0.slots.len());
             order.push((bytes, preps[k].2, k, *st));
         }
     }
@@ -581,6 +637,7 @@ fn search_budget_packed(
                     prep,
                     converted,
                     textures: ev.textures,
+                    scale: ev.scale,
                     stats: ev.stats,
                 },
             ));
@@ -668,6 +725,7 @@ fn pack_file_bricks(
         budget: None,
         bricks: Some(bm),
         shader: None,
+        probe_scale: None,
     };
     let path = dir.join(format!("{stem}.json"));
     m.shader = Some(crate::shader::brick_entry(&m, &path)?);

@@ -114,8 +114,8 @@ impl Prepared {
             textures_saved_by_chroma: full - self.slots.len(),
             constant_textures: textures.len() - written,
             constant_bricks: 0,
-            full_bytes_per_probe: full as f64 * storage.bytes_per_texel(),
-            bytes_per_probe: written as f64 * storage.bytes_per_texel(),
+            full_bytes_per_probe: storage.bytes_per_probe(full),
+            bytes_per_probe: storage.bytes_per_probe(written),
         }
     }
 }

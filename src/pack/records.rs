@@ -127,6 +127,26 @@ pub struct Manifest {
     /// volume and absent in manifests written before shaders were shipped.
     #[serde(default)]
     pub shader: Option<String>,
+    /// The scale texture of a per-probe normalised volume (`storage` `norm-bc6h` or
+    /// `norm-bc6h-signed`); absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probe_scale: Option<ProbeScale>,
+}
+
+/// The scale texture of a per-probe normalised volume (`formats/pack-layouts.md`): one
+/// R16F texel per probe; the probe's coefficients are `texel · scale` times its value
+/// textures' decoded values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeScale {
+    /// File name, relative to the manifest.
+    pub file: String,
+    /// Always `r16f`.
+    pub format: String,
+    /// Width, height, depth in texels (= the dims).
+    pub size: [u32; 3],
+    /// A power of two: the probe's scale is `texel · scale`.
+    pub scale: f32,
 }
 
 /// The errors between probes: sample counts and the three summaries over points.

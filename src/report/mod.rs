@@ -330,6 +330,14 @@ pub fn run_with(
 ) -> Result<Report> {
     let start = Instant::now();
     let set = DirectionSet::fibonacci(opts.directions);
+    if let Some(st) = opts.storages.iter().find(|s| s.normalised().is_some()) {
+        return Err(crate::error::Error::input(
+            "<argument --storages>",
+            st.name(),
+            "texture formats (normalised layouts are --normalised candidates)",
+            st.name(),
+        ));
+    }
     if opts.profiles.is_empty() {
         return Err(crate::error::Error::input(
             "<argument --profiles>",
@@ -497,7 +505,7 @@ pub fn run_with(
                     between,
                 ));
                 gpu_costs.push(crate::gpu::cost::GpuCost::na(
-                    "normalised layout: no shipped shader",
+                    "normalised layout: not timed by report (shader: `shader --texture norm-bc6h`)",
                 ));
                 phase.step(1, &format!("{} {} {}", enc.name(), nl.name(), pr.name()));
             }

@@ -18,6 +18,7 @@
 //! bias = the constant.
 
 mod bricks;
+mod normalised;
 mod translate;
 mod wgsl;
 
@@ -247,9 +248,11 @@ pub fn entry_name(encoding: &Encoding, storage: Storage, transfer: Transfer, mon
 /// formats are `dims`.
 pub fn allocated_size(storage: Storage, dims: [u32; 3]) -> [u32; 3] {
     match storage {
-        Storage::Bc1 | Storage::Bc6h | Storage::Bc6hSigned => {
-            [dims[0].div_ceil(4) * 4, dims[1].div_ceil(4) * 4, dims[2]]
-        }
+        Storage::Bc1
+        | Storage::Bc6h
+        | Storage::Bc6hSigned
+        | Storage::NormBc6h
+        | Storage::NormBc6hSigned => [dims[0].div_ceil(4) * 4, dims[1].div_ceil(4) * 4, dims[2]],
         Storage::Rgba16f | Storage::Rgba32f | Storage::R11g11b10f | Storage::Rgb9e5 => dims,
     }
 }
@@ -270,6 +273,10 @@ pub fn uniform_values(m: &Manifest) -> Result<Vec<f32>> {
                 bias: t.bias,
             },
         })
+        .chain(m.probe_scale.as_ref().map(|s| TextureValues::Mapped {
+            scale: [s.scale, 0.0, 0.0],
+            bias: [0.0; 3],
+        }))
         .collect();
     Ok(uniform_block(
         &VolumePlacement {
@@ -403,6 +410,14 @@ pub fn command_source(req: &ShaderRequest) -> Result<String> {
     let tex = req.texture.as_deref().ok_or_else(|| missing("--texture"))?;
     let transfer = Transfer::from_name(req.transfer.as_deref().unwrap_or("linear"))?;
     let storage = Storage::from_name(tex)?;
+    if req.per_brick && storage.normalised().is_some() {
+        return Err(Error::input(
+            "<argument --texture>",
+            "",
+            "a storage of per-brick atlases (a normalised layout is per volume only)",
+            tex,
+        ));
+    }
     if req.per_brick {
         BrickShaderSpec::new(enc, storage, transfer, req.mono)?.source(lang)
     } else {

@@ -494,6 +494,7 @@ pub(super) fn fetch_and_return(out: &mut String, f: &Fetch) {
             }
         }
     }
+    super::normalised::scale_acc(out, spec);
     if spec.mono {
         let _ = writeln!(out, "    return acc.x * {}.xyz;", f.chroma);
     } else {
@@ -594,6 +595,7 @@ fn probe_lookup_batch(@builtin(global_invocation_id) id: vec3<u32>) {{
 pub(super) fn generate(spec: &ShaderSpec) -> String {
     let slots = &spec.slots;
     let nt = slots.len();
+    let nmaps = super::normalised::map_count(spec);
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -618,7 +620,7 @@ struct ProbeVolume {{
     // xyz: the chroma of a single-chroma volume (rgb = scalar · chroma)
     chroma: vec4<f32>,
     // per texture: decoded = T⁻¹(filtered) · scale + bias (xyz)
-    maps: array<TexMap, {nt}>,
+    maps: array<TexMap, {nmaps}>,
 }}
 
 @group({VOLUME_GROUP}) @binding({SAMPLER_BINDING}) var probe_sampler: sampler;
@@ -632,6 +634,7 @@ struct ProbeVolume {{
             s.name
         );
     }
+    super::normalised::binding(&mut out, spec);
     let _ = writeln!(
         out,
         r#"
@@ -647,6 +650,7 @@ fn probe_uvw(p: vec3<f32>) -> vec3<f32> {{
         out,
         "\n// The RGB signal of the volume at world position `position` in direction `normal`.\nfn probe_lookup(position: vec3<f32>, normal: vec3<f32>) -> vec3<f32> {{\n    let uvw = probe_uvw(position);\n    let d = normalize(normal);"
     );
+    super::normalised::fetch(&mut out, spec);
     let texture = |k: usize| format!("t_{}", slots[k].name);
     let map = |k: usize| format!("probe_volume.maps[{k}]");
     fetch_and_return(
