@@ -31,7 +31,7 @@ mod read;
 use super::between::{point_errors, raw_texels, sample_points, FilterSet, FilterTexture, Point};
 use super::prepare::{prepare, Prepared};
 use super::records::ManifestTexture;
-use super::{encode_mapped, slot_map, PackOptions, PackStats, Storage};
+use super::{encode_mapped_weighted, slot_map, PackOptions, PackStats, Storage};
 use crate::budget::{dilate_invalid, Budget};
 use crate::codec::RangeMap;
 use crate::encoding::{ColorSpace, Converter, Encoding};
@@ -185,6 +185,33 @@ struct EncData {
     fetches: usize,
     /// Per storage, the value mapping of each texture slot over the whole volume.
     maps: Vec<(Storage, Vec<RangeMap>)>,
+    /// Per probe, the BC6H importance over the whole volume (`codec::weighted`), so a
+    /// brick encodes to the same bytes alone and in its atlas.
+    importance: Vec<f32>,
+}
+
+/// The importance of each texel of an atlas holding `bricks` (as [`atlas_texels`]).
+pub(crate) fn atlas_importance(
+    grid: &BrickGrid,
+    importance: &[f32],
+    bricks: &[usize],
+    arr: [u32; 3],
+) -> Vec<f32> {
+    let s = grid.size as usize;
+    let [ax, ay, az] = arr.map(|v| v as usize);
+    let (w, h, d) = (ax * s, ay * s, az * s);
+    let mut out = Vec::with_capacity(w * h * d);
+    for z in 0..d {
+        for y in 0..h {
+            for x in 0..w {
+                let j = x / s + ax * (y / s + ay * (z / s));
+                let b = bricks[if j < bricks.len() { j } else { 0 }];
+                let l = [x % s, y % s, z % s].map(|v| v as u32);
+                out.push(importance[grid.probe_at(b, l)]);
+            }
+        }
+    }
+    out
 }
 
 /// The texel values of one slot of an atlas holding `bricks` (slot j at
@@ -327,9 +354,18 @@ impl Search<'_> {
         let maps = self.maps(c.enc, st);
         let mut stats = PackStats::default();
         let mut textures = Vec::new();
+        let iw = atlas_importance(&self.grid, &ed.importance, bricks, arr);
         for (slot, map) in ed.prep.slots.iter().zip(maps) {
             let texels = atlas_texels(&self.grid, &ed.prep, slot, bricks, arr);
-            let tex = encode_mapped(dims, &texels, map, &opts, &slot.name, &mut stats)?;
+            let tex = encode_mapped_weighted(
+                dims,
+                &texels,
+                map,
+                Some(&iw),
+                &opts,
+                &slot.name,
+                &mut stats,
+            )?;
             textures.push(FilterTexture {
                 slot: slot.clone(),
                 size: dims,
@@ -528,11 +564,14 @@ impl<'a> Search<'a> {
                     let prep = prepare(enc, &c, dims, None);
                     let fetches = enc.fetches_per_lookup();
                     let cpp = enc.coeffs_per_probe() as f64;
+                    let importance =
+                        crate::codec::weighted::importance(&prep.stored, prep.stored_cpp);
                     encs.push(EncData {
                         conv,
                         prep,
                         fetches,
                         maps: Vec::new(),
+                        importance,
                     });
                     let e = encs.len() - 1;
                     // A constant brick stores its coefficients once.

@@ -11,7 +11,7 @@ use super::{
 use crate::budget::Budget;
 use crate::error::Result;
 use crate::pack::records::ManifestTexture;
-use crate::pack::{encode_mapped, PackOptions, PackStats};
+use crate::pack::{encode_mapped_weighted, PackOptions, PackStats};
 
 impl Search<'_> {
     /// Encodes the atlases of `alloc`'s choice (`table` as measured) and builds the
@@ -87,9 +87,18 @@ impl Search<'_> {
             };
             let mut texs = Vec::new();
             let mut bytes = 0u64;
+            let iw = super::atlas_importance(grid, &ed.importance, &bricks, arr);
             for (slot, map) in ed.prep.slots.iter().zip(self.maps(c.enc, st)) {
                 let texels = atlas_texels(grid, &ed.prep, slot, &bricks, arr);
-                let tex = encode_mapped(dims_t, &texels, map, &popts, &slot.name, &mut stats)?;
+                let tex = encode_mapped_weighted(
+                    dims_t,
+                    &texels,
+                    map,
+                    Some(&iw),
+                    &popts,
+                    &slot.name,
+                    &mut stats,
+                )?;
                 stats.textures_scaled += map.scale.iter().any(|&s| s != 1.0) as u64;
                 stats.textures_biased += map.bias.iter().any(|&b| b != 0.0) as u64;
                 bytes += tex.data.len() as u64;
