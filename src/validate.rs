@@ -237,6 +237,16 @@ pub fn validate_with(
     } else {
         let (_, decoded, valid) = read_packed(manifest)?;
         let fs = crate::pack::between::FilterSet::from_manifest(manifest, &m)?;
+        // A normalised layout: the scale filtered apart from the values.
+        let scaled = match m.probe_scale {
+            Some(_) => Some(crate::codec::normalised::Volume::read(
+                manifest,
+                &m,
+                fs.clone(),
+                decoded.clone(),
+            )?),
+            None => None,
+        };
         let dims = m.dims;
         let enc = Encoding::from_name(&m.encoding)?;
         let (conv, _) = crate::convert::convert_data(data, &enc, &|_| {})?;
@@ -262,7 +272,11 @@ pub fn validate_with(
             phase.step(1, "conversion error at the probes");
             let compression = summarize(&compare_probes(&set, &enc, &converted, &enc, &decoded, v));
             phase.step(1, "compression error at the probes");
-            let between = if is_volume {
+            let between = if let (true, Some(vol)) = (is_volume, &scaled) {
+                let b = vol.between(d, &input_enc, &input_coeffs, v);
+                phase.step(1, "between probes");
+                b
+            } else if is_volume {
                 let b = crate::pack::between::measure_volume_with(
                     d,
                     &input_enc,
