@@ -877,6 +877,7 @@ fn between_ticks_through_its_points_without_changing_them() {
     // The input streams (`.ppvol`): one step for the pass over input and files.
     assert!(log.iter().any(|e| e == "advance 1"), "{log:?}");
     assert!(v.pass && v.record.pass, "{:?}", v.record);
+}
 
 /// BC6H blocks of one slice decoded by bcdec's half-float path (not the crate's f32
 /// path that `pack` uses): texel-major f32, `w × h` texels.

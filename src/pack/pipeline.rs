@@ -152,21 +152,7 @@ pub fn measure_packed_with(
     let (m, decoded, valid) = read_packed(manifest_path)?;
     phase.step(1, "decoded the written files");
     let between = if between {
-<<<<<<< HEAD
-        let fs = super::between::FilterSet::from_manifest(manifest_path, &m)?;
-        let b = super::between::measure_volume_with(
-            directions,
-            input_enc,
-            input,
-            m.dims,
-            valid.as_deref(),
-            &fs,
-            &|d, t| phase.step(0, &format!("between probes: {d}/{t} points")),
-        );
-        phase.step(1, "between probes");
-        b
-=======
-        between_from_files(
+        let b = between_from_files(
             manifest_path,
             &m,
             &decoded,
@@ -174,8 +160,10 @@ pub fn measure_packed_with(
             input_enc,
             input,
             valid.as_deref(),
-        )?
->>>>>>> storage3
+            &|d, t| phase.step(0, &format!("between probes: {d}/{t} points")),
+        )?;
+        phase.step(1, "between probes");
+        b
     } else {
         None
     };
@@ -211,13 +199,14 @@ pub fn between_from_files(
     input_enc: &Encoding,
     input: &[f32],
     valid: Option<&[bool]>,
+    tick: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Option<super::records::BetweenError>> {
     let fs = super::between::FilterSet::from_manifest(path, m)?;
     Ok(if m.probe_scale.is_some() {
         let vol = crate::codec::normalised::Volume::read(path, m, fs, decoded.to_vec())?;
         vol.between(directions, input_enc, input, valid)
     } else {
-        super::between::measure_volume(directions, input_enc, input, m.dims, valid, &fs)
+        super::between::measure_volume_with(directions, input_enc, input, m.dims, valid, &fs, tick)
     })
 }
 
