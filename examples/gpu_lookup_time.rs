@@ -15,18 +15,21 @@ use probepack::bc1::{Bc1Profile, Transfer};
 use probepack::bc6h::Bc6hProfile;
 use probepack::gpu::{best_and_median, random_queries, Gpu};
 use probepack::pack::pipeline::{pack_file, PackFileOptions};
-use probepack::pack::{PackOptions, Storage};
+use probepack::pack::{Layout, PackOptions, Storage};
 use std::path::Path;
 
 const ROOM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/room/room.json");
-const ENCODINGS: [&str; 7] = [
-    "sh3",
-    "sh2",
-    "ambient-cube",
-    "ad-rbf",
-    "ad-ycocg",
-    "sg12",
-    "ad-rgb",
+const ENCODINGS: [(&str, Layout); 10] = [
+    ("sh3", Layout::PerLobe),
+    ("sh2", Layout::PerLobe),
+    ("ambient-cube", Layout::PerLobe),
+    ("ad-rbf", Layout::PerLobe),
+    ("ad-rbf", Layout::Antipodal),
+    ("ad-ycocg", Layout::PerLobe),
+    ("ad-ycocg", Layout::Antipodal),
+    ("sg12", Layout::PerLobe),
+    ("ad-rgb", Layout::PerLobe),
+    ("ad-rgb", Layout::Antipodal),
 ];
 const STORAGES: [Storage; 2] = [Storage::Bc6h, Storage::Rgba16f];
 
@@ -45,7 +48,7 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("probepack-gpu-time-{}", std::process::id()));
     let mut variants = Vec::new();
     for storage in STORAGES {
-        for enc in ENCODINGS {
+        for (enc, layout) in ENCODINGS {
             let opts = PackFileOptions {
                 from: None,
                 read: Default::default(),
@@ -64,11 +67,12 @@ fn main() {
                 per_brick: None,
                 signal: None,
                 nonnegative: false,
+                layout,
             };
-            let d = dir.join(format!("{enc}-{}", storage.name()));
+            let d = dir.join(format!("{enc}-{}-{}", storage.name(), layout.name()));
             let (path, _) = pack_file(Path::new(ROOM), &d, "v", &opts, &|_| {}).expect("pack");
             let (b, spec, m) = gpu.bind_manifest(&path).expect("bind");
-            variants.push((enc, storage, b, spec, m));
+            variants.push((enc, storage, b, spec, m, layout));
         }
     }
     // Random positions inside the volume, random unit normals.
@@ -86,10 +90,10 @@ fn main() {
     let passes: Vec<_> = variants.iter().map(|v| &v.2).zip(&batches).collect();
     let times = gpu.time_passes(&passes, rounds).expect("timed passes");
     println!("{lookups} lookups per pass, {rounds} rounds, interleaved; ns per lookup");
-    println!("| storage | encoding | textures | fetches | ALU ops | best ns | median ns | best / sh3 | median / sh3 |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("| storage | encoding | layout | textures | fetches | ALU ops | best ns | median ns | best / sh3 | median / sh3 |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let stat = |t: &Vec<f64>| best_and_median(t);
-    for (i, (enc, storage, _, spec, m)) in variants.iter().enumerate() {
+    for (i, (enc, storage, _, spec, m, layout)) in variants.iter().enumerate() {
         let base = variants
             .iter()
             .position(|v| v.0 == "sh3" && v.1 == *storage)
@@ -99,8 +103,9 @@ fn main() {
         let ns = |t: f64| t * 1e9 / lookups as f64;
         let c = spec.static_counts().expect("counts");
         println!(
-            "| {} | {enc} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} |",
+            "| {} | {enc} | {} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} |",
             storage.name(),
+            layout.name(),
             m.textures.len(),
             c.texture_fetches,
             c.alu_ops,

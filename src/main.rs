@@ -108,6 +108,9 @@ enum Cmd {
         /// Fit non-negative coefficients (exact over the sphere; ambient-cube, ad-linear, ad-cos2, ad-rbf, sgN): no bias in unsigned storages, no ringing below zero. With --budget, each candidate that supports it is also tried with this fit. Not with --per-brick.
         #[arg(long)]
         nonnegative: bool,
+        /// Texture layout: per-lobe (one texture per lobe or coefficient), or antipodal (ambient-cube and the ad-* encodings: each antipodal pair of lobes in one texture of twice the depth, half the texture fetches per lookup; formats/pack-layouts.md). Not with --budget or --per-brick, nor for a single-chroma scene.
+        #[arg(long, default_value = "per-lobe")]
+        layout: probepack::pack::Layout,
         /// No progress bar and no summary (errors are still printed).
         #[arg(long, short)]
         quiet: bool,
@@ -169,6 +172,9 @@ enum Cmd {
         /// The per-brick layout: brick indirection over one atlas of ENCODING/TEXTURE and constant bricks of ENCODING (use --manifest for a mixed per-brick pack).
         #[arg(long)]
         per_brick: bool,
+        /// Texture layout, as for `pack --layout`: per-lobe or antipodal.
+        #[arg(long)]
+        layout: Option<String>,
         /// Take encoding, texture, transfer and layout from a manifest written by `pack`.
         #[arg(long)]
         manifest: Option<PathBuf>,
@@ -530,6 +536,7 @@ fn run() -> Result<()> {
             per_brick,
             signal,
             nonnegative,
+            layout,
             quiet,
         } => {
             use probepack::pack::PackOptions;
@@ -559,6 +566,7 @@ fn run() -> Result<()> {
                 per_brick,
                 signal: parse_signal(signal.as_deref())?,
                 nonnegative,
+                layout,
             };
             let stem = name.unwrap_or_else(|| {
                 input
@@ -759,6 +767,7 @@ fn run() -> Result<()> {
             transfer,
             mono,
             per_brick,
+            layout,
             manifest,
             lang,
         } => {
@@ -769,6 +778,7 @@ fn run() -> Result<()> {
                 transfer,
                 mono,
                 per_brick,
+                layout,
                 lang,
             };
             print!("{}", probepack::shader::command_source(&req)?);

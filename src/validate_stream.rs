@@ -621,6 +621,7 @@ mod tests {
             per_brick: None,
             signal: None,
             nonnegative: false,
+            layout: Default::default(),
         }
     }
 

@@ -14,7 +14,7 @@ use probepack::bc6h::Bc6hProfile;
 use probepack::encoding::Encoding;
 use probepack::lookup::Lookup;
 use probepack::pack::pipeline::{pack_file, PackFileOptions};
-use probepack::pack::{PackOptions, Storage};
+use probepack::pack::{Layout, PackOptions, Storage};
 use probepack::shader::{self, Lang, ShaderSpec};
 use std::path::{Path, PathBuf};
 
@@ -68,6 +68,26 @@ fn pack(
     transfer: Transfer,
     container: &str,
 ) -> PathBuf {
+    pack_in(
+        input,
+        dir,
+        enc,
+        storage,
+        transfer,
+        container,
+        Layout::PerLobe,
+    )
+}
+
+fn pack_in(
+    input: &Path,
+    dir: &Path,
+    enc: &str,
+    storage: Storage,
+    transfer: Transfer,
+    container: &str,
+    layout: Layout,
+) -> PathBuf {
     let opts = PackFileOptions {
         from: None,
         read: Default::default(),
@@ -87,6 +107,7 @@ fn pack(
         per_brick: None,
         signal: None,
         nonnegative: false,
+        layout,
     };
     pack_file(input, dir, "v", &opts, &|_| {}).unwrap().0
 }
@@ -121,6 +142,7 @@ fn pack_bricks(
         per_brick: Some(4),
         signal: None,
         nonnegative: false,
+        layout: Default::default(),
     };
     pack_file(input, dir, "v", &opts, &|_| {}).unwrap().0
 }
@@ -239,6 +261,9 @@ struct TexSet<'a> {
     storage: Storage,
     transfer: Transfer,
     mono_chroma: Option<[f32; 3]>,
+    /// Per texture, an absolute tolerance added for the other half of an antipodal
+    /// texture ([`HALF_BLEED_REL`] of its largest texel; 0 per lobe).
+    bleed: Vec<f32>,
 }
 
 /// The CPU lookup (`probepack::lookup`) on the coefficients filtered from `set` at `uvw`
@@ -285,7 +310,7 @@ fn emulate(set: &TexSet, uvw: [f32; 3], n: [f32; 3]) -> ([f32; 3], f32) {
                     BC1_ABS * if sqrt { 2.0 } else { 1.0 }
                 } else {
                     FILTER_REL * big
-                };
+                } + set.bleed[k];
                 for ch in 0..3 {
                     if let Some(o) = t.slot.channels[ch] {
                         bound += wabs(o) * t.scale[ch].abs() * tol;
@@ -339,24 +364,58 @@ fn compare(
 }
 
 /// Largest error over the tolerance bound, and the largest error, of the GPU results
-/// of the volume at `manifest` against the CPU emulation.
+/// of the volume at `manifest` against the CPU emulation. An antipodal volume is
+/// emulated per lobe: each half filtered on its own at the per-lobe coordinate (what
+/// the layout means), both lobes of every pair evaluated by the CPU lookup; its queries
+/// add normals at and near `n·v = 0` for every pair's axis v.
 fn check(gpu: &harness::Gpu, manifest: &Path, random: usize, cap: usize) -> (f32, f32, usize) {
     let b = harness::bind(gpu, manifest);
     let m = &b.manifest;
-    let q = queries(m, random, cap);
-    let batch = harness::batch(gpu, &b, &q);
-    let got = harness::run(gpu, &b, &batch);
+    let mut q = queries(m, random, cap);
     let enc = Encoding::from_name(&m.encoding).unwrap();
     let storage = Storage::from_name(&m.storage).unwrap();
+    let probes = m.probes();
+    let (mut textures, mut raw, mut bleed) = (Vec::new(), Vec::new(), Vec::new());
+    for (t, r) in m.textures.iter().zip(&b.raw) {
+        let Some(far) = &t.far else {
+            textures.push(t.clone());
+            raw.push(r.as_deref());
+            bleed.push(0.0);
+            continue;
+        };
+        assert_eq!(r.as_ref().map_or(2 * probes, Vec::len), 2 * probes);
+        let big = r
+            .iter()
+            .flatten()
+            .flatten()
+            .fold(0f32, |a, v| a.max(v.abs()));
+        let mut near = t.clone();
+        near.size = m.dims;
+        let mut other = near.clone();
+        other.slot = probepack::pack::TextureSlot {
+            name: far.name.clone(),
+            channels: far.channels,
+            meaning: far.meaning.clone(),
+        };
+        textures.push(near);
+        textures.push(other);
+        raw.push(r.as_deref().map(|r| &r[..probes]));
+        raw.push(r.as_deref().map(|r| &r[probes..]));
+        bleed.extend([HALF_BLEED_REL * big; 2]);
+        q.extend(boundary_queries(m, far.axis, 40, q.len() as u64));
+    }
+    let batch = harness::batch(gpu, &b, &q);
+    let got = harness::run(gpu, &b, &batch);
     let set = TexSet {
         enc: &enc,
-        textures: &m.textures,
-        raw: b.raw.iter().map(|r| r.as_deref()).collect(),
+        textures: &textures,
+        raw,
         dims: m.dims,
         alloc: shader::allocated_size(storage, m.dims),
         storage,
         transfer: b.spec.transfer(),
         mono_chroma: m.mono_chroma,
+        bleed,
     };
     compare(&b.spec.entry(), &q, &got, |p, n| {
         // The shader's addressing, in the same f32 operations.
@@ -366,6 +425,41 @@ fn check(gpu: &harness::Gpu, manifest: &Path, random: usize, cap: usize) -> (f32
         let uvw = [0, 1, 2].map(|a| (u[a] + 0.5) * (1.0 / set.alloc[a] as f32));
         emulate(&set, uvw, n)
     })
+}
+
+/// The antipodal halves' filtering on the GPU: the coordinate `(u + h + ½)·(1/2Z)` times
+/// the size 2Z, minus ½, in f32, is off by up to ~2Z·2⁻²⁴ texels at the halves'
+/// boundary, which blends that weight of the other half's texel (≤ 2.2e-6 for the
+/// room's Z = 18; twice that as margin), relative to the largest texel of the texture.
+const HALF_BLEED_REL: f32 = 5e-6;
+
+/// `n` queries at random positions (probe centres among them) whose normals lie at or
+/// within 1e-7 to 1e-2 of the plane `n·axis = 0` (both sides), `seed` varying them.
+fn boundary_queries(
+    m: &probepack::pack::manifest::Manifest,
+    axis: [f32; 3],
+    n: usize,
+    seed: u64,
+) -> Vec<([f32; 3], [f32; 3])> {
+    let mut rng = Rng(0xD1B5_4A32_D192_ED03 ^ seed.wrapping_mul(0x9E37_79B9));
+    let eps = [0.0, 1e-7, -1e-7, 1e-4, -1e-4, 1e-2, -1e-2];
+    (0..n)
+        .map(|i| {
+            let u = m.dims.map(|d| {
+                let v = rng.next() * (d - 1) as f32;
+                if i % 2 == 0 {
+                    v.round()
+                } else {
+                    v
+                }
+            });
+            let p = [0, 1, 2].map(|a| m.origin[a] + u[a] * m.spacing[a]);
+            let t = rng.unit();
+            let dt = t[0] * axis[0] + t[1] * axis[1] + t[2] * axis[2];
+            let e = eps[i % eps.len()];
+            (p, [0, 1, 2].map(|k| t[k] - dt * axis[k] + e * axis[k]))
+        })
+        .collect()
 }
 
 /// As [`check`] for a per-brick volume: the brick of each position chosen as the
@@ -405,6 +499,7 @@ fn check_bricks(
                 storage: Storage::from_name(&g.storage).unwrap(),
                 transfer: spec.transfer(),
                 mono_chroma: g.mono_chroma,
+                bleed: vec![0.0; g.textures.len()],
             }
         })
         .collect();
@@ -749,6 +844,39 @@ fn every_shader_translates_to_every_language() {
         assert_eq!(spec.texture_count(), spec.groups()[0].textures().len());
         assert_eq!(c.texture_fetches, spec.texture_count(), "{}", spec.entry());
     }
+    // The antipodal layout: every encoding with antipodal lobes, half the fetches.
+    for enc in probepack::pack::antipodal::ANTIPODAL_ENCODINGS.split(", ") {
+        for (storage, t) in [
+            (Storage::Bc6h, Transfer::Linear),
+            (Storage::Bc1, Transfer::Sqrt),
+            (Storage::Rgba16f, Transfer::Linear),
+        ] {
+            let spec = ShaderSpec::new(enc, storage, t, false)
+                .unwrap()
+                .with_layout(Layout::Antipodal)
+                .unwrap();
+            assert!(spec.entry().ends_with("/antipodal"));
+            for lang in Lang::ALL {
+                spec.source(lang)
+                    .unwrap_or_else(|e| panic!("{}: {lang:?}: {e}", spec.entry()));
+                n += 1;
+            }
+            let c = spec.static_counts().unwrap();
+            let full = probepack::pack::layout(spec.encoding()).len();
+            assert_eq!(2 * c.texture_fetches, full, "{}", spec.entry());
+            assert_eq!(spec.textures().len(), c.texture_fetches);
+        }
+        // No single-chroma form.
+        let e = ShaderSpec::new(enc, Storage::Bc6h, Transfer::Linear, true)
+            .and_then(|s| s.with_layout(Layout::Antipodal));
+        assert!(e.is_err(), "{enc}");
+    }
+    let e = ShaderSpec::new("sh3", Storage::Bc6h, Transfer::Linear, false)
+        .unwrap()
+        .with_layout(Layout::Antipodal)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("ad-rbf"), "{e}");
     eprintln!("{n} shaders validated and translated");
 }
 
@@ -920,5 +1048,164 @@ fn report_times_each_shader_and_renders_previews() {
     assert!(max(&reference) > 128 && max(&packed) > 128, "lit spheres");
     assert!(max(&exact) <= PREVIEW_EXACT_STEPS, "exact: {}", max(&exact));
     assert!(max(&lossy) >= PREVIEW_LOSSY_STEPS, "bc6h: {}", max(&lossy));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn antipodal_layouts_on_the_gpu() {
+    let Some(gpu) = gpu_or_skip() else { return };
+    // The double-depth pairs against the per-lobe meaning of the layout, in storages
+    // whose decoding and filtering differ (BC6H UF16 and SF16, BC1 with the √
+    // transfer and 8-bit weights, half floats), for the RBF, cube and YCoCg (Bézier
+    // and linear faces) lookups.
+    let cases = [
+        ("ad-rbf", Storage::Bc6h, Transfer::Linear),
+        ("ad-rbf", Storage::Bc1, Transfer::Sqrt),
+        ("ad-ycocg", Storage::Rgba16f, Transfer::Linear),
+        ("ambient-cube", Storage::Bc6hSigned, Transfer::Linear),
+    ];
+    for (k, (enc, storage, transfer)) in cases.into_iter().enumerate() {
+        let container = if k % 2 == 0 { "dds" } else { "ktx2" };
+        let dir = tmp(&format!("antipodal-{enc}-{k}"));
+        let path = pack_in(
+            Path::new(ROOM),
+            &dir,
+            enc,
+            storage,
+            transfer,
+            container,
+            Layout::Antipodal,
+        );
+        let m = probepack::pack::manifest::Manifest::read(&path).unwrap();
+        let entry = m.shader.clone().unwrap();
+        assert!(entry.ends_with("/antipodal"), "{entry}");
+        assert_eq!(
+            2 * m.textures.len(),
+            probepack::pack::layout(&Encoding::from_name(enc).unwrap()).len()
+        );
+        report(
+            &format!("{entry} ({container})"),
+            check(&gpu, &path, 500, 300),
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// Texel-exact storages decode an antipodal pack to the per-lobe pack's coefficients
+/// bit for bit, and its error record from the files (at the probes and between them,
+/// each half filtered on its own) is the per-lobe pack's; in BC6H `validate` recomputes
+/// the record from the files; bad manifests and layouts that do not apply are refused
+/// by name.
+#[test]
+fn antipodal_files_read_back_as_the_per_lobe_layout() {
+    use probepack::pack::manifest::read_packed;
+    for (enc, storage) in [("ad-rbf", Storage::Rgba16f), ("ad-ycocg", Storage::Rgba32f)] {
+        let a = pack_in(
+            Path::new(ROOM),
+            &tmp(&format!("ap-rb-{enc}")),
+            enc,
+            storage,
+            Transfer::Linear,
+            "dds",
+            Layout::Antipodal,
+        );
+        let p = pack(
+            Path::new(ROOM),
+            &tmp(&format!("pl-rb-{enc}")),
+            enc,
+            storage,
+            Transfer::Linear,
+            "dds",
+        );
+        let (ma, ca, _) = read_packed(&a).unwrap();
+        let (mp, cp, _) = read_packed(&p).unwrap();
+        assert_eq!(ca, cp, "{enc}/{}", storage.name());
+        assert_eq!(ma.error, mp.error, "{enc}: same coefficients, same record");
+        assert_eq!(ma.textures[0].size, [18, 10, 36]);
+    }
+    let dir = tmp("ap-bc6h");
+    let path = pack_in(
+        Path::new(ROOM),
+        &dir,
+        "ad-rbf",
+        Storage::Bc6h,
+        Transfer::Linear,
+        "ktx2",
+        Layout::Antipodal,
+    );
+    let m = probepack::pack::manifest::Manifest::read(&path).unwrap();
+    assert!(m.error.as_ref().unwrap().between.is_some());
+    let bin = env!("CARGO_BIN_EXE_probepack");
+    let run = |args: &[&str]| std::process::Command::new(bin).args(args).output().unwrap();
+    let o = run(&[
+        "validate",
+        ROOM,
+        path.to_str().unwrap(),
+        "--directions",
+        "16",
+    ]);
+    let out = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(o.status.code(), Some(0), "{out}");
+    assert!(out.contains("agree"), "{out}");
+    // The shader named in the manifest, in every language.
+    let spec = ShaderSpec::from_manifest(&m, &path).unwrap();
+    assert_eq!(spec.entry(), "ad-rbf/bc6h/antipodal");
+    for lang in Lang::ALL {
+        spec.source(lang).unwrap();
+    }
+    // A far half removed, a size of the per-lobe layout, an unknown layout: named.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["textures"][0]["size"] = serde_json::json!([18, 10, 18]);
+    let e = probepack::pack::manifest::Manifest::parse(&path, v.to_string().as_bytes())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("textures[0].size") && e.contains("antipodal"),
+        "{e}"
+    );
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["layout"] = serde_json::json!("zigzag");
+    let e = probepack::pack::manifest::Manifest::parse(&path, v.to_string().as_bytes())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("layout") && e.contains("per-lobe, antipodal"),
+        "{e}"
+    );
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["textures"][1]["far"] = serde_json::Value::Null;
+    let e = probepack::pack::manifest::Manifest::parse(&path, v.to_string().as_bytes())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("textures[1].far"), "{e}");
+    // Layouts that do not apply: exit 2, named.
+    for (args, want) in [
+        (vec!["--encoding", "sh3"], "antipodal lobes"),
+        (
+            vec!["--encoding", "ad-rbf", "--budget", "rel-rmse-mean=0.1"],
+            "--budget",
+        ),
+    ] {
+        let out = tmp("ap-bad");
+        let mut a = vec![
+            "pack",
+            ROOM,
+            "-o",
+            out.to_str().unwrap(),
+            "--texture",
+            "bc6h",
+        ];
+        a.extend(args);
+        a.extend(["--layout", "antipodal", "-q"]);
+        let o = run(&a);
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(want) && err.contains("--layout"), "{err}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -81,10 +81,29 @@ pub fn candidate_spec(
         storage,
         transfer,
         prep.chroma.is_some(),
-    )
+    )?
+    .with_layout(prep.layout)
 }
 
-/// The `ProbeVolume` uniform block of a candidate at [`unit_placement`].
+/// The textures a candidate binds: `textures` as packed, or (antipodal layout) the
+/// pairs merged into their double-depth textures.
+pub fn bound_textures(
+    prep: &Prepared,
+    textures: &[PackedTexture],
+) -> crate::Result<Vec<PackedTexture>> {
+    match prep.layout {
+        crate::pack::Layout::PerLobe => Ok(textures.to_vec()),
+        crate::pack::Layout::Antipodal => {
+            Ok(crate::pack::antipodal::physical(&prep.encoding, textures)?
+                .into_iter()
+                .map(|p| p.packed)
+                .collect())
+        }
+    }
+}
+
+/// The `ProbeVolume` uniform block of a candidate at [`unit_placement`] (`textures`
+/// as bound: [`bound_textures`]).
 pub fn candidate_uniform(
     prep: &Prepared,
     storage: Storage,
@@ -158,7 +177,8 @@ impl Meter {
             .as_ref()
             .map_err(|e| crate::Error::Unsupported(e.clone()))?;
         let spec = candidate_spec(prep, storage, textures)?;
-        let uniform = candidate_uniform(prep, storage, dims, textures);
+        let textures = bound_textures(prep, textures)?;
+        let uniform = candidate_uniform(prep, storage, dims, &textures);
         let refs: Vec<_> = textures.iter().map(|t| t.texture.as_ref()).collect();
         gpu.bind_volume(&spec, storage, dims, &uniform, &refs)
     }

@@ -234,7 +234,8 @@ fn le_bytes<T: Copy, const N: usize>(v: &[T], f: impl Fn(T) -> [u8; N]) -> Vec<u
 impl Gpu {
     /// Binds a per-volume layout held in memory: `textures[k]` is texture k of
     /// `spec` (`None` for one left out as constant: a 1×1×1 zero texture is bound),
-    /// each created at [`shader::allocated_size`] of `dims` in `storage`; `uniform` is
+    /// each created at [`shader::allocated_size`] of [`ShaderSpec::texture_dims`] of
+    /// `dims` (the probes) in `storage`; `uniform` is
     /// the `ProbeVolume` block ([`shader::uniform_block`]).
     pub fn bind_volume(
         &self,
@@ -254,7 +255,7 @@ impl Gpu {
             )));
         }
         let pipeline = compile(self, &entry, spec.wgsl())?;
-        let alloc = shader::allocated_size(storage, dims);
+        let alloc = shader::allocated_size(storage, spec.texture_dims(dims));
         let zero = Texture::from_f32(
             TextureFormat::Rgba32Float,
             1,

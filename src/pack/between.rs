@@ -176,7 +176,21 @@ impl FilterSet {
         let dir = path.parent().unwrap_or(Path::new("."));
         let encoding = Encoding::from_name(&m.encoding)?;
         let mut textures = Vec::new();
-        for t in &m.textures {
+        // Antipodal pairs: each half is filtered on its own, as the shader's z clamp
+        // keeps the GPU's filter inside the half (`pack::antipodal`).
+        let antipodal = super::Layout::of_manifest(m, path)? == super::Layout::Antipodal;
+        if antipodal {
+            for l in super::antipodal::read_lobes(path, m)? {
+                textures.push(FilterTexture {
+                    slot: l.slot,
+                    size: m.dims,
+                    raw: l.texture.as_ref().map(raw_texels).transpose()?,
+                    constant: l.constant,
+                    map: l.map,
+                });
+            }
+        }
+        for t in m.textures.iter().filter(|_| !antipodal) {
             let raw = match &t.file {
                 Some(f) => {
                     let tp = dir.join(f);

@@ -50,19 +50,39 @@ impl Manifest {
             super::bricks::check(path, m.dims, b)?;
         }
         m.check_fields(path)?;
+        let antipodal = super::Layout::of_manifest(&m, path)? == super::Layout::Antipodal;
+        let [x, y, z] = m.dims;
+        let (size, what) = if antipodal {
+            (
+                [x, y, 2 * z],
+                "the dims with twice the depth: antipodal halves",
+            )
+        } else {
+            (m.dims, "the dims")
+        };
         for (i, t) in m.textures.iter().enumerate() {
-            if t.size != m.dims {
+            if t.size != size {
                 return Err(Error::input(
                     path,
                     format!("textures[{i}].size"),
-                    format!("{:?} (the dims)", m.dims),
+                    format!("{size:?} ({what})"),
                     format!("{:?}", t.size),
                 ));
             }
+            if t.far.is_some() != antipodal {
+                return Err(Error::input(
+                    path,
+                    format!("textures[{i}].far"),
+                    "a far half exactly when the manifest's layout is antipodal",
+                    if antipodal { "none" } else { "a far half" },
+                ));
+            }
+            let far = t.far.iter().flat_map(|f| f.channels.iter().flatten());
             if t.slot
                 .channels
                 .iter()
                 .flatten()
+                .chain(far)
                 .any(|&c| c >= m.coeffs_per_probe)
             {
                 return Err(Error::input(
@@ -137,7 +157,21 @@ impl Manifest {
         }
         let storage = super::Storage::from_name(&self.storage)
             .map_err(|e| Error::input(path, "storage", "a known storage", e.to_string()))?;
-        let slots = super::layout(&enc).len();
+        let mut slots = super::layout(&enc).len();
+        if self.layout.is_some()
+            && super::Layout::of_manifest(self, path)? == super::Layout::Antipodal
+        {
+            slots = super::antipodal::pairs(&enc)
+                .map_err(|e| {
+                    Error::input(
+                        path,
+                        "layout",
+                        "an encoding with antipodal lobes",
+                        e.to_string(),
+                    )
+                })?
+                .len();
+        }
         if self.textures.is_empty() || self.textures.len() > slots {
             return bad(
                 "textures",
@@ -179,8 +213,10 @@ impl Manifest {
         let mut files: Vec<(String, &str, u64)> = Vec::new();
         for t in &self.textures {
             if let Some(f) = &t.file {
+                // An antipodal texture holds two lobes per probe.
+                let halves = if t.far.is_some() { 2.0 } else { 1.0 };
                 let need = super::Storage::from_name(&t.format)
-                    .map(|s| (s.bytes_per_texel() * probes as f64) as u64)
+                    .map(|s| (s.bytes_per_texel() * halves * probes as f64) as u64)
                     .unwrap_or(0);
                 files.push((f.clone(), t.format.as_str(), need));
             }
@@ -305,6 +341,8 @@ pub struct VolumeMeta {
     pub valid: Option<Vec<bool>>,
     /// Single chroma of a mono-packed scene.
     pub mono_chroma: Option<[f32; 3]>,
+    /// The textures' layout (per lobe, or antipodal pairs in double depth).
+    pub layout: super::Layout,
 }
 
 /// Writes textures (`{stem}_{name}.{container}`), the validity file and the manifest
@@ -325,7 +363,15 @@ pub fn write_packed(
 ) -> Result<(PathBuf, Manifest)> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut entries = Vec::new();
-    for t in textures {
+    if meta.layout == super::Layout::Antipodal {
+        entries = super::antipodal::write_textures(
+            dir, stem, encoding, storage, container, meta.dims, textures,
+        )?;
+    }
+    for t in textures
+        .iter()
+        .filter(|_| meta.layout == super::Layout::PerLobe)
+    {
         let file = match &t.texture {
             Some(tex) => {
                 let file = format!("{stem}_{}.{container}", t.slot.name);
@@ -343,6 +389,7 @@ pub fn write_packed(
             scale: t.map.scale,
             bias: t.map.bias,
             transfer: t.map.transfer.name().into(),
+            far: None,
         });
     }
     let validity = write_validity(dir, stem, meta.valid.as_deref())?;
@@ -352,7 +399,12 @@ pub fn write_packed(
         .iter()
         .find(|t| t.texture.is_some())
         .map_or(Transfer::Linear, |t| t.map.transfer);
-    let shader = crate::shader::entry_name(encoding, storage, transfer, meta.mono_chroma.is_some());
+    let mut shader =
+        crate::shader::entry_name(encoding, storage, transfer, meta.mono_chroma.is_some());
+    let antipodal = meta.layout == super::Layout::Antipodal;
+    if antipodal {
+        shader.push_str(crate::shader::ANTIPODAL_SUFFIX);
+    }
     let m = Manifest {
         probepack_manifest: MANIFEST_VERSION,
         encoding: encoding.name().into(),
@@ -378,6 +430,7 @@ pub fn write_packed(
         budget: None,
         bricks: None,
         shader: Some(shader),
+        layout: antipodal.then(|| super::Layout::Antipodal.name().into()),
     };
     let path = dir.join(format!("{stem}.json"));
     write_manifest(&path, &m)?;
@@ -413,7 +466,17 @@ pub fn read_packed(path: &Path) -> Result<(Manifest, Vec<f32>, Option<Vec<bool>>
     }
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut decoded = Vec::new();
-    for (i, t) in m.textures.iter().enumerate() {
+    let antipodal = super::Layout::of_manifest(&m, path)? == super::Layout::Antipodal;
+    if antipodal {
+        for l in super::antipodal::read_lobes(path, &m)? {
+            let texels = match &l.texture {
+                Some(t) => super::decode_texture(t, &l.map)?,
+                None => vec![l.constant.unwrap_or_default(); m.probes()],
+            };
+            decoded.push((l.slot, texels));
+        }
+    }
+    for (i, t) in m.textures.iter().enumerate().filter(|_| !antipodal) {
         let Some(file) = &t.file else {
             decoded.push((
                 t.slot.clone(),

@@ -24,8 +24,10 @@ pub use crate::codec::{PackOptions, Profile, RangeMap, Storage, Transfer};
 use crate::encoding::{ColorSpace, Encoding};
 use crate::error::{Error, Result};
 use crate::texture::Texture;
+pub use antipodal::Layout;
 use serde::{Deserialize, Serialize};
 
+pub mod antipodal;
 pub mod between;
 pub mod bricks;
 pub mod evaluate;

@@ -45,6 +45,9 @@ pub struct PackFileOptions {
     /// encoding must support it; with a budget, every candidate that supports it is
     /// also tried with the non-negative fit (a budget dimension). Not with `per_brick`.
     pub nonnegative: bool,
+    /// The textures' layout ([`super::Layout`]): per lobe, or antipodal pairs in
+    /// double-depth textures (`pack::antipodal`; not with `budget` or `per_brick`).
+    pub layout: super::Layout,
 }
 
 impl PackFileOptions {
@@ -67,6 +70,7 @@ impl PackFileOptions {
             per_brick: None,
             signal: None,
             nonnegative: false,
+            layout: super::Layout::PerLobe,
         }
     }
 }
@@ -102,6 +106,7 @@ pub fn volume_meta(data: &ProbeData) -> VolumeMeta {
             convention,
             valid: Some(v.valid.clone()),
             mono_chroma: None,
+            layout: super::Layout::PerLobe,
         },
         ProbeData::Set(s) => VolumeMeta {
             dims: [s.probe_count() as u32, 1, 1],
@@ -110,6 +115,7 @@ pub fn volume_meta(data: &ProbeData) -> VolumeMeta {
             convention,
             valid: None,
             mono_chroma: None,
+            layout: super::Layout::PerLobe,
         },
     }
 }
@@ -226,6 +232,29 @@ pub fn pack_file_with(
             "a per-volume pack (not with --per-brick)",
             "--per-brick",
         ));
+    }
+    if opts.layout == super::Layout::Antipodal {
+        let with = if opts.per_brick.is_some() {
+            Some("--per-brick")
+        } else {
+            opts.budget.as_ref().map(|_| "--budget")
+        };
+        if let Some(w) = with {
+            return Err(Error::input(
+                "<argument --layout>",
+                "",
+                "antipodal for one encoding (not with --budget or --per-brick)",
+                w,
+            ));
+        }
+        super::antipodal::pairs(&opts.encoding).map_err(|e| {
+            Error::input(
+                "<argument --layout>",
+                "",
+                "an encoding with antipodal lobes",
+                e.to_string(),
+            )
+        })?;
     }
     // Between probes is measured on volumes (a probe set has no grid).
     let is_volume = matches!(data, ProbeData::Volume(_));
@@ -365,7 +394,16 @@ pub fn pack_file_with(
                 })?;
                 data = crate::convert::with_coeffs(data, &to, c)?;
             }
-            let prep = prepare(&to, &data.set().coeffs, meta0.dims, meta0.valid.as_deref());
+            let prep = prepare(&to, &data.set().coeffs, meta0.dims, meta0.valid.as_deref())
+                .with_layout(opts.layout)
+                .map_err(|e| {
+                    Error::input(
+                        "<argument --layout>",
+                        "",
+                        "a layout this volume has",
+                        e.to_string(),
+                    )
+                })?;
             let (textures, stats) = prep.pack(meta0.dims, &opts.pack)?;
             (to, opts.pack.storage, None, data, prep, textures, stats)
         }
@@ -402,6 +440,7 @@ pub fn pack_file_with(
     let converted = &data.set().coeffs;
     let mut meta = volume_meta(&data);
     meta.mono_chroma = prep.chroma;
+    meta.layout = prep.layout;
     // The set is written, measured and completed in a temporary folder, then moved
     // into `dir` as a whole with the manifest last.
     let set = crate::fsio::OutputSet::create(dir, stem)?;
@@ -668,6 +707,7 @@ fn pack_file_bricks(
         budget: None,
         bricks: Some(bm),
         shader: None,
+        layout: None,
     };
     let path = dir.join(format!("{stem}.json"));
     m.shader = Some(crate::shader::brick_entry(&m, &path)?);

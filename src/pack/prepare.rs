@@ -23,6 +23,9 @@ pub struct Prepared {
     pub chroma: Option<[f32; 3]>,
     /// Invalid probes filled.
     pub filled: usize,
+    /// The texture layout's arrangement (per lobe, or antipodal pairs in double depth:
+    /// [`super::antipodal`]); set by [`Prepared::with_layout`].
+    pub layout: super::Layout,
 }
 
 /// Relative tolerance for the single-chroma test: f32 rounding of the conversion.
@@ -65,6 +68,7 @@ pub fn prepare(enc: &Encoding, coeffs: &[f32], dims: [u32; 3], valid: Option<&[b
                 slots,
                 chroma,
                 filled,
+                layout: super::Layout::PerLobe,
             }
         }
         None => Prepared {
@@ -74,18 +78,48 @@ pub fn prepare(enc: &Encoding, coeffs: &[f32], dims: [u32; 3], valid: Option<&[b
             slots: super::layout(enc),
             chroma: None,
             filled,
+            layout: super::Layout::PerLobe,
         },
     }
 }
 
 impl Prepared {
+    /// The same volume in `layout`: an error naming why when the antipodal layout does
+    /// not apply (an encoding without antipodal lobes, or a single-chroma scene, whose
+    /// scalar textures hold three lobes each).
+    pub fn with_layout(mut self, layout: super::Layout) -> Result<Prepared> {
+        if layout == super::Layout::Antipodal {
+            if self.chroma.is_some() {
+                return Err(crate::error::Error::Unsupported(format!(
+                    "the antipodal layout has no single-chroma form: this scene has one chroma, stored as {} scalar textures; pack it per lobe",
+                    self.slots.len()
+                )));
+            }
+            super::antipodal::pairs(&self.encoding)?;
+        }
+        self.layout = layout;
+        Ok(self)
+    }
+
     /// Packs with `opts`.
     pub fn pack(
         &self,
         dims: [u32; 3],
         opts: &PackOptions,
     ) -> Result<(Vec<PackedTexture>, super::PackStats)> {
-        super::pack_slots(dims, &self.slots, self.stored_cpp, &self.stored, opts)
+        match self.layout {
+            super::Layout::PerLobe => {
+                super::pack_slots(dims, &self.slots, self.stored_cpp, &self.stored, opts)
+            }
+            super::Layout::Antipodal => super::antipodal::pack(
+                dims,
+                &self.encoding,
+                &self.slots,
+                self.stored_cpp,
+                &self.stored,
+                opts,
+            ),
+        }
     }
 
     /// Decodes packed textures back to full coefficients (`encoding.coeffs_per_probe()`).
@@ -108,11 +142,17 @@ impl Prepared {
     pub fn left_out(&self, textures: &[PackedTexture], storage: Storage) -> LeftOut {
         let full = super::layout(&self.encoding).len();
         let written = textures.iter().filter(|t| t.texture.is_some()).count();
+        // Antipodal pairs are one texture each (of twice the depth).
+        let per = if self.layout == super::Layout::Antipodal {
+            2
+        } else {
+            1
+        };
         LeftOut {
             invalid_probes_filled: self.filled,
             single_chroma: self.chroma,
             textures_saved_by_chroma: full - self.slots.len(),
-            constant_textures: textures.len() - written,
+            constant_textures: (textures.len() - written) / per,
             constant_bricks: 0,
             full_bytes_per_probe: full as f64 * storage.bytes_per_texel(),
             bytes_per_probe: written as f64 * storage.bytes_per_texel(),

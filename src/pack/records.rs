@@ -38,6 +38,26 @@ pub struct ManifestTexture {
     pub bias: [f32; 3],
     /// `linear` or `sqrt` (T).
     pub transfer: String,
+    /// The antipodal layout (manifest `layout: antipodal`): the lobe stored in slices
+    /// `Z..2Z` (`size` is then [X, Y, 2Z]; `name`, `channels` and `meaning` describe
+    /// slices `0..Z`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub far: Option<FarHalf>,
+}
+
+/// The far half of an antipodal texture (`formats/pack-layouts.md`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FarHalf {
+    /// The per-lobe texture name of the far half (`c03`).
+    pub name: String,
+    /// Probe value offsets of its channels r, g, b (`null` = unused).
+    pub channels: [Option<usize>; 3],
+    /// What each channel holds, for humans.
+    pub meaning: [String; 3],
+    /// Unit direction v of the near half's lobe: a lookup in direction n reads slices
+    /// `0..Z` where `n·v ≥ 0` and slices `Z..2Z` (the lobe around −v) elsewhere.
+    pub axis: [f32; 3],
 }
 
 impl ManifestTexture {
@@ -127,6 +147,10 @@ pub struct Manifest {
     /// volume and absent in manifests written before shaders were shipped.
     #[serde(default)]
     pub shader: Option<String>,
+    /// `antipodal` for the double-depth layout of antipodal pairs (`pack --layout
+    /// antipodal`); absent for one texture per lobe.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layout: Option<String>,
 }
 
 /// The errors between probes: sample counts and the three summaries over points.

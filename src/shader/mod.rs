@@ -17,6 +17,7 @@
 //! it is constant is bound as any texture (a 1×1×1 zero texture) with scale 0 and
 //! bias = the constant.
 
+mod antipodal;
 mod bricks;
 mod translate;
 mod wgsl;
@@ -25,7 +26,7 @@ use crate::bc1::Transfer;
 use crate::encoding::{ColorSpace, Encoding};
 use crate::error::{Error, Result};
 use crate::pack::manifest::{Manifest, ManifestTexture};
-use crate::pack::{Storage, TextureSlot};
+use crate::pack::{Layout, Storage, TextureSlot};
 use std::path::Path;
 
 pub use bricks::BRICK_UNIFORM_HEADER_WORDS;
@@ -52,8 +53,12 @@ pub const UNIFORM_HEADER_FLOATS: usize = 20;
 /// f32 values per texture in the uniform block (scale vec4, bias vec4).
 pub const UNIFORM_FLOATS_PER_TEXTURE: usize = 8;
 
-/// Which shader reads a packed volume: encoding, storage (with BC1's transfer) and
-/// whether the volume is single-chroma (one scalar field times a chroma).
+/// The suffix of a shader entry for the antipodal layout (`ad-rbf/bc6h/antipodal`).
+pub const ANTIPODAL_SUFFIX: &str = "/antipodal";
+
+/// Which shader reads a packed volume: encoding, storage (with BC1's transfer),
+/// whether the volume is single-chroma (one scalar field times a chroma), and its
+/// layout (per lobe, or antipodal pairs in double depth).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShaderSpec {
     encoding: Encoding,
@@ -61,6 +66,8 @@ pub struct ShaderSpec {
     transfer: Transfer,
     mono: bool,
     slots: Vec<TextureSlot>,
+    /// The antipodal layout: per texture, the far half's slot and the near lobe's axis.
+    far: Option<Vec<(TextureSlot, [f64; 3])>>,
 }
 
 /// The single-chroma layout of `enc` (the one `pack` writes for a grey or one-tint
@@ -102,7 +109,63 @@ impl ShaderSpec {
             transfer,
             mono,
             slots,
+            far: None,
         })
+    }
+
+    /// The same shader for a volume in `layout`: an error naming why when the
+    /// antipodal layout does not apply (single-chroma, or an encoding without
+    /// antipodal lobes).
+    pub fn with_layout(mut self, layout: Layout) -> Result<Self> {
+        if layout == Layout::PerLobe {
+            self.slots = if self.mono {
+                self.slots
+            } else {
+                crate::pack::layout(&self.encoding)
+            };
+            self.far = None;
+            return Ok(self);
+        }
+        if self.mono {
+            return Err(Error::Unsupported(format!(
+                "no antipodal shader for a single-chroma {} volume (its scalar textures hold three lobes each)",
+                self.encoding.name()
+            )));
+        }
+        let full = crate::pack::layout(&self.encoding);
+        let pairs = crate::pack::antipodal::pairs(&self.encoding)?;
+        self.slots = pairs
+            .iter()
+            .map(|p| TextureSlot {
+                name: crate::pack::antipodal::pair_name(&full[p.near], &full[p.far]),
+                ..full[p.near].clone()
+            })
+            .collect();
+        self.far = Some(
+            pairs
+                .iter()
+                .map(|p| (full[p.far].clone(), p.axis))
+                .collect(),
+        );
+        Ok(self)
+    }
+
+    /// The layout the shader reads.
+    pub fn layout(&self) -> Layout {
+        if self.far.is_some() {
+            Layout::Antipodal
+        } else {
+            Layout::PerLobe
+        }
+    }
+
+    /// The texel size of the textures of a volume of `dims` probes in this layout
+    /// (antipodal: twice the depth).
+    pub fn texture_dims(&self, dims: [u32; 3]) -> [u32; 3] {
+        match self.layout() {
+            Layout::PerLobe => dims,
+            Layout::Antipodal => [dims[0], dims[1], 2 * dims[2]],
+        }
     }
 
     /// The shader that reads the volume of manifest `m` (read from `path`). An error
@@ -120,15 +183,21 @@ impl ShaderSpec {
         let storage = Storage::from_name(&m.storage)
             .map_err(|_| Error::input(path, "storage", "a storage with a shader", &m.storage))?;
         let transfer = volume_transfer(&m.textures, path, "textures")?;
-        let spec = ShaderSpec::new(&m.encoding, storage, transfer, m.mono_chroma.is_some())?;
+        let spec = ShaderSpec::new(&m.encoding, storage, transfer, m.mono_chroma.is_some())?
+            .with_layout(Layout::of_manifest(m, path)?)?;
         check_layout(&spec, &m.textures, path, "textures")?;
         Ok(spec)
     }
 
     /// The shader entry's name, as the manifest's `shader` field records it:
-    /// `ENCODING/STORAGE[-sqrt][/mono]` (e.g. `ad-rbf/bc6h`, `sh3/bc1-sqrt/mono`).
+    /// `ENCODING/STORAGE[-sqrt][/mono][/antipodal]` (e.g. `ad-rbf/bc6h`,
+    /// `sh3/bc1-sqrt/mono`, `ad-rbf/bc6h/antipodal`).
     pub fn entry(&self) -> String {
-        entry_name(&self.encoding, self.storage, self.transfer, self.mono)
+        let e = entry_name(&self.encoding, self.storage, self.transfer, self.mono);
+        match self.layout() {
+            Layout::PerLobe => e,
+            Layout::Antipodal => e + ANTIPODAL_SUFFIX,
+        }
     }
 
     /// The encoding.
@@ -153,7 +222,10 @@ impl ShaderSpec {
 
     /// The WGSL source (not validated; [`ShaderSpec::source`] validates).
     pub fn wgsl(&self) -> String {
-        wgsl::generate(self)
+        match &self.far {
+            None => wgsl::generate(self),
+            Some(far) => antipodal::generate(self, far),
+        }
     }
 
     /// The shader in `lang`, validated by `naga` (WGSL is parsed and validated too).
@@ -213,7 +285,12 @@ fn check_layout(
         ));
     }
     for (i, (t, s)) in textures.iter().zip(&spec.slots).enumerate() {
-        if t.slot.name != s.name || t.slot.channels != s.channels {
+        let far_differs = match (&spec.far, &t.far) {
+            (None, None) => false,
+            (Some(f), Some(tf)) => f[i].0.name != tf.name || f[i].0.channels != tf.channels,
+            _ => true,
+        };
+        if t.slot.name != s.name || t.slot.channels != s.channels || far_differs {
             return Err(Error::input(
                 path,
                 format!("{at}[{i}]"),
@@ -358,6 +435,8 @@ pub struct ShaderRequest {
     /// The per-brick layout (one atlas group of the encoding and storage, and constant
     /// bricks of the encoding).
     pub per_brick: bool,
+    /// Layout name (`per-lobe`, `antipodal`; default per lobe).
+    pub layout: Option<String>,
     /// Output language name.
     pub lang: String,
 }
@@ -373,11 +452,12 @@ pub fn command_source(req: &ShaderRequest) -> Result<String> {
             || req.transfer.is_some()
             || req.mono
             || req.per_brick
+            || req.layout.is_some()
         {
             return Err(Error::input(
                 "<argument --manifest>",
                 "",
-                "either --manifest or --encoding/--texture/--transfer/--mono/--per-brick",
+                "either --manifest or --encoding/--texture/--transfer/--mono/--per-brick/--layout",
                 "both",
             ));
         }
@@ -403,10 +483,28 @@ pub fn command_source(req: &ShaderRequest) -> Result<String> {
     let tex = req.texture.as_deref().ok_or_else(|| missing("--texture"))?;
     let transfer = Transfer::from_name(req.transfer.as_deref().unwrap_or("linear"))?;
     let storage = Storage::from_name(tex)?;
+    let layout = Layout::from_name(req.layout.as_deref().unwrap_or("per-lobe")).map_err(|_| {
+        Error::input(
+            "<argument --layout>",
+            "",
+            format!("one of {}", crate::pack::antipodal::LAYOUT_NAMES),
+            req.layout.clone().unwrap_or_default(),
+        )
+    })?;
     if req.per_brick {
+        if layout != Layout::PerLobe {
+            return Err(Error::input(
+                "<argument --layout>",
+                "",
+                "per-lobe with --per-brick (atlases are per lobe)",
+                layout.name(),
+            ));
+        }
         BrickShaderSpec::new(enc, storage, transfer, req.mono)?.source(lang)
     } else {
-        ShaderSpec::new(enc, storage, transfer, req.mono)?.source(lang)
+        ShaderSpec::new(enc, storage, transfer, req.mono)?
+            .with_layout(layout)?
+            .source(lang)
     }
 }
 

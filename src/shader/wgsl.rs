@@ -10,7 +10,7 @@ use crate::ico;
 use std::fmt::Write;
 
 /// An f32 literal (shortest round-trip form; always has a `.` or an exponent).
-fn lit(x: f64) -> String {
+pub(super) fn lit(x: f64) -> String {
     let v = x as f32;
     let s = format!("{v:?}");
     if s.contains('.') || s.contains('e') {
@@ -20,12 +20,12 @@ fn lit(x: f64) -> String {
     }
 }
 
-fn vec3_lit(v: [f64; 3]) -> String {
+pub(super) fn vec3_lit(v: [f64; 3]) -> String {
     format!("vec3<f32>({}, {}, {})", lit(v[0]), lit(v[1]), lit(v[2]))
 }
 
 /// A WGSL identifier for a basis (`sh3` → `sh3`, `ad-rbf` → `ad_rbf`, `sg12:4` → `sg12_4`).
-fn ident(b: &Basis) -> String {
+pub(super) fn ident(b: &Basis) -> String {
     b.name()
         .chars()
         .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
@@ -367,7 +367,7 @@ fn weights_{name}(d: vec3<f32>) -> array<f32, 36> {{
 }
 
 /// The distinct bases of `enc`'s three channels (deduplicated by name, channel order).
-fn bases_of(enc: &crate::encoding::Encoding) -> Vec<&Basis> {
+pub(super) fn bases_of(enc: &crate::encoding::Encoding) -> Vec<&Basis> {
     let mut bases: Vec<&Basis> = Vec::new();
     for c in 0..3 {
         let b = enc.channel(c);
@@ -419,7 +419,7 @@ pub(super) struct Fetch<'a> {
     pub chroma: String,
 }
 
-const COMP: [&str; 3] = ["x", "y", "z"];
+pub(super) const COMP: [&str; 3] = ["x", "y", "z"];
 
 /// Statements evaluating `f`'s textures at the coordinate `uvw` in the normalised
 /// direction `d`, ending with `return` of the RGB signal.
@@ -528,7 +528,7 @@ pub(super) fn constant_and_return(out: &mut String, enc: &crate::encoding::Encod
 
 /// `return` of the accumulated channels `acc` as RGB (the YCoCg → RGB matrix where the
 /// encoding's channels are YCoCg).
-fn to_rgb_return(out: &mut String, enc: &crate::encoding::Encoding) {
+pub(super) fn to_rgb_return(out: &mut String, enc: &crate::encoding::Encoding) {
     if !super::mixes(enc) {
         let _ = writeln!(out, "    return acc;");
         return;

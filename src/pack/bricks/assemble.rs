@@ -103,6 +103,7 @@ impl Search<'_> {
                         scale: map.scale,
                         bias: map.bias,
                         transfer: map.transfer.name().into(),
+                        far: None,
                     },
                     tex,
                 ));
