@@ -218,12 +218,15 @@ enum Cmd {
         /// Per-probe normalised layouts, each a candidate per profile: norm-bc6h, norm-bc6h-signed (an R16F scale texture times the coefficients over it in BC6H), norm-ycocg-chroma-bc1 (ad-ycocg: Co/Y, Cg/Y in BC1), or none (default: all).
         #[arg(long, value_delimiter = ',')]
         normalised: Vec<String>,
-        /// Lookups per timed GPU pass of each candidate's shader (the `gpu ns` column; 0: not timed). Without a usable adapter the column says n/a and why.
-        #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u32).range(0..=1 << 22))]
-        gpu_lookups: u32,
+        /// Lookups per timed GPU pass of each candidate's shader (the `gpu ns` column; 0: not timed). Default: 4096 on a hardware adapter, not timed on a software one (lavapipe, where it costs seconds of CPU); given, also timed there. Without a usable adapter the column says n/a and why.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1 << 22))]
+        gpu_lookups: Option<u32>,
         /// Also render each candidate's middle z-slice as lit spheres through its shader: preview_*_{reference,packed,difference}.png (volumes; needs a GPU adapter).
         #[arg(long)]
         preview: bool,
+        /// Also measure ambient-cube and the ad-* encodings in the antipodal layout (`pack --layout antipodal`: half the texture fetches), as rows antipodal-STORAGE.
+        #[arg(long)]
+        antipodal: bool,
         /// Print the JSON report on stdout instead of the table.
         #[arg(long)]
         json: bool,
@@ -399,7 +402,17 @@ fn report_out(
     Ok(())
 }
 
+/// Lookups per timed GPU pass of `report` on a hardware adapter, by default.
+const DEFAULT_GPU_LOOKUPS: usize = 4096;
+
 fn main() {
+    // The GPU work is headless: Mesa's device-select Vulkan layer (an implicit layer)
+    // orders adapters for a display and, without a session, prints "XDG_RUNTIME_DIR is
+    // invalid" on stderr. Off for this process unless the user set it; set before any
+    // thread starts.
+    if std::env::var_os("NODEVICE_SELECT").is_none() {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
     // SIGINT, SIGTERM and SIGHUP remove this run's temporary files and folders (its
     // outputs stay as they were before the run) and exit 130.
     let _ = ctrlc::set_handler(|| probepack::fsio::exit_removing_temporaries(130));
@@ -796,6 +809,7 @@ fn run() -> Result<()> {
             normalised,
             gpu_lookups,
             preview,
+            antipodal,
             json,
             sanitize,
             quiet,
@@ -803,7 +817,9 @@ fn run() -> Result<()> {
             use probepack::report::{Input, Normalised, Peer, ReportOptions};
             let mut opts = ReportOptions {
                 directions,
-                gpu_lookups: gpu_lookups as usize,
+                gpu_lookups: gpu_lookups.map_or(DEFAULT_GPU_LOOKUPS, |n| n as usize),
+                gpu_software: gpu_lookups.is_some(),
+                antipodal,
                 preview,
                 ..Default::default()
             };

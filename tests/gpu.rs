@@ -994,6 +994,8 @@ fn report_times_each_shader_and_renders_previews() {
         lookup_samples: 2000,
         peers: vec![probepack::report::Peer::ALL[1]],
         gpu_lookups: 2048,
+        // Timed on lavapipe too (a software adapter is not timed by default).
+        gpu_software: true,
         preview: true,
         // Normalised layouts have no shader yet (their cost is n/a); not timed here.
         normalised: vec![],
@@ -1208,4 +1210,42 @@ fn antipodal_files_read_back_as_the_per_lobe_layout() {
         assert!(err.contains(want) && err.contains("--layout"), "{err}");
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn report_offers_the_antipodal_layout() {
+    use probepack::report::{run, Input, Profile, ReportOptions};
+    let gpu = gpu_or_skip();
+    let data = Input::read(Path::new(ROOM), None, &Default::default()).unwrap();
+    let opts = ReportOptions {
+        encodings: vec![Encoding::from_name("ad-rbf").unwrap()],
+        storages: vec![Storage::Bc6h],
+        profiles: vec![Profile::Fast],
+        directions: 16,
+        lookup_samples: 200,
+        peers: vec![],
+        normalised: vec![],
+        gpu_lookups: 1024,
+        gpu_software: true,
+        antipodal: true,
+        ..Default::default()
+    };
+    let r = run(&data, "room", &opts).unwrap();
+    let find = |st: &str| r.candidates.iter().find(|c| c.storage == st).unwrap();
+    let (plain, ap) = (find("bc6h"), find("antipodal-bc6h"));
+    assert_eq!(plain.gpu.texture_fetches, Some(12));
+    assert_eq!(ap.gpu.texture_fetches, Some(6));
+    assert_eq!((plain.textures, ap.textures), (12, 6));
+    assert_eq!(ap.bytes_per_probe, plain.bytes_per_probe);
+    // The same coefficients in BC6H up to the pair's shared value map: the errors
+    // differ by encoder noise only.
+    let (a, b) = (ap.total.rel_rmse.mean, plain.total.rel_rmse.mean);
+    assert!((a - b).abs() < 0.1 * b, "{a} against {b}");
+    if gpu.is_some() {
+        assert!(
+            ap.gpu.ns.is_some() && plain.gpu.ns.is_some(),
+            "{:?}",
+            ap.gpu
+        );
+    }
 }

@@ -54,6 +54,9 @@ pub struct Meter {
     #[cfg(feature = "gpu")]
     gpu: std::result::Result<super::Gpu, String>,
     lookups: usize,
+    /// Why nothing is timed although lookups were asked for (a software adapter
+    /// without `software`).
+    untimed: Option<String>,
 }
 
 /// Where a packed candidate is placed for timing and previews: probe (0, 0, 0) at the
@@ -126,18 +129,32 @@ pub fn candidate_uniform(
 impl Meter {
     /// A meter timing passes of `lookups` lookups (0: nothing is timed) on the first
     /// usable adapter, opened when `lookups` > 0 or `device` (for previews); without
-    /// one, every cost says why.
-    pub fn new(lookups: usize, device: bool) -> Meter {
+    /// one, every cost says why. On a software adapter (lavapipe: a pass costs CPU
+    /// time, seconds per report) passes are timed only with `software`.
+    pub fn new(lookups: usize, device: bool, software: bool) -> Meter {
         #[cfg(not(feature = "gpu"))]
-        let _ = device;
+        let _ = (device, software);
+        #[cfg(feature = "gpu")]
+        let gpu = if lookups == 0 && !device {
+            Err("not timed (0 GPU lookups asked for)".into())
+        } else {
+            super::Gpu::new().map_err(|e| e.to_string())
+        };
+        #[cfg(feature = "gpu")]
+        let untimed = match &gpu {
+            Ok(g) if lookups > 0 && g.is_software() && !software => Some(format!(
+                "not timed on the software adapter {} by default (pass --gpu-lookups N)",
+                g.name()
+            )),
+            _ => None,
+        };
+        #[cfg(not(feature = "gpu"))]
+        let untimed = None;
         Meter {
             #[cfg(feature = "gpu")]
-            gpu: if lookups == 0 && !device {
-                Err("not timed (0 GPU lookups asked for)".into())
-            } else {
-                super::Gpu::new().map_err(|e| e.to_string())
-            },
+            gpu,
             lookups,
+            untimed,
         }
     }
 
@@ -209,6 +226,10 @@ impl Meter {
         }
         if self.lookups == 0 {
             cost.na = Some("not timed (0 GPU lookups asked for)".into());
+            return cost;
+        }
+        if let Some(why) = &self.untimed {
+            cost.na = Some(why.clone());
             return cost;
         }
         match self.time(prep, storage, dims, textures) {

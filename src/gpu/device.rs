@@ -36,6 +36,7 @@ pub struct Gpu {
     device: wgpu::Device,
     queue: wgpu::Queue,
     name: String,
+    software: bool,
     max_textures: u32,
     /// Errors outside an error scope (recorded, never a panic).
     uncaptured: Arc<Mutex<Vec<String>>>,
@@ -78,6 +79,7 @@ impl Gpu {
             device,
             queue,
             name: format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type),
+            software: info.device_type == wgpu::DeviceType::Cpu,
             max_textures: limits.max_sampled_textures_per_shader_stage,
             uncaptured,
         })
@@ -86,6 +88,12 @@ impl Gpu {
     /// Adapter name, backend and device type.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Whether the adapter is a software rasteriser (device type CPU: lavapipe,
+    /// SwiftShader), where a pass of lookups costs CPU time, not GPU time.
+    pub fn is_software(&self) -> bool {
+        self.software
     }
 
     /// The adapter's `maxSampledTexturesPerShaderStage` (Vulkan:

@@ -21,9 +21,9 @@ pub(super) struct GpuSide {
 }
 
 impl GpuSide {
-    pub(super) fn new(lookups: usize, preview: bool, input: &Input) -> GpuSide {
+    pub(super) fn new(lookups: usize, software: bool, preview: bool, input: &Input) -> GpuSide {
         // Previews need a device even when nothing is timed.
-        let meter = Meter::new(lookups, preview);
+        let meter = Meter::new(lookups, preview, software);
         let mut side = GpuSide {
             meter,
             preview,

@@ -59,6 +59,19 @@ type Stored = (
     f64,
     Option<crate::pack::between::BetweenError>,
 );
+/// The report's storage name of `st` in the antipodal layout.
+fn antipodal_name(st: Storage) -> &'static str {
+    match st {
+        Storage::Bc6h => "antipodal-bc6h",
+        Storage::Bc6hSigned => "antipodal-bc6h-signed",
+        Storage::Bc1 => "antipodal-bc1",
+        Storage::Rgba16f => "antipodal-rgba16f",
+        Storage::Rgba32f => "antipodal-rgba32f",
+        Storage::R11g11b10f => "antipodal-r11g11b10f",
+        Storage::Rgb9e5 => "antipodal-rgb9e5",
+    }
+}
+
 /// Per probe: the conversion error and, per storage, (compression, total) errors.
 type ProbeErrors = Option<(ProbeError, Vec<(ProbeError, ProbeError)>)>;
 
@@ -89,6 +102,12 @@ pub struct ReportOptions {
     pub normalised: Vec<Normalised>,
     /// Lookups per timed GPU pass (`gpu` column, [`crate::gpu::cost`]); 0: not timed.
     pub gpu_lookups: usize,
+    /// Time the passes on a software adapter too (lavapipe: seconds of CPU per
+    /// report); without it the column says why it is not timed there.
+    pub gpu_software: bool,
+    /// Also measure the encodings that have it in the antipodal layout (`pack --layout
+    /// antipodal`): rows `antipodal-STORAGE` for every storage × profile.
+    pub antipodal: bool,
     /// Render preview PNGs of each candidate of a volume through its shader
     /// ([`crate::gpu::preview`]; needs an adapter, else the report says why).
     pub preview: bool,
@@ -115,6 +134,8 @@ impl Default for ReportOptions {
             peers: Peer::ALL.to_vec(),
             normalised: Normalised::ALL.to_vec(),
             gpu_lookups: 0,
+            gpu_software: false,
+            antipodal: false,
             preview: false,
         }
     }
@@ -368,9 +389,18 @@ pub fn run_with(
         })
         .sum::<usize>()
         + opts.normalised.len() * opts.profiles.len();
-    let phase =
-        crate::progress::Phase::begin(progress, "candidates", opts.encodings.len() * per_encoding);
-    let mut gpu = gpu::GpuSide::new(opts.gpu_lookups, opts.preview, input);
+    let antipodal_encodings = opts
+        .encodings
+        .iter()
+        .filter(|e| opts.antipodal && pack::antipodal::pairs(e).is_ok())
+        .count();
+    let per_storages = per_encoding - opts.normalised.len() * opts.profiles.len();
+    let phase = crate::progress::Phase::begin(
+        progress,
+        "candidates",
+        opts.encodings.len() * per_encoding + antipodal_encodings * per_storages,
+    );
+    let mut gpu = gpu::GpuSide::new(opts.gpu_lookups, opts.gpu_software, opts.preview, input);
     // The input in each signal some candidate stores, computed once per signal.
     let mut signals: Vec<SignalInput> = Vec::new();
     let mut candidates = Vec::new();
@@ -417,7 +447,16 @@ pub fn run_with(
         // Decoded coefficients and bytes per probe written, per storage × profile.
         let mut stored: Vec<Stored> = Vec::new();
         let mut gpu_costs = Vec::new();
-        for &st in &opts.storages {
+        // With `antipodal`, the encodings that have the layout are measured in it too
+        // (rows `antipodal-STORAGE`, `pack --layout antipodal`).
+        let antipodal = opts
+            .antipodal
+            .then(|| prep.clone().with_layout(pack::Layout::Antipodal).ok())
+            .flatten();
+        let layouts = std::iter::once(&prep).chain(antipodal.as_ref());
+        for (prep, &st) in layouts.flat_map(|p| opts.storages.iter().map(move |s| (p, s))) {
+            let ap = prep.layout == pack::Layout::Antipodal;
+            let st_name = if ap { antipodal_name(st) } else { st.name() };
             let profiles: Vec<Option<Profile>> = if has_profiles(st) {
                 opts.profiles.iter().copied().map(Some).collect()
             } else {
@@ -449,14 +488,14 @@ pub fn run_with(
                     }),
                     _ => None,
                 };
-                let ev = pack::evaluate::evaluate_candidate(&prep, dims, &o, against.as_ref())?;
+                let ev = pack::evaluate::evaluate_candidate(prep, dims, &o, against.as_ref())?;
                 let label = match pr {
-                    Some(p) => format!("{}_{}_{}", enc.name(), st.name(), p.name()),
-                    None => format!("{}_{}", enc.name(), st.name()),
+                    Some(p) => format!("{}_{}_{}", enc.name(), st_name, p.name()),
+                    None => format!("{}_{}", enc.name(), st_name),
                 };
-                gpu_costs.push(gpu.candidate(&label, &prep, st, dims, &ev.textures));
+                gpu_costs.push(gpu.candidate(&label, prep, st, dims, &ev.textures));
                 stored.push((
-                    st.name(),
+                    st_name,
                     pr.map(|p| p.name()),
                     ev.decoded,
                     ms(t),
@@ -466,8 +505,8 @@ pub fn run_with(
                 phase.step(
                     1,
                     &match pr {
-                        Some(p) => format!("{} {} {}", enc.name(), st.name(), p.name()),
-                        None => format!("{} {}", enc.name(), st.name()),
+                        Some(p) => format!("{} {} {}", enc.name(), st_name, p.name()),
+                        None => format!("{} {}", enc.name(), st_name),
                     },
                 );
             }
@@ -556,6 +595,8 @@ pub fn run_with(
                     (Ok(p), _) => p.textures(),
                     // The value textures and the scale.
                     (_, Ok(_)) => ntex + 1,
+                    // Antipodal pairs share a texture.
+                    _ if st.starts_with("antipodal-") => ntex / 2,
                     _ => ntex,
                 },
                 lookup_ns: lk_ns,
