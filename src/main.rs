@@ -108,6 +108,9 @@ enum Cmd {
         /// Fit non-negative coefficients (exact over the sphere; ambient-cube, ad-linear, ad-cos2, ad-rbf, sgN): no bias in unsigned storages, no ringing below zero. With --budget, each candidate that supports it is also tried with this fit. Not with --per-brick.
         #[arg(long)]
         nonnegative: bool,
+        /// Texture layout: per-lobe (one texture per lobe or coefficient), or antipodal (ambient-cube and the ad-* encodings: each antipodal pair of lobes in one texture of twice the depth, half the texture fetches per lookup; formats/pack-layouts.md). Not with --budget or --per-brick, nor for a single-chroma scene.
+        #[arg(long, default_value = "per-lobe")]
+        layout: probepack::pack::Layout,
         /// No progress bar and no summary (errors are still printed).
         #[arg(long, short)]
         quiet: bool,
@@ -169,6 +172,9 @@ enum Cmd {
         /// The per-brick layout: brick indirection over one atlas of ENCODING/TEXTURE and constant bricks of ENCODING (use --manifest for a mixed per-brick pack).
         #[arg(long)]
         per_brick: bool,
+        /// Texture layout, as for `pack --layout`: per-lobe or antipodal.
+        #[arg(long)]
+        layout: Option<String>,
         /// Take encoding, texture, transfer and layout from a manifest written by `pack`.
         #[arg(long)]
         manifest: Option<PathBuf>,
@@ -212,12 +218,15 @@ enum Cmd {
         /// Per-probe normalised layouts, each a candidate per profile: norm-bc6h, norm-bc6h-signed (an R16F scale texture times the coefficients over it in BC6H), norm-ycocg-chroma-bc1 (ad-ycocg: Co/Y, Cg/Y in BC1), or none (default: all).
         #[arg(long, value_delimiter = ',')]
         normalised: Vec<String>,
-        /// Lookups per timed GPU pass of each candidate's shader (the `gpu ns` column; 0: not timed). Without a usable adapter the column says n/a and why.
-        #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u32).range(0..=1 << 22))]
-        gpu_lookups: u32,
+        /// Lookups per timed GPU pass of each candidate's shader (the `gpu ns` column; 0: not timed). Default: 4096 on a hardware adapter, not timed on a software one (lavapipe, where it costs seconds of CPU); given, also timed there. Without a usable adapter the column says n/a and why.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1 << 22))]
+        gpu_lookups: Option<u32>,
         /// Also render each candidate's middle z-slice as lit spheres through its shader: preview_*_{reference,packed,difference}.png (volumes; needs a GPU adapter).
         #[arg(long)]
         preview: bool,
+        /// Also measure ambient-cube and the ad-* encodings in the antipodal layout (`pack --layout antipodal`: half the texture fetches), as rows antipodal-STORAGE.
+        #[arg(long)]
+        antipodal: bool,
         /// Print the JSON report on stdout instead of the table.
         #[arg(long)]
         json: bool,
@@ -393,7 +402,17 @@ fn report_out(
     Ok(())
 }
 
+/// Lookups per timed GPU pass of `report` on a hardware adapter, by default.
+const DEFAULT_GPU_LOOKUPS: usize = 4096;
+
 fn main() {
+    // The GPU work is headless: Mesa's device-select Vulkan layer (an implicit layer)
+    // orders adapters for a display and, without a session, prints "XDG_RUNTIME_DIR is
+    // invalid" on stderr. Off for this process unless the user set it; set before any
+    // thread starts.
+    if std::env::var_os("NODEVICE_SELECT").is_none() {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
     // SIGINT, SIGTERM and SIGHUP remove this run's temporary files and folders (its
     // outputs stay as they were before the run) and exit 130.
     let _ = ctrlc::set_handler(|| probepack::fsio::exit_removing_temporaries(130));
@@ -526,6 +545,7 @@ fn run() -> Result<()> {
             per_brick,
             signal,
             nonnegative,
+            layout,
             quiet,
         } => {
             use probepack::pack::PackOptions;
@@ -555,6 +575,7 @@ fn run() -> Result<()> {
                 per_brick,
                 signal: parse_signal(signal.as_deref())?,
                 nonnegative,
+                layout,
             };
             let stem = name.unwrap_or_else(|| {
                 input
@@ -758,6 +779,7 @@ fn run() -> Result<()> {
             transfer,
             mono,
             per_brick,
+            layout,
             manifest,
             lang,
         } => {
@@ -768,6 +790,7 @@ fn run() -> Result<()> {
                 transfer,
                 mono,
                 per_brick,
+                layout,
                 lang,
             };
             print!("{}", probepack::shader::command_source(&req)?);
@@ -785,6 +808,7 @@ fn run() -> Result<()> {
             normalised,
             gpu_lookups,
             preview,
+            antipodal,
             json,
             sanitize,
             quiet,
@@ -792,7 +816,9 @@ fn run() -> Result<()> {
             use probepack::report::{Input, Normalised, Peer, ReportOptions};
             let mut opts = ReportOptions {
                 directions,
-                gpu_lookups: gpu_lookups as usize,
+                gpu_lookups: gpu_lookups.map_or(DEFAULT_GPU_LOOKUPS, |n| n as usize),
+                gpu_software: gpu_lookups.is_some(),
+                antipodal,
                 preview,
                 ..Default::default()
             };

@@ -625,6 +625,7 @@ mod tests {
             per_brick: None,
             signal: None,
             nonnegative: false,
+            layout: Default::default(),
         }
     }
 

@@ -36,6 +36,7 @@ pub struct Gpu {
     device: wgpu::Device,
     queue: wgpu::Queue,
     name: String,
+    software: bool,
     max_textures: u32,
     /// Errors outside an error scope (recorded, never a panic).
     uncaptured: Arc<Mutex<Vec<String>>>,
@@ -78,6 +79,7 @@ impl Gpu {
             device,
             queue,
             name: format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type),
+            software: info.device_type == wgpu::DeviceType::Cpu,
             max_textures: limits.max_sampled_textures_per_shader_stage,
             uncaptured,
         })
@@ -86,6 +88,12 @@ impl Gpu {
     /// Adapter name, backend and device type.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Whether the adapter is a software rasteriser (device type CPU: lavapipe,
+    /// SwiftShader), where a pass of lookups costs CPU time, not GPU time.
+    pub fn is_software(&self) -> bool {
+        self.software
     }
 
     /// The adapter's `maxSampledTexturesPerShaderStage` (Vulkan:
@@ -234,7 +242,8 @@ fn le_bytes<T: Copy, const N: usize>(v: &[T], f: impl Fn(T) -> [u8; N]) -> Vec<u
 impl Gpu {
     /// Binds a per-volume layout held in memory: `textures[k]` is texture k of
     /// `spec` (`None` for one left out as constant: a 1×1×1 zero texture is bound),
-    /// each created at [`shader::allocated_size`] of `dims` in `storage`; `uniform` is
+    /// each created at [`shader::allocated_size`] of [`ShaderSpec::texture_dims`] of
+    /// `dims` (the probes) in `storage`; `uniform` is
     /// the `ProbeVolume` block ([`shader::uniform_block`]).
     pub fn bind_volume(
         &self,
@@ -254,7 +263,7 @@ impl Gpu {
             )));
         }
         let pipeline = compile(self, &entry, spec.wgsl())?;
-        let alloc = shader::allocated_size(storage, dims);
+        let alloc = shader::allocated_size(storage, spec.texture_dims(dims));
         let zero = Texture::from_f32(
             TextureFormat::Rgba32Float,
             1,

@@ -45,6 +45,9 @@ pub struct PackFileOptions {
     /// encoding must support it; with a budget, every candidate that supports it is
     /// also tried with the non-negative fit (a budget dimension). Not with `per_brick`.
     pub nonnegative: bool,
+    /// The textures' layout ([`super::Layout`]): per lobe, or antipodal pairs in
+    /// double-depth textures (`pack::antipodal`; not with `budget` or `per_brick`).
+    pub layout: super::Layout,
 }
 
 impl PackFileOptions {
@@ -67,6 +70,7 @@ impl PackFileOptions {
             per_brick: None,
             signal: None,
             nonnegative: false,
+            layout: super::Layout::PerLobe,
         }
     }
 }
@@ -102,6 +106,7 @@ pub fn volume_meta(data: &ProbeData) -> VolumeMeta {
             convention,
             valid: Some(v.valid.clone()),
             mono_chroma: None,
+            layout: super::Layout::PerLobe,
         },
         ProbeData::Set(s) => VolumeMeta {
             dims: [s.probe_count() as u32, 1, 1],
@@ -110,6 +115,7 @@ pub fn volume_meta(data: &ProbeData) -> VolumeMeta {
             convention,
             valid: None,
             mono_chroma: None,
+            layout: super::Layout::PerLobe,
         },
     }
 }
@@ -287,6 +293,29 @@ pub fn pack_file_with(
             "--per-brick",
         ));
     }
+    if opts.layout == super::Layout::Antipodal {
+        let with = if opts.per_brick.is_some() {
+            Some("--per-brick")
+        } else {
+            opts.budget.as_ref().map(|_| "--budget")
+        };
+        if let Some(w) = with {
+            return Err(Error::input(
+                "<argument --layout>",
+                "",
+                "antipodal for one encoding (not with --budget or --per-brick)",
+                w,
+            ));
+        }
+        super::antipodal::pairs(&opts.encoding).map_err(|e| {
+            Error::input(
+                "<argument --layout>",
+                "",
+                "an encoding with antipodal lobes",
+                e.to_string(),
+            )
+        })?;
+    }
     // Between probes is measured on volumes (a probe set has no grid).
     let is_volume = matches!(data, ProbeData::Volume(_));
     if let Some(b) = opts.budget.as_ref().filter(|b| b.has_between()) {
@@ -438,8 +467,25 @@ pub fn pack_file_with(
                 })?;
                 data = crate::convert::with_coeffs(data, &to, c)?;
             }
-            let prep = prepare(&to, &data.set().coeffs, meta0.dims, meta0.valid.as_deref());
+            let prep = prepare(&to, &data.set().coeffs, meta0.dims, meta0.valid.as_deref())
+                .with_layout(opts.layout)
+                .map_err(|e| {
+                    Error::input(
+                        "<argument --layout>",
+                        "",
+                        "a layout this volume has",
+                        e.to_string(),
+                    )
+                })?;
             let (textures, scale, stats) = if opts.pack.storage.normalised().is_some() {
+                if opts.layout != super::Layout::PerLobe {
+                    return Err(Error::input(
+                        "<argument --layout>",
+                        "",
+                        "per-lobe with a normalised storage (its scale texture has no antipodal form)",
+                        opts.layout.name(),
+                    ));
+                }
                 let ev = evaluate_candidate(&prep, meta0.dims, &opts.pack, None)?;
                 (ev.textures, ev.scale, ev.stats)
             } else {
@@ -489,6 +535,7 @@ pub fn pack_file_with(
     let converted = &data.set().coeffs;
     let mut meta = volume_meta(&data);
     meta.mono_chroma = prep.chroma;
+    meta.layout = prep.layout;
     // The set is written, measured and completed in a temporary folder, then moved
     // into `dir` as a whole with the manifest last.
     let set = crate::fsio::OutputSet::create(dir, stem)?;
@@ -761,6 +808,7 @@ fn pack_file_bricks(
         bricks: Some(bm),
         shader: None,
         probe_scale: None,
+        layout: None,
     };
     let path = dir.join(format!("{stem}.json"));
     m.shader = Some(crate::shader::brick_entry(&m, &path)?);

@@ -112,6 +112,7 @@ impl Search<'_> {
                         scale: map.scale,
                         bias: map.bias,
                         transfer: map.transfer.name().into(),
+                        far: None,
                     },
                     tex,
                 ));
