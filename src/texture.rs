@@ -25,6 +25,20 @@ pub const MAX_DIMENSION: u32 = 1 << 16;
 /// even; the step below the maximum is 32).
 pub const HALF_MAX: f32 = 65504.0;
 
+/// Clamps `v` to ±[`HALF_MAX`] when its magnitude is beyond it (±Inf included; the sign
+/// is kept) and says whether it did; NaN and values in range are left alone. The one
+/// f16 clamp: the RGBA16F and BC6H encoders and the stability battery
+/// (`stability::clamp_to_f16_range`) call it.
+#[inline]
+pub fn clamp_to_half(v: &mut f32) -> bool {
+    if v.abs() > HALF_MAX {
+        *v = HALF_MAX.copysign(*v);
+        true
+    } else {
+        false
+    }
+}
+
 /// Pixel format of a [`Texture`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TextureFormat {

@@ -481,6 +481,38 @@ fn f16_overflow_threshold() {
 }
 
 #[test]
+fn f16_clamp_is_the_encoders() {
+    // Spec values: beyond ±65504 (±Inf included) becomes ±65504 and is counted; NaN and
+    // values in range are untouched.
+    let mut v = [
+        65504.0f32,
+        65504.01,
+        -1e5,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+        -1.5,
+    ];
+    let mut stats = stability::SanitizeStats::default();
+    stability::clamp_to_f16_range(&mut v, &mut stats);
+    assert_eq!(stats.clamped, 4);
+    assert_eq!(&v[..5], &[65504.0, 65504.0, -65504.0, 65504.0, -65504.0]);
+    assert!(v[5].is_nan());
+    assert_eq!(v[6], -1.5);
+    // The RGBA16F encoder clamps the same values and counts the same number.
+    let texels = [[65504.01f32, -1e5, f32::INFINITY], [-1.5, 0.0, 65504.0]];
+    let codec = probepack::Storage::Rgba16f.codec();
+    let opts = probepack::PackOptions::default();
+    let (tex, clamps) = codec.encode([2, 1, 1], &texels, &opts, "t").unwrap();
+    assert_eq!(clamps.above_max, 3);
+    let back = codec.decode(&tex).unwrap();
+    assert_eq!(
+        back,
+        vec![[65504.0, -65504.0, 65504.0], [-1.5, 0.0, 65504.0]]
+    );
+}
+
+#[test]
 fn sanitize_error_names_file_and_index() {
     let mut v = vec![0.5f32, 1.0, f32::INFINITY];
     let e = sanitize(&mut v, NonFinitePolicy::Reject, "probes.bin").unwrap_err();

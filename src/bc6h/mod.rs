@@ -228,17 +228,13 @@ fn sanitize(
     } else {
         v
     };
-    let v = match variant {
-        Bc6hVariant::Unsigned if v < 0.0 => {
-            st.negatives_clamped += 1;
-            0.0
-        }
-        _ if v.abs() > HALF_MAX => {
-            st.above_max_clamped += 1;
-            HALF_MAX.copysign(v)
-        }
-        _ => v,
-    };
+    let mut v = v;
+    if variant == Bc6hVariant::Unsigned && v < 0.0 {
+        st.negatives_clamped += 1;
+        v = 0.0;
+    } else if crate::texture::clamp_to_half(&mut v) {
+        st.above_max_clamped += 1;
+    }
     Ok(v)
 }
 

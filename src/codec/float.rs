@@ -6,7 +6,7 @@
 
 use super::{Clamps, Codec, PackOptions, RangeMap, Storage, Transfer};
 use crate::error::Result;
-use crate::texture::{Texture, TextureFormat, TextureShape, HALF_MAX};
+use crate::texture::{clamp_to_half, Texture, TextureFormat, TextureShape};
 
 /// An uncompressed RGBA float format.
 #[derive(Debug, Clone, Copy)]
@@ -77,8 +77,7 @@ impl Codec for Float {
         if self.half {
             // A value that rounds just past the half range after mapping.
             for x in v.iter_mut() {
-                if x.abs() > HALF_MAX {
-                    *x = x.clamp(-HALF_MAX, HALF_MAX);
+                if clamp_to_half(x) {
                     clamps.above_max += 1;
                 }
             }

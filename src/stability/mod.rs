@@ -16,7 +16,8 @@
 //! amplifies in the L2 norm). Other cases state their own measure in their note.
 //!
 //! **Policies.** [`sanitize`] (non-finite input: an error by default, or replaced by 0
-//! and counted), [`clamp_to_f16_range`] and [`count_f16_overflow`] (f16 storage),
+//! and counted), [`clamp_to_f16_range`] (the encoders' own f16 clamp) and
+//! [`count_f16_overflow`] (f16 storage),
 //! [`normalize_direction`] (robust to under/overflow), [`nnls::fit_nonnegative`]
 //! (Lawson–Hanson non-negative least squares), [`dering::dering_sh`] (SH windowing).
 //!
@@ -142,7 +143,7 @@ pub use crate::error::NonFinitePolicy;
 pub struct SanitizeStats {
     /// Non-finite values replaced by 0.
     pub replaced: u64,
-    /// Finite values beyond ±[`F16_MAX`] clamped to it (f16 storage only).
+    /// Values beyond ±[`F16_MAX`] (±Inf included) clamped to it (f16 storage only).
     pub clamped: u64,
 }
 
@@ -171,12 +172,13 @@ pub fn count_f16_overflow(values: &[f32]) -> u64 {
         .count() as u64
 }
 
-/// Clamps finite values beyond ±[`F16_MAX`] to ±[`F16_MAX`] before f16 storage, counting
-/// them in `stats.clamped`. Non-finite values are left alone (run [`sanitize`] first).
+/// Clamps values beyond ±[`F16_MAX`] to ±[`F16_MAX`] before f16 storage, counting them
+/// in `stats.clamped`: [`crate::texture::clamp_to_half`], the clamp the RGBA16F and BC6H
+/// encoders run, value by value. ±Inf is clamped too, as the encoders do; NaN is left
+/// alone (run [`sanitize`] first).
 pub fn clamp_to_f16_range(values: &mut [f32], stats: &mut SanitizeStats) {
     for v in values.iter_mut() {
-        if v.is_finite() && v.abs() > F16_MAX {
-            *v = F16_MAX.copysign(*v);
+        if crate::texture::clamp_to_half(v) {
             stats.clamped += 1;
         }
     }
