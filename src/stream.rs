@@ -52,17 +52,10 @@ pub fn streamable(
     if opts.from.is_some_and(|k| k != FormatKind::NativeBin) {
         return Ok(None);
     }
-    let mut f = File::open(input).map_err(|e| Error::io(input, e))?;
-    let len = f.metadata().map_err(|e| Error::io(input, e))?.len();
-    let mut head = Vec::with_capacity(HEADER_BYTES as usize);
-    (&mut f)
-        .take(HEADER_BYTES as u64)
-        .read_to_end(&mut head)
-        .map_err(|e| Error::io(input, e))?;
-    if !head.starts_with(&native_bin::MAGIC) {
+    let f = File::open(input).map_err(|e| Error::io(input, e))?;
+    let Some(h) = read_header(input, f)? else {
         return Ok(None);
-    }
-    let h = native_bin::parse_header(input, &head, len)?;
+    };
     let frame_change = sh_order(&h.encoding).is_some() && !h.convention.frame.is_canonical();
     // Irradiance SH to radiance is refused for the first probe with data in a band of
     // Â_l = 0; the in-memory path names that probe by its index in the file.
@@ -106,22 +99,7 @@ pub(crate) fn convert_ppvol_runs(
     run_bytes: usize,
 ) -> Result<ConvertReport> {
     crate::probe::stored_coeffs(to)?;
-    if h.is_volume {
-        check_grid(input, h)?;
-    }
-    // The per-set checks of the in-memory reader (encoding known, values per probe,
-    // convention), on no probes: they depend on the header alone.
-    let from = ProbeSet::new_checked(
-        h.encoding.clone(),
-        h.convention,
-        Vec::new(),
-        h.coeffs_per_probe,
-        None,
-        input,
-        NonFinitePolicy::Reject,
-    )?
-    .0
-    .encoding;
+    let from = check_header(input, h)?;
     let in_probe_bytes = h.coeffs_per_probe * h.value_bytes();
     let run_probes = (run_bytes / in_probe_bytes).max(1);
     let policy = opts.read.non_finite;
@@ -340,6 +318,41 @@ pub(crate) fn finite_values(
         }
     }
     Ok(replaced)
+}
+
+/// The checked header of `f`, the open file `input`; `None` when it is not a `.ppvol`
+/// file (no magic).
+pub(crate) fn read_header(input: &Path, mut f: File) -> Result<Option<Header>> {
+    let len = f.metadata().map_err(|e| Error::io(input, e))?.len();
+    let mut head = Vec::with_capacity(HEADER_BYTES as usize);
+    (&mut f)
+        .take(u64::from(HEADER_BYTES))
+        .read_to_end(&mut head)
+        .map_err(|e| Error::io(input, e))?;
+    if !head.starts_with(&native_bin::MAGIC) {
+        return Ok(None);
+    }
+    native_bin::parse_header(input, &head, len).map(Some)
+}
+
+/// The checks of the in-memory reader that depend on a `.ppvol` header alone: the grid
+/// (for a volume) and the per-set checks (encoding known, values per probe, convention),
+/// run on no probes. Returns the stored encoding.
+pub(crate) fn check_header(input: &Path, h: &Header) -> Result<Encoding> {
+    if h.is_volume {
+        check_grid(input, h)?;
+    }
+    Ok(ProbeSet::new_checked(
+        h.encoding.clone(),
+        h.convention,
+        Vec::new(),
+        h.coeffs_per_probe,
+        None,
+        input,
+        NonFinitePolicy::Reject,
+    )?
+    .0
+    .encoding)
 }
 
 /// The grid checks of [`crate::probe::ProbeVolume::new`] that do not need the payload.

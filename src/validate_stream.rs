@@ -29,7 +29,7 @@
 
 use crate::encoding::Encoding;
 use crate::error::{Error, Result};
-use crate::io::native_bin::{self, Header, HEADER_BYTES};
+use crate::io::native_bin::{Header, HEADER_BYTES};
 use crate::io::{FormatKind, ProbeData, ReadOptions};
 use crate::metrics::{compare_probes, DirectionSet, Metric};
 use crate::pack::between::{self, FilterSet, FilterTexture, Point, INTERIOR};
@@ -79,38 +79,18 @@ pub fn plan(
     if m.bricks.is_some() || from.is_some_and(|k| k != FormatKind::NativeBin) {
         return Ok(None);
     }
-    let Ok(mut f) = File::open(input) else {
+    let Ok(f) = File::open(input) else {
         // The in-memory reader names the error.
         return Ok(None);
     };
-    let len = f.metadata().map_err(|e| Error::io(input, e))?.len();
-    let mut head = Vec::with_capacity(HEADER_BYTES as usize);
-    (&mut f)
-        .take(u64::from(HEADER_BYTES))
-        .read_to_end(&mut head)
-        .map_err(|e| Error::io(input, e))?;
-    if !head.starts_with(&native_bin::MAGIC) {
+    let Some(h) = crate::stream::read_header(input, f)? else {
         return Ok(None);
-    }
-    let h = native_bin::parse_header(input, &head, len)?;
+    };
     let frame_change = sh_order(&h.encoding).is_some() && !h.convention.frame.is_canonical();
     if frame_change || h.count == 0 || (h.is_volume && h.axis != AxisOrder::Xyz) {
         return Ok(None);
     }
-    if h.is_volume {
-        crate::stream::check_grid(input, &h)?;
-    }
-    let from_enc = ProbeSet::new_checked(
-        h.encoding.clone(),
-        h.convention,
-        Vec::new(),
-        h.coeffs_per_probe,
-        None,
-        input,
-        NonFinitePolicy::Reject,
-    )?
-    .0
-    .encoding;
+    let from_enc = crate::stream::check_header(input, &h)?;
     if m.probes() != h.count {
         return Err(Error::input(
             manifest,
@@ -556,6 +536,7 @@ impl Gather {
 mod tests {
     use super::*;
     use crate::codec::{PackOptions, Storage};
+    use crate::io::native_bin;
     use crate::pack::pipeline::{pack_file, PackFileOptions};
     use crate::probe::{Convention, ProbeVolume};
     use crate::validate::{validate, Thresholds};
