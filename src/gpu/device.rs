@@ -94,6 +94,42 @@ impl Gpu {
         self.max_textures
     }
 
+    /// The volume bind group of `pipeline`: the sampler and the uniform buffer, the
+    /// `buffers` after them, then the texture `views` from binding `first` on.
+    fn volume_group<'a>(
+        &self,
+        entry: &str,
+        pipeline: &wgpu::ComputePipeline,
+        (sampler, uniform): (&'a wgpu::Sampler, &'a wgpu::Buffer),
+        buffers: Vec<wgpu::BindGroupEntry<'a>>,
+        (views, first): (&'a [wgpu::TextureView], u32),
+    ) -> Result<wgpu::BindGroup> {
+        let mut entries = vec![
+            wgpu::BindGroupEntry {
+                binding: shader::SAMPLER_BINDING,
+                resource: wgpu::BindingResource::Sampler(sampler),
+            },
+            wgpu::BindGroupEntry {
+                binding: shader::UNIFORM_BINDING,
+                resource: uniform.as_entire_binding(),
+            },
+        ];
+        entries.extend(buffers);
+        for (k, v) in views.iter().enumerate() {
+            entries.push(wgpu::BindGroupEntry {
+                binding: first + k as u32,
+                resource: wgpu::BindingResource::TextureView(v),
+            });
+        }
+        self.scoped(&format!("shader {entry}: bind group"), || {
+            self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: None,
+                layout: &pipeline.get_bind_group_layout(shader::VOLUME_GROUP),
+                entries: &entries,
+            })
+        })
+    }
+
     /// Runs `f` in a validation error scope: its wgpu errors become an error naming
     /// `what`.
     fn scoped<T>(&self, what: &str, f: impl FnOnce() -> T) -> Result<T> {
@@ -279,29 +315,13 @@ impl Gpu {
             &le_bytes(uniform, f32::to_le_bytes),
             wgpu::BufferUsages::UNIFORM,
         );
-        let mut entries = vec![
-            wgpu::BindGroupEntry {
-                binding: shader::SAMPLER_BINDING,
-                resource: wgpu::BindingResource::Sampler(&sampler),
-            },
-            wgpu::BindGroupEntry {
-                binding: shader::UNIFORM_BINDING,
-                resource: ubuf.as_entire_binding(),
-            },
-        ];
-        for (k, v) in views.iter().enumerate() {
-            entries.push(wgpu::BindGroupEntry {
-                binding: shader::TEXTURE_BINDING0 + k as u32,
-                resource: wgpu::BindingResource::TextureView(v),
-            });
-        }
-        let volume = self.scoped(&format!("shader {entry}: bind group"), || {
-            self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: None,
-                layout: &pipeline.get_bind_group_layout(shader::VOLUME_GROUP),
-                entries: &entries,
-            })
-        })?;
+        let volume = self.volume_group(
+            &entry,
+            &pipeline,
+            (&sampler, &ubuf),
+            Vec::new(),
+            (&views, shader::TEXTURE_BINDING0),
+        )?;
         Ok(Bound {
             entry,
             pipeline,
@@ -384,39 +404,23 @@ impl Gpu {
             &le_bytes(&constants, f32::to_le_bytes),
             wgpu::BufferUsages::STORAGE,
         );
-        let mut entries = vec![
-            wgpu::BindGroupEntry {
-                binding: shader::SAMPLER_BINDING,
-                resource: wgpu::BindingResource::Sampler(&sampler),
-            },
-            wgpu::BindGroupEntry {
-                binding: shader::UNIFORM_BINDING,
-                resource: ubuf.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: shader::BRICK_TABLE_BINDING,
-                resource: tbuf.as_entire_binding(),
-            },
-        ];
+        let mut buffers = vec![wgpu::BindGroupEntry {
+            binding: shader::BRICK_TABLE_BINDING,
+            resource: tbuf.as_entire_binding(),
+        }];
         if !spec.constants().is_empty() {
-            entries.push(wgpu::BindGroupEntry {
+            buffers.push(wgpu::BindGroupEntry {
                 binding: shader::BRICK_CONSTANTS_BINDING,
                 resource: cbuf.as_entire_binding(),
             });
         }
-        for (k, v) in views.iter().enumerate() {
-            entries.push(wgpu::BindGroupEntry {
-                binding: shader::BRICK_TEXTURE_BINDING0 + k as u32,
-                resource: wgpu::BindingResource::TextureView(v),
-            });
-        }
-        let volume = self.scoped(&format!("shader {entry}: bind group"), || {
-            self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: None,
-                layout: &pipeline.get_bind_group_layout(shader::VOLUME_GROUP),
-                entries: &entries,
-            })
-        })?;
+        let volume = self.volume_group(
+            &entry,
+            &pipeline,
+            (&sampler, &ubuf),
+            buffers,
+            (&views, shader::BRICK_TEXTURE_BINDING0),
+        )?;
         Ok((
             Bound {
                 entry,
