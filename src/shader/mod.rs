@@ -246,12 +246,12 @@ pub fn entry_name(encoding: &Encoding, storage: Storage, transfer: Transfer, mon
 /// width and height up to whole 4×4 blocks (the file's blocks cover them), other
 /// formats are `dims`.
 pub fn allocated_size(storage: Storage, dims: [u32; 3]) -> [u32; 3] {
-    match storage {
-        Storage::Bc1 | Storage::Bc6h | Storage::Bc6hSigned => {
-            [dims[0].div_ceil(4) * 4, dims[1].div_ceil(4) * 4, dims[2]]
-        }
-        Storage::Rgba16f | Storage::Rgba32f | Storage::R11g11b10f | Storage::Rgb9e5 => dims,
-    }
+    let (bw, bh) = storage.format().block_dims();
+    [
+        dims[0].div_ceil(bw) * bw,
+        dims[1].div_ceil(bh) * bh,
+        dims[2],
+    ]
 }
 
 /// The `ProbeVolume` uniform block of manifest `m` as f32 values (std140 layout:
