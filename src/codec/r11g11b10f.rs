@@ -15,12 +15,51 @@ use super::{Clamps, Codec, PackOptions, RangeMap, Storage};
 use crate::error::{Error, Result};
 use crate::texture::{Texture, TextureFormat, TextureShape};
 
-/// The R11G11B10F codec (`r11g11b10f`).
+/// A codec of 32-bit packed float texels (R11G11B10F here, RGB9E5 in `rgb9e5.rs`):
+/// what differs between them is its registration, the channels' largest values and the
+/// texel code; the value mapping, the counted clamps and the words are this one codec.
 #[derive(Debug, Clone, Copy)]
-pub struct R11g11b10f;
+pub struct Packed32 {
+    storage: Storage,
+    name: &'static str,
+    format: TextureFormat,
+    channel_max: fn() -> [f32; 3],
+    encode_texel: fn([f32; 3]) -> u32,
+    decode_texel: fn(u32) -> [f32; 3],
+}
 
-/// The registered instance.
-pub const R11G11B10F: R11g11b10f = R11g11b10f;
+impl Packed32 {
+    /// The codec of `format` (registered as `storage`, named `name`): texels clamped
+    /// to `0..=channel_max()` per channel, then packed by `encode_texel` and read back
+    /// by `decode_texel`.
+    pub(crate) const fn new(
+        storage: Storage,
+        name: &'static str,
+        format: TextureFormat,
+        channel_max: fn() -> [f32; 3],
+        encode_texel: fn([f32; 3]) -> u32,
+        decode_texel: fn(u32) -> [f32; 3],
+    ) -> Packed32 {
+        Packed32 {
+            storage,
+            name,
+            format,
+            channel_max,
+            encode_texel,
+            decode_texel,
+        }
+    }
+}
+
+/// The R11G11B10F codec (`r11g11b10f`), the registered instance.
+pub const R11G11B10F: Packed32 = Packed32::new(
+    Storage::R11g11b10f,
+    "r11g11b10f",
+    TextureFormat::Rg11b10Float,
+    channel_max,
+    encode_texel,
+    decode_texel,
+);
 
 /// Mantissa bits of the R, G and B fields.
 pub const MANTISSA_BITS: [u32; 3] = [6, 6, 5];
@@ -144,17 +183,17 @@ pub(crate) fn packed_words(t: &Texture, format: TextureFormat) -> Result<Vec<u32
         .collect())
 }
 
-impl Codec for R11g11b10f {
+impl Codec for Packed32 {
     fn storage(&self) -> Storage {
-        Storage::R11g11b10f
+        self.storage
     }
 
     fn name(&self) -> &'static str {
-        "r11g11b10f"
+        self.name
     }
 
     fn format(&self) -> TextureFormat {
-        TextureFormat::Rg11b10Float
+        self.format
     }
 
     fn bytes_per_texel(&self) -> f64 {
@@ -162,7 +201,7 @@ impl Codec for R11g11b10f {
     }
 
     fn value_map(&self, texels: &[[f32; 3]], _: &PackOptions) -> Result<RangeMap> {
-        Ok(RangeMap::float_range(texels, true, channel_max()))
+        Ok(RangeMap::float_range(texels, true, (self.channel_max)()))
     }
 
     fn encode(
@@ -174,19 +213,19 @@ impl Codec for R11g11b10f {
     ) -> Result<(Texture, Clamps)> {
         check_finite(mapped, name)?;
         let mut clamps = Clamps::default();
-        let max = channel_max();
+        let max = (self.channel_max)();
         let words: Vec<u32> = mapped
             .iter()
-            .map(|&m| encode_texel(clamp_counted(m, max, &mut clamps)))
+            .map(|&m| (self.encode_texel)(clamp_counted(m, max, &mut clamps)))
             .collect();
-        let t = packed_texture(self.format(), dims, words.into_iter())?;
+        let t = packed_texture(self.format, dims, words.into_iter())?;
         Ok((t, clamps))
     }
 
     fn decode(&self, t: &Texture) -> Result<Vec<[f32; 3]>> {
-        Ok(packed_words(t, self.format())?
+        Ok(packed_words(t, self.format)?
             .into_iter()
-            .map(decode_texel)
+            .map(self.decode_texel)
             .collect())
     }
 }

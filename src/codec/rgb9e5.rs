@@ -13,17 +13,19 @@
 //! unless the data exceed 65408). The channels share an exponent, so a texel's
 //! small channels get the step of its largest one.
 
-use super::r11g11b10f::{check_finite, clamp_counted, packed_texture, packed_words};
-use super::{Clamps, Codec, PackOptions, RangeMap, Storage};
-use crate::error::Result;
-use crate::texture::{Texture, TextureFormat};
+use super::r11g11b10f::Packed32;
+use super::Storage;
+use crate::texture::TextureFormat;
 
-/// The RGB9E5 codec (`rgb9e5`).
-#[derive(Debug, Clone, Copy)]
-pub struct Rgb9e5;
-
-/// The registered instance.
-pub const RGB9E5: Rgb9e5 = Rgb9e5;
+/// The RGB9E5 codec (`rgb9e5`), the registered instance.
+pub const RGB9E5: Packed32 = Packed32::new(
+    Storage::Rgb9e5,
+    "rgb9e5",
+    TextureFormat::Rgb9e5Float,
+    || [MAX; 3],
+    encode_texel,
+    decode_texel,
+);
 
 /// Mantissa bits.
 const N: i32 = 9;
@@ -64,52 +66,6 @@ pub fn decode_texel(t: u32) -> [f32; 3] {
     let e = (t >> 27) as i32;
     let step = 2f32.powi(e - B - N);
     [0, 9, 18].map(|s| ((t >> s) & 0x1FF) as f32 * step)
-}
-
-impl Codec for Rgb9e5 {
-    fn storage(&self) -> Storage {
-        Storage::Rgb9e5
-    }
-
-    fn name(&self) -> &'static str {
-        "rgb9e5"
-    }
-
-    fn format(&self) -> TextureFormat {
-        TextureFormat::Rgb9e5Float
-    }
-
-    fn bytes_per_texel(&self) -> f64 {
-        4.0
-    }
-
-    fn value_map(&self, texels: &[[f32; 3]], _: &PackOptions) -> Result<RangeMap> {
-        Ok(RangeMap::float_range(texels, true, [MAX; 3]))
-    }
-
-    fn encode(
-        &self,
-        dims: [u32; 3],
-        mapped: &[[f32; 3]],
-        _: &PackOptions,
-        name: &str,
-    ) -> Result<(Texture, Clamps)> {
-        check_finite(mapped, name)?;
-        let mut clamps = Clamps::default();
-        let words: Vec<u32> = mapped
-            .iter()
-            .map(|&m| encode_texel(clamp_counted(m, [MAX; 3], &mut clamps)))
-            .collect();
-        let t = packed_texture(self.format(), dims, words.into_iter())?;
-        Ok((t, clamps))
-    }
-
-    fn decode(&self, t: &Texture) -> Result<Vec<[f32; 3]>> {
-        Ok(packed_words(t, self.format())?
-            .into_iter()
-            .map(decode_texel)
-            .collect())
-    }
 }
 
 #[cfg(test)]
