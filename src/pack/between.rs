@@ -348,17 +348,28 @@ pub fn measure_volume(
     if points.is_empty() {
         return None;
     }
-    let set = DirectionSet::fibonacci(directions);
-    let errs = point_errors(
-        &set,
-        input_enc,
-        input,
-        dims,
-        &points,
+    Some(measure_points(
+        directions,
+        (input_enc, input, dims),
+        (&points, stride),
         std::slice::from_ref(&fs.encoding),
         &|i| (0, fs.coeffs_at(points[i].cell, points[i].f)),
-    );
-    Some(summarize_points(&errs, stride))
+    ))
+}
+
+/// The between error at `points` (from [`sample_points`], `stride` apart) of a `dims`
+/// volume against the blend of `input` (encoding `input_enc`), on `directions`
+/// Fibonacci directions per point: [`point_errors`] summarised. `test` as there.
+pub fn measure_points(
+    directions: usize,
+    (input_enc, input, dims): (&Encoding, &[f32], [u32; 3]),
+    (points, stride): (&[Point], usize),
+    encodings: &[Encoding],
+    test: &(dyn Fn(usize) -> (usize, Vec<f64>) + Sync),
+) -> BetweenError {
+    let set = DirectionSet::fibonacci(directions);
+    let errs = point_errors(&set, input_enc, input, dims, points, encodings, test);
+    summarize_points(&errs, stride)
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@ use super::{BrickEntry, BrickGrid, BrickGroup, BrickManifest, MAX_BRICK};
 use crate::encoding::{Converter, Encoding};
 use crate::error::{Error, Result};
 use crate::metrics::{compare_probes, summarize, DirectionSet, ProbeError};
-use crate::pack::between::{point_errors, raw_texels, sample_points, FilterSet, FilterTexture};
+use crate::pack::between::{measure_points, raw_texels, sample_points, FilterSet, FilterTexture};
 use crate::pack::records::{BetweenError, PackError};
 use crate::pack::Storage;
 use std::path::Path;
@@ -192,17 +192,13 @@ impl BrickVolume {
             let l = [0, 1, 2].map(|a| p.cell[a] - o[a]);
             reads.push(self.lookup(b, l, p.f)?);
         }
-        let set = DirectionSet::fibonacci(directions);
-        let errs = point_errors(
-            &set,
-            input_enc,
-            input,
-            dims,
-            &points,
+        Ok(Some(measure_points(
+            directions,
+            (input_enc, input, dims),
+            (&points, stride),
             &self.encodings,
             &|i| reads[i].clone(),
-        );
-        Ok(Some(crate::pack::between::summarize_points(&errs, stride)))
+        )))
     }
 }
 
