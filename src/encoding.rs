@@ -567,15 +567,9 @@ mod tests {
 
     /// Small deterministic generator (xorshift64*) of values in [-2, 2).
     fn values(seed: u64, n: usize) -> Vec<f32> {
-        let mut x = seed | 1;
-        (0..n)
-            .map(|_| {
-                x ^= x >> 12;
-                x ^= x << 25;
-                x ^= x >> 27;
-                let u = x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40;
-                u as f32 / (1u64 << 24) as f32 * 4.0 - 2.0
-            })
+        crate::testutil::unit_f32(seed, n)
+            .into_iter()
+            .map(|u| u * 4.0 - 2.0)
             .collect()
     }
 

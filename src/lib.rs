@@ -78,6 +78,8 @@ pub mod stream;
 pub mod stream_summary;
 #[doc(hidden)]
 pub mod table;
+#[cfg(test)]
+mod testutil;
 pub mod texture;
 pub mod validate;
 #[doc(hidden)]

@@ -385,14 +385,9 @@ mod tests {
 
     /// Deterministic values in [-1, 1) (xorshift64*).
     fn values(seed: u64, n: usize) -> Vec<f32> {
-        let mut x = seed | 1;
-        (0..n)
-            .map(|_| {
-                x ^= x >> 12;
-                x ^= x << 25;
-                x ^= x >> 27;
-                ((x.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40) as f32 / (1u64 << 23) as f32) - 1.0
-            })
+        crate::testutil::xorshift64star(seed)
+            .take(n)
+            .map(|r| ((r >> 40) as f32 / (1u64 << 23) as f32) - 1.0)
             .collect()
     }
 

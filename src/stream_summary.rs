@@ -316,14 +316,9 @@ mod tests {
 
     /// Deterministic values (xorshift64*), in [0, 1).
     fn values(seed: u64, n: usize) -> Vec<f64> {
-        let mut x = seed | 1;
-        (0..n)
-            .map(|_| {
-                x ^= x >> 12;
-                x ^= x << 25;
-                x ^= x >> 27;
-                (x.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-            })
+        crate::testutil::xorshift64star(seed)
+            .take(n)
+            .map(|r| (r >> 11) as f64 / (1u64 << 53) as f64)
             .collect()
     }
 

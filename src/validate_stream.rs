@@ -546,15 +546,7 @@ mod tests {
 
     /// Deterministic values in [0, 1) (xorshift64*).
     fn values(seed: u64, n: usize) -> Vec<f32> {
-        let mut x = seed | 1;
-        (0..n)
-            .map(|_| {
-                x ^= x >> 12;
-                x ^= x << 25;
-                x ^= x >> 27;
-                (x.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40) as f32 / (1u64 << 24) as f32
-            })
-            .collect()
+        crate::testutil::unit_f32(seed, n)
     }
 
     /// A 6×9×5 SH3 volume (9 rows: bands of 4, 4 and 1) with a few invalid probes, as
