@@ -11,11 +11,9 @@
 //! with random normals, the same for every variant. The timing is the library's
 //! (`probepack::gpu::Gpu::time_passes`, the harness of `report`'s `gpu ns` column).
 
-use probepack::bc1::{Bc1Profile, Transfer};
-use probepack::bc6h::Bc6hProfile;
 use probepack::gpu::{best_and_median, random_queries, Gpu};
 use probepack::pack::pipeline::{pack_file, PackFileOptions};
-use probepack::pack::{PackOptions, Storage};
+use probepack::pack::{Profile, Storage};
 use std::path::Path;
 
 const ROOM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/room/room.json");
@@ -47,23 +45,8 @@ fn main() {
     for storage in STORAGES {
         for enc in ENCODINGS {
             let opts = PackFileOptions {
-                from: None,
-                read: Default::default(),
-                encoding: enc.parse().unwrap(),
-                pack: PackOptions {
-                    storage,
-                    bc6h_profile: Bc6hProfile::Fast,
-                    bc1_profile: Bc1Profile::RangeFit,
-                    bc1_transfer: Transfer::Linear,
-                },
-                container: probepack::container::ContainerKind::Dds,
-                profile: probepack::pack::Profile::Fast,
                 directions: 16,
-                budget: None,
-                candidates: Vec::new(),
-                per_brick: None,
-                signal: None,
-                nonnegative: false,
+                ..PackFileOptions::new(enc.parse().unwrap(), storage, Profile::Fast)
             };
             let d = dir.join(format!("{enc}-{}", storage.name()));
             let (path, _) = pack_file(Path::new(ROOM), &d, "v", &opts, &|_| {}).expect("pack");

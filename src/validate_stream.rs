@@ -535,7 +535,7 @@ impl Gather {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::codec::{PackOptions, Storage};
+    use crate::codec::Storage;
     use crate::io::native_bin;
     use crate::pack::pipeline::{pack_file, PackFileOptions};
     use crate::probe::{Convention, ProbeVolume};
@@ -578,22 +578,13 @@ mod tests {
 
     fn opts(encoding: &str, storage: Storage, container: &str) -> PackFileOptions {
         PackFileOptions {
-            from: None,
-            read: Default::default(),
-            encoding: encoding.parse().unwrap(),
-            pack: PackOptions {
-                storage,
-                bc6h_profile: crate::bc6h::Bc6hProfile::Fast,
-                ..PackOptions::default()
-            },
             container: container.parse().unwrap(),
-            profile: crate::codec::Profile::Fast,
             directions: DIRS,
-            budget: None,
-            candidates: Vec::new(),
-            per_brick: None,
-            signal: None,
-            nonnegative: false,
+            ..PackFileOptions::new(
+                encoding.parse().unwrap(),
+                storage,
+                crate::codec::Profile::Fast,
+            )
         }
     }
 

@@ -9,12 +9,11 @@
 #[path = "gpu/harness.rs"]
 mod harness;
 
-use probepack::bc1::{Bc1Profile, Transfer};
-use probepack::bc6h::Bc6hProfile;
+use probepack::bc1::Transfer;
 use probepack::encoding::Encoding;
 use probepack::lookup::Lookup;
 use probepack::pack::pipeline::{pack_file, PackFileOptions};
-use probepack::pack::{PackOptions, Storage};
+use probepack::pack::{PackOptions, Profile, Storage};
 use probepack::shader::{self, Lang, ShaderSpec};
 use std::path::{Path, PathBuf};
 
@@ -69,24 +68,11 @@ fn pack(
     container: &str,
 ) -> PathBuf {
     let opts = PackFileOptions {
-        from: None,
-        read: Default::default(),
-        encoding: enc.parse().unwrap(),
-        pack: PackOptions {
-            storage,
-            bc6h_profile: Bc6hProfile::Fast,
-            bc1_profile: Bc1Profile::RangeFit,
-            bc1_transfer: transfer,
-        },
+        pack: PackOptions::with_profile(storage, Profile::Fast, transfer),
         container: container.parse().unwrap(),
-        profile: probepack::pack::Profile::Fast,
         // The error record is not what this test checks.
         directions: 16,
-        budget: None,
-        candidates: Vec::new(),
-        per_brick: None,
-        signal: None,
-        nonnegative: false,
+        ..PackFileOptions::new(enc.parse().unwrap(), storage, Profile::Fast)
     };
     pack_file(input, dir, "v", &opts, &|_| {}).unwrap().0
 }
@@ -101,17 +87,8 @@ fn pack_bricks(
     container: &str,
 ) -> PathBuf {
     let opts = PackFileOptions {
-        from: None,
-        read: Default::default(),
-        encoding: "sh3".parse().unwrap(),
-        pack: PackOptions {
-            storage: Storage::Bc6h,
-            bc6h_profile: Bc6hProfile::Fast,
-            bc1_profile: Bc1Profile::RangeFit,
-            bc1_transfer: transfer,
-        },
+        pack: PackOptions::with_profile(Storage::Bc6h, Profile::Fast, transfer),
         container: container.parse().unwrap(),
-        profile: probepack::pack::Profile::Fast,
         directions: 16,
         budget: Some(probepack::budget::Budget::parse(budget).unwrap()),
         candidates: cands
@@ -119,8 +96,7 @@ fn pack_bricks(
             .map(|(e, s)| (e.parse().unwrap(), *s))
             .collect(),
         per_brick: Some(4),
-        signal: None,
-        nonnegative: false,
+        ..PackFileOptions::new("sh3".parse().unwrap(), Storage::Bc6h, Profile::Fast)
     };
     pack_file(input, dir, "v", &opts, &|_| {}).unwrap().0
 }
