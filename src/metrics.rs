@@ -254,6 +254,18 @@ impl Metric {
             Metric::NegativeFraction => &s.negative_fraction,
         }
     }
+
+    /// This metric's aggregate in `s`, to fill it.
+    pub fn stat_mut(self, s: &mut Summary) -> &mut Stat {
+        match self {
+            Metric::RelRmse => &mut s.rel_rmse,
+            Metric::Rmse => &mut s.rmse,
+            Metric::MaxAbs => &mut s.max_abs,
+            Metric::Smape => &mut s.smape,
+            Metric::Rmsle => &mut s.rmsle,
+            Metric::NegativeFraction => &mut s.negative_fraction,
+        }
+    }
 }
 
 impl std::fmt::Display for Metric {

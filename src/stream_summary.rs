@@ -17,7 +17,7 @@
 //! No sketch and no error bound: the result is the in-memory path's exactly (tested).
 
 use crate::error::{Error, Result};
-use crate::metrics::{ProbeError, Stat, Summary};
+use crate::metrics::{Metric, ProbeError, Stat, Summary};
 use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::PathBuf;
 
@@ -27,8 +27,8 @@ const DIGIT: u32 = 16;
 /// A bucket of at most this many values is collected and sorted instead of split again.
 pub const COLLECT: u64 = 1 << 16;
 
-/// Values per probe and summary (the six metrics of [`ProbeError`]).
-const METRICS: usize = 6;
+/// Values per probe and summary: every [`Metric`] of a [`ProbeError`], in [`Metric::ALL`]'s order.
+const METRICS: usize = Metric::ALL.len();
 
 /// I/O buffer for the spill file.
 const IO_BUFFER: usize = 1 << 20;
@@ -47,14 +47,7 @@ fn unkey(k: u64) -> f64 {
 }
 
 fn metrics(e: &ProbeError) -> [f64; METRICS] {
-    [
-        e.rmse,
-        e.rel_rmse,
-        e.max_abs,
-        e.smape,
-        e.rmsle,
-        e.negative_fraction,
-    ]
+    Metric::ALL.map(|m| m.of(e))
 }
 
 /// One column (one metric of one summary).
@@ -167,15 +160,14 @@ impl SummaryStream {
                         worst: c.worst,
                     }
                 };
-                Summary {
+                let mut summary = Summary {
                     probes: self.cols[s * METRICS].count,
-                    rmse: st(0),
-                    rel_rmse: st(1),
-                    max_abs: st(2),
-                    smape: st(3),
-                    rmsle: st(4),
-                    negative_fraction: st(5),
+                    ..Summary::default()
+                };
+                for (m, metric) in Metric::ALL.into_iter().enumerate() {
+                    *metric.stat_mut(&mut summary) = st(m);
                 }
+                summary
             })
             .collect())
     }
