@@ -2,9 +2,11 @@
 //! filled, single chroma found) packed in one storage, its textures decoded back, the
 //! bytes it writes counted and its error measured at the probes and between them. The
 //! budget search (`pipeline`) and `report` measure every candidate with
-//! [`evaluate_candidate`]; the per-brick search (`bricks`) measures candidates on
-//! atlases of bricks whose value mapping is fixed over the whole volume, with its own
-//! trial.
+//! [`evaluate_candidate`]. The per-brick search (`bricks`) has its own trial on the same
+//! measuring functions (`compare_probes`, `between::point_errors`): it encodes an atlas
+//! of brick extents (boundary probes once per brick) with value mappings fixed over the
+//! whole volume, and gives per-brick errors of every stored copy, not a volume's
+//! summary (ARCHITECTURE.md, "Why the per-brick trial is not `evaluate_candidate`").
 
 use super::between::{measure_volume, FilterSet};
 use super::prepare::Prepared;
