@@ -83,6 +83,21 @@ pub enum Kind {
     AdRgb,
 }
 
+impl Kind {
+    /// Whether every weight of this kind is ≥ 0 at every direction, so `c ≥ 0` gives a
+    /// function that is non-negative everywhere: Ambient Cube, SG and the linear, cos²
+    /// and RBF (with non-negative lobe weights) Ambient Dice. Not SH nor `ad-rgb`
+    /// (Bézier derivatives). A new kind states it here, beside its weights.
+    pub fn nonnegative_weights(&self) -> bool {
+        match self {
+            Kind::AmbientCube | Kind::Sg { .. } | Kind::AdLinear | Kind::AdLinearSbb => true,
+            Kind::AdCos2 => true,
+            Kind::AdRbf { alpha, beta, norm } => *alpha >= 0.0 && *beta >= 0.0 && *norm > 0.0,
+            Kind::Sh(_) | Kind::AdRgb => false,
+        }
+    }
+}
+
 /// A scalar basis on the sphere. Cheap to clone.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Basis {

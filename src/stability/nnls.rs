@@ -9,7 +9,7 @@
 //! The cost of the constraint is reported: [`NnlsInfo::rms_residual`] is directly
 //! comparable with the plain least-squares residual of the same samples.
 
-use crate::basis::{Basis, Kind, Sparse};
+use crate::basis::{Basis, Sparse};
 use crate::encoding::{ColorSpace, Encoding};
 use crate::error::{Error, Result};
 use crate::linalg::{Mat, SymSolver};
@@ -179,16 +179,9 @@ pub fn fit_nonnegative(
 }
 
 /// Whether every weight of `basis` is ≥ 0 at every direction, so `c ≥ 0` gives a
-/// function that is non-negative everywhere: Ambient Cube, SG and the linear, cos² and
-/// RBF (with non-negative lobe weights) Ambient Dice. Not SH nor `ad-rgb` (Bézier
-/// derivatives).
+/// function that is non-negative everywhere ([`crate::basis::Kind::nonnegative_weights`]).
 pub fn has_nonnegative_weights(basis: &Basis) -> bool {
-    match basis.kind() {
-        Kind::AmbientCube | Kind::Sg { .. } | Kind::AdLinear | Kind::AdLinearSbb => true,
-        Kind::AdCos2 => true,
-        Kind::AdRbf { alpha, beta, norm } => *alpha >= 0.0 && *beta >= 0.0 && *norm > 0.0,
-        Kind::Sh(_) | Kind::AdRgb => false,
-    }
+    basis.kind().nonnegative_weights()
 }
 
 /// Whether [`nonnegative_fit`] accepts `enc`: RGB over a basis with non-negative
