@@ -236,6 +236,28 @@ pub struct Texture {
 }
 
 impl Texture {
+    /// The byte count of this texture's format and size, or an error when `data` does
+    /// not hold exactly that many bytes (the fields are public: a container writer
+    /// checks before writing).
+    pub fn checked_bytes(&self) -> Result<usize> {
+        let expected = Self::expected_bytes(self.format, self.width, self.height, self.shape)?;
+        if self.data.len() != expected {
+            return Err(Error::input(
+                "<texture>",
+                "data",
+                format!(
+                    "{expected} bytes ({} slice(s) of {}×{} {})",
+                    self.shape.slices(),
+                    self.width,
+                    self.height,
+                    self.format
+                ),
+                format!("{} bytes", self.data.len()),
+            ));
+        }
+        Ok(expected)
+    }
+
     /// A texture from its parts, checking that every dimension is in
     /// `1..=MAX_DIMENSION` and that `data.len()` is exactly
     /// `slices × surface_bytes(width, height)`.
@@ -246,25 +268,15 @@ impl Texture {
         shape: TextureShape,
         data: Vec<u8>,
     ) -> Result<Texture> {
-        let expected = Self::expected_bytes(format, width, height, shape)?;
-        if data.len() != expected {
-            return Err(Error::input(
-                "<texture>",
-                "data",
-                format!(
-                    "{expected} bytes ({} slice(s) of {width}×{height} {format})",
-                    shape.slices()
-                ),
-                format!("{} bytes", data.len()),
-            ));
-        }
-        Ok(Texture {
+        let t = Texture {
             format,
             width,
             height,
             shape,
             data,
-        })
+        };
+        t.checked_bytes()?;
+        Ok(t)
     }
 
     /// The byte length a texture of this format, size and shape must have; an error

@@ -58,15 +58,7 @@ pub fn dxgi_format_number(format: TextureFormat) -> u32 {
 
 /// The complete DDS file for `tex`, in memory.
 pub fn encode_dds(tex: &Texture) -> Result<Vec<u8>> {
-    let expected = Texture::expected_bytes(tex.format, tex.width, tex.height, tex.shape)?;
-    if tex.data.len() != expected {
-        return Err(Error::input(
-            "<texture>",
-            "data",
-            format!("{expected} bytes"),
-            format!("{} bytes", tex.data.len()),
-        ));
-    }
+    let expected = tex.checked_bytes()?;
     if u32::try_from(expected).is_err() {
         return Err(Error::Unsupported(format!(
             "DDS stores sizes in 32 bits; this texture has {expected} bytes"

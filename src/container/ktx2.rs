@@ -217,15 +217,7 @@ fn align(x: usize, a: usize) -> usize {
 /// The complete KTX2 file for `tex` with the given key/value pairs (sorted by key
 /// on output; keys must be unique, non-empty and without NUL).
 pub fn encode_ktx2(tex: &Texture, key_values: &[KeyValue]) -> Result<Vec<u8>> {
-    let expected = Texture::expected_bytes(tex.format, tex.width, tex.height, tex.shape)?;
-    if tex.data.len() != expected {
-        return Err(Error::input(
-            "<texture>",
-            "data",
-            format!("{expected} bytes"),
-            format!("{} bytes", tex.data.len()),
-        ));
-    }
+    let expected = tex.checked_bytes()?;
     let mut kv: Vec<&KeyValue> = key_values.iter().collect();
     kv.sort_by(|a, b| a.key.as_bytes().cmp(b.key.as_bytes()));
     for (i, e) in kv.iter().enumerate() {
