@@ -297,6 +297,30 @@ fn parse_threshold(s: &str) -> Result<f64, String> {
     probepack::metrics::check_threshold("threshold", v).map_err(|e| e.to_string())
 }
 
+/// A list of layouts given to `flag` (`report --peers`, `--normalised`): `none` alone
+/// for no layouts, or the names, each parsed by `parse`; `None` when none was given
+/// (the default list stays).
+fn layout_list<T>(
+    names: &[String],
+    flag: &str,
+    parse: impl Fn(&str) -> probepack::Result<T>,
+) -> Result<Option<Vec<T>>> {
+    if names.iter().any(|p| p == "none") {
+        if names.len() > 1 {
+            anyhow::bail!("{flag}: 'none' cannot be combined with other layouts");
+        }
+        return Ok(Some(Vec::new()));
+    }
+    if names.is_empty() {
+        return Ok(None);
+    }
+    names
+        .iter()
+        .map(|p| parse(p).with_context(|| flag.to_string()))
+        .collect::<Result<_>>()
+        .map(Some)
+}
+
 /// `--signal`, parsed (an unknown name is an error naming the flag and the choices).
 fn parse_signal(s: Option<&str>) -> Result<Option<probepack::signal::StoredSignal>> {
     Ok(s.map(probepack::signal::StoredSignal::from_name)
@@ -811,27 +835,11 @@ fn run() -> Result<()> {
                 })
                 .collect::<Result<_>>()?;
             opts.signal = parse_signal(signal.as_deref())?;
-            if peers.iter().any(|p| p == "none") {
-                if peers.len() > 1 {
-                    anyhow::bail!("--peers: 'none' cannot be combined with other layouts");
-                }
-                opts.peers.clear();
-            } else if !peers.is_empty() {
-                opts.peers = peers
-                    .iter()
-                    .map(|p| Peer::from_name(p).context("--peers"))
-                    .collect::<Result<_>>()?;
+            if let Some(v) = layout_list(&peers, "--peers", Peer::from_name)? {
+                opts.peers = v;
             }
-            if normalised.iter().any(|p| p == "none") {
-                if normalised.len() > 1 {
-                    anyhow::bail!("--normalised: 'none' cannot be combined with other layouts");
-                }
-                opts.normalised.clear();
-            } else if !normalised.is_empty() {
-                opts.normalised = normalised
-                    .iter()
-                    .map(|p| Normalised::from_name(p).context("--normalised"))
-                    .collect::<Result<_>>()?;
+            if let Some(v) = layout_list(&normalised, "--normalised", Normalised::from_name)? {
+                opts.normalised = v;
             }
             let data = Input::read(&input, from.as_deref(), &read_options(sanitize))?;
             report_out(&data, &input, &output, &opts, json, quiet)?;
