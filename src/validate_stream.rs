@@ -29,7 +29,7 @@
 
 use crate::encoding::Encoding;
 use crate::error::{Error, Result};
-use crate::io::native_bin::{self, Header, HEADER_BYTES};
+use crate::io::native_bin::{Header, HEADER_BYTES};
 use crate::io::{FormatKind, ProbeData, ReadOptions};
 use crate::metrics::{compare_probes, DirectionSet, Metric};
 use crate::pack::between::{self, FilterSet, FilterTexture, Point, INTERIOR};
@@ -83,38 +83,18 @@ pub fn plan(
     {
         return Ok(None);
     }
-    let Ok(mut f) = File::open(input) else {
+    let Ok(f) = File::open(input) else {
         // The in-memory reader names the error.
         return Ok(None);
     };
-    let len = f.metadata().map_err(|e| Error::io(input, e))?.len();
-    let mut head = Vec::with_capacity(HEADER_BYTES as usize);
-    (&mut f)
-        .take(u64::from(HEADER_BYTES))
-        .read_to_end(&mut head)
-        .map_err(|e| Error::io(input, e))?;
-    if !head.starts_with(&native_bin::MAGIC) {
+    let Some(h) = crate::stream::read_header(input, f)? else {
         return Ok(None);
-    }
-    let h = native_bin::parse_header(input, &head, len)?;
+    };
     let frame_change = sh_order(&h.encoding).is_some() && !h.convention.frame.is_canonical();
     if frame_change || h.count == 0 || (h.is_volume && h.axis != AxisOrder::Xyz) {
         return Ok(None);
     }
-    if h.is_volume {
-        crate::stream::check_grid(input, &h)?;
-    }
-    let from_enc = ProbeSet::new_checked(
-        h.encoding.clone(),
-        h.convention,
-        Vec::new(),
-        h.coeffs_per_probe,
-        None,
-        input,
-        NonFinitePolicy::Reject,
-    )?
-    .0
-    .encoding;
+    let from_enc = crate::stream::check_header(input, &h)?;
     if m.probes() != h.count {
         return Err(Error::input(
             manifest,
@@ -559,7 +539,8 @@ impl Gather {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::codec::{PackOptions, Storage};
+    use crate::codec::Storage;
+    use crate::io::native_bin;
     use crate::pack::pipeline::{pack_file, PackFileOptions};
     use crate::probe::{Convention, ProbeVolume};
     use crate::validate::{validate, Thresholds};
@@ -569,15 +550,7 @@ mod tests {
 
     /// Deterministic values in [0, 1) (xorshift64*).
     fn values(seed: u64, n: usize) -> Vec<f32> {
-        let mut x = seed | 1;
-        (0..n)
-            .map(|_| {
-                x ^= x >> 12;
-                x ^= x << 25;
-                x ^= x >> 27;
-                (x.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40) as f32 / (1u64 << 24) as f32
-            })
-            .collect()
+        crate::testutil::unit_f32(seed, n)
     }
 
     /// A 6×9×5 SH3 volume (9 rows: bands of 4, 4 and 1) with a few invalid probes, as
@@ -609,23 +582,14 @@ mod tests {
 
     fn opts(encoding: &str, storage: Storage, container: &str) -> PackFileOptions {
         PackFileOptions {
-            from: None,
-            read: Default::default(),
-            encoding: encoding.parse().unwrap(),
-            pack: PackOptions {
-                storage,
-                bc6h_profile: crate::bc6h::Bc6hProfile::Fast,
-                ..PackOptions::default()
-            },
             container: container.parse().unwrap(),
-            profile: crate::codec::Profile::Fast,
             directions: DIRS,
-            budget: None,
-            candidates: Vec::new(),
-            per_brick: None,
-            signal: None,
-            nonnegative: false,
             layout: Default::default(),
+            ..PackFileOptions::new(
+                encoding.parse().unwrap(),
+                storage,
+                crate::codec::Profile::Fast,
+            )
         }
     }
 

@@ -400,6 +400,21 @@ pub fn measure_volume_with(
     Some(summarize_points(&errs, stride))
 }
 
+/// The between error at `points` (from [`sample_points`], `stride` apart) of a `dims`
+/// volume against the blend of `input` (encoding `input_enc`), on `directions`
+/// Fibonacci directions per point: [`point_errors`] summarised. `test` as there.
+pub fn measure_points(
+    directions: usize,
+    (input_enc, input, dims): (&Encoding, &[f32], [u32; 3]),
+    (points, stride): (&[Point], usize),
+    encodings: &[Encoding],
+    test: &(dyn Fn(usize) -> (usize, Vec<f64>) + Sync),
+) -> BetweenError {
+    let set = DirectionSet::fibonacci(directions);
+    let errs = point_errors(&set, input_enc, input, dims, points, encodings, test);
+    summarize_points(&errs, stride)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
