@@ -211,41 +211,77 @@ pub fn single_chroma(
     valid: Option<&[bool]>,
     tol: f64,
 ) -> Option<[f32; 3]> {
-    let probes = coeffs.len() / cpp.max(1);
-    let ok = |p: usize| valid.is_none_or(|v| v[p]);
-    // The dominant colour: the sum of |r|, |g|, |b| weighted by sign of the largest.
-    let mut sum = [0.0f64; 3];
-    let mut maxabs = 0.0f64;
-    for p in (0..probes).filter(|&p| ok(p)) {
-        for t in coeffs[p * cpp..(p + 1) * cpp].chunks_exact(3) {
-            let s = if t[0].abs() >= t[1].abs() && t[0].abs() >= t[2].abs() {
-                t[0].signum()
-            } else if t[1].abs() >= t[2].abs() {
-                t[1].signum()
-            } else {
-                t[2].signum()
-            } as f64;
-            for c in 0..3 {
-                sum[c] += s * t[c] as f64;
-                maxabs = maxabs.max(t[c].abs() as f64);
+    let mut sums = ChromaSums::default();
+    sums.add(coeffs, cpp, valid);
+    let chroma = sums.chroma()?;
+    sums.holds(chroma, coeffs, cpp, valid, tol)
+        .then(|| chroma.map(|c| c as f32))
+}
+
+/// The two passes of [`single_chroma`], for data given a run of probes at a time (in
+/// probe order, so the sums are the same): [`ChromaSums::add`] every run, then
+/// [`ChromaSums::holds`] every run with the [`ChromaSums::chroma`] found.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct ChromaSums {
+    sum: [f64; 3],
+    maxabs: f64,
+}
+
+impl ChromaSums {
+    /// Adds the coefficients of the valid probes of `coeffs` (`cpp` values per probe).
+    pub(crate) fn add(&mut self, coeffs: &[f32], cpp: usize, valid: Option<&[bool]>) {
+        let probes = coeffs.len() / cpp.max(1);
+        let ok = |p: usize| valid.is_none_or(|v| v[p]);
+        // The dominant colour: the sum of |r|, |g|, |b| weighted by sign of the largest.
+        for p in (0..probes).filter(|&p| ok(p)) {
+            for t in coeffs[p * cpp..(p + 1) * cpp].chunks_exact(3) {
+                let s = if t[0].abs() >= t[1].abs() && t[0].abs() >= t[2].abs() {
+                    t[0].signum()
+                } else if t[1].abs() >= t[2].abs() {
+                    t[1].signum()
+                } else {
+                    t[2].signum()
+                } as f64;
+                for c in 0..3 {
+                    self.sum[c] += s * t[c] as f64;
+                    self.maxabs = self.maxabs.max(t[c].abs() as f64);
+                }
             }
         }
     }
-    let m = sum.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
-    if m == 0.0 || maxabs == 0.0 {
-        return None;
+
+    /// The candidate chroma (largest component 1), `None` for all-zero data.
+    pub(crate) fn chroma(&self) -> Option<[f64; 3]> {
+        let m = self.sum.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+        if m == 0.0 || self.maxabs == 0.0 {
+            return None;
+        }
+        Some(self.sum.map(|v| v / m))
     }
-    let chroma = sum.map(|v| v / m);
-    let n2: f64 = chroma.iter().map(|c| c * c).sum();
-    for p in (0..probes).filter(|&p| ok(p)) {
-        for t in coeffs[p * cpp..(p + 1) * cpp].chunks_exact(3) {
-            let s = (0..3).map(|c| t[c] as f64 * chroma[c]).sum::<f64>() / n2;
-            if (0..3).any(|c| (t[c] as f64 - s * chroma[c]).abs() > tol * maxabs) {
-                return None;
+
+    /// Whether every coefficient triple of the valid probes of `coeffs` is a multiple of
+    /// `chroma` to within `tol` of the largest magnitude.
+    pub(crate) fn holds(
+        &self,
+        chroma: [f64; 3],
+        coeffs: &[f32],
+        cpp: usize,
+        valid: Option<&[bool]>,
+        tol: f64,
+    ) -> bool {
+        let probes = coeffs.len() / cpp.max(1);
+        let ok = |p: usize| valid.is_none_or(|v| v[p]);
+        let n2: f64 = chroma.iter().map(|c| c * c).sum();
+        for p in (0..probes).filter(|&p| ok(p)) {
+            for t in coeffs[p * cpp..(p + 1) * cpp].chunks_exact(3) {
+                let s = (0..3).map(|c| t[c] as f64 * chroma[c]).sum::<f64>() / n2;
+                if (0..3).any(|c| (t[c] as f64 - s * chroma[c]).abs() > tol * self.maxabs) {
+                    return false;
+                }
             }
         }
+        true
     }
-    Some(chroma.map(|c| c as f32))
 }
 
 #[cfg(test)]

@@ -566,6 +566,10 @@ fn run() -> Result<()> {
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_else(|| "volume".into())
             });
+            let in_memory = match probepack::pack::stream::plan(&input, &opts)? {
+                probepack::pack::stream::Streaming::InMemory(why) => why,
+                probepack::pack::stream::Streaming::Plan(_) => None,
+            };
             let bar = Bar::new(quiet);
             let (path, m) =
                 probepack::pack_file_with(&input, &output, &stem, &opts, &|e| bar.event(e))?;
@@ -598,6 +602,9 @@ fn run() -> Result<()> {
                 m.convention["signal"].as_str().unwrap_or("?"),
                 m.convention["scale"]
             );
+            if let Some(why) = in_memory {
+                eprintln!("  held in memory, not streamed: {why}");
+            }
             if let Some(b) = &m.budget {
                 let t = &b.tried[b.chosen];
                 eprintln!(

@@ -212,26 +212,9 @@ impl Plan {
         };
         let mut input_enc = None;
         let (mut raw, mut vals, mut vbytes) = (Vec::new(), Vec::new(), Vec::new());
-        // Bands in probe order: (z, first row).
-        let bands_per_slice = ny.div_ceil(BAND_ROWS);
-        let nbands = bands_per_slice as usize * nz as usize;
-        let mut band = 0usize;
+        let mut runs = Runs::new(m.dims, run_probes);
         let mut first = 0usize;
-        while band < nbands {
-            // A run: whole bands, at least one, up to about `run_probes` probes.
-            let mut segs: Vec<(u32, u32, u32)> = Vec::new();
-            let mut n = 0usize;
-            while band < nbands && (n == 0 || n + BAND_ROWS as usize * nx as usize <= run_probes) {
-                let z = (band / bands_per_slice as usize) as u32;
-                let y0 = (band % bands_per_slice as usize) as u32 * BAND_ROWS;
-                let y1 = (y0 + BAND_ROWS).min(ny);
-                match segs.last_mut() {
-                    Some(s) if s.0 == z && s.2 == y0 => s.2 = y1,
-                    _ => segs.push((z, y0, y1)),
-                }
-                n += (y1 - y0) as usize * nx as usize;
-                band += 1;
-            }
+        while let Some((n, segs)) = runs.next_run() {
             raw.resize(n * in_probe_bytes, 0);
             r.read_exact(&mut raw)
                 .map_err(|e| Error::io(&self.input, e))?;
@@ -374,6 +357,55 @@ impl Plan {
             },
             failing,
         ))
+    }
+}
+
+/// A volume's probes in runs of whole bands (in probe order), a band being up to
+/// [`BAND_ROWS`] rows of one z-slice: each run is a contiguous range of probes, and its
+/// segments (z, first row, end row) are whole rows of BC blocks of each slice.
+pub(crate) struct Runs {
+    dims: [u32; 3],
+    run_probes: usize,
+    band: usize,
+}
+
+/// The segments of a run: (z, first row, end row).
+pub(crate) type Segments = Vec<(u32, u32, u32)>;
+
+impl Runs {
+    /// The runs of about `run_probes` probes (at least one band each) of a `dims` volume.
+    pub(crate) fn new(dims: [u32; 3], run_probes: usize) -> Runs {
+        Runs {
+            dims,
+            run_probes,
+            band: 0,
+        }
+    }
+
+    /// The next run: its probe count and segments.
+    pub(crate) fn next_run(&mut self) -> Option<(usize, Segments)> {
+        let [nx, ny, nz] = self.dims;
+        let bands_per_slice = ny.div_ceil(BAND_ROWS) as usize;
+        let nbands = bands_per_slice * nz as usize;
+        if self.band >= nbands {
+            return None;
+        }
+        let mut segs: Segments = Vec::new();
+        let mut n = 0usize;
+        while self.band < nbands
+            && (n == 0 || n + BAND_ROWS as usize * nx as usize <= self.run_probes)
+        {
+            let z = (self.band / bands_per_slice) as u32;
+            let y0 = (self.band % bands_per_slice) as u32 * BAND_ROWS;
+            let y1 = (y0 + BAND_ROWS).min(ny);
+            match segs.last_mut() {
+                Some(s) if s.0 == z && s.2 == y0 => s.2 = y1,
+                _ => segs.push((z, y0, y1)),
+            }
+            n += (y1 - y0) as usize * nx as usize;
+            self.band += 1;
+        }
+        Some((n, segs))
     }
 }
 

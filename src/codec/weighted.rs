@@ -15,17 +15,29 @@ pub const MIN_LEVEL: f32 = 1e-6;
 
 /// Per-probe importance of `stored` (`cpp` values per probe): see the module docs.
 pub fn importance(stored: &[f32], cpp: usize) -> Vec<f32> {
-    let level: Vec<f32> = stored
+    let top = top_level(stored, cpp);
+    importance_under(stored, cpp, top)
+}
+
+/// The largest probe level `max_p max_k |c_{p,k}|` of `stored` (`cpp` values per
+/// probe): what [`importance`] is relative to.
+pub fn top_level(stored: &[f32], cpp: usize) -> f32 {
+    stored
         .chunks_exact(cpp)
         .map(|p| p.iter().fold(0.0f32, |m, &v| m.max(v.abs())))
-        .collect();
+        .fold(0.0f32, |m, v| m.max(v))
+}
+
+/// [`importance`] of some probes of a volume whose [`top_level`] is `top` (so a run of
+/// probes gets the weights it has in the whole volume).
+pub fn importance_under(stored: &[f32], cpp: usize, top: f32) -> Vec<f32> {
     // Relative to the largest level (a common factor, which the encoder normalises
     // away), so that the weights stay in f32's range: at most 1/MIN_LEVEL².
-    let top = level.iter().fold(0.0f32, |m, &v| m.max(v));
     let floor = top * MIN_LEVEL;
-    level
-        .iter()
-        .map(|&l| {
+    stored
+        .chunks_exact(cpp)
+        .map(|p| {
+            let l = p.iter().fold(0.0f32, |m, &v| m.max(v.abs()));
             if top > 0.0 {
                 let r = top / l.max(floor);
                 r * r

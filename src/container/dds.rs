@@ -67,12 +67,27 @@ pub fn encode_dds(tex: &Texture) -> Result<Vec<u8>> {
             format!("{} bytes", tex.data.len()),
         ));
     }
+    let mut out = dds_header(tex.format, tex.width, tex.height, tex.shape)?;
+    out.extend_from_slice(&tex.data);
+    Ok(out)
+}
+
+/// The bytes of a DDS file for a `format` texture of `width` × `height` × `shape`
+/// before its texel data (which follows at [`DDS_DATA_OFFSET`]): the header depends on
+/// the sizes alone, so a writer can put it first and stream the texels after it.
+pub fn dds_header(
+    format: TextureFormat,
+    width: u32,
+    height: u32,
+    shape: TextureShape,
+) -> Result<Vec<u8>> {
+    let expected = Texture::expected_bytes(format, width, height, shape)?;
     if u32::try_from(expected).is_err() {
         return Err(Error::Unsupported(format!(
             "DDS stores sizes in 32 bits; this texture has {expected} bytes"
         )));
     }
-    let (depth, layers, caps2, dim) = match tex.shape {
+    let (depth, layers, caps2, dim) = match shape {
         TextureShape::Tex2D => (None, None, None, D3D10ResourceDimension::Texture2D),
         TextureShape::Array2D { layers } => {
             (None, Some(layers), None, D3D10ResourceDimension::Texture2D)
@@ -85,10 +100,10 @@ pub fn encode_dds(tex: &Texture) -> Result<Vec<u8>> {
         ),
     };
     let mut dds = Dds::new_dxgi(NewDxgiParams {
-        height: tex.height,
-        width: tex.width,
+        height,
+        width,
         depth,
-        format: dxgi_of(tex.format),
+        format: dxgi_of(format),
         mipmap_levels: Some(1),
         array_layers: layers,
         caps2,
@@ -96,20 +111,20 @@ pub fn encode_dds(tex: &Texture) -> Result<Vec<u8>> {
         resource_dimension: dim,
         alpha_mode: AlphaMode::Unknown,
     })
-    .map_err(|e| Error::Unsupported(format!("ddsfile cannot describe {}: {e}", tex.format)))?;
-    if dds.data.len() != tex.data.len() {
+    .map_err(|e| Error::Unsupported(format!("ddsfile cannot describe {format}: {e}")))?;
+    if dds.data.len() != expected {
         return Err(Error::Unsupported(format!(
-            "ddsfile sizes this {} texture at {} bytes, we at {}",
-            tex.format,
+            "ddsfile sizes this {format} texture at {} bytes, we at {expected}",
             dds.data.len(),
-            tex.data.len()
         )));
     }
-    dds.data.copy_from_slice(&tex.data);
-    let mut out = Vec::with_capacity(DDS_DATA_OFFSET + tex.data.len());
+    // The header only: the texels are the caller's.
+    dds.data = Vec::new();
+    let mut out = Vec::with_capacity(DDS_DATA_OFFSET);
     dds.write(&mut out)
         .map_err(|e| Error::Unsupported(format!("ddsfile write failed: {e}")))?;
-    if matches!(tex.shape, TextureShape::Volume { .. }) {
+    debug_assert_eq!(out.len(), DDS_DATA_OFFSET);
+    if matches!(shape, TextureShape::Volume { .. }) {
         // ddsfile sets DDSD_DEPTH only for depth > 1; a 1-slice volume needs it too.
         let flags = u32::from_le_bytes([out[8], out[9], out[10], out[11]]) | DDSD_DEPTH;
         out[8..12].copy_from_slice(&flags.to_le_bytes());

@@ -226,6 +226,23 @@ pub fn encode_ktx2(tex: &Texture, key_values: &[KeyValue]) -> Result<Vec<u8>> {
             format!("{} bytes", tex.data.len()),
         ));
     }
+    let mut out = ktx2_header(tex.format, tex.width, tex.height, tex.shape, key_values)?;
+    out.extend_from_slice(&tex.data);
+    Ok(out)
+}
+
+/// The bytes of a KTX2 file for a `format` texture of `width` × `height` × `shape`
+/// with `key_values` before its one level's texel data (which ends the file): the
+/// header, the level index, the data format descriptor and the key/value data depend
+/// on the sizes alone, so a writer can put them first and stream the texels after.
+pub fn ktx2_header(
+    format: TextureFormat,
+    width: u32,
+    height: u32,
+    shape: TextureShape,
+    key_values: &[KeyValue],
+) -> Result<Vec<u8>> {
+    let expected = Texture::expected_bytes(format, width, height, shape)?;
     let mut kv: Vec<&KeyValue> = key_values.iter().collect();
     kv.sort_by(|a, b| a.key.as_bytes().cmp(b.key.as_bytes()));
     for (i, e) in kv.iter().enumerate() {
@@ -247,23 +264,22 @@ pub fn encode_ktx2(tex: &Texture, key_values: &[KeyValue]) -> Result<Vec<u8>> {
         kvd.extend_from_slice(&e.value);
         kvd.resize(align(kvd.len(), 4), 0);
     }
-    let dfd = dfd_bytes(tex.format);
+    let dfd = dfd_bytes(format);
     let kvd_offset = DFD_OFFSET + dfd.len();
-    let level_offset = align(kvd_offset + kvd.len(), level_alignment(tex.format));
-    let total = level_offset + tex.data.len();
+    let level_offset = align(kvd_offset + kvd.len(), level_alignment(format));
 
-    let (depth, layers) = match tex.shape {
+    let (depth, layers) = match shape {
         TextureShape::Tex2D => (0, 0),
         TextureShape::Array2D { layers } => (0, layers),
         TextureShape::Volume { depth } => (depth, 0),
     };
-    let mut out = Vec::with_capacity(total);
+    let mut out = Vec::with_capacity(level_offset);
     out.extend_from_slice(&KTX2_IDENTIFIER);
     for v in [
-        vk_format(tex.format),
-        type_size(tex.format),
-        tex.width,
-        tex.height,
+        vk_format(format),
+        type_size(format),
+        width,
+        height,
         depth,
         layers,
         1, // faceCount
@@ -288,8 +304,6 @@ pub fn encode_ktx2(tex: &Texture, key_values: &[KeyValue]) -> Result<Vec<u8>> {
     out.extend_from_slice(&dfd);
     out.extend_from_slice(&kvd);
     out.resize(level_offset, 0);
-    out.extend_from_slice(&tex.data);
-    debug_assert_eq!(out.len(), total);
     Ok(out)
 }
 

@@ -8,6 +8,11 @@
 //! count, one level, one face, no supercompression, and a data length exactly the one
 //! those imply, ending the file); it does not check the KTX2 data format descriptor or
 //! key/value data that [`super::read_texture`] also checks.
+//!
+//! [`TextureWriter`] is the other direction: the header of either container depends on
+//! the sizes alone ([`super::dds::dds_header`], [`super::ktx2::ktx2_header`]), so it is
+//! written first and the texel data appended a band at a time, in file order; the file
+//! is the one [`super::write_texture`] writes for the whole texture, byte for byte.
 
 use super::{bad, le_u32, le_u64};
 use crate::error::{Error, Result};
@@ -141,6 +146,76 @@ impl TextureRows {
     }
 }
 
+/// A texture file written a band of rows at a time, in the order of its data (slice by
+/// slice, rows of blocks top to bottom). The file is not atomic on its own: it is meant
+/// for a folder that is moved into place as a whole ([`crate::fsio::OutputSet`]).
+pub struct TextureWriter {
+    path: PathBuf,
+    w: std::io::BufWriter<File>,
+    left: u64,
+}
+
+impl TextureWriter {
+    /// Creates `path` (DDS or KTX2 by its extension) for a `format` texture of `width`
+    /// × `height` × `shape` and writes its header.
+    pub fn create(
+        path: &Path,
+        format: TextureFormat,
+        width: u32,
+        height: u32,
+        shape: TextureShape,
+    ) -> Result<TextureWriter> {
+        let head = match super::ContainerKind::from_path(path)? {
+            super::ContainerKind::Dds => super::dds::dds_header(format, width, height, shape)?,
+            super::ContainerKind::Ktx2 => super::ktx2::ktx2_header(
+                format,
+                width,
+                height,
+                shape,
+                &[super::KeyValue::writer()],
+            )?,
+        };
+        let left = Texture::expected_bytes(format, width, height, shape)? as u64;
+        let file = File::create(path).map_err(|e| Error::io(path, e))?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+        std::io::Write::write_all(&mut w, &head).map_err(|e| Error::io(path, e))?;
+        Ok(TextureWriter {
+            path: path.to_path_buf(),
+            w,
+            left,
+        })
+    }
+
+    /// Appends the next `data` bytes of texels.
+    pub fn write(&mut self, data: &[u8]) -> Result<()> {
+        if data.len() as u64 > self.left {
+            return Err(Error::Numeric(format!(
+                "{}: {} more bytes of texels than the texture holds",
+                self.path.display(),
+                data.len() as u64 - self.left
+            )));
+        }
+        self.left -= data.len() as u64;
+        std::io::Write::write_all(&mut self.w, data).map_err(|e| Error::io(&self.path, e))
+    }
+
+    /// Flushes the file to disk; an error unless every texel was written.
+    pub fn finish(self) -> Result<()> {
+        if self.left != 0 {
+            return Err(Error::Numeric(format!(
+                "{}: {} bytes of texels missing",
+                self.path.display(),
+                self.left
+            )));
+        }
+        let file = self
+            .w
+            .into_inner()
+            .map_err(|e| Error::io(&self.path, e.into_error()))?;
+        file.sync_all().map_err(|e| Error::io(&self.path, e))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -177,6 +252,18 @@ mod tests {
                         assert_eq!(got.data, &s[a..a + got.data.len()], "{ext} {format}");
                     }
                 }
+                // Written a band at a time: the file write_texture writes.
+                let q = d.join(format!("w.{ext}"));
+                let mut tw = TextureWriter::create(&q, format, w, h, shape).unwrap();
+                for z in 0..n {
+                    let s = tex.slice(z).unwrap();
+                    let (a, b) = s.split_at(row);
+                    tw.write(a).unwrap();
+                    tw.write(b).unwrap();
+                }
+                assert!(tw.write(&[0]).is_err(), "past the end");
+                tw.finish().unwrap();
+                assert_eq!(std::fs::read(&q).unwrap(), std::fs::read(&p).unwrap());
                 // A wrong expectation is bad input naming the file.
                 let e = TextureRows::open(&p, format, [w, h, n + 1]).err().unwrap();
                 assert!(e.to_string().contains("t."), "{e}");

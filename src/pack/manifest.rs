@@ -326,34 +326,66 @@ pub fn write_packed(
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut entries = Vec::new();
     for t in textures {
-        let file = match &t.texture {
-            Some(tex) => {
-                let file = format!("{stem}_{}.{container}", t.slot.name);
-                crate::container::write_texture(&dir.join(&file), tex)?;
-                Some(file)
-            }
-            None => None,
-        };
-        entries.push(ManifestTexture {
-            file,
-            constant: t.constant,
-            slot: t.slot.clone(),
-            format: storage.name().into(),
-            size: meta.dims,
-            scale: t.map.scale,
-            bias: t.map.bias,
-            transfer: t.map.transfer.name().into(),
-        });
+        let e = texture_entry(stem, container, storage, meta.dims, t, t.texture.is_some());
+        if let (Some(tex), Some(file)) = (&t.texture, &e.file) {
+            crate::container::write_texture(&dir.join(file), tex)?;
+        }
+        entries.push(e);
     }
     let validity = write_validity(dir, stem, meta.valid.as_deref())?;
+    let m = volume_manifest(
+        encoding, meta, storage, container, profile, entries, validity, stats, error,
+    );
+    let path = dir.join(format!("{stem}.json"));
+    write_manifest(&path, &m)?;
+    Ok((path, m))
+}
+
+/// The manifest entry of packed texture `t` (its `texture` unused: `written` says
+/// whether it is a file, `{stem}_{name}.{container}`, or a constant).
+pub(crate) fn texture_entry(
+    stem: &str,
+    container: &str,
+    storage: super::Storage,
+    dims: [u32; 3],
+    t: &PackedTexture,
+    written: bool,
+) -> ManifestTexture {
+    ManifestTexture {
+        file: written.then(|| format!("{stem}_{}.{container}", t.slot.name)),
+        constant: t.constant,
+        slot: t.slot.clone(),
+        format: storage.name().into(),
+        size: dims,
+        scale: t.map.scale,
+        bias: t.map.bias,
+        transfer: t.map.transfer.name().into(),
+    }
+}
+
+/// The manifest of a per-volume pack whose textures are `entries` (no leave-out or
+/// budget record yet).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn volume_manifest(
+    encoding: &crate::encoding::Encoding,
+    meta: &VolumeMeta,
+    storage: super::Storage,
+    container: &str,
+    profile: &str,
+    entries: Vec<ManifestTexture>,
+    validity: Option<String>,
+    stats: &PackStats,
+    error: Option<PackError>,
+) -> Manifest {
     // Textures left out as constants carry the identity map; the written ones say
     // which transfer the volume uses.
-    let transfer = textures
+    let transfer = entries
         .iter()
-        .find(|t| t.texture.is_some())
-        .map_or(Transfer::Linear, |t| t.map.transfer);
+        .find(|t| t.file.is_some())
+        .map_or(Ok(Transfer::Linear), |t| Transfer::from_name(&t.transfer))
+        .unwrap_or(Transfer::Linear);
     let shader = crate::shader::entry_name(encoding, storage, transfer, meta.mono_chroma.is_some());
-    let m = Manifest {
+    Manifest {
         probepack_manifest: MANIFEST_VERSION,
         encoding: encoding.name().into(),
         coeffs_per_probe: encoding.coeffs_per_probe(),
@@ -378,10 +410,7 @@ pub fn write_packed(
         budget: None,
         bricks: None,
         shader: Some(shader),
-    };
-    let path = dir.join(format!("{stem}.json"));
-    write_manifest(&path, &m)?;
-    Ok((path, m))
+    }
 }
 
 /// Writes the validity file `{stem}_validity.u8` (one byte per probe, 1 = valid) into

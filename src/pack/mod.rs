@@ -33,6 +33,7 @@ pub mod manifest;
 pub mod pipeline;
 pub mod prepare;
 pub mod records;
+pub mod stream;
 
 /// One texture of a layout: which probe values go into its three channels.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -117,7 +118,7 @@ pub struct PackStats {
 
 /// Gathers one texture's texels (probe-major = x fastest, then y, then z) from the
 /// coefficient array.
-fn gather(coeffs: &[f32], cpp: usize, slot: &TextureSlot) -> Vec<[f32; 3]> {
+pub(crate) fn gather(coeffs: &[f32], cpp: usize, slot: &TextureSlot) -> Vec<[f32; 3]> {
     coeffs
         .chunks_exact(cpp)
         .map(|p| slot.channels.map(|c| c.map_or(0.0, |i| p[i])))

@@ -211,6 +211,10 @@ pub fn pack_file_with(
         ));
     }
     crate::metrics::check_directions("<argument --directions>", opts.directions)?;
+    // A PPVOL volume packs a run of probes at a time where it can (`pack::stream`).
+    if let super::stream::Streaming::Plan(p) = super::stream::plan(input, opts)? {
+        return p.pack(dir, stem, opts, progress);
+    }
     let loaded = io::read(input, opts.from, &opts.read)?;
     let data = crate::convert::canonical(loaded.data)?;
     let signal = stored_signal(&data, opts)?;

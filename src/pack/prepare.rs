@@ -42,27 +42,12 @@ pub fn prepare(enc: &Encoding, coeffs: &[f32], dims: [u32; 3], valid: Option<&[b
     };
     match chroma {
         Some(ch) => {
-            let n2: f32 = ch.iter().map(|x| x * x).sum();
-            let stored: Vec<f32> = c
-                .chunks_exact(3)
-                .map(|t| (t[0] * ch[0] + t[1] * ch[1] + t[2] * ch[2]) / n2)
-                .collect();
             let n = cpp / 3;
-            let slots = (0..n.div_ceil(3))
-                .map(|j| {
-                    let ch = [0, 1, 2].map(|k| (3 * j + k < n).then_some(3 * j + k));
-                    TextureSlot {
-                        name: format!("m{j:02}"),
-                        channels: ch,
-                        meaning: ch.map(|x| x.map_or("unused".into(), |k| format!("c{k}"))),
-                    }
-                })
-                .collect();
             Prepared {
                 encoding: enc.clone(),
                 stored_cpp: n,
-                stored,
-                slots,
+                stored: mono_values(&c, ch),
+                slots: mono_slots(n),
                 chroma,
                 filled,
             }
@@ -75,6 +60,53 @@ pub fn prepare(enc: &Encoding, coeffs: &[f32], dims: [u32; 3], valid: Option<&[b
             chroma: None,
             filled,
         },
+    }
+}
+
+/// The stored values of a single-chroma scene: each (r, g, b) triple of `c` projected
+/// on `chroma` (`cpp/3` values per probe).
+pub(crate) fn mono_values(c: &[f32], ch: [f32; 3]) -> Vec<f32> {
+    let n2: f32 = ch.iter().map(|x| x * x).sum();
+    c.chunks_exact(3)
+        .map(|t| (t[0] * ch[0] + t[1] * ch[1] + t[2] * ch[2]) / n2)
+        .collect()
+}
+
+/// The texture slots of a single-chroma scene with `n` stored values per probe.
+pub(crate) fn mono_slots(n: usize) -> Vec<TextureSlot> {
+    (0..n.div_ceil(3))
+        .map(|j| {
+            let ch = [0, 1, 2].map(|k| (3 * j + k < n).then_some(3 * j + k));
+            TextureSlot {
+                name: format!("m{j:02}"),
+                channels: ch,
+                meaning: ch.map(|x| x.map_or("unused".into(), |k| format!("c{k}"))),
+            }
+        })
+        .collect()
+}
+
+/// The leave-out record of a per-volume pack of `encoding` in `storage` into `slots`
+/// texture slots, of `textures` packed textures `written` written (the others constant).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn left_out_record(
+    encoding: &Encoding,
+    filled: usize,
+    chroma: Option<[f32; 3]>,
+    slots: usize,
+    textures: usize,
+    written: usize,
+    storage: Storage,
+) -> LeftOut {
+    let full = super::layout(encoding).len();
+    LeftOut {
+        invalid_probes_filled: filled,
+        single_chroma: chroma,
+        textures_saved_by_chroma: full - slots,
+        constant_textures: textures - written,
+        constant_bricks: 0,
+        full_bytes_per_probe: full as f64 * storage.bytes_per_texel(),
+        bytes_per_probe: written as f64 * storage.bytes_per_texel(),
     }
 }
 
@@ -106,16 +138,15 @@ impl Prepared {
 
     /// The leave-out record for `textures` written in `storage`.
     pub fn left_out(&self, textures: &[PackedTexture], storage: Storage) -> LeftOut {
-        let full = super::layout(&self.encoding).len();
         let written = textures.iter().filter(|t| t.texture.is_some()).count();
-        LeftOut {
-            invalid_probes_filled: self.filled,
-            single_chroma: self.chroma,
-            textures_saved_by_chroma: full - self.slots.len(),
-            constant_textures: textures.len() - written,
-            constant_bricks: 0,
-            full_bytes_per_probe: full as f64 * storage.bytes_per_texel(),
-            bytes_per_probe: written as f64 * storage.bytes_per_texel(),
-        }
+        left_out_record(
+            &self.encoding,
+            self.filled,
+            self.chroma,
+            self.slots.len(),
+            textures.len(),
+            written,
+            storage,
+        )
     }
 }
