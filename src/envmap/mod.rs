@@ -130,8 +130,11 @@ pub struct EnvMap {
     /// The exact irradiance at the points of each cell rule an irradiance fit used
     /// ([`EnvMap::irradiance_at_rule`]): encodings whose bases share a rule (SH2 and
     /// SH3; the Ambient Dice family) evaluate it once per map.
-    at_rules: Mutex<Vec<(crate::quadrature::RuleSpec, Arc<Vec<[f64; 3]>>)>>,
+    at_rules: Mutex<Vec<RuleIrradiance>>,
 }
+
+/// The exact irradiance at the points of one cell rule (see `EnvMap::at_rules`).
+type RuleIrradiance = (crate::quadrature::RuleSpec, Arc<Vec<[f64; 3]>>);
 
 /// Per-texel geometry for the irradiance classification, built once.
 #[derive(Debug, Clone, Copy)]

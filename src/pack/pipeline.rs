@@ -197,6 +197,7 @@ pub fn measure_packed_with(
 /// The error between probes of the per-volume manifest `m` at `path` (its decoded
 /// coefficients `decoded`) against `input`: the filtered value textures, times the
 /// filtered scale for a normalised layout (`codec::normalised::Volume::coeffs_at`).
+#[allow(clippy::too_many_arguments)]
 pub fn between_from_files(
     path: &Path,
     m: &Manifest,

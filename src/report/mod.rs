@@ -599,7 +599,7 @@ pub fn run_with(
                     return None;
                 }
                 let k = measured.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                if k % PROBE_TICK == 0 {
+                if k.is_multiple_of(PROBE_TICK) {
                     phase.step(
                         0,
                         &format!("{}: errors at the probes {k}/{nvalid}", enc.name()),
