@@ -13,7 +13,7 @@
 
 use probepack::gpu::{best_and_median, random_queries, Gpu};
 use probepack::pack::pipeline::{pack_file, PackFileOptions};
-use probepack::pack::{Layout, PackOptions, Profile, Storage};
+use probepack::pack::{Layout, Profile, Storage};
 use std::path::Path;
 
 const ROOM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/room/room.json");
